@@ -1,0 +1,221 @@
+"""Stability tests on real polynomial coefficients (discrete time).
+
+Three independent routes, used to check one another:
+
+* :func:`jury_conditions` / :func:`is_schur_stable` -- the Schur-Cohn-Jury
+  reduction (reflection coefficients), vectorised over stacked polynomials.
+  Used for fast classification of large sweeps.
+* :func:`schur_margin_conditions` -- the bilinear map ``z = (1 + w)/(1 - w)``
+  followed by the Lienard-Chipart conditions on the resulting Hurwitz
+  problem. Every condition is a polynomial in the coefficients (no divisions),
+  so it serves as a smooth constraint set in an NLP, and each boundary has a
+  meaning: a root at ``z = -1``, a root at ``z = +1``, or a complex pair on
+  the circle.
+* :func:`spectral_radius` -- eigenvalues of stacked companion matrices.
+
+All coefficient arrays are ordered highest power first, as :func:`numpy.roots`.
+
+References
+----------
+E. I. Jury, *Theory and Application of the z-Transform Method*, Wiley, 1964.
+A. Lienard and M. H. Chipart, "Sur le signe de la partie reelle des racines
+d'une equation algebrique", J. Math. Pures Appl. 10 (1914) 291-346.
+"""
+
+from functools import lru_cache
+from math import comb
+
+import numpy as np
+
+from ..errors import DimensionError
+
+
+def _as_coefficients(coeffs):
+    coeffs = np.asarray(coeffs, dtype=float)
+    if coeffs.ndim < 1 or coeffs.shape[-1] < 2:
+        raise DimensionError(f"coefficients need shape (..., n+1) with n >= 1; got {coeffs.shape}")
+    return coeffs
+
+
+def jury_conditions(coeffs):
+    """Schur-Cohn-Jury inequality values; all positive iff Schur stable.
+
+    Parameters
+    ----------
+    coeffs : array_like, shape (..., n+1)
+        Real polynomial coefficients, highest power first; leading coefficient
+        non-zero.
+
+    Returns
+    -------
+    ndarray, shape (..., n)
+        ``v_m = 1 - k_m**2`` for the reflection coefficients ``k_n, ..., k_1``
+        of the Schur-Cohn reduction ``p_{m-1}(z) = (p_m(z) - k_m p_m*(z))/z``,
+        ``k_m = p_m(0)/lead(p_m)``. The polynomial has every root strictly
+        inside the unit circle iff every ``v_m > 0``. Once a ``v_m <= 0``
+        the later values are meaningless and set to ``-inf``.
+
+    Notes
+    -----
+    A polynomial is Schur stable iff ``|k_n| < 1`` and ``p_{n-1}`` is Schur
+    stable (Schur-Cohn theorem); applying it ``n`` times gives the ``n``
+    conditions. Cost: ``O(n**2)`` array operations, no root finding.
+
+    Examples
+    --------
+    >>> jury_conditions([1.0, -0.5]).tolist()
+    [0.75]
+    """
+    c = _as_coefficients(coeffs)
+    n = c.shape[-1] - 1
+    lead = c[..., :1]
+    c = c / np.where(lead == 0.0, np.nan, lead)
+    values = np.empty(c.shape[:-1] + (n,))
+    failed = np.zeros(c.shape[:-1], dtype=bool)
+    for i, m in enumerate(range(n, 0, -1)):
+        k = c[..., m:m + 1] / c[..., :1]
+        v = np.where(failed, -np.inf, 1.0 - k[..., 0] ** 2)
+        values[..., i] = v
+        failed |= ~(v > 0.0)  # NaN (zero leading coefficient) counts as failure
+        c = c[..., :m] - k * c[..., m:0:-1]
+    return values
+
+
+def is_schur_stable(coeffs):
+    """True where every root lies strictly inside the unit circle.
+
+    Parameters
+    ----------
+    coeffs : array_like, shape (..., n+1)
+
+    Returns
+    -------
+    ndarray of bool, shape (...)
+    """
+    return np.all(jury_conditions(coeffs) > 0.0, axis=-1)
+
+
+def spectral_radius(coeffs):
+    """Largest root modulus of stacked polynomials, by companion eigenvalues.
+
+    Parameters
+    ----------
+    coeffs : array_like, shape (..., n+1)
+
+    Returns
+    -------
+    ndarray, shape (...)
+    """
+    return np.abs(polynomial_roots(coeffs)).max(axis=-1)
+
+
+def polynomial_roots(coeffs):
+    """Roots of stacked polynomials, shape ``(..., n)`` (complex)."""
+    c = _as_coefficients(coeffs)
+    n = c.shape[-1] - 1
+    companion = np.zeros(c.shape[:-1] + (n, n))
+    companion[..., 0, :] = -c[..., 1:] / c[..., :1]
+    if n > 1:
+        companion[..., np.arange(1, n), np.arange(n - 1)] = 1.0
+    return np.linalg.eigvals(companion)
+
+
+@lru_cache(maxsize=None)
+def bilinear_matrix(n):
+    """Integer matrix ``M`` with ``q = M @ p`` for ``q(w) = (1-w)^n p((1+w)/(1-w))``.
+
+    Parameters
+    ----------
+    n : int
+        Polynomial degree.
+
+    Returns
+    -------
+    ndarray, shape (n+1, n+1)
+        Both ``p`` and ``q`` highest power first. ``p`` is Schur stable iff
+        ``q`` is Hurwitz (and has degree ``n``).
+    """
+    M = np.zeros((n + 1, n + 1))
+    for i in range(n + 1):  # p_i multiplies z^(n-i) -> (1+w)^(n-i) (1-w)^i
+        plus = [comb(n - i, j) for j in range(n - i + 1)]           # ascending powers
+        minus = [comb(i, j) * (-1) ** j for j in range(i + 1)]
+        col = np.convolve(plus, minus)                               # ascending in w
+        M[:, i] = col[::-1]                                          # highest first
+    return M
+
+
+def _det(rows):
+    """Determinant of a small square matrix given as nested lists of terms."""
+    n = len(rows)
+    if n == 1:
+        return rows[0][0]
+    if n == 2:
+        return rows[0][0] * rows[1][1] - rows[0][1] * rows[1][0]
+    total = 0.0
+    for j in range(n):  # Laplace expansion: fine for the n <= 5 used here
+        minor = [row[:j] + row[j + 1:] for row in rows[1:]]
+        term = rows[0][j] * _det(minor)
+        total = total + term if j % 2 == 0 else total - term
+    return total
+
+
+def hurwitz_determinant(b, k):
+    """k-th leading principal minor of the Hurwitz matrix of ``b``.
+
+    ``b`` is a sequence of coefficient terms (floats, numpy arrays or CasADi
+    symbols), highest power first.
+    """
+    n = len(b) - 1
+
+    def coef(i):
+        return b[i] if 0 <= i <= n else 0.0
+
+    rows = [[coef(2 * (r + 1) - (c + 1)) for c in range(k)] for r in range(k)]
+    return _det(rows)
+
+
+def schur_margin_conditions(coeffs, radius=1.0):
+    """Smooth conditions for all roots inside the circle ``|z| < radius``.
+
+    Parameters
+    ----------
+    coeffs : sequence of terms, length n+1
+        Coefficients ``a_0 .. a_n`` of ``p(z)`` (highest power first; floats,
+        numpy arrays or CasADi symbols), ``a_0 > 0``.
+    radius : term
+        Radius ``r > 0`` of the circle (may be a decision variable).
+
+    Returns
+    -------
+    values : list of terms
+        All strictly positive iff every root of ``p`` has modulus ``< r``.
+    names : list of str
+        What each value's vanishing means, e.g. ``"root at z = -r"``.
+
+    Notes
+    -----
+    ``p(r z)`` has coefficients ``a_i r^(n-i)``; the bilinear map turns them
+    into ``b = M a'`` (:func:`bilinear_matrix`), with ``b_0 = (-1)^n p(-r)``
+    and ``b_n = p(r)``. Lienard-Chipart: ``q`` is Hurwitz iff all ``b_i > 0``
+    and the Hurwitz determinants ``Delta_{n-1}, Delta_{n-3}, ...`` are
+    positive. On the boundary of the stable set exactly the condition of the
+    root that reached the circle vanishes: ``b_0`` (real root at ``-r``),
+    ``b_n`` (real root at ``+r``) or ``Delta_{n-1}`` (a complex pair).
+    """
+    n = len(coeffs) - 1
+    scaled = [coeffs[i] * radius ** (n - i) for i in range(n + 1)]
+    M = bilinear_matrix(n)
+    b = []
+    for j in range(n + 1):
+        term = 0.0
+        for i in range(n + 1):
+            if M[j, i] != 0.0:
+                term = term + float(M[j, i]) * scaled[i]
+        b.append(term)
+    values = list(b)
+    names = ["root at z = -r"] + [f"coefficient b{j} of the Hurwitz image" for j in range(1, n)]
+    names.append("root at z = +r")
+    for k in range(n - 1, 1, -2):
+        values.append(hurwitz_determinant(b, k))
+        names.append("complex pair on |z| = r" if k == n - 1 else f"Hurwitz determinant {k}")
+    return values, names

@@ -1,0 +1,322 @@
+"""Command-line interface (contract in DESIGN.md).
+
+Exit codes
+----------
+0  success
+1  a solve did not reach ``optimal``, or a reference did not match
+2  bad input: unknown problem, malformed file, bad ``--set``, invalid value
+3  internal error (a bug: please report it with ``--debug`` output)
+"""
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from .errors import RedesignError, SolverError
+
+EXIT_OK, EXIT_MISMATCH, EXIT_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+
+
+def _progress(i, n, label):
+    if sys.stderr.isatty():
+        width = 24
+        done = int(width * i / max(n, 1))
+        sys.stderr.write(f"\r[{'#' * done}{'.' * (width - done)}] {i}/{n} {label[:40]:<40}")
+        sys.stderr.flush()
+        if i == n:
+            sys.stderr.write("\n")
+
+
+def _solve(name, overrides=()):
+    from .problems import load_problem
+    from .problems.registry import kind_module
+
+    problem = load_problem(name, overrides)
+    return problem, kind_module(problem.kind).solve(problem)
+
+
+def _format_value(value):
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return str(value)
+
+
+def _print_table(columns, rows, out=sys.stdout):
+    text = [[_format_value(v) for v in row] for row in rows]
+    widths = [max(len(str(c)), *(len(r[i]) for r in text)) if text else len(str(c))
+              for i, c in enumerate(columns)]
+    out.write("  ".join(str(c).ljust(w) for c, w in zip(columns, widths)).rstrip() + "\n")
+    out.write("  ".join("-" * w for w in widths) + "\n")
+    for row in text:
+        out.write("  ".join(v.ljust(w) for v, w in zip(row, widths)).rstrip() + "\n")
+
+
+def _print_result(result):
+    r = result.to_dict()
+    print(f"{r['problem']}: {r['status']}" + (f" ({r['message']})" if r["message"] else ""))
+    if r["objective"]:
+        print(f"  objective {r['objective']['name']} = {_format_value(r['objective']['value'])}")
+    for name, value in r["gains"].items():
+        print(f"  {name} = {_format_value(value)}")
+    if r["closed_loop"] and r["closed_loop"].get("active_roots"):
+        for g in r["closed_loop"]["active_roots"]:
+            print(f"  active: {g['kind']} (multiplicity {g['multiplicity']}), "
+                  f"z = {g['root'][0]:.6g}{g['root'][1]:+.6g}j")
+    for check in r["verification"]:
+        mark = "ok  " if check["passed"] else "FAIL"
+        print(f"  [{mark}] {check['name']}: {check.get('detail', '')}")
+    for name, tab in r["tables"].items():
+        print(f"\n  table {name}:")
+        _print_table(tab["columns"], tab["rows"])
+
+
+def cmd_list(args):
+    import tomllib
+
+    from .problems import problem_names, problems_dir
+
+    rows = []
+    for name in problem_names():
+        try:
+            data = tomllib.loads((problems_dir() / f"{name}.toml").read_text("utf-8"))
+            rows.append([name, str(data.get("kind", "?")), str(data.get("title", ""))])
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError):
+            rows.append([name, "?", "(not valid TOML)"])
+    if args.json:
+        print(json.dumps([dict(zip(["name", "kind", "title"], r)) for r in rows], indent=2))
+    else:
+        _print_table(["name", "kind", "title"], rows)
+    return EXIT_OK
+
+
+def cmd_show(args):
+    from .problems import load_problem
+
+    problem = load_problem(args.name, args.set)
+    print(f"{problem.name}  [{problem.kind}]  {problem.display_path}")
+    print(problem.title)
+    if problem.description:
+        print(problem.description.strip())
+    print(f"\nmodel {problem.model_name}:")
+    for key, value in problem.model_params.items():
+        spec = problem.model.PARAMETERS[key]
+        print(f"  {key} = {value:g} {spec.unit}   # {spec.description}")
+    print("\ndesign:")
+    for key, value in problem.design.items():
+        if key != "configurations":
+            print(f"  {key} = {value}")
+    for config in problem.design.get("configurations", []):
+        print(f"  configuration {config['label']}: {config['overrides']}  ({config['source']})")
+    print(f"\n{len(problem.references)} reference value(s)")
+    return EXIT_OK
+
+
+def _write_outputs(result, out_dir):
+    from .export import atomic_write, render
+
+    data = result.to_dict()
+    for fmt in ("json", "toml"):
+        atomic_write(Path(out_dir) / f"{result.problem}.{fmt}", render(data, fmt))
+    return data
+
+
+def cmd_solve(args):
+    from .problems import problem_names
+
+    names = problem_names() if args.all else args.names
+    if not names:
+        raise RedesignError("name a problem, or use --all")
+    if args.all and args.set:
+        raise RedesignError("--set applies to one problem, not to --all")
+    summary, code, csv_parts = [], EXIT_OK, []
+    for i, name in enumerate(names):
+        _progress(i, len(names), name)
+        t0 = time.perf_counter()
+        problem, result = _solve(name, args.set)
+        refs = _references(problem, result) if args.all else None
+        if result.status != "optimal":
+            code = EXIT_MISMATCH
+        if refs is not None and not all(r["passed"] for r in refs):
+            code = EXIT_MISMATCH
+        if args.out:
+            from .export import render
+
+            data = _write_outputs(result, args.out)
+            csv_parts.append(render(data, "csv"))
+        if args.json:
+            print(json.dumps(result.to_dict(), indent=2))
+        elif not args.all:
+            _print_result(result)
+        objective = result.objective["value"] if result.objective else None
+        gains = ", ".join(f"{k}={_format_value(v)}" for k, v in list(result.gains.items())[:3])
+        if len(result.gains) > 3:
+            gains += f", ... ({len(result.gains)} gains)"
+        passed = f"{sum(r['passed'] for r in refs)}/{len(refs)}" if refs is not None else "-"
+        summary.append([name, result.status, objective, passed,
+                        f"{time.perf_counter() - t0:.1f}", gains])
+    _progress(len(names), len(names), "done")
+    if args.out and csv_parts:
+        from .export import atomic_write
+
+        header = csv_parts[0].splitlines()[0]
+        body = [line for part in csv_parts for line in part.splitlines()[1:]]
+        atomic_write(Path(args.out) / "gains.csv", "\n".join([header, *body]) + "\n")
+    if args.all and not args.json:
+        _print_table(["problem", "status", "objective", "references", "time_s",
+                      "recommended gains"], summary)
+        if args.out:
+            print(f"\nwrote {len(names)} results (JSON, TOML) and gains.csv to {args.out}/")
+    return code
+
+
+def _references(problem, result):
+    from .verify import check_references
+
+    return check_references(problem, result)
+
+
+def cmd_verify(args):
+    from .problems import problem_names
+
+    names = problem_names() if args.all or not args.names else args.names
+    report, code = [], EXIT_OK
+    for i, name in enumerate(names):
+        _progress(i, len(names), name)
+        problem, result = _solve(name)
+        refs = _references(problem, result)
+        ok = result.status == "optimal" and all(r["passed"] for r in refs)
+        if not ok:
+            code = EXIT_MISMATCH
+        report.append({"problem": name, "status": result.status, "passed": ok,
+                       "references": refs})
+    _progress(len(names), len(names), "done")
+    if args.json:
+        print(json.dumps(report, indent=2, default=str))
+        return code
+    for entry in report:
+        refs = entry["references"]
+        print(f"{entry['problem']}: status {entry['status']}, "
+              f"{sum(r['passed'] for r in refs)}/{len(refs)} references match")
+        for r in refs:
+            if not r["passed"]:
+                print(f"  MISMATCH {r['quantity']} {r.get('row', '')}: expected "
+                      f"{r['expected']} +/- {r['tol']}, got {r['ours']}  ({r['source']})")
+    return code
+
+
+def cmd_export(args):
+    from .export import atomic_write, render
+
+    _, result = _solve(args.name, args.set)
+    text = render(result.to_dict(), args.format)
+    if args.output:
+        atomic_write(args.output, text)
+        print(f"wrote {args.output} ({result.status})")
+    else:
+        sys.stdout.write(text)
+    return EXIT_OK if result.status == "optimal" else EXIT_MISMATCH
+
+
+def cmd_plot(args):
+    from .plots import plot_problem
+
+    if not str(args.output).lower().endswith(".png"):
+        raise RedesignError(f"-o {args.output}: the plot file must end in .png")
+    problem, result = _solve(args.name, args.set)
+    plot_problem(problem, result, args.output)
+    print(f"wrote {args.output}")
+    return EXIT_OK if result.status == "optimal" else EXIT_MISMATCH
+
+
+def cmd_report(args):
+    from .report import write_report
+
+    ok = write_report(args.output, progress=_progress)
+    print(f"wrote {args.output}")
+    return EXIT_OK if ok else EXIT_MISMATCH
+
+
+def build_parser():
+    parser = argparse.ArgumentParser(
+        prog="redesign", description="Optimisation-based controller redesign with verified optima.")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    def with_set(p):
+        p.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
+                       help="override a problem field, e.g. model.tau_e=0.15 (TOML value)")
+
+    p = sub.add_parser("list", help="list the named problems")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_list)
+
+    p = sub.add_parser("show", help="show a problem after validation")
+    p.add_argument("name")
+    with_set(p)
+    p.set_defaults(func=cmd_show)
+
+    p = sub.add_parser("solve", help="solve and verify problems")
+    p.add_argument("names", nargs="*", metavar="NAME")
+    p.add_argument("--all", action="store_true", help="every named problem, with a summary")
+    p.add_argument("--out", metavar="DIR", help="also write NAME.json, NAME.toml, gains.csv")
+    p.add_argument("--json", action="store_true", help="print the Result JSON")
+    with_set(p)
+    p.set_defaults(func=cmd_solve)
+
+    p = sub.add_parser("verify", help="solve and check every [[reference]]")
+    p.add_argument("names", nargs="*", metavar="NAME")
+    p.add_argument("--all", action="store_true")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_verify)
+
+    p = sub.add_parser("export", help="export a result (recommended gains with provenance)")
+    p.add_argument("name")
+    p.add_argument("--format", choices=["json", "toml", "csv"], default="json")
+    p.add_argument("-o", "--output", metavar="FILE")
+    with_set(p)
+    p.set_defaults(func=cmd_export)
+
+    p = sub.add_parser("plot", help="plot a result to PNG")
+    p.add_argument("name")
+    p.add_argument("-o", "--output", required=True, metavar="FILE.png")
+    with_set(p)
+    p.set_defaults(func=cmd_plot)
+
+    p = sub.add_parser("report", help="write the reproduction report")
+    p.add_argument("-o", "--output", default="docs/reproduction.md")
+    p.set_defaults(func=cmd_report)
+    return parser
+
+
+def main(argv=None):
+    """Run the CLI; returns the exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse: usage errors are bad input
+        return EXIT_INPUT if exc.code else EXIT_OK
+    try:
+        return args.func(args)
+    except SolverError as exc:
+        if args.debug:
+            raise
+        print(f"redesign: error: {exc}", file=sys.stderr)
+        return EXIT_MISMATCH
+    except RedesignError as exc:
+        if args.debug:
+            raise
+        print(f"redesign: error: {exc}", file=sys.stderr)
+        return EXIT_INPUT
+    except OSError as exc:
+        if args.debug:
+            raise
+        print(f"redesign: error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+        return EXIT_INPUT
+    except Exception as exc:  # a bug: one line, documented code, traceback with --debug
+        if args.debug:
+            raise
+        print(f"redesign: internal error: {type(exc).__name__}: {exc} (rerun with --debug)",
+              file=sys.stderr)
+        return EXIT_INTERNAL

@@ -1,0 +1,325 @@
+"""Minimise the closed-loop spectral radius over tunable model parameters.
+
+Kind ``min-spectral-radius``. The spectral radius ``rho(x) = max |z_i(x)|`` is
+not differentiable where two roots share the largest modulus, which is where
+its minimum usually lies. It is therefore never optimised directly. The
+smooth epigraph form is solved instead::
+
+    minimise    r
+    subject to  every root of p(z; x) inside |z| <= r
+                x in the box
+
+where the root condition is :func:`~redesign.analysis.stability.schur_margin_conditions`
+(the Lienard-Chipart conditions of the bilinear image of ``p(r z)``), each a
+polynomial in ``r`` and the coefficients. CasADi builds the exact derivatives
+and IPOPT solves from a lattice of starts in the box.
+
+Every optimum is then checked outside the solver (:func:`verify_optimum`):
+
+1. eigenvalues of the model's matrix ``F`` at the optimum give ``rho = r``
+   (as the mean modulus of the leading root cluster: optima have coalesced
+   roots, whose individual values are ill-conditioned but whose mean is not);
+2. the Jury test says ``p(r(1 +/- eps) z)`` is stable / not stable;
+3. no point of a dense grid over the box has a smaller ``rho``;
+4. a derivative-free multistart (Nelder-Mead on ``rho`` itself) from the best
+   grid points and random points finds nothing smaller.
+"""
+
+from dataclasses import dataclass, field
+import time
+
+import numpy as np
+
+from ..analysis.stability import is_schur_stable, schur_margin_conditions
+from ..errors import SolverError
+
+#: Relative agreement required between r* and the eigenvalue spectral radius.
+#: IPOPT stops at constraint violation <= 1e-10 on conditions of order
+#: 1e-3..1, which moves the boundary by well under 1e-7 in r.
+RADIUS_TOL = 1e-6
+
+
+#: Roots closer than this fraction of the radius form one cluster. A root of
+#: multiplicity m perturbed by e splits by about e**(1/m): 1e-11**(1/3) is
+#: 2e-4, so a coalesced optimum shows as a cluster well inside 2 %.
+CLUSTER_REL = 0.02
+
+
+def leading_root_groups(roots):
+    """Group the largest-modulus roots into clusters of coalesced roots.
+
+    Parameters
+    ----------
+    roots : array_like of complex
+
+    Returns
+    -------
+    list of dict
+        Each ``{"root": [re, im] of the cluster mean, "modulus", "multiplicity",
+        "kind"}``; only clusters whose mean modulus is within
+        :data:`CLUSTER_REL` of the largest. The mean of a cluster is a smooth
+        function of the coefficients even where single roots are not, so it
+        is the quantity to compare with an optimal radius.
+    """
+    roots = np.asarray(roots, dtype=complex)
+    scale = max(float(np.abs(roots).max()), 1e-3)
+    unassigned = list(np.argsort(-np.abs(roots)))
+    groups = []
+    while unassigned:
+        members = [unassigned.pop(0)]
+        grew = True
+        while grew:
+            grew = False
+            for i in list(unassigned):
+                if np.min(np.abs(roots[i] - roots[members])) <= CLUSTER_REL * scale:
+                    members.append(i)
+                    unassigned.remove(i)
+                    grew = True
+        groups.append(roots[members])
+    top = max(abs(g.mean()) for g in groups)
+    out = []
+    for g in groups:
+        mean = g.mean()
+        if abs(mean) < (1 - CLUSTER_REL) * top or mean.imag < -CLUSTER_REL * scale:
+            continue
+        if abs(mean.imag) <= CLUSTER_REL * scale:
+            kind = "real root at z = +r" if mean.real > 0 else "real root at z = -r"
+            mean = complex(mean.real, 0.0)
+        else:
+            kind = "complex pair on |z| = r"
+        out.append({"root": [mean.real, mean.imag], "modulus": abs(mean),
+                    "multiplicity": int(g.size), "kind": kind})
+    return out
+
+
+def _confirmed_radius(model, params, variables, x):
+    """Mean modulus of the leading root cluster and the leading groups at x."""
+    p = dict(params)
+    p.update(zip(variables, np.asarray(x, float)))
+    F, _ = model.closed_loop_matrices(p)
+    groups = leading_root_groups(np.linalg.eigvals(F))
+    return max(g["modulus"] for g in groups), groups
+
+
+@dataclass
+class SpectralOptimum:
+    """Outcome of :func:`minimise_spectral_radius`."""
+
+    x: dict
+    radius: float
+    solver_status: str
+    iterations: int
+    time_s: float
+    runs: list = field(default_factory=list)
+    active_constraints: list = field(default_factory=list)
+
+
+def spectral_radius_at(model, params, variables, points):
+    """Eigenvalue spectral radius of ``F`` at stacked points.
+
+    Parameters
+    ----------
+    model : module
+        A model with ``closed_loop_matrices``.
+    params : dict
+        Fixed parameter values.
+    variables : list of str
+        Names of the columns of ``points``.
+    points : ndarray, shape (N, len(variables))
+
+    Returns
+    -------
+    ndarray, shape (N,)
+    """
+    points = np.atleast_2d(points)
+    p = dict(params)
+    for j, name in enumerate(variables):
+        p[name] = points[:, j]
+    F, _ = model.closed_loop_matrices(p)
+    return np.abs(np.linalg.eigvals(F)).max(axis=-1)
+
+
+def _grid(bounds, counts):
+    axes = [np.linspace(lo, hi, n) for (lo, hi), n in zip(bounds, counts)]
+    mesh = np.meshgrid(*axes, indexing="ij")
+    return axes, np.stack([m.ravel() for m in mesh], axis=-1)
+
+
+def _build_nlp(model, params, variables):
+    import casadi
+
+    x = casadi.SX.sym("x", len(variables))
+    r = casadi.SX.sym("r")
+    p = dict(params)
+    for j, name in enumerate(variables):
+        p[name] = x[j]
+    coeffs = model.characteristic_coefficients(p, exp=casadi.exp)
+    values, names = schur_margin_conditions(coeffs, r)
+    g = casadi.vertcat(*values)
+    nlp = {"x": casadi.vertcat(x, r), "f": r, "g": g}
+    options = {
+        "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+        "ipopt.tol": 1e-12, "ipopt.constr_viol_tol": 1e-11, "ipopt.max_iter": 500,
+    }
+    return casadi.nlpsol("spectral", "ipopt", nlp, options), names
+
+
+def minimise_spectral_radius(model, params, variables, bounds, starts_per_axis=4,
+                             radius_bounds=(1e-3, 10.0), extra_starts=()):
+    """Minimise the spectral radius of ``F(x)`` over a box, by IPOPT multistart.
+
+    Parameters
+    ----------
+    model : module
+        Provides ``characteristic_coefficients(params, exp)`` and
+        ``closed_loop_matrices(params)``.
+    params : dict
+        Validated values of the fixed parameters.
+    variables : list of str
+        Parameters to tune.
+    bounds : list of (float, float)
+        Box for each variable (same order).
+    starts_per_axis : int
+        Lattice of ``starts_per_axis ** len(variables)`` interior starts.
+    radius_bounds : (float, float)
+        Bounds on the radius variable ``r``.
+    extra_starts : sequence of array_like
+        Further starting points (e.g. the best points of a grid).
+
+    Returns
+    -------
+    SpectralOptimum
+        The best run whose ``r`` the eigenvalues confirm (see
+        :data:`RADIUS_TOL`).
+
+    Raises
+    ------
+    SolverError
+        If no run ends with a confirmed radius.
+    """
+    solver, names = _build_nlp(model, params, variables)
+    lo = np.array([b[0] for b in bounds])
+    hi = np.array([b[1] for b in bounds])
+    frac = (np.arange(starts_per_axis) + 0.5) / starts_per_axis
+    lattice = np.stack([m.ravel() for m in np.meshgrid(*([frac] * len(variables)),
+                                                      indexing="ij")], -1)
+    starts = list(lo + lattice * (hi - lo)) + [np.asarray(s, float) for s in extra_starts]
+    r_lo, r_hi = radius_bounds
+    runs, best, t0 = [], None, time.perf_counter()
+    for x0 in starts:
+        rho0 = float(spectral_radius_at(model, params, variables, x0[None, :])[0])
+        r0 = min(max(1.02 * rho0 + 1e-3, r_lo), r_hi)
+        sol = solver(x0=np.append(x0, r0), lbx=np.append(lo, r_lo), ubx=np.append(hi, r_hi),
+                     lbg=0.0, ubg=np.inf)
+        stats = solver.stats()
+        z = np.asarray(sol["x"]).ravel()
+        r = float(z[-1])
+        rho, _ = _confirmed_radius(model, params, variables, z[:-1])
+        confirmed = stats["success"] and abs(rho - r) <= RADIUS_TOL * max(1.0, r)
+        run = {"start": x0.tolist(), "x": z[:-1].tolist(), "r": r, "rho_eig": rho,
+               "status": stats["return_status"], "iterations": int(stats["iter_count"]),
+               "confirmed": bool(confirmed), "lam_g": np.asarray(sol["lam_g"]).ravel()}
+        runs.append(run)
+        if confirmed and (best is None or r < best["r"]):
+            best = run
+    elapsed = time.perf_counter() - t0
+    if best is None:
+        raise SolverError("IPOPT found no optimum that the eigenvalues confirm "
+                          f"({len(runs)} starts; statuses: "
+                          f"{sorted({run['status'] for run in runs})})")
+    lam = np.abs(best["lam_g"])
+    active = [names[i] for i in range(len(names)) if lam.max() > 0 and lam[i] > 1e-6 * lam.max()]
+    for run in runs:
+        run.pop("lam_g")
+    return SpectralOptimum(
+        x=dict(zip(variables, best["x"])), radius=best["r"], solver_status=best["status"],
+        iterations=sum(run["iterations"] for run in runs), time_s=elapsed, runs=runs,
+        active_constraints=active)
+
+
+def verify_optimum(model, params, variables, bounds, x_opt, radius, grid_counts,
+                   random_starts=6, seed=0, tol=1e-7):
+    """Independent checks of a spectral-radius optimum.
+
+    Parameters
+    ----------
+    model, params, variables, bounds
+        As for :func:`minimise_spectral_radius`.
+    x_opt : array_like
+        Claimed optimum.
+    radius : float
+        Claimed optimal spectral radius.
+    grid_counts : list of int
+        Points per axis of the dense grid.
+    random_starts : int
+        Random Nelder-Mead starts besides the five best grid points.
+    seed : int
+        Seed of the random starts (reproducible verification).
+    tol : float
+        How much lower than ``radius`` a competitor must be to refute it. The
+        grid and Nelder-Mead evaluate ``rho`` by eigenvalues to ~1e-13, so
+        1e-7 is far above noise yet far below any meaningful improvement.
+
+    Returns
+    -------
+    checks : list of dict
+        ``{"name", "passed", "value", "detail"}`` for each check.
+    best_point : ndarray
+        The best point any check found (``x_opt`` if none beat it).
+    """
+    from scipy.optimize import minimize
+
+    x_opt = np.asarray(x_opt, dtype=float)
+    lo = np.array([b[0] for b in bounds])
+    hi = np.array([b[1] for b in bounds])
+    checks = []
+    rho, groups = _confirmed_radius(model, params, variables, x_opt)
+    checks.append({"name": "eigenvalues of F: leading root cluster has modulus r*",
+                   "value": rho,
+                   "passed": abs(rho - radius) <= RADIUS_TOL * max(1.0, radius),
+                   "detail": f"|cluster modulus - r*| = {abs(rho - radius):.2e}; "
+                             + "; ".join(f"{g['kind']} x{g['multiplicity']}" for g in groups)})
+
+    p = dict(params)
+    p.update(zip(variables, x_opt))
+    coeffs = np.stack(np.broadcast_arrays(*model.characteristic_coefficients(
+        {k: np.asarray(v, float) for k, v in p.items()})), -1)
+    F, _ = model.closed_loop_matrices(p)
+    rho_max = float(np.abs(np.linalg.eigvals(F)).max())
+    n = coeffs.size - 1
+    eps = 1e-6
+    scaled = [coeffs / (rho_max * s) ** np.arange(n + 1) for s in (1 + eps, 1 - eps)]
+    outer, inner = is_schur_stable(np.stack(scaled))
+    checks.append({"name": "Jury test on |zI - F| agrees with eig(F): stable in "
+                   "|z| < rho(1+1e-6), not in |z| < rho(1-1e-6)",
+                   "value": rho_max, "passed": bool(outer and not inner),
+                   "detail": f"rho = {rho_max:.8f}"})
+
+    _, points = _grid(bounds, grid_counts)
+    rho_grid = spectral_radius_at(model, params, variables, points)
+    i_best = int(np.argmin(rho_grid))
+    checks.append({"name": f"dense grid ({'x'.join(map(str, grid_counts))} points) finds "
+                   "nothing better", "value": float(rho_grid[i_best]),
+                   "passed": bool(rho_grid[i_best] >= radius - tol),
+                   "detail": f"grid minimum {rho_grid[i_best]:.6f} at {points[i_best].round(5).tolist()}"})
+
+    def objective(x):
+        inside_box = np.clip(x, lo, hi)
+        return float(spectral_radius_at(model, params, variables, inside_box[None, :])[0]
+                     + 10.0 * np.abs(x - inside_box).sum())
+
+    order = np.argsort(rho_grid)
+    seeds = [points[i] for i in order[:5]]
+    rng = np.random.default_rng(seed)
+    seeds += list(lo + rng.random((random_starts, len(variables))) * (hi - lo))
+    best_nm, best_x = np.inf, x_opt
+    for x0 in seeds:
+        res = minimize(objective, x0, method="Nelder-Mead",
+                       options={"xatol": 1e-10, "fatol": 1e-12, "maxiter": 4000})
+        if res.fun < best_nm:
+            best_nm, best_x = float(res.fun), np.clip(res.x, lo, hi)
+    checks.append({"name": f"Nelder-Mead multistart ({len(seeds)} starts) finds nothing better",
+                   "value": best_nm, "passed": bool(best_nm >= radius - tol),
+                   "detail": f"best {best_nm:.8f} at {best_x.round(6).tolist()}"})
+    candidates = [(radius, x_opt), (float(rho_grid[i_best]), points[i_best]), (best_nm, best_x)]
+    return checks, min(candidates, key=lambda c: c[0])[1]

@@ -1,0 +1,178 @@
+"""Problem kind ``min-spectral-radius``: tune model parameters for the smallest
+closed-loop spectral radius, verified independently (see :mod:`.spectral`).
+
+``[design]`` keys
+-----------------
+variables : list of str
+    Model parameters to tune (1 to 3), e.g. ``["lag_over_taurod", "tau_th"]``.
+bounds : table
+    ``{name = [low, high]}`` for every variable.
+starts_per_axis : int, default 4
+    IPOPT starts per variable (a lattice in the box).
+grid : list of int, default 20001 (one variable) or 301 per axis
+    Dense verification grid.
+random_starts : int, default 6
+    Random Nelder-Mead starts of the verification.
+"""
+
+import time
+
+import numpy as np
+
+from ..errors import ProblemFileError, SolverError
+from ..problems import fields
+from ..problems.result import Result, provenance, table
+from . import spectral
+
+KIND = "min-spectral-radius"
+KEYS = {"variables", "bounds", "starts_per_axis", "grid", "random_starts"}
+DEFAULT_GRID = {1: 20001, 2: 301, 3: 41}
+
+
+def validate_design(design, model, params, path):
+    """Check the ``[design]`` table; return it with defaults filled in."""
+    fields.no_unknown(design, KEYS, "design", path)
+    variables = design.get("variables")
+    if not isinstance(variables, list) or not 1 <= len(variables) <= 3:
+        raise ProblemFileError("must be a list of 1 to 3 parameter names", path,
+                               "design.variables")
+    for i, name in enumerate(variables):
+        fields.string(name, f"design.variables[{i}]", path, list(model.PARAMETERS))
+    if len(set(variables)) != len(variables):
+        raise ProblemFileError("lists a parameter twice", path, "design.variables")
+    bounds_table = fields.table(design.get("bounds", {}), "design.bounds", path)
+    fields.no_unknown(bounds_table, set(variables), "design.bounds", path)
+    bounds = []
+    for name in variables:
+        if name not in bounds_table:
+            raise ProblemFileError("missing bounds of a design variable", path,
+                                   f"design.bounds.{name}")
+        low, high = fields.interval(bounds_table[name], f"design.bounds.{name}", path)
+        for end in (low, high):
+            try:
+                model.validate({**params, name: end})
+            except Exception as exc:  # ParameterError: a bound outside the model's range
+                raise ProblemFileError(f"bound {end:g} is invalid: {exc.args[0]}", path,
+                                       f"design.bounds.{name}") from None
+        bounds.append((low, high))
+    n = len(variables)
+    grid = design.get("grid", [DEFAULT_GRID[n]] * n)
+    if not isinstance(grid, list) or len(grid) != n:
+        raise ProblemFileError(f"must be a list of {n} integers", path, "design.grid")
+    grid = [fields.integer(g, f"design.grid[{i}]", path, 3, 200001) for i, g in enumerate(grid)]
+    if int(np.prod(grid)) > 2_000_000:
+        raise ProblemFileError("more than 2e6 grid points", path, "design.grid")
+    return {
+        "variables": list(variables),
+        "bounds": bounds,
+        "starts_per_axis": fields.integer(design.get("starts_per_axis", 4),
+                                          "design.starts_per_axis", path, 1, 20),
+        "grid": grid,
+        "random_starts": fields.integer(design.get("random_starts", 6),
+                                        "design.random_starts", path, 0, 100),
+    }
+
+
+def _closed_loop(model, params):
+    F, _ = model.closed_loop_matrices(params)
+    poles = np.linalg.eigvals(F)
+    poles = poles[np.lexsort((poles.imag, -np.abs(poles)))]
+    return poles
+
+
+def evaluate(problem, at):
+    """Closed loop of ``problem`` at fixed parameter values ``at`` (no optimisation)."""
+    from .. import __version__
+
+    params = problem.model.validate({**problem.model_params, **at})
+    poles = _closed_loop(problem.model, params)
+    rho = float(np.abs(poles).max())
+    return Result(
+        problem=problem.name, title=problem.title, kind=KIND, status="feasible",
+        model={"name": problem.model_name, "parameters": params},
+        gains={v: params[v] for v in problem.design["variables"]},
+        objective={"name": "spectral_radius", "value": rho},
+        closed_loop={"domain": "z", "poles": poles.tolist(), "spectral_radius": rho},
+        message="evaluated at fixed values", provenance=provenance(problem, __version__))
+
+
+def _interval_table(model, params, variable, bounds, x_opt):
+    from ..analysis.loci import affine_family, stable_intervals, unit_circle_crossings
+
+    def coefficients(k):
+        return model.characteristic_polynomial({**params, variable: k})
+
+    try:
+        a, b = affine_family(coefficients)
+    except Exception:  # not affine in this parameter: no exact interval
+        return None, None
+    crossings = {round(c["k"], 12): c for c in unit_circle_crossings(a, b)}
+
+    def describe(k):
+        c = crossings.get(round(k, 12))
+        if c is None:
+            return "range end"
+        if np.isinf(c["z"].real):
+            return "root through infinity"
+        if abs(c["z"].imag) < 1e-12:
+            return f"real root at z = {c['z'].real:+.0f}"
+        return f"complex pair at angle {abs(c['omega']):.4f} rad"
+
+    intervals = stable_intervals(a, b, *bounds)
+    rows = [[lo, hi, describe(lo), describe(hi)] for lo, hi in intervals]
+    inside = any(lo < x_opt < hi for lo, hi in intervals)
+    return table(["lower", "upper", "crossing_at_lower", "crossing_at_upper"], rows), inside
+
+
+def solve(problem):
+    """Minimise the spectral radius and verify the optimum (status ``optimal`` only then)."""
+    from .. import __version__
+
+    model, params, design = problem.model, problem.model_params, problem.design
+    variables, bounds = design["variables"], design["bounds"]
+    fixed = {k: v for k, v in params.items() if k not in variables}
+    base = {"problem": problem.name, "title": problem.title, "kind": KIND,
+            "model": {"name": problem.model_name, "parameters": params},
+            "provenance": provenance(problem, __version__)}
+    t0 = time.perf_counter()
+    extra = []
+    for attempt in range(2):
+        try:
+            opt = spectral.minimise_spectral_radius(
+                model, fixed, variables, bounds, design["starts_per_axis"], extra_starts=extra)
+        except SolverError as exc:
+            return Result(status="failed", message=str(exc), **base)
+        x = np.array([opt.x[v] for v in variables])
+        checks, better = spectral.verify_optimum(
+            model, fixed, variables, bounds, x, opt.radius, design["grid"],
+            design["random_starts"])
+        if all(c["passed"] for c in checks) or attempt == 1:
+            break
+        extra = [better]  # the verification found a better point: restart IPOPT there
+    full = {**params, **opt.x}
+    poles = _closed_loop(model, full)
+    _, groups = spectral._confirmed_radius(model, fixed, variables, x)
+    tables = {}
+    if len(variables) == 1:
+        tab, inside = _interval_table(model, fixed, variables[0], bounds[0], x[0])
+        if tab is not None:
+            tables["stable_interval"] = tab
+            if opt.radius < 1.0:
+                checks.append({"name": "optimum lies inside an exact stable interval",
+                               "value": float(x[0]), "passed": bool(inside),
+                               "detail": "unit-circle crossings of the affine family"})
+    ok = all(c["passed"] for c in checks)
+    return Result(
+        status="optimal" if ok else "failed",
+        message="" if ok else "verification failed: " + "; ".join(
+            c["name"] for c in checks if not c["passed"]),
+        gains=opt.x,
+        objective={"name": "spectral_radius", "value": opt.radius},
+        closed_loop={"domain": "z", "poles": poles.tolist(), "spectral_radius": opt.radius,
+                     "active_roots": groups},
+        certificate={"active_constraints": opt.active_constraints, "active_roots": groups},
+        tables=tables,
+        solver={"name": "ipopt", "time_s": time.perf_counter() - t0,
+                "iterations": opt.iterations, "status": opt.solver_status,
+                "starts": len(opt.runs), "confirmed_starts": sum(r["confirmed"] for r in opt.runs)},
+        verification=checks, **base)

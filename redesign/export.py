@@ -1,0 +1,70 @@
+"""Write results and recommended gains to JSON, TOML or CSV, atomically."""
+
+import csv
+import io
+import json
+import os
+from pathlib import Path
+import tempfile
+
+FORMATS = ("json", "toml", "csv")
+
+
+def atomic_write(path, text):
+    """Write ``text`` to ``path`` through a temporary file and a rename.
+
+    An interrupted write leaves either the old file or none, never half a file.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
+            handle.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _flat_gains(gains, prefix=""):
+    """Scalar (name, value) pairs; matrices become ``name[i][j]``."""
+    for name, value in gains.items():
+        key = f"{prefix}{name}"
+        if isinstance(value, dict):
+            yield from _flat_gains(value, f"{key}.")
+        elif isinstance(value, list):
+            for i, item in enumerate(value):
+                yield from _flat_gains({f"{key}[{i}]": item})
+        else:
+            yield key, value
+
+
+def render(result, fmt):
+    """Text of ``result`` (a ``Result.to_dict()``) in format ``fmt``.
+
+    ``json`` is the whole result; ``toml`` and ``csv`` carry the recommended
+    gains with the status, objective and provenance needed to trace them.
+    """
+    if fmt == "json":
+        return json.dumps(result, indent=2) + "\n"
+    if fmt == "toml":
+        import tomli_w
+
+        doc = {"problem": result["problem"], "status": result["status"],
+               "gains": dict(_flat_gains(result["gains"]))}
+        if result.get("objective"):
+            doc["objective"] = {k: v for k, v in result["objective"].items() if v is not None}
+        doc["model"] = {"name": result["model"]["name"], **result["model"]["parameters"]}
+        doc["provenance"] = {k: v for k, v in result["provenance"].items() if v is not None}
+        return tomli_w.dumps(doc)
+    if fmt == "csv":
+        buffer = io.StringIO()
+        writer = csv.writer(buffer, lineterminator="\n")
+        writer.writerow(["problem", "status", "gain", "value", "objective", "sha256"])
+        objective = (result.get("objective") or {}).get("value")
+        for name, value in _flat_gains(result["gains"]):
+            writer.writerow([result["problem"], result["status"], name, repr(value),
+                             repr(objective), result["provenance"].get("sha256", "")])
+        return buffer.getvalue()
+    raise ValueError(f"format must be one of {FORMATS}; got {fmt!r}")

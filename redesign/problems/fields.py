@@ -1,0 +1,66 @@
+"""Checks for single fields of a problem file, each naming the field on failure."""
+
+import math
+
+from ..errors import ProblemFileError
+
+
+def _is_number(value):
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def number(value, key, path, minimum=None, exclusive=False):
+    """A finite number (optionally bounded below)."""
+    if not _is_number(value) or not math.isfinite(value):
+        raise ProblemFileError(f"must be a finite number; got {value!r}", path, key)
+    value = float(value)
+    if minimum is not None and (value <= minimum if exclusive else value < minimum):
+        op = ">" if exclusive else ">="
+        raise ProblemFileError(f"must be {op} {minimum:g}; got {value:g}", path, key)
+    return value
+
+
+def integer(value, key, path, minimum=1, maximum=None):
+    """An integer in ``[minimum, maximum]``."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ProblemFileError(f"must be an integer; got {value!r}", path, key)
+    if value < minimum or (maximum is not None and value > maximum):
+        top = f" and <= {maximum}" if maximum is not None else ""
+        raise ProblemFileError(f"must be >= {minimum}{top}; got {value}", path, key)
+    return value
+
+
+def string(value, key, path, choices=None):
+    """A non-empty string (optionally one of ``choices``)."""
+    if not isinstance(value, str) or not value.strip():
+        raise ProblemFileError(f"must be a non-empty string; got {value!r}", path, key)
+    if choices is not None and value not in choices:
+        raise ProblemFileError(f"must be one of {', '.join(choices)}; got {value!r}", path, key)
+    return value
+
+
+def interval(value, key, path):
+    """A list ``[low, high]`` of finite numbers with ``low < high``."""
+    if not isinstance(value, list) or len(value) != 2:
+        raise ProblemFileError(f"must be [low, high]; got {value!r}", path, key)
+    low = number(value[0], f"{key}[0]", path)
+    high = number(value[1], f"{key}[1]", path)
+    if not low < high:
+        raise ProblemFileError(f"must have low < high; got [{low:g}, {high:g}]", path, key)
+    return (low, high)
+
+
+def table(value, key, path):
+    """A TOML table (dict)."""
+    if not isinstance(value, dict):
+        raise ProblemFileError(f"must be a table; got {value!r}", path, key)
+    return value
+
+
+def no_unknown(mapping, allowed, prefix, path):
+    """Reject keys of ``mapping`` outside ``allowed`` (they are usually typos)."""
+    for name in mapping:
+        if name not in allowed:
+            key = f"{prefix}.{name}" if prefix else name
+            raise ProblemFileError(f"unknown key (allowed: {', '.join(sorted(allowed))})",
+                                   path, key)

@@ -1,0 +1,227 @@
+"""Load, override and validate named problem files (``problems/*.toml``).
+
+A problem file is data only (DESIGN.md, "Problem files"). Loading checks every
+key: unknown keys, wrong types and invalid values raise
+:class:`~redesign.errors.ProblemFileError` naming the file and the dotted key.
+"""
+
+from dataclasses import dataclass, field
+import difflib
+import hashlib
+import os
+from pathlib import Path
+import tomllib
+
+from ..errors import ParameterError, ProblemFileError, UnknownProblemError
+from . import fields
+from .registry import kind_module, kind_names
+
+TOP_KEYS = {"name", "title", "kind", "description", "model", "design", "reference"}
+REFERENCE_KEYS = {"source", "label", "quantity", "value", "tol", "at", "row", "corrected",
+                  "erratum", "note"}
+REFERENCE_LABELS = ("seed", "cross-check", "snapshot")
+
+
+def problems_dir():
+    """Folder of the named problems (``$REDESIGN_PROBLEMS`` or ``<repo>/problems``)."""
+    env = os.environ.get("REDESIGN_PROBLEMS")
+    return Path(env) if env else Path(__file__).resolve().parents[2] / "problems"
+
+
+def problem_names():
+    """Names of every problem file in :func:`problems_dir`, sorted."""
+    folder = problems_dir()
+    return sorted(p.stem for p in folder.glob("*.toml")) if folder.is_dir() else []
+
+
+def resolve(name_or_path):
+    """Path of a named problem, or of a ``.toml`` file given directly.
+
+    Raises
+    ------
+    UnknownProblemError
+        With the closest names, when nothing matches.
+    """
+    candidate = Path(name_or_path)
+    if candidate.suffix == ".toml":
+        if not candidate.is_file():
+            raise UnknownProblemError(f"{name_or_path}: no such problem file")
+        return candidate
+    path = problems_dir() / f"{name_or_path}.toml"
+    if path.is_file():
+        return path
+    close = difflib.get_close_matches(str(name_or_path), problem_names(), n=3, cutoff=0.4)
+    hint = f"; did you mean {', '.join(close)}?" if close else ""
+    raise UnknownProblemError(f"unknown problem {name_or_path!r}{hint} "
+                              "(`redesign list` shows all)")
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A validated design problem."""
+
+    name: str
+    title: str
+    kind: str
+    description: str
+    model_name: str
+    model_params: dict
+    design: dict
+    references: list
+    path: Path
+    sha256: str
+    overrides: tuple = field(default=())
+
+    @property
+    def model(self):
+        from ..models import get_model
+
+        return get_model(self.model_name)
+
+    @property
+    def display_path(self):
+        try:
+            return str(self.path.resolve().relative_to(problems_dir().resolve().parent))
+        except ValueError:
+            return str(self.path)
+
+
+def parse_override(text):
+    """Split ``"a.b=VALUE"`` into (``["a", "b"]``, value parsed as TOML)."""
+    if "=" not in text:
+        raise ProblemFileError(f"--set {text!r}: expected PATH=VALUE")
+    key, raw = text.split("=", 1)
+    key = key.strip()
+    parts = key.split(".")
+    if not key or any(not part for part in parts):
+        raise ProblemFileError(f"--set {text!r}: empty path element")
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        raise ProblemFileError(f"--set {key}: value {raw!r} is not a TOML value "
+                               "(strings need quotes)") from None
+    return parts, value
+
+
+def apply_override(data, parts, value, path):
+    """Set ``data[parts...] = value`` in place; only model/design fields may change."""
+    if parts[0] not in ("model", "design"):
+        raise ProblemFileError("only model.* and design.* can be overridden", path,
+                               ".".join(parts))
+    if parts == ["model", "name"]:
+        raise ProblemFileError("the model of a problem cannot be overridden", path, "model.name")
+    node = data
+    for i, part in enumerate(parts[:-1]):
+        child = node.get(part)
+        if child is None:
+            child = node[part] = {}
+        if not isinstance(child, dict):
+            raise ProblemFileError("is not a table", path, ".".join(parts[:i + 1]))
+        node = child
+    node[parts[-1]] = value
+
+
+def load_problem(name_or_path, overrides=()):
+    """Read, override and validate a problem.
+
+    Parameters
+    ----------
+    name_or_path : str
+        Problem name (file stem in ``problems/``) or path of a ``.toml`` file.
+    overrides : sequence of str
+        ``PATH=VALUE`` strings, as given to ``--set``.
+
+    Returns
+    -------
+    Problem
+
+    Raises
+    ------
+    UnknownProblemError, ProblemFileError
+    """
+    path = resolve(name_or_path)
+    shown = str(path)
+    raw = path.read_bytes()
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ProblemFileError(f"not valid TOML ({exc})", shown) from None
+    for text in overrides:
+        parts, value = parse_override(text)
+        apply_override(data, parts, value, shown)
+
+    fields.no_unknown(data, TOP_KEYS, "", shown)
+    for key in ("name", "title", "kind"):
+        if key not in data:
+            raise ProblemFileError("missing required key", shown, key)
+    name = fields.string(data["name"], "name", shown)
+    if name_or_path == path.stem and name != path.stem:
+        raise ProblemFileError(f"must equal the file name {path.stem!r}; got {name!r}",
+                               shown, "name")
+    title = fields.string(data["title"], "title", shown)
+    kind = fields.string(data["kind"], "kind", shown, kind_names())
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise ProblemFileError("must be a string", shown, "description")
+
+    model_table = fields.table(data.get("model", {}), "model", shown)
+    model_name = fields.string(model_table.get("name"), "model.name", shown)
+    from ..models import get_model, model_names
+
+    if model_name not in model_names():
+        raise ProblemFileError(f"unknown model (known: {', '.join(model_names())})",
+                               shown, "model.name")
+    model = get_model(model_name)
+    values = {k: v for k, v in model_table.items() if k != "name"}
+    try:
+        params = model.validate(values)
+    except ParameterError as exc:
+        key = f"model.{exc.args[1]}" if len(exc.args) > 1 else "model"
+        raise ProblemFileError(exc.args[0], shown, key) from None
+
+    module = kind_module(kind)
+    design = module.validate_design(fields.table(data.get("design", {}), "design", shown),
+                                    model, params, shown)
+    refs = data.get("reference", [])
+    if not isinstance(refs, list):
+        raise ProblemFileError("must be an array of tables [[reference]]", shown, "reference")
+    references = [_validate_reference(ref, i, shown, model, params, module, design)
+                  for i, ref in enumerate(refs)]
+    return Problem(name=name, title=title, kind=kind, description=description,
+                   model_name=model_name, model_params=params, design=design,
+                   references=references, path=path,
+                   sha256=hashlib.sha256(raw).hexdigest(), overrides=tuple(overrides))
+
+
+def _validate_reference(ref, index, path, model, params, module, design):
+    prefix = f"reference[{index}]"
+    fields.table(ref, prefix, path)
+    fields.no_unknown(ref, REFERENCE_KEYS, prefix, path)
+    for key in ("source", "quantity", "value", "tol"):
+        if key not in ref:
+            raise ProblemFileError("missing required key", path, f"{prefix}.{key}")
+    out = dict(ref)
+    out["source"] = fields.string(ref["source"], f"{prefix}.source", path)
+    out["label"] = fields.string(ref.get("label", "seed"), f"{prefix}.label", path,
+                                 REFERENCE_LABELS)
+    out["quantity"] = fields.string(ref["quantity"], f"{prefix}.quantity", path)
+    out["value"] = fields.number(ref["value"], f"{prefix}.value", path)
+    out["tol"] = fields.number(ref["tol"], f"{prefix}.tol", path, 0.0, exclusive=True)
+    if "corrected" in ref:
+        out["corrected"] = fields.number(ref["corrected"], f"{prefix}.corrected", path)
+        if "erratum" not in ref:
+            raise ProblemFileError("a corrected value needs an erratum id", path,
+                                   f"{prefix}.erratum")
+    for key in ("erratum", "note"):
+        if key in ref:
+            out[key] = fields.string(ref[key], f"{prefix}.{key}", path)
+    if "row" in ref:
+        fields.table(ref["row"], f"{prefix}.row", path)
+    if "at" in ref:
+        at = fields.table(ref["at"], f"{prefix}.at", path)
+        try:
+            model.validate({**params, **at})
+        except ParameterError as exc:
+            key = exc.args[1] if len(exc.args) > 1 else ""
+            raise ProblemFileError(exc.args[0], path, f"{prefix}.at.{key}") from None
+    return out

@@ -1,0 +1,124 @@
+"""The ``Result`` of a solve, as printed by ``solve --json`` (DESIGN.md)."""
+
+from dataclasses import dataclass, field
+import datetime
+import math
+
+STATUSES = ("optimal", "feasible", "infeasible", "unbounded", "failed")
+
+
+def _plain(value):
+    """Convert numpy scalars/arrays and complex numbers to plain JSON types."""
+    import numpy as np
+
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist())
+    if isinstance(value, (complex, np.complexfloating)):
+        return [_plain(value.real), _plain(value.imag)]
+    if isinstance(value, (np.bool_, bool)):
+        return bool(value)
+    if isinstance(value, (np.integer, int)):
+        return int(value)
+    if isinstance(value, (np.floating, float)):
+        value = float(value)
+        return value if math.isfinite(value) else None
+    return value
+
+
+@dataclass(frozen=True)
+class Result:
+    """Outcome of solving one named problem.
+
+    ``status`` is from :data:`STATUSES`; a result is ``optimal`` only after
+    the independent verification in ``verification`` passed.
+    """
+
+    problem: str
+    title: str
+    kind: str
+    status: str
+    model: dict
+    gains: dict = field(default_factory=dict)
+    objective: dict | None = None
+    closed_loop: dict | None = None
+    certificate: dict | None = None
+    tables: dict = field(default_factory=dict)
+    solver: dict | None = None
+    verification: list = field(default_factory=list)
+    message: str = ""
+    provenance: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.status not in STATUSES:
+            raise ValueError(f"status must be one of {STATUSES}; got {self.status!r}")
+
+    def to_dict(self):
+        """Plain-JSON dictionary in the layout of DESIGN.md."""
+        return _plain({
+            "problem": self.problem, "title": self.title, "kind": self.kind,
+            "status": self.status, "message": self.message, "model": self.model,
+            "gains": self.gains, "objective": self.objective,
+            "closed_loop": self.closed_loop, "certificate": self.certificate,
+            "tables": self.tables, "solver": self.solver,
+            "verification": self.verification, "provenance": self.provenance,
+        })
+
+
+def table(columns, rows):
+    """A ``{"columns": [...], "rows": [[...]]}`` table."""
+    return {"columns": list(columns), "rows": [list(r) for r in rows]}
+
+
+def lookup(result, quantity, row=None):
+    """Value of a dotted ``quantity`` in a result dictionary.
+
+    Parameters
+    ----------
+    result : dict
+        ``Result.to_dict()``.
+    quantity : str
+        Dotted path, e.g. ``"closed_loop.spectral_radius"``; for a table,
+        ``"tables.NAME.COLUMN"`` together with ``row``.
+    row : dict, optional
+        ``{column: value}`` selecting exactly one row of the table.
+
+    Raises
+    ------
+    KeyError
+        If the path or the row does not exist.
+    """
+    parts = quantity.split(".")
+    if parts[0] == "tables" and row is not None:
+        if len(parts) != 3:
+            raise KeyError(f"{quantity}: a table quantity is tables.NAME.COLUMN")
+        tab = result["tables"][parts[1]]
+        columns = tab["columns"]
+        index = columns.index(parts[2]) if parts[2] in columns else None
+        if index is None:
+            raise KeyError(f"{quantity}: no column {parts[2]!r} (columns: {', '.join(columns)})")
+        matches = [r for r in tab["rows"]
+                   if all(k in columns and r[columns.index(k)] == v for k, v in row.items())]
+        if len(matches) != 1:
+            raise KeyError(f"{quantity}: row {row} matches {len(matches)} rows")
+        return matches[0][index]
+    value = result
+    for part in parts:
+        if not isinstance(value, dict) or part not in value:
+            raise KeyError(f"{quantity}: no {part!r}")
+        value = value[part]
+    return value
+
+
+def provenance(problem, version):
+    """Provenance block: toolkit version, problem file and hash, overrides, time."""
+    return {
+        "toolkit_version": version,
+        "problem_file": problem.display_path,
+        "sha256": problem.sha256,
+        "overrides": list(problem.overrides),
+        "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+    }
