@@ -1,0 +1,132 @@
+"""PNG plots of results: z-plane loci with the unit circle, spectral-radius maps."""
+
+import numpy as np
+
+
+def _axes_z(ax, radius=None):
+    t = np.linspace(0.0, 2.0 * np.pi, 400)
+    ax.plot(np.cos(t), np.sin(t), "k-", lw=0.8, label="|z| = 1")
+    if radius is not None:
+        ax.plot(radius * np.cos(t), radius * np.sin(t), "k:", lw=0.8, label=f"|z| = {radius:.4g}")
+    ax.axhline(0.0, color="0.8", lw=0.5)
+    ax.axvline(0.0, color="0.8", lw=0.5)
+    ax.set_aspect("equal")
+    ax.set_xlabel("Re z")
+    ax.set_ylabel("Im z")
+
+
+def _locus_roots(model, params, variable, values):
+    from .analysis.stability import polynomial_roots
+
+    coeffs = model.characteristic_polynomial({**params, variable: values})
+    return polynomial_roots(coeffs)
+
+
+def plot_lag_sweep(problem, result, ax_grid):
+    """Root loci of each configuration over its exact stable interval (Figs. 1-3)."""
+    tab = result.tables["configurations"]
+    cols = tab["columns"]
+    variable = problem.design["variable"]
+    configs = {c["label"]: c for c in problem.design["configurations"]}
+    for ax, row in zip(ax_grid, tab["rows"]):
+        rec = dict(zip(cols, row))
+        params = configs[rec["label"]]["params"]
+        lo, hi = rec["stable_lower"], rec["stable_upper"]
+        values = np.linspace(lo, hi, 600)
+        roots = _locus_roots(problem.model, params, variable, values)
+        _axes_z(ax)
+        sc = None
+        for i in range(roots.shape[1]):
+            sc = ax.scatter(roots[:, i].real, roots[:, i].imag, c=values, s=2, cmap="viridis")
+        for probe, marker in ((rec["best"], "*"), (0.4133, "x")):
+            z = _locus_roots(problem.model, params, variable, np.array([probe]))[0]
+            ax.plot(z.real, z.imag, marker, color="C3" if marker == "*" else "k", ms=8,
+                    label=f"{variable} = {probe:.4g}")
+        ax.set_title(f"{rec['label']}: stable {lo:.3f} .. {hi:.3f}", fontsize=9)
+        ax.legend(fontsize=6, loc="lower left")
+    return sc
+
+
+def plot_problem(problem, result, path):
+    """Write the standard plot of ``result`` to ``path`` (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+
+    if problem.kind == "lag-sweep":
+        n = len(result.tables["configurations"]["rows"])
+        cols = min(n, 4)
+        rows = -(-n // cols)
+        fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 4 * rows), squeeze=False)
+        sc = plot_lag_sweep(problem, result, axes.ravel())
+        for ax in axes.ravel()[n:]:
+            ax.axis("off")
+        if sc is not None:
+            fig.colorbar(sc, ax=axes.ravel().tolist(), shrink=0.6,
+                         label=problem.design["variable"])
+        fig.suptitle(problem.title, fontsize=10)
+    else:
+        fig = _plot_spectral(problem, result, plt)
+    _save_atomic(fig, path)
+    plt.close(fig)
+
+
+def _plot_spectral(problem, result, plt):
+    from .design.spectral import spectral_radius_at
+
+    variables, bounds = problem.design["variables"], problem.design["bounds"]
+    params = {k: v for k, v in problem.model_params.items() if k not in variables}
+    fig, (ax_map, ax_z) = plt.subplots(1, 2, figsize=(11, 4.8))
+    x_opt = [result.gains[v] for v in variables]
+    r_opt = result.objective["value"] if result.objective else None
+    if len(variables) == 1:
+        values = np.linspace(*bounds[0], 3001)
+        rho = spectral_radius_at(problem.model, params, variables, values[:, None])
+        ax_map.plot(values, rho, "C0-")
+        ax_map.axhline(1.0, color="k", lw=0.8)
+        ax_map.plot(x_opt[0], r_opt, "C3*", ms=10, label=f"optimum rho = {r_opt:.4f}")
+        for lo, hi, *_ in result.tables.get("stable_interval", {}).get("rows", []):
+            ax_map.axvspan(lo, hi, color="C2", alpha=0.1)
+        ax_map.set_xlabel(variables[0])
+        ax_map.set_ylabel("spectral radius")
+        ax_map.set_ylim(0, min(2.0, rho.max() * 1.05))
+    else:
+        a = np.linspace(*bounds[0], 301)
+        b = np.linspace(*bounds[1], 201)
+        A, B = np.meshgrid(a, b, indexing="ij")
+        pts = np.stack([A.ravel(), B.ravel()] + [np.full(A.size, x) for x in x_opt[2:]], -1)
+        rho = spectral_radius_at(problem.model, params, variables, pts).reshape(A.shape)
+        mesh = ax_map.pcolormesh(A, B, np.minimum(rho, 1.5), shading="auto", cmap="viridis")
+        ax_map.contour(A, B, rho, levels=[1.0], colors="w", linewidths=1.2)
+        fig.colorbar(mesh, ax=ax_map, label="spectral radius (clipped at 1.5; white: 1)")
+        ax_map.plot(x_opt[0], x_opt[1], "r*", ms=12, label=f"optimum rho = {r_opt:.4f}")
+        ax_map.set_xlabel(variables[0])
+        ax_map.set_ylabel(variables[1])
+    ax_map.legend(fontsize=8)
+    ax_map.set_title(problem.name, fontsize=10)
+    poles = np.asarray(result.closed_loop["poles"], dtype=complex) if result.closed_loop else []
+    _axes_z(ax_z, r_opt)
+    ax_z.plot(np.real(poles), np.imag(poles), "C3x", ms=8, label="closed-loop poles")
+    ax_z.legend(fontsize=8)
+    ax_z.set_title(f"status {result.status}", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def _save_atomic(fig, path):
+    import os
+    from pathlib import Path
+    import tempfile
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".png", dir=path.parent)
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=110)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
