@@ -69,11 +69,13 @@ def jury_conditions(coeffs):
     c = _as_coefficients(coeffs)
     n = c.shape[-1] - 1
     lead = c[..., :1]
-    c = c / np.where(lead == 0.0, np.nan, lead)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c = c / np.where(lead == 0.0, np.nan, lead)
     values = np.empty(c.shape[:-1] + (n,))
     failed = np.zeros(c.shape[:-1], dtype=bool)
     for i, m in enumerate(range(n, 0, -1)):
-        k = c[..., m:m + 1] / c[..., :1]
+        with np.errstate(divide="ignore", invalid="ignore"):  # failed rows give inf/NaN
+            k = c[..., m:m + 1] / c[..., :1]
         v = np.where(failed, -np.inf, 1.0 - k[..., 0] ** 2)
         values[..., i] = v
         failed |= ~(v > 0.0)  # NaN (zero leading coefficient) counts as failure

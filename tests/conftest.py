@@ -1,0 +1,28 @@
+"""Shared fixtures: solved named problems (solved once per session) and a CLI runner."""
+
+import functools
+
+import pytest
+
+from redesign.cli import main
+from redesign.problems import load_problem
+from redesign.problems.registry import kind_module
+
+
+@functools.lru_cache(maxsize=None)
+def solved(name):
+    """(problem, result) of a named problem, solved once per test session."""
+    problem = load_problem(name)
+    return problem, kind_module(problem.kind).solve(problem)
+
+
+@pytest.fixture
+def run_cli(capsys):
+    """Run the CLI in-process; returns (exit code, stdout, stderr)."""
+
+    def run(*argv):
+        code = main(list(argv))
+        out, err = capsys.readouterr()
+        return code, out, err
+
+    return run

@@ -1,0 +1,73 @@
+"""Spectral-radius optima against independent routes."""
+
+import numpy as np
+import pytest
+from scipy.optimize import fsolve
+
+from redesign.design import spectral
+from redesign.models import p66
+
+from conftest import solved
+
+
+def test_two_gain_optimum_is_the_triple_root_point():
+    # Independent route: the optimum of p66-min-spectral-radius has a triple real root,
+    # p(z) = (z - r)^3 (z - s); solve that coefficient match by Newton.
+    problem, result = solved("p66-min-spectral-radius")
+    base = problem.model_params
+
+    def residual(v):
+        k, t, r, s = v
+        c = p66.characteristic_polynomial({**base, "lag_over_taurod": k, "tau_th": t})
+        return (c - np.poly([r, r, r, s]))[1:]
+
+    k, t, r, s = fsolve(residual, [0.2, 0.07, 0.13, 0.0], xtol=1e-14)
+    assert np.abs(residual([k, t, r, s])).max() < 1e-14
+    assert result.status == "optimal"
+    # objective: IPOPT tolerance 1e-12 on conditions, well-conditioned in r -> 1e-8
+    assert result.objective["value"] == pytest.approx(r, abs=1e-8)
+    # gains: cube-root sensitivity at a triple root -> 1e-6
+    assert result.gains["lag_over_taurod"] == pytest.approx(k, abs=1e-6)
+    assert result.gains["tau_th"] == pytest.approx(t, abs=1e-6)
+    (group,) = result.closed_loop["active_roots"]
+    assert group["multiplicity"] == 3 and group["kind"] == "real root at z = +r"
+
+
+def test_one_gain_optimum_equalises_two_branches():
+    problem, result = solved("p66-best-lag")
+    assert result.status == "optimal"
+    kinds = sorted(g["kind"] for g in result.closed_loop["active_roots"])
+    assert kinds == ["complex pair on |z| = r", "real root at z = -r"]
+    # the two branches have equal modulus at the optimum (Sorensen's 'equal damping')
+    moduli = [g["modulus"] for g in result.closed_loop["active_roots"]]
+    assert moduli[0] == pytest.approx(moduli[1], rel=1e-8)
+    # and the optimum lies inside the exact stable interval
+    lo, hi = result.tables["stable_interval"]["rows"][0][:2]
+    assert lo < result.gains["lag_over_taurod"] < hi
+
+
+def test_verification_rejects_a_wrong_optimum():
+    params = p66.validate({"tau_e": 0.075, "delta_d": 0.3, "tau_th": 0.2})
+    fixed = {k: v for k, v in params.items() if k != "lag_over_taurod"}
+    # claim the Apollo gain is optimal with its true spectral radius: the grid refutes it
+    x = np.array([0.4133])
+    rho = float(spectral.spectral_radius_at(p66, fixed, ["lag_over_taurod"], x[None, :])[0])
+    checks, better = spectral.verify_optimum(p66, fixed, ["lag_over_taurod"], [(-1.5, 1.5)],
+                                             x, rho, [2001], random_starts=2)
+    by_name = {c["name"].split(" (")[0]: c["passed"] for c in checks}
+    assert by_name["dense grid"] is False
+    assert abs(better[0] - 0.13) < 0.01
+    # claim a radius the point does not have: the eigenvalue check refutes it
+    checks, _ = spectral.verify_optimum(p66, fixed, ["lag_over_taurod"], [(-1.5, 1.5)],
+                                        x, 0.5, [201], random_starts=0)
+    assert checks[0]["passed"] is False
+
+
+def test_root_groups_merge_a_perturbed_triple_root():
+    roots = np.roots(np.poly([0.3, 0.3, 0.3, -0.01]) + [0, 0, 0, 0, 1e-10])
+    (group,) = spectral.leading_root_groups(roots)
+    assert group["multiplicity"] == 3
+    # single roots moved by ~6e-4 (cube root of 1e-10); the cluster mean moves only to
+    # first order in the perturbation, ~1e-9
+    assert np.abs(roots - 0.3).max() > 1e-4
+    assert group["modulus"] == pytest.approx(0.3, abs=1e-8)

@@ -1,0 +1,82 @@
+"""Jury test, Lienard-Chipart conditions and companion eigenvalues agree."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from redesign.analysis.stability import (bilinear_matrix, is_schur_stable, jury_conditions,
+                                         schur_margin_conditions, spectral_radius)
+
+# Roots away from the circle by 1e-6 so that the verdict is numerically unambiguous.
+modulus = st.floats(0.0, 1.6).filter(lambda m: abs(m - 1.0) > 1e-6)
+
+
+@st.composite
+def real_polynomials(draw):
+    n_pairs = draw(st.integers(0, 3))
+    n_real = draw(st.integers(0 if n_pairs else 1, 3))
+    roots = [draw(modulus) * draw(st.sampled_from([-1.0, 1.0])) for _ in range(n_real)]
+    for _ in range(n_pairs):
+        z = draw(modulus) * np.exp(1j * draw(st.floats(0.01, np.pi - 0.01)))
+        roots += [z, np.conj(z)]
+    lead = draw(st.floats(0.1, 10.0)) * draw(st.sampled_from([-1.0, 1.0]))
+    return lead * np.real(np.poly(roots)), np.array(roots)
+
+
+@settings(max_examples=400, deadline=None)
+@given(real_polynomials())
+def test_jury_agrees_with_roots(case):
+    coeffs, roots = case
+    assert bool(is_schur_stable(coeffs)) == bool(np.abs(roots).max() < 1.0)
+
+
+@settings(max_examples=400, deadline=None)
+@given(real_polynomials())
+def test_lienard_chipart_agrees_with_roots(case):
+    coeffs, roots = case
+    coeffs = coeffs * np.sign(coeffs[0])  # the conditions assume a positive leading coefficient
+    values, names = schur_margin_conditions(list(coeffs))
+    assert len(values) == len(names)
+    assert all(v > 0 for v in values) == bool(np.abs(roots).max() < 1.0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(real_polynomials(), st.floats(0.2, 3.0))
+def test_radius_condition_is_roots_inside_r(case, r):
+    coeffs, roots = case
+    coeffs = coeffs * np.sign(coeffs[0])
+    if np.min(np.abs(np.abs(roots) - r)) < 1e-6:
+        return
+    values, _ = schur_margin_conditions(list(coeffs), r)
+    assert all(v > 0 for v in values) == bool(np.abs(roots).max() < r)
+
+
+def test_stacked_evaluation_matches_single():
+    rng = np.random.default_rng(1)
+    coeffs = rng.normal(size=(500, 5))
+    stacked = jury_conditions(coeffs)
+    for i in range(0, 500, 37):
+        np.testing.assert_array_equal(stacked[i], jury_conditions(coeffs[i]))
+    np.testing.assert_allclose(spectral_radius(coeffs),
+                               [np.abs(np.roots(c)).max() for c in coeffs], rtol=1e-9)
+
+
+def test_bilinear_matrix_maps_polynomials():
+    # q(w) = (1 - w)^n p((1 + w)/(1 - w)) evaluated directly at random w.
+    rng = np.random.default_rng(2)
+    for n in range(1, 7):
+        p = rng.normal(size=n + 1)
+        q = bilinear_matrix(n) @ p
+        for w in rng.normal(size=5):
+            direct = (1 - w) ** n * np.polyval(p, (1 + w) / (1 - w))
+            assert np.polyval(q, w) == pytest.approx(direct, rel=1e-9, abs=1e-9)
+
+
+def test_boundary_conditions_name_the_root():
+    # A root exactly at z = -1, at z = +1, and a pair on the circle.
+    cases = {"root at z = -r": [-1.0, 0.5, 0.2], "root at z = +r": [1.0, 0.5, -0.3],
+             "complex pair on |z| = r": [np.exp(1j), np.exp(-1j), 0.3, -0.2]}
+    for expected, roots in cases.items():
+        values, names = schur_margin_conditions(list(np.real(np.poly(roots))))
+        zero = [n for v, n in zip(values, names) if abs(v) < 1e-12]
+        assert zero == [expected]
