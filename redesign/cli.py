@@ -43,7 +43,8 @@ def _format_value(value):
     return str(value)
 
 
-def _print_table(columns, rows, out=sys.stdout):
+def _print_table(columns, rows, out=None):
+    out = out or sys.stdout
     text = [[_format_value(v) for v in row] for row in rows]
     widths = [max(len(str(c)), *(len(r[i]) for r in text)) if text else len(str(c))
               for i, c in enumerate(columns)]

@@ -65,6 +65,7 @@ def render(result, fmt):
         objective = (result.get("objective") or {}).get("value")
         for name, value in _flat_gains(result["gains"]):
             writer.writerow([result["problem"], result["status"], name, repr(value),
-                             repr(objective), result["provenance"].get("sha256", "")])
+                             "" if objective is None else repr(objective),
+                             result["provenance"].get("sha256", "")])
         return buffer.getvalue()
     raise ValueError(f"format must be one of {FORMATS}; got {fmt!r}")

@@ -1,0 +1,169 @@
+"""CLI contract of DESIGN.md: commands, exit codes, JSON shape, bad input."""
+
+import json
+import os
+from pathlib import Path
+import subprocess
+import sys
+import tomllib
+
+import pytest
+
+from redesign.problems import problems_dir
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def test_list_names_every_problem(run_cli):
+    code, out, _ = run_cli("list", "--json")
+    assert code == 0
+    names = {p["name"] for p in json.loads(out)}
+    assert names == {p.stem for p in problems_dir().glob("*.toml")}
+
+
+def test_solve_json_has_the_design_layout(run_cli):
+    code, out, _ = run_cli("solve", "p66-min-spectral-radius", "--json")
+    assert code == 0
+    r = json.loads(out)
+    for key in ("problem", "title", "kind", "status", "model", "gains", "objective",
+                "closed_loop", "certificate", "tables", "solver", "provenance"):
+        assert key in r
+    assert r["status"] == "optimal"
+    assert set(r["gains"]) == {"lag_over_taurod", "tau_th"}
+    assert r["objective"]["value"] == r["closed_loop"]["spectral_radius"]
+    assert all(len(p) == 2 for p in r["closed_loop"]["poles"])  # [re, im]
+    assert r["model"]["parameters"]["tau_e"] == 0.075
+    assert len(r["provenance"]["sha256"]) == 64
+
+
+def test_set_overrides_a_model_parameter(run_cli):
+    code, out, _ = run_cli("solve", "p66-best-lag", "--set", "model.delta_d=0.0",
+                           "--set", "model.tau_th=0.0", "--json")
+    assert code == 0
+    r = json.loads(out)
+    assert r["model"]["parameters"]["delta_d"] == 0.0
+    # fig3-dd0.0 configuration of the lag sweep: exact minimiser 0.01285
+    assert r["gains"]["lag_over_taurod"] == pytest.approx(0.01285, abs=1e-5)
+    assert r["provenance"]["overrides"] == ["model.delta_d=0.0", "model.tau_th=0.0"]
+
+
+@pytest.mark.parametrize("fmt", ["json", "toml", "csv"])
+def test_export_formats(run_cli, tmp_path, fmt):
+    target = tmp_path / f"gains.{fmt}"
+    code, _, _ = run_cli("export", "p66-best-lag", "--format", fmt, "-o", str(target))
+    assert code == 0
+    text = target.read_text()
+    if fmt == "json":
+        assert json.loads(text)["gains"]["lag_over_taurod"] == pytest.approx(0.12997, abs=1e-4)
+    elif fmt == "toml":
+        doc = tomllib.loads(text)
+        assert doc["gains"]["lag_over_taurod"] == pytest.approx(0.12997, abs=1e-4)
+        assert doc["provenance"]["problem_file"] == "problems/p66-best-lag.toml"
+    else:
+        header, row = text.strip().splitlines()
+        assert header.startswith("problem,status,gain,value")
+        assert row.startswith("p66-best-lag,optimal,lag_over_taurod,0.1299")
+    assert [p.name for p in tmp_path.iterdir()] == [target.name]  # no temporary left
+
+
+def test_plot_writes_a_png(run_cli, tmp_path):
+    target = tmp_path / "loci.png"
+    code, _, _ = run_cli("plot", "p66-best-lag", "-o", str(target))
+    assert code == 0
+    assert target.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_solve_all_writes_gains_and_summary(run_cli, tmp_path):
+    code, out, _ = run_cli("solve", "--all", "--out", str(tmp_path))
+    assert code == 0
+    for name in (p.stem for p in problems_dir().glob("*.toml")):
+        assert json.loads((tmp_path / f"{name}.json").read_text())["status"] == "optimal"
+        assert name in out
+    assert "p66-min-spectral-radius,optimal,tau_th," in (tmp_path / "gains.csv").read_text()
+
+
+def test_verify_all_passes(run_cli):
+    code, out, _ = run_cli("verify", "--all")
+    assert code == 0, out
+    assert "MISMATCH" not in out
+
+
+def test_verify_reports_a_mismatch(run_cli, tmp_path):
+    text = (problems_dir() / "p66-best-lag.toml").read_text()
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace("value = 0.15", "value = 0.45"))
+    code, out, _ = run_cli("verify", str(bad))
+    assert code == 1
+    assert "MISMATCH gains.lag_over_taurod" in out
+
+
+def write(tmp_path, text):
+    path = tmp_path / "p.toml"
+    path.write_text(text)
+    return str(path)
+
+
+GOOD = (problems_dir() / "p66-best-lag.toml").read_text()
+
+BAD_INPUT = [
+    (["solve", "p66-min-spectral-radus"], "did you mean p66-min-spectral-radius"),
+    (["solve", "p66-best-lag", "--set", "model.tau_e=-1"], "model.tau_e: must be > 0"),
+    (["solve", "p66-best-lag", "--set", "model.tau_x=1"], "model.tau_x: unknown parameter"),
+    (["solve", "p66-best-lag", "--set", "model.tau_e=abc"], "not a TOML value"),
+    (["solve", "p66-best-lag", "--set", "model.tau_e"], "expected PATH=VALUE"),
+    (["solve", "p66-best-lag", "--set", "design.bounds.lag_over_taurod=[1, 0]"],
+     "design.bounds.lag_over_taurod: must have low < high"),
+    (["solve", "p66-best-lag", "--set", "design.starts=3"], "design.starts: unknown key"),
+    (["solve", "p66-best-lag", "--set", "name='x'"], "only model.* and design.*"),
+    (["solve", "p66-best-lag", "--set", "model.delta_d=2"], "model.delta_d: must be <= dt"),
+    (["solve", "p66-best-lag", "--set", "design.variables=['tau_e', 'tau_e']"],
+     "design.variables: lists a parameter twice"),
+    (["plot", "p66-best-lag", "-o", "x.pdf"], "must end in .png"),
+]
+
+
+@pytest.mark.parametrize("argv, message", BAD_INPUT, ids=[" ".join(a) for a, _ in BAD_INPUT])
+def test_bad_input_exits_2_with_one_line(run_cli, argv, message):
+    code, out, err = run_cli(*argv)
+    assert code == 2
+    assert message in err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+FILE_ERRORS = [
+    (GOOD.replace('kind = "min-spectral-radius"', 'kind = "min-radius"'), "kind: must be one of"),
+    (GOOD.replace("[design]", "[design]\nstart = 1"), "design.start: unknown key"),
+    (GOOD.replace("tau_e = 0.075", "tau_e = '0.075'"), "model.tau_e: must be a number"),
+    (GOOD.replace("tol = 0.05", "tol = -1", 1), "reference[0].tol: must be > 0"),
+    (GOOD + "\n[[reference]]\nsource = 'x'\n", "reference[2].quantity: missing required key"),
+    (GOOD.replace('name = "p66"', 'name = "apollo"'), "model.name: unknown model"),
+    ("this is = = not toml", "not valid TOML"),
+]
+
+
+@pytest.mark.parametrize("text, message", FILE_ERRORS, ids=[m for _, m in FILE_ERRORS])
+def test_bad_problem_files(run_cli, tmp_path, text, message):
+    path = write(tmp_path, text)
+    code, _, err = run_cli("solve", path)
+    assert code == 2
+    assert path in err and message in err
+
+
+def test_failed_export_leaves_no_file(run_cli, tmp_path):
+    target = tmp_path / "out.json"
+    code, _, _ = run_cli("export", "p66-best-lag", "--set", "model.tau_e=0", "-o", str(target))
+    assert code == 2
+    assert not target.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_module_entry_point_and_lazy_imports():
+    # `python -m redesign list` works and does not import the heavy libraries.
+    code = ("import sys, runpy; sys.argv = ['redesign', 'list'];\n"
+            "try:\n    runpy.run_module('redesign', run_name='__main__')\n"
+            "except SystemExit as e:\n    assert e.code == 0\n"
+            "heavy = {'casadi', 'cvxpy', 'matplotlib', 'control', 'scipy'} & set(sys.modules)\n"
+            "assert not heavy, heavy")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=REPO, env={**os.environ})
+    assert proc.returncode == 0, proc.stderr
+    assert "p66-min-spectral-radius" in proc.stdout

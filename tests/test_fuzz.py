@@ -1,0 +1,51 @@
+"""Fuzzing problem files and --set values: every run ends 0, 1 or 2, never a traceback."""
+
+import string
+
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+from redesign.cli import main
+from redesign.problems import problems_dir
+
+BASE = (problems_dir() / "p66-best-lag.toml").read_text()
+PATHS = ["model.tau_e", "model.delta_d", "model.tau_th", "model.taurod", "model.dt",
+         "model.lag_over_taurod", "model.name", "design.variables", "design.bounds",
+         "design.bounds.lag_over_taurod", "design.grid", "design.starts_per_axis",
+         "design.random_starts", "design", "model", "kind", "design.bounds.tau_th",
+         "model.tau_e.x"]
+VALUES = st.sampled_from([
+    "nan", "inf", "-inf", "-1", "0", "1e308", "-1e308", "1e-320", "'text'", "[]", "[1]",
+    "[1, 2, 3]", "['a']", "true", "{}", "{a = 1}", "[0.5, 0.1]", "[-1e9, 1e9]", "3",
+    "100000", "[3]", "['lag_over_taurod']", "['tau_e']", "0.3", "[[1, 2]]", "1979-05-27",
+    "", "=", "'", "[", "0x10",
+])
+
+
+def run(argv, capsys):
+    code = main(argv)
+    _, err = capsys.readouterr()
+    assert code in (0, 1, 2), (argv, code, err)
+    assert "Traceback" not in err
+    return code
+
+
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.lists(st.tuples(st.sampled_from(PATHS), VALUES), min_size=1, max_size=3))
+def test_fuzz_set_values(capsys, overrides):
+    argv = ["show", "p66-best-lag"]
+    for path, value in overrides:
+        argv += ["--set", f"{path}={value}"]
+    run(argv, capsys)
+
+
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.lists(st.tuples(st.integers(0, len(BASE) - 1), st.integers(0, 8),
+                          st.text(string.printable, max_size=6)), min_size=1, max_size=4))
+def test_fuzz_problem_file_text(tmp_path_factory, capsys, edits):
+    text = BASE
+    for position, length, insert in edits:
+        position %= max(len(text), 1)
+        text = text[:position] + insert + text[position + length:]
+    path = tmp_path_factory.mktemp("fuzz") / "p.toml"
+    path.write_text(text)
+    run(["show", str(path)], capsys)
