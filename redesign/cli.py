@@ -38,6 +38,8 @@ def _solve(name, overrides=()):
 
 
 def _format_value(value):
+    if value is None:
+        return "-"
     if isinstance(value, float):
         return f"{value:.6g}"
     return str(value)
