@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 from .errors import RedesignError, SolverError
+from .export import format_value as _format_value
 
 EXIT_OK, EXIT_MISMATCH, EXIT_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 
@@ -35,14 +36,6 @@ def _solve(name, overrides=()):
 
     problem = load_problem(name, overrides)
     return problem, kind_module(problem.kind).solve(problem)
-
-
-def _format_value(value):
-    if value is None:
-        return "-"
-    if isinstance(value, float):
-        return f"{value:.6g}"
-    return str(value)
 
 
 def _print_table(columns, rows, out=None):

@@ -1,5 +1,6 @@
 """Write results and recommended gains to JSON, TOML or CSV, atomically."""
 
+from contextlib import contextmanager
 import csv
 import io
 import json
@@ -10,21 +11,38 @@ import tempfile
 FORMATS = ("json", "toml", "csv")
 
 
-def atomic_write(path, text):
-    """Write ``text`` to ``path`` through a temporary file and a rename.
+@contextmanager
+def atomic_output(path):
+    """Yield a temporary path beside ``path``; rename it onto ``path`` on success.
 
-    An interrupted write leaves either the old file or none, never half a file.
+    An interrupted or failed write leaves either the old file or none, never
+    half a file, and no temporary behind.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
+    os.close(fd)
     try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
-            handle.write(text)
+        yield tmp
         os.replace(tmp, path)
-    except BaseException:
+    finally:
         Path(tmp).unlink(missing_ok=True)
-        raise
+
+
+def atomic_write(path, text):
+    """Write ``text`` to ``path`` atomically (see :func:`atomic_output`)."""
+    with atomic_output(path) as tmp:
+        with open(tmp, "w", encoding="utf-8", newline="") as handle:
+            handle.write(text)
+
+
+def format_value(value):
+    """Short text of a table cell: 6 significant digits, ``-`` for missing."""
+    if value is None:
+        return "-"
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return str(value)
 
 
 def _flat_gains(gains, prefix=""):

@@ -1,7 +1,6 @@
 """Write ``docs/reproduction.md``: every reference value, ours, difference, verdict."""
 
-from .cli import _format_value
-from .export import atomic_write
+from .export import atomic_write, format_value as _format_value
 
 HEADER = """# Reproduction report
 
@@ -16,6 +15,10 @@ Explanations of the differences are in the notes under each table and in
 """
 
 
+#: Longer tables (e.g. root loci) are left to the JSON export.
+MAX_REPORT_ROWS = 40
+
+
 def _verdict(ref):
     if "erratum" in ref:
         return f"erratum {ref['erratum']}" + ("" if ref["passed"] else " (MISMATCH)")
@@ -28,6 +31,8 @@ def render_report(entries):
     for problem, result, refs in entries:
         lines.append(f"\n## `{problem.name}` — {problem.title}\n")
         lines.append(f"Status: **{result.status}**. Problem file `{problem.display_path}`.\n")
+        if problem.description:
+            lines.append(" ".join(problem.description.split()) + "\n")
         lines.append("| source | label | quantity | seed / reference | ours | difference | tol | verdict |")
         lines.append("|---|---|---|---|---|---|---|---|")
         for ref in refs:
@@ -48,6 +53,9 @@ def render_report(entries):
             lines.append("\nNotes:\n")
             lines.extend(notes)
         for name, tab in result.to_dict()["tables"].items():
+            if len(tab["rows"]) > MAX_REPORT_ROWS:
+                lines.append(f"\nTable `{name}`: {len(tab['rows'])} rows, in the exported JSON.")
+                continue
             lines.append(f"\nTable `{name}`:\n")
             lines.append("| " + " | ".join(tab["columns"]) + " |")
             lines.append("|" + "---|" * len(tab["columns"]))

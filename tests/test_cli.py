@@ -167,3 +167,20 @@ def test_module_entry_point_and_lazy_imports():
                           cwd=REPO, env={**os.environ})
     assert proc.returncode == 0, proc.stderr
     assert "p66-min-spectral-radius" in proc.stdout
+
+
+def test_unverified_optimum_is_failed_with_exit_1(run_cli, monkeypatch):
+    from redesign.design import spectral
+
+    real = spectral.verify_optimum
+
+    def refuting(*args, **kwargs):
+        checks, best = real(*args, **kwargs)
+        return checks + [{"name": "injected refutation", "passed": False, "value": None,
+                          "detail": "test"}], best
+
+    monkeypatch.setattr(spectral, "verify_optimum", refuting)
+    code, out, _ = run_cli("solve", "p66-best-lag", "--json")
+    assert code == 1
+    result = json.loads(out)
+    assert result["status"] == "failed" and "injected refutation" in result["message"]

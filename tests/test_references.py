@@ -23,3 +23,19 @@ def test_every_named_problem_solves_to_a_verified_optimum(name):
     _, result = solved(name)
     assert result.status == "optimal", result.message
     assert result.verification and all(c["passed"] for c in result.verification)
+
+
+def test_lag_sweep_loci_data_are_the_model_roots():
+    # the exported locus rows are eigenvalues of F on the 0.05 grid: spot-check one
+    import numpy as np
+
+    from redesign.models import p66
+
+    problem, result = solved("p66-lag-sweep")
+    tab = result.tables["loci"]
+    rows = [r for r in tab["rows"] if r[0] == "table1-dd0.3" and abs(r[1] - 0.4) < 1e-9]
+    assert len(rows) == 4
+    F, _ = p66.closed_loop_matrices(problem.design["configurations"][1]["params"]
+                                    | {"lag_over_taurod": 0.4})
+    # the grid value is 0.4 to the last bit or two: eigenvalues agree to rounding
+    assert max(r[5] for r in rows) == pytest.approx(np.abs(np.linalg.eigvals(F)).max(), rel=1e-12)

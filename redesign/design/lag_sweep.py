@@ -1,7 +1,8 @@
 """Problem kind ``lag-sweep``: root loci of a one-gain family for several
 plant configurations (Sorensen 1970, Figs. 1-3 and Table 1).
 
-For each configuration: the exact stable interval of the gain (unit-circle
+For each configuration: the root locus on the seed's grid (table ``loci``),
+the exact stable interval of the gain (unit-circle
 crossings, :mod:`redesign.analysis.loci`), the seed's grid reading of it, the
 "best" gain (smallest spectral radius, solved and verified as in
 :mod:`.spectral`), and the largest root modulus at probe gains.
@@ -123,7 +124,11 @@ def analyse_configuration(model, params, variable, bounds, step, probes):
            "best": float(x[0]), "best_rho": opt.radius, "grid_best": grid_best,
            "best_active_roots": "; ".join(f"{g['kind']} x{g['multiplicity']}" for g in groups)}
     row.update({probe_column(p): float(r) for p, r in zip(probes, rho_probes)})
-    return row, checks
+    roots = np.linalg.eigvals(model.closed_loop_matrices({**fixed, variable: grid})[0])
+    roots = np.sort_complex(roots)
+    locus = [[float(k), i, float(z.real), float(z.imag), float(abs(z))]
+             for k, zs in zip(grid, roots) for i, z in enumerate(zs)]
+    return row, checks, locus
 
 
 def solve(problem):
@@ -136,11 +141,11 @@ def solve(problem):
                 "stable_intervals", "grid_stable_lower", "grid_stable_upper", "best",
                 "best_rho", "grid_best", "best_active_roots"]
                + [probe_column(p) for p in design["probes"]])
-    rows, checks, gains = [], [], {}
+    rows, checks, gains, loci = [], [], {}, []
     for config in design["configurations"]:
         params = config["params"]
         try:
-            row, config_checks = analyse_configuration(
+            row, config_checks, locus = analyse_configuration(
                 problem.model, params, variable, design["range"], design["step"],
                 design["probes"])
         except SolverError as exc:
@@ -150,6 +155,7 @@ def solve(problem):
         row.update(label=config["label"], tau_e=params["tau_e"], delta_d=params["delta_d"],
                    tau_th=params["tau_th"])
         rows.append([row[c] for c in columns])
+        loci += [[config["label"], *point] for point in locus]
         gains[f"{variable}[{config['label']}]"] = row["best"]
         checks += [{**c, "name": f"{config['label']}: {c['name']}"} for c in config_checks]
     ok = bool(rows) and all(c["passed"] for c in checks)
@@ -159,7 +165,9 @@ def solve(problem):
         message="" if ok else "verification failed: " + "; ".join(
             c["name"] for c in checks if not c["passed"]),
         model={"name": problem.model_name, "parameters": problem.model_params},
-        gains=gains, tables={"configurations": table(columns, rows)},
+        gains=gains,
+        tables={"configurations": table(columns, rows),
+                "loci": table(["label", variable, "root", "re", "im", "modulus"], loci)},
         solver={"name": "ipopt", "configurations": len(rows)},
         verification=checks, provenance=provenance(problem, __version__))
 

@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from ..errors import ProblemFileError, SolverError
+from ..errors import ParameterError, ProblemFileError, SolverError
 from ..problems import fields
 from ..problems.result import Result, provenance, table
 from . import spectral
@@ -51,7 +51,7 @@ def validate_design(design, model, params, path):
         for end in (low, high):
             try:
                 model.validate({**params, name: end})
-            except Exception as exc:  # ParameterError: a bound outside the model's range
+            except ParameterError as exc:  # a bound outside the model's range
                 raise ProblemFileError(f"bound {end:g} is invalid: {exc.args[0]}", path,
                                        f"design.bounds.{name}") from None
         bounds.append((low, high))
@@ -104,7 +104,7 @@ def _interval_table(model, params, variable, bounds, x_opt):
 
     try:
         a, b = affine_family(coefficients)
-    except Exception:  # not affine in this parameter: no exact interval
+    except ParameterError:  # not affine in this parameter: no exact interval
         return None, None
     crossings = {round(c["k"], 12): c for c in unit_circle_crossings(a, b)}
 
