@@ -109,13 +109,15 @@ def analyse_configuration(model, params, variable, bounds, step, probes):
     count = int(round((bounds[1] - bounds[0]) / step))
     grid = np.round(bounds[0] + step * np.arange(count + 1), 10)
     coeffs = a[None, :] + grid[:, None] * b[None, :]
-    rho_grid = spectral.spectral_radius_at(model, fixed, [variable], grid[:, None])
+    roots = np.sort_complex(np.linalg.eigvals(
+        model.closed_loop_matrices({**fixed, variable: grid})[0]))
+    rho_grid = np.abs(roots).max(axis=-1)
     first, last, grid_best = grid_reading(grid, is_schur_stable(coeffs), rho_grid)
     opt = spectral.minimise_spectral_radius(model, fixed, [variable], [bounds], 6)
     x = np.array([opt.x[variable]])
     checks, _ = spectral.verify_optimum(model, fixed, [variable], [bounds], x, opt.radius,
                                         [20001])
-    _, groups = spectral._confirmed_radius(model, fixed, [variable], x)
+    _, groups = spectral.leading_radius(model, fixed, [variable], x)
     rho_probes = spectral.spectral_radius_at(model, fixed, [variable],
                                              np.array(probes)[:, None])
     row = {"stable_lower": widest[0], "stable_upper": widest[1],
@@ -124,8 +126,6 @@ def analyse_configuration(model, params, variable, bounds, step, probes):
            "best": float(x[0]), "best_rho": opt.radius, "grid_best": grid_best,
            "best_active_roots": "; ".join(f"{g['kind']} x{g['multiplicity']}" for g in groups)}
     row.update({probe_column(p): float(r) for p, r in zip(probes, rho_probes)})
-    roots = np.linalg.eigvals(model.closed_loop_matrices({**fixed, variable: grid})[0])
-    roots = np.sort_complex(roots)
     locus = [[float(k), i, float(z.real), float(z.imag), float(abs(z))]
              for k, zs in zip(grid, roots) for i, z in enumerate(zs)]
     return row, checks, locus

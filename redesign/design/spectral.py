@@ -92,7 +92,7 @@ def leading_root_groups(roots):
     return out
 
 
-def _confirmed_radius(model, params, variables, x):
+def leading_radius(model, params, variables, x):
     """Mean modulus of the leading root cluster and the leading groups at x."""
     p = dict(params)
     p.update(zip(variables, np.asarray(x, float)))
@@ -214,7 +214,7 @@ def minimise_spectral_radius(model, params, variables, bounds, starts_per_axis=4
         stats = solver.stats()
         z = np.asarray(sol["x"]).ravel()
         r = float(z[-1])
-        rho, _ = _confirmed_radius(model, params, variables, z[:-1])
+        rho, _ = leading_radius(model, params, variables, z[:-1])
         confirmed = stats["success"] and abs(rho - r) <= RADIUS_TOL * max(1.0, r)
         run = {"start": x0.tolist(), "x": z[:-1].tolist(), "r": r, "rho_eig": rho,
                "status": stats["return_status"], "iterations": int(stats["iter_count"]),
@@ -273,7 +273,7 @@ def verify_optimum(model, params, variables, bounds, x_opt, radius, grid_counts,
     lo = np.array([b[0] for b in bounds])
     hi = np.array([b[1] for b in bounds])
     checks = []
-    rho, groups = _confirmed_radius(model, params, variables, x_opt)
+    rho, groups = leading_radius(model, params, variables, x_opt)
     checks.append({"name": "eigenvalues of F: leading root cluster has modulus r*",
                    "value": rho,
                    "passed": abs(rho - radius) <= RADIUS_TOL * max(1.0, radius),
