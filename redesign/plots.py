@@ -38,9 +38,11 @@ def plot_lag_sweep(problem, result, ax_grid):
         sc = None
         for i in range(roots.shape[1]):
             sc = ax.scatter(roots[:, i].real, roots[:, i].imag, c=values, s=2, cmap="viridis")
-        for probe, marker in ((rec["best"], "*"), (0.4133, "x")):
+        marks = [(rec["best"], "*", "C3")] + [(p, m, "k") for p, m in
+                                               zip(problem.design["probes"], "xo+sd")]
+        for probe, marker, colour in marks:
             z = _locus_roots(problem.model, params, variable, np.array([probe]))[0]
-            ax.plot(z.real, z.imag, marker, color="C3" if marker == "*" else "k", ms=8,
+            ax.plot(z.real, z.imag, marker, color=colour, ms=8, mfc="none",
                     label=f"{variable} = {probe:.4g}")
         ax.set_title(f"{rec['label']}: stable {lo:.3f} .. {hi:.3f}", fontsize=9)
         ax.legend(fontsize=6, loc="lower left")
@@ -53,7 +55,6 @@ def plot_problem(problem, result, path):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
 
     if problem.kind == "lag-sweep":
         n = len(result.tables["configurations"]["rows"])

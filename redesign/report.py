@@ -1,6 +1,6 @@
 """Write ``docs/reproduction.md``: every reference value, ours, difference, verdict."""
 
-from .export import atomic_write, format_value as _format_value
+from .export import atomic_write, format_value
 
 HEADER = """# Reproduction report
 
@@ -41,12 +41,12 @@ def render_report(entries):
                 quantity += " " + ", ".join(f"{k}={v}" for k, v in ref["row"].items())
             if ref.get("at"):
                 quantity += " at " + ", ".join(f"{k}={v}" for k, v in ref["at"].items())
-            seed = _format_value(ref["value"])
+            seed = format_value(ref["value"])
             if "corrected" in ref:
-                seed += f" (corrected {_format_value(ref['corrected'])})"
+                seed += f" (corrected {format_value(ref['corrected'])})"
             diff = "" if ref["difference"] is None else f"{ref['difference']:+.2e}"
             lines.append(f"| {ref['source']} | {ref['label']} | `{quantity}` | {seed} | "
-                         f"{_format_value(ref['ours'])} | {diff} | {ref['tol']:g} | "
+                         f"{format_value(ref['ours'])} | {diff} | {ref['tol']:g} | "
                          f"{_verdict(ref)} |")
         notes = [f"- {ref['source']}: {ref['note']}" for ref in refs if ref.get("note")]
         if notes:
@@ -60,7 +60,7 @@ def render_report(entries):
             lines.append("| " + " | ".join(tab["columns"]) + " |")
             lines.append("|" + "---|" * len(tab["columns"]))
             for row in tab["rows"]:
-                lines.append("| " + " | ".join(_format_value(v) for v in row) + " |")
+                lines.append("| " + " | ".join(format_value(v) for v in row) + " |")
     return "\n".join(lines) + "\n"
 
 

@@ -151,7 +151,7 @@ def solve(problem):
         extra = [better]  # the verification found a better point: restart IPOPT there
     full = {**params, **opt.x}
     poles = _closed_loop(model, full)
-    _, groups = spectral.leading_radius(model, fixed, variables, x)
+    groups = spectral.leading_root_groups(poles)
     tables = {}
     if len(variables) == 1:
         tab, inside = _interval_table(model, fixed, variables[0], bounds[0], x[0])
