@@ -68,10 +68,78 @@ def plot_problem(problem, result, path):
             fig.colorbar(sc, ax=axes.ravel().tolist(), shrink=0.6,
                          label=problem.design["variable"])
         fig.suptitle(problem.title, fontsize=10)
+    elif problem.kind in LST_KINDS:
+        fig = _plot_lst(problem, result, plt)
     else:
         fig = _plot_spectral(problem, result, plt)
     _save_atomic(fig, path)
     plt.close(fig)
+
+
+LST_KINDS = ("lqr", "lqr-sweep", "inverse-lqr", "pole-placement", "region-placement")
+
+
+def _gains_to_plot(problem, result):
+    """(label, G) pairs shown in the step-response and pole panels."""
+    laws = [(f"law {k}", np.array([v[0]])) for k, v in problem.model.CONTROL_LAWS.items()]
+    if problem.kind == "lqr-sweep":
+        return [(name.replace("G", "q"), np.array([g])) for name, g in result.gains.items()]
+    if "G" in result.gains:
+        return [(problem.kind, np.array([result.gains["G"]]))] + laws
+    return laws
+
+
+def _plot_lst(problem, result, plt):
+    from .analysis.response import step_response
+
+    A, B = problem.model.state_space(problem.model_params)
+    fig, (ax_s, ax_t) = plt.subplots(1, 2, figsize=(12, 4.8))
+    pairs = _gains_to_plot(problem, result)
+    if problem.kind == "inverse-lqr":
+        w = np.logspace(-2, 4, 2000)
+        for i, (label, G) in enumerate(pairs):
+            L = np.array([(G @ np.linalg.solve(1j * x * np.eye(4) - A, B))[0, 0] for x in w])
+            ax_s.semilogx(w, np.abs(1 + L), f"C{i}-", label=label)
+        ax_s.axhline(1.0, color="k", lw=0.8)
+        ax_s.set_xlabel("omega, rad/s")
+        ax_s.set_ylabel("|1 + G (jwI - A)^-1 B|")
+        ax_s.set_title("Kalman's condition: optimal only if >= 1 everywhere", fontsize=9)
+        ax_s.set_ylim(0, 3)
+    else:
+        for i, (label, G) in enumerate(pairs):
+            p = np.linalg.eigvals(A - B @ G)
+            p = p[np.abs(p) < 1e3]  # the -9700 gimbal pole of the LQR designs is off scale
+            ax_s.plot(p.real, p.imag, "x", color=f"C{i % 10}", ms=8, label=label)
+        if problem.kind == "region-placement":
+            reg = problem.design["region"]
+            t = np.linspace(-np.pi / 2, np.pi / 2, 200)
+            ax_s.plot(-reg["radius"] * np.cos(t), reg["radius"] * np.sin(t), "k:", lw=0.8)
+            ax_s.axvline(-reg["alpha"], color="k", lw=0.8, ls="--")
+            th = np.arccos(reg["zeta"])
+            r = np.array([0, reg["radius"]])
+            ax_s.plot(-r * np.cos(th), r * np.sin(th), "k-.", lw=0.8)
+            ax_s.plot(-r * np.cos(th), -r * np.sin(th), "k-.", lw=0.8)
+            ax_s.set_xlim(-80, 2)
+            ax_s.set_ylim(-60, 60)
+        ax_s.axhline(0, color="0.8", lw=0.5)
+        ax_s.axvline(0, color="0.8", lw=0.5)
+        ax_s.set_xlabel("Re s")
+        ax_s.set_ylabel("Im s")
+        ax_s.set_title("closed-loop poles (|s| < 1000)", fontsize=9)
+    ax_s.legend(fontsize=7)
+    if result.closed_loop and result.closed_loop.get("domain") == "z":
+        ax_t.text(0.5, 0.5, "discrete design: see the JSON result", ha="center")
+    else:
+        for i, (label, G) in enumerate(pairs):
+            t, y = step_response(A, B, G, 5e-8 * G[0, 0], t_final=12.0)
+            ax_t.plot(t, y * 1e8, f"C{i % 10}-", label=label)
+        ax_t.set_xlabel("time, s")
+        ax_t.set_ylabel("theta_V, 1e-8 rad (chi = 5e-8 K0)")
+        ax_t.set_title("linear closed-loop step response", fontsize=9)
+        ax_t.legend(fontsize=7)
+    fig.suptitle(f"{problem.name}: {result.status}", fontsize=10)
+    fig.tight_layout()
+    return fig
 
 
 def _plot_spectral(problem, result, plt):

@@ -206,18 +206,114 @@ def schur_margin_conditions(coeffs, radius=1.0):
     """
     n = len(coeffs) - 1
     scaled = [coeffs[i] * radius ** (n - i) for i in range(n + 1)]
-    M = bilinear_matrix(n)
-    b = []
-    for j in range(n + 1):
+    b = _linear_map(bilinear_matrix(n), scaled)
+    values, names = lienard_chipart_conditions(b)
+    names[0] = "root at z = -r"
+    names[n] = "root at z = +r"
+    names = [name.replace("complex pair on the imaginary axis", "complex pair on |z| = r")
+             for name in names]
+    return values, names
+
+
+def _linear_map(M, terms):
+    """``M @ terms`` for a constant matrix and a list of generic terms."""
+    out = []
+    for j in range(M.shape[0]):
         term = 0.0
-        for i in range(n + 1):
+        for i in range(M.shape[1]):
             if M[j, i] != 0.0:
-                term = term + float(M[j, i]) * scaled[i]
-        b.append(term)
+                term = term + float(M[j, i]) * terms[i]
+        out.append(term)
+    return out
+
+
+def lienard_chipart_conditions(b):
+    """Conditions for ``b_0 s^n + ... + b_n`` to be Hurwitz (``b_0 > 0``).
+
+    Parameters
+    ----------
+    b : sequence of terms
+        Coefficients, highest power first (floats, arrays or CasADi symbols).
+
+    Returns
+    -------
+    values : list of terms
+        All positive iff every root has negative real part: every
+        coefficient, and the Hurwitz determinants ``Delta_{n-1},
+        Delta_{n-3}, ...`` (Lienard & Chipart 1914).
+    names : list of str
+        Meaning of each value's vanishing on the stability boundary.
+    """
+    n = len(b) - 1
     values = list(b)
-    names = ["root at z = -r"] + [f"coefficient b{j} of the Hurwitz image" for j in range(1, n)]
-    names.append("root at z = +r")
+    names = ["root at infinity (leading coefficient)"]
+    names += [f"coefficient b{j}" for j in range(1, n)]
+    names.append("root at s = 0")
     for k in range(n - 1, 1, -2):
         values.append(hurwitz_determinant(b, k))
-        names.append("complex pair on |z| = r" if k == n - 1 else f"Hurwitz determinant {k}")
+        names.append("complex pair on the imaginary axis" if k == n - 1
+                     else f"Hurwitz determinant {k}")
+    return values, names
+
+
+@lru_cache(maxsize=None)
+def shift_matrix(n, alpha):
+    """Matrix ``S`` with ``S @ p`` the coefficients of ``p(s - alpha)`` (degree n)."""
+    S = np.zeros((n + 1, n + 1))
+    for i in range(n + 1):          # p_i s^(n-i) -> p_i (s - alpha)^(n-i)
+        d = n - i
+        for j in range(d + 1):      # coefficient of s^(d-j)
+            S[n - d + j, i] = comb(d, j) * (-alpha) ** j
+    return S
+
+
+def region_conditions(coeffs, alpha=None, zeta=None, radius=None):
+    """Smooth conditions for every root of a real polynomial to lie in a region.
+
+    The region is ``{Re s < -alpha} ∩ {damping > zeta} ∩ {|s| < radius}``
+    (any part may be omitted).
+
+    Parameters
+    ----------
+    coeffs : sequence of terms, length n+1
+        Highest power first, positive leading coefficient.
+
+    Returns
+    -------
+    values : list of terms
+        All positive iff every root is strictly inside the region.
+    names : list of str
+
+    Notes
+    -----
+    * decay: ``p(s - alpha)`` Hurwitz (:func:`shift_matrix`);
+    * damping cone of half-angle ``t = arccos(zeta)``: the real polynomial
+      ``q(s) = p(s e^{jb}) p(s e^{-jb})``, ``b = pi/2 - t``, is Hurwitz iff
+      every root of ``p`` has ``|arg(-s)| < t``; its coefficients are
+      ``conv(c_re, c_re) + conv(c_im, c_im)`` with ``c = a_i e^{jb(n-i)}``;
+    * disk: :func:`schur_margin_conditions` with ``radius``.
+    """
+    n = len(coeffs) - 1
+    values, names = [], []
+    if alpha is not None:
+        v, nm = lienard_chipart_conditions(_linear_map(shift_matrix(n, float(alpha)), list(coeffs)))
+        values += v
+        names += [f"decay alpha: {x}" for x in nm]
+    if zeta is not None:
+        beta = np.pi / 2 - np.arccos(zeta)
+        re = [coeffs[i] * float(np.cos(beta * (n - i))) for i in range(n + 1)]
+        im = [coeffs[i] * float(np.sin(beta * (n - i))) for i in range(n + 1)]
+        q = []
+        for k in range(2 * n + 1):
+            term = 0.0
+            for i in range(max(0, k - n), min(k, n) + 1):
+                term = term + re[i] * re[k - i] + im[i] * im[k - i]
+            q.append(term)
+        v, nm = lienard_chipart_conditions(q)
+        values += v
+        names += [f"damping zeta: {x}" for x in nm]
+    if radius is not None:
+        v, nm = schur_margin_conditions(list(coeffs), radius)
+        values += v
+        names += [f"radius: {x}" for x in nm]
     return values, names

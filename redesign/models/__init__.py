@@ -2,7 +2,7 @@
 
 import importlib
 
-_MODULES = {"p66": "redesign.models.p66"}
+_MODULES = {"p66": "redesign.models.p66", "lst": "redesign.models.lst"}
 
 
 def get_model(name):

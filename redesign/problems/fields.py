@@ -64,3 +64,26 @@ def no_unknown(mapping, allowed, prefix, path):
             key = f"{prefix}.{name}" if prefix else name
             raise ProblemFileError(f"unknown key (allowed: {', '.join(sorted(allowed))})",
                                    path, key)
+
+
+def number_list(value, key, path, length=None, minimum=None):
+    """A list of finite numbers (optionally of a given length, bounded below)."""
+    if not isinstance(value, list) or (length is not None and len(value) != length):
+        size = f"{length} " if length is not None else ""
+        raise ProblemFileError(f"must be a list of {size}numbers; got {value!r}", path, key)
+    return [number(v, f"{key}[{i}]", path, minimum) for i, v in enumerate(value)]
+
+
+def complex_list(value, key, path):
+    """A list of ``[re, im]`` pairs (or plain numbers) as complex numbers."""
+    if not isinstance(value, list) or not value:
+        raise ProblemFileError(f"must be a non-empty list of [re, im] pairs; got {value!r}",
+                               path, key)
+    out = []
+    for i, item in enumerate(value):
+        if isinstance(item, list):
+            re, im = number_list(item, f"{key}[{i}]", path, 2)
+        else:
+            re, im = number(item, f"{key}[{i}]", path), 0.0
+        out.append(complex(re, im))
+    return out

@@ -1,6 +1,6 @@
 """Registry of design kinds: kind name -> module implementing it.
 
-A kind module provides ``validate_design(design, model, params, path)``,
+A kind module (or a class in one, named ``module:Class``) provides ``validate_design(design, model, params, path)``,
 ``solve(problem)`` returning a :class:`~redesign.problems.result.Result`, and
 ``evaluate(problem, at)`` (the closed loop at fixed parameter values, for
 ``[[reference]]`` entries with ``at``). Modules are imported on first use so
@@ -12,6 +12,11 @@ import importlib
 _KINDS = {
     "min-spectral-radius": "redesign.design.spectral_problem",
     "lag-sweep": "redesign.design.lag_sweep",
+    "lqr": "redesign.design.lst_kinds:LqrKind",
+    "lqr-sweep": "redesign.design.lst_kinds:LqrSweepKind",
+    "inverse-lqr": "redesign.design.lst_kinds:InverseLqrKind",
+    "pole-placement": "redesign.design.lst_kinds:PolePlacementKind",
+    "region-placement": "redesign.design.lst_kinds:RegionPlacementKind",
 }
 
 
@@ -21,5 +26,7 @@ def kind_names():
 
 
 def kind_module(kind):
-    """Module implementing ``kind``."""
-    return importlib.import_module(_KINDS[kind])
+    """Module (or class, for ``"module:Class"`` entries) implementing ``kind``."""
+    module, _, name = _KINDS[kind].partition(":")
+    target = importlib.import_module(module)
+    return getattr(target, name) if name else target

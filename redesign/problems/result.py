@@ -81,7 +81,8 @@ def lookup(result, quantity, row=None):
     result : dict
         ``Result.to_dict()``.
     quantity : str
-        Dotted path, e.g. ``"closed_loop.spectral_radius"``; for a table,
+        Dotted path, e.g. ``"closed_loop.spectral_radius"`` or ``"gains.G.0"``
+        (list elements by index); for a table,
         ``"tables.NAME.COLUMN"`` together with ``row``.
     row : dict, optional
         ``{column: value}`` selecting exactly one row of the table.
@@ -107,9 +108,12 @@ def lookup(result, quantity, row=None):
         return matches[0][index]
     value = result
     for part in parts:
-        if not isinstance(value, dict) or part not in value:
+        if isinstance(value, list) and part.isdigit() and int(part) < len(value):
+            value = value[int(part)]
+        elif isinstance(value, dict) and part in value:
+            value = value[part]
+        else:
             raise KeyError(f"{quantity}: no {part!r}")
-        value = value[part]
     return value
 
 

@@ -1,0 +1,53 @@
+"""Closed-loop step responses and their metrics (via python-control)."""
+
+import numpy as np
+
+
+def step_metrics(A, B, G, amplitude, output=0, settling=0.02):
+    """Step-response metrics of ``x' = (A - BG) x + B chi``, ``y = x[output]``.
+
+    Parameters
+    ----------
+    A, B, G : array_like
+        Plant and state-feedback gain (``u = chi - G x``).
+    amplitude : float
+        Step height of the command ``chi`` (e.g. ``5e-8 K0`` for the LST,
+        Kuo & Singh 1974 ch. 3, so that theta_V -> 5e-8 rad).
+    output : int
+        Index of the state observed.
+    settling : float
+        Settling band as a fraction of the final value (2 %).
+
+    Returns
+    -------
+    dict
+        ``final`` (steady value), ``peak``, ``overshoot_pct``, ``rise_time_s``
+        (10-90 %), ``settling_time_s``, from :func:`control.step_info`.
+    """
+    import control
+
+    A = np.asarray(A, float)
+    B = np.asarray(B, float)
+    G = np.atleast_2d(np.asarray(G, float))
+    C = np.zeros((1, A.shape[0]))
+    C[0, output] = 1.0
+    sys = control.ss(A - B @ G, B * amplitude, C, 0.0)
+    info = control.step_info(sys, SettlingTimeThreshold=settling)
+    return {"final": float(info["SteadyStateValue"]), "peak": float(info["Peak"]),
+            "overshoot_pct": float(info["Overshoot"]), "rise_time_s": float(info["RiseTime"]),
+            "settling_time_s": float(info["SettlingTime"])}
+
+
+def step_response(A, B, G, amplitude, output=0, t_final=None, points=2000):
+    """Time and output arrays of the same step response (for plots)."""
+    import control
+
+    A = np.asarray(A, float)
+    B = np.asarray(B, float)
+    G = np.atleast_2d(np.asarray(G, float))
+    C = np.zeros((1, A.shape[0]))
+    C[0, output] = 1.0
+    sys = control.ss(A - B @ G, B * amplitude, C, 0.0)
+    T = None if t_final is None else np.linspace(0.0, t_final, points)
+    resp = control.step_response(sys, T=T)
+    return np.asarray(resp.time), np.asarray(resp.outputs).ravel()

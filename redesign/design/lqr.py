@@ -1,0 +1,281 @@
+"""Linear-quadratic regulators, continuous and sampled, and the inverse problem.
+
+Conventions: ``u = -G x``, cost ``int x'Qx + u'Ru dt`` (Kuo & Singh 1974,
+eq. 2-5 ... 2-7) or ``sum x'Qx + u'Ru`` for the sampled model.
+"""
+
+import numpy as np
+
+from ..errors import DimensionError, InfeasibleDesignError, ParameterError, SolverError
+
+
+def _check_weights(A, B, Q, R):
+    A = np.asarray(A, float)
+    B = np.asarray(B, float)
+    n, m = B.shape
+    Q = np.asarray(Q, float)
+    R = np.atleast_2d(np.asarray(R, float))
+    if A.shape != (n, n) or Q.shape != (n, n) or R.shape != (m, m):
+        raise DimensionError(f"need A {n}x{n}, Q {n}x{n}, R {m}x{m}; "
+                             f"got {A.shape}, {Q.shape}, {R.shape}")
+    if not np.allclose(Q, Q.T) or np.linalg.eigvalsh(Q).min() < -1e-12 * max(1, np.abs(Q).max()):
+        raise ParameterError("Q must be symmetric positive semidefinite")
+    if not np.allclose(R, R.T) or np.linalg.eigvalsh(R).min() <= 0:
+        raise ParameterError("R must be symmetric positive definite")
+    return A, B, Q, R
+
+
+def lqr_gain(A, B, Q, R):
+    """Continuous LQR gain ``G = R^-1 B' P`` (eq. 2-6, 2-7).
+
+    Returns
+    -------
+    G : ndarray, shape (m, n)
+    P : ndarray, shape (n, n)
+        Stabilising solution of the algebraic Riccati equation.
+
+    Raises
+    ------
+    SolverError
+        If the Riccati equation has no stabilising solution.
+    """
+    from scipy.linalg import solve_continuous_are
+
+    A, B, Q, R = _check_weights(A, B, Q, R)
+    try:
+        P = solve_continuous_are(A, B, Q, R)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise SolverError(f"continuous Riccati equation: {exc}") from None
+    return np.linalg.solve(R, B.T @ P), P
+
+
+def dlqr_gain(phi, theta, Q, R):
+    """Discrete LQR gain ``G = (R + theta'P theta)^-1 theta'P phi`` of a sampled model."""
+    from scipy.linalg import solve_discrete_are
+
+    phi, theta, Q, R = _check_weights(phi, theta, Q, R)
+    try:
+        P = solve_discrete_are(phi, theta, Q, R)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise SolverError(f"discrete Riccati equation: {exc}") from None
+    return np.linalg.solve(R + theta.T @ P @ theta, theta.T @ P @ phi), P
+
+
+def return_difference_minimum(A, B, G, omega=None):
+    """Smallest ``|1 + G (jw I - A)^-1 B|`` over frequency (single input).
+
+    Kalman (1964): a stabilising single-input ``G`` is optimal for some
+    ``Q >= 0`` (and ``R = 1``) iff this is ``>= 1`` at every frequency.
+
+    Parameters
+    ----------
+    A, B, G : array_like
+        ``B`` shape (n, 1), ``G`` shape (1, n).
+    omega : array_like, optional
+        Frequencies (rad/s) to search; default 4000 log-spaced points from
+        1e-4 to 1e6 rad/s, refined around the minimum by bounded scalar search.
+
+    Returns
+    -------
+    (float, float)
+        The minimum and the frequency (rad/s) where it occurs.
+    """
+    from scipy.optimize import minimize_scalar
+
+    A = np.asarray(A, float)
+    B = np.asarray(B, float)
+    G = np.atleast_2d(np.asarray(G, float))
+    if B.shape[1] != 1 or G.shape != (1, A.shape[0]):
+        raise DimensionError("return difference is for single-input G (1, n), B (n, 1)")
+    n = A.shape[0]
+    lam, V = np.linalg.eig(A)
+    Vi_B = np.linalg.solve(V, B[:, 0].astype(complex))
+    G_V = (G @ V)[0]
+
+    def magnitude(w):
+        return float(np.abs(1.0 + np.sum(G_V * Vi_B / (1j * np.asarray(w)[..., None] - lam),
+                                          axis=-1)))
+
+    if np.linalg.cond(V) > 1e10:  # defective A: solve directly
+        def magnitude(w):  # noqa: F811
+            return float(np.abs(1.0 + (G @ np.linalg.solve(1j * w * np.eye(n) - A, B))[0, 0]))
+
+    grid = np.logspace(-4, 6, 4000) if omega is None else np.asarray(omega, float)
+    values = np.array([magnitude(w) for w in grid])
+    i = int(np.argmin(values))
+    lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
+    if hi > lo:
+        res = minimize_scalar(lambda lw: magnitude(10 ** lw), bounds=(np.log10(lo), np.log10(hi)),
+                              method="bounded", options={"xatol": 1e-10})
+        if res.fun < values[i]:
+            return float(res.fun), float(10 ** res.x)
+    return float(values[i]), float(grid[i])
+
+
+def gramian_coordinates(A, B, G):
+    """Coordinates in which the closed-loop controllability Gramian is the identity.
+
+    ``x = L xs`` with ``L`` the Cholesky factor of the Gramian ``W`` of
+    ``(A - BG, B)``; the input is scaled to unit norm of ``L^-1 B``.
+
+    Returns
+    -------
+    L : ndarray, shape (n, n)
+    sigma : float
+        ``u = sigma us``.
+
+    Raises
+    ------
+    ParameterError
+        If ``A - BG`` is not Hurwitz or the Gramian is singular (an
+        uncontrollable closed loop).
+
+    Notes
+    -----
+    Why these coordinates: by Kalman's identity
+    ``|1 + G(jwI - A)^-1 B|^2 - 1 = v(w)* Q v(w)`` with
+    ``v = (jwI - A)^-1 B`` (R = 1), the SDP has to resolve ``Q`` along the
+    directions the input excites. For the LST those span twelve orders of
+    magnitude in physical units (Gramian condition number about 1e12), and
+    in diagonally balanced coordinates Clarabel accepted gains that fail
+    Kalman's condition at 2.8 rad/s. With ``W = I`` every direction is
+    excited equally and the verdicts agree with the frequency test (see
+    ``tests/test_lqr.py``).
+    """
+    from scipy.linalg import cholesky, solve_continuous_lyapunov
+
+    A = np.asarray(A, float)
+    B = np.asarray(B, float)
+    G = np.atleast_2d(np.asarray(G, float))
+    Acl = A - B @ G
+    if np.linalg.eigvals(Acl).real.max() >= 0.0:
+        raise ParameterError("closed loop A - BG is not asymptotically stable")
+    W = solve_continuous_lyapunov(Acl, -B @ B.T)
+    try:
+        L = cholesky((W + W.T) / 2.0, lower=True)
+    except np.linalg.LinAlgError:
+        raise ParameterError("closed-loop controllability Gramian is singular "
+                             "(uncontrollable pair)") from None
+    sigma = 1.0 / np.linalg.norm(np.linalg.solve(L, B))
+    return L, float(sigma)
+
+
+#: Margin below which the best-conditioned SDP cannot decide on its own; the
+#: plain feasibility SDP is then solved. The margin is the smallest
+#: eigenvalue of Q in normalised coordinates (largest eigenvalue of G'RG = 1),
+#: so 1e-9 is at the level of Clarabel's default tolerances (1e-8).
+MARGIN_TOL = 1e-9
+
+
+def _solve(problem):
+    import warnings
+
+    import cvxpy as cp
+
+    try:
+        with warnings.catch_warnings():  # "may be inaccurate": the status says so, and is handled
+            warnings.simplefilter("ignore", UserWarning)
+            problem.solve(solver=cp.CLARABEL)
+    except cp.error.SolverError as exc:
+        raise SolverError(f"Clarabel: {exc}") from None
+    except BaseException as exc:  # the Rust core can panic (pyo3 PanicException)
+        if isinstance(exc, (KeyboardInterrupt, SystemExit)):
+            raise
+        raise SolverError(f"Clarabel failed: {exc}") from None
+    return problem.status
+
+
+def inverse_lqr_certificate(A, B, G, R=1.0):
+    """Decide by SDP whether ``u = -G x`` is LQR-optimal for some ``Q >= 0``.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+    B : array_like, shape (n, m)
+    G : array_like, shape (m, n)
+    R : array_like, shape (m, m)
+        Positive definite input weight.
+
+    Returns
+    -------
+    dict
+        ``feasible`` (bool), ``margin`` (best smallest eigenvalue of the
+        normalised Q), ``Q`` and ``P`` in physical coordinates (None when
+        infeasible), ``solver_status``, ``residual`` (of ``B'P = RG``,
+        relative), ``coordinates`` (how the SDP was scaled).
+
+    Raises
+    ------
+    ParameterError
+        Closed loop not stable (then no Q >= 0 makes G optimal: the LQR gain
+        is stabilising), or shapes/weights invalid.
+    SolverError
+        Clarabel failed or gave no verdict.
+
+    Notes
+    -----
+    Unknown symmetric ``P``; constraints ``B'P = RG`` and
+    ``Q = G'RG - A'P - PA >= t I``; maximise ``t`` ("best-conditioned Q"),
+    in the coordinates of :func:`gramian_coordinates`, with ``R`` scaled so
+    that ``||G'RG|| = 1`` (Q, P, R scale together). ``t* > 0``: feasible with
+    ``Q > 0``. ``t* < 0``: infeasible. ``|t*| <= MARGIN_TOL``: the
+    feasibility problem ``Q >= 0`` (minimum trace) decides. ``P >= 0``
+    follows from ``Q >= 0`` and stability (Lyapunov) and is checked after.
+    """
+    import cvxpy as cp
+
+    A, B, _, R = _check_weights(A, B, np.zeros((np.shape(A)[0],) * 2), R)
+    G = np.atleast_2d(np.asarray(G, float))
+    n, m = B.shape
+    if G.shape != (m, n):
+        raise DimensionError(f"G must be {m}x{n}; got {G.shape}")
+    L, sigma = gramian_coordinates(A, B, G)
+    As = np.linalg.solve(L, A @ L)
+    Bs = np.linalg.solve(L, B) * sigma
+    Gs = G @ L / sigma
+    c = 1.0 / np.linalg.norm(Gs.T @ (R * sigma ** 2) @ Gs, 2)
+    Rs = R * sigma ** 2 * c
+
+    P = cp.Variable((n, n), symmetric=True)
+    Q = Gs.T @ Rs @ Gs - As.T @ P - P @ As
+    Q = (Q + Q.T) / 2
+    t = cp.Variable()
+    status = _solve(cp.Problem(cp.Maximize(t), [Q >> t * np.eye(n), Bs.T @ P == Rs @ Gs,
+                                                 t <= 1.0]))
+    if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+        raise SolverError(f"best-conditioned inverse-LQR SDP: Clarabel returned {status}")
+    margin = float(t.value)
+    feasible = margin > 0.0
+    if abs(margin) <= MARGIN_TOL:
+        status = _solve(cp.Problem(cp.Minimize(cp.trace(Q)), [Q >> 0, Bs.T @ P == Rs @ Gs]))
+        if status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
+            feasible = False
+        elif status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+            feasible = True
+        else:
+            raise SolverError(f"inverse-LQR feasibility SDP: Clarabel returned {status}")
+    coordinates = {"method": "closed-loop controllability Gramian = I", "input_scale": sigma,
+                   "R_scale": c}
+    out = {"feasible": feasible, "margin": margin, "solver_status": status, "Q": None,
+           "P": None, "residual": None, "coordinates": coordinates}
+    if feasible:
+        Ps = P.value
+        Qs = Gs.T @ Rs @ Gs - As.T @ Ps - Ps @ As
+        Li = np.linalg.inv(L)
+        out["Q"] = Li.T @ ((Qs + Qs.T) / 2) @ Li / c
+        out["P"] = Li.T @ Ps @ Li / c
+        out["Q_normalised"] = (Qs + Qs.T) / 2
+        out["residual"] = float(np.linalg.norm(Bs.T @ Ps - Rs @ Gs) / np.linalg.norm(Rs @ Gs))
+        out["scaled"] = (As, Bs, Rs, L, sigma)
+    return out
+
+
+def recover_gain(certificate):
+    """LQR gain of a feasible certificate's Q (solved in the SDP's coordinates)."""
+    As, Bs, Rs, L, sigma = certificate["scaled"]
+    Qs = certificate["Q_normalised"]
+    eig_min = np.linalg.eigvalsh(Qs).min()
+    if eig_min < 0:  # round-off below zero in a borderline case: clip to the PSD cone
+        Qs = Qs + (-eig_min) * np.eye(Qs.shape[0])
+    Gs, _ = lqr_gain(As, Bs, Qs, Rs)
+    return sigma * Gs @ np.linalg.inv(L)

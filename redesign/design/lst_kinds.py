@@ -1,0 +1,554 @@
+"""Problem kinds of the LST continuous-data design (Kuo & Singh 1974, ch. 2-3).
+
+``lqr``, ``lqr-sweep``, ``inverse-lqr``, ``pole-placement`` and
+``region-placement``. Each class provides ``validate_design``, ``solve`` and
+``evaluate`` for the registry (:mod:`redesign.problems.registry`); the maths
+lives in :mod:`.lqr`, :mod:`.placement` and :mod:`redesign.analysis`.
+"""
+
+import time
+
+import numpy as np
+
+from ..errors import (InfeasibleDesignError, ParameterError, ProblemFileError, RedesignError,
+                      SolverError)
+from ..problems import fields
+from ..problems.result import Result, provenance, table
+
+#: Step command of chapter 3: chi = STEP * K0 gives theta_V -> STEP rad.
+STEP = 5e-8
+
+
+def _base(problem, kind):
+    from .. import __version__
+
+    return {"problem": problem.name, "title": problem.title, "kind": kind,
+            "model": {"name": problem.model_name, "parameters": problem.model_params},
+            "provenance": provenance(problem, __version__)}
+
+
+def _plant(problem):
+    return problem.model.state_space(problem.model_params)
+
+
+def _gain_from_design(design, path, key="G", default_law="A", model=None):
+    """A gain row from ``design.G`` (4 numbers) or ``design.law`` (A, B, C)."""
+    if key in design and "law" in design:
+        raise ProblemFileError(f"give either design.{key} or design.law, not both", path,
+                               "design.law")
+    if key in design:
+        return fields.number_list(design[key], f"design.{key}", path, 4), None
+    law = fields.string(design.get("law", default_law), "design.law", path,
+                        sorted(model.CONTROL_LAWS))
+    return list(model.CONTROL_LAWS[law][0]), law
+
+
+def _poles_sorted(poles):
+    poles = np.asarray(poles, dtype=complex)
+    return poles[np.lexsort((poles.imag, poles.real))]
+
+
+def _check(name, passed, value=None, detail=""):
+    if not detail and isinstance(value, float):
+        detail = f"{value:.3g}"
+    return {"name": name, "passed": bool(passed), "value": value, "detail": detail}
+
+
+def _lqr_checks(A, B, G, Q, R):
+    """Independent checks of a continuous LQR gain."""
+    import control
+
+    from .lqr import return_difference_minimum
+
+    Gc, _, _ = control.lqr(A, B, Q, R)
+    rel = float(np.linalg.norm(Gc - G) / np.linalg.norm(G))
+    poles = np.linalg.eigvals(A - B @ G)
+    rd, omega = return_difference_minimum(A, B, G)
+    return [
+        _check("python-control lqr gives the same gain", rel <= 1e-8, rel,
+               f"relative difference {rel:.1e}"),
+        _check("closed loop stable (eigenvalues of A - BG)", poles.real.max() < 0,
+               float(poles.real.max())),
+        _check("Kalman return difference |1 + G(jwI - A)^-1 B| >= 1", rd >= 1 - 1e-6, rd,
+               f"minimum {rd:.7f} at {omega:.3g} rad/s"),
+    ]
+
+
+class LqrKind:
+    """``lqr``: one LQR design, continuous (default) or of the ZOH-sampled model.
+
+    ``[design]``: ``q`` = [q1, q2, q3, q4] (default [1e8, 1e4, 1, 1]),
+    ``r`` = 1, optional ``T`` (s) for the discrete design.
+    """
+
+    KIND = "lqr"
+
+    @staticmethod
+    def validate_design(design, model, params, path):
+        fields.no_unknown(design, {"q", "r", "T"}, "design", path)
+        out = {"q": fields.number_list(design.get("q", [1e8, 1e4, 1.0, 1.0]), "design.q",
+                                       path, 4, 0.0),
+               "r": fields.number(design.get("r", 1.0), "design.r", path, 0.0, exclusive=True),
+               "T": None}
+        if "T" in design:
+            out["T"] = fields.number(design["T"], "design.T", path, 0.0, exclusive=True)
+        return out
+
+    @staticmethod
+    def solve(problem):
+        from ..analysis.response import step_metrics
+        from ..analysis.sampling import zoh
+        from .lqr import dlqr_gain, lqr_gain
+
+        A, B = _plant(problem)
+        d = problem.design
+        Q, R = np.diag(d["q"]), np.array([[d["r"]]])
+        t0 = time.perf_counter()
+        base = _base(problem, LqrKind.KIND)
+        try:
+            if d["T"] is None:
+                G, P = lqr_gain(A, B, Q, R)
+                poles = np.linalg.eigvals(A - B @ G)
+                checks = _lqr_checks(A, B, G, Q, R)
+                residual = A.T @ P + P @ A - P @ B @ np.linalg.solve(R, B.T @ P) + Q
+                domain = "s"
+                metrics = step_metrics(A, B, G, STEP * G[0, 0])
+                tables = {"step": table(list(metrics), [list(metrics.values())])}
+            else:
+                import control
+
+                phi, theta = zoh(A, B, d["T"])
+                G, P = dlqr_gain(phi, theta, Q, R)
+                poles = np.linalg.eigvals(phi - theta @ G)
+                Gc, _, _ = control.dlqr(phi, theta, Q, R)
+                rel = float(np.linalg.norm(Gc - G) / np.linalg.norm(G))
+                K = R + theta.T @ P @ theta
+                residual = (phi.T @ P @ phi - P - phi.T @ P @ theta @ np.linalg.solve(
+                    K, theta.T @ P @ phi) + Q)
+                checks = [_check("python-control dlqr gives the same gain", rel <= 1e-8, rel,
+                                 f"relative difference {rel:.1e}"),
+                          _check("closed loop Schur stable (|eig| < 1)",
+                                 np.abs(poles).max() < 1, float(np.abs(poles).max()))]
+                domain = "z"
+                tables = {}
+        except (SolverError, ParameterError) as exc:
+            return Result(status="failed", message=str(exc), **base)
+        rel_res = float(np.abs(residual).max() / max(np.abs(Q).max(), np.abs(P).max()))
+        checks.append(_check("Riccati residual", rel_res <= 1e-8, rel_res,
+                             f"max |residual| / scale = {rel_res:.1e}"))
+        ok = all(c["passed"] for c in checks)
+        return Result(
+            status="optimal" if ok else "failed",
+            message="" if ok else "verification failed",
+            gains={"G": G.ravel().tolist()},
+            objective=None,
+            closed_loop={"domain": domain, "poles": _poles_sorted(poles).tolist(),
+                         "T": d["T"]},
+            tables=tables,
+            solver={"name": "scipy.linalg.solve_%s_are" % ("continuous" if d["T"] is None
+                                                          else "discrete"),
+                    "time_s": time.perf_counter() - t0},
+            verification=checks, **base)
+
+    @staticmethod
+    def evaluate(problem, at):
+        raise ProblemFileError("lqr references use the solved result, not `at`",
+                               str(problem.path), "reference.at")
+
+
+class LqrSweepKind:
+    """``lqr-sweep``: the rows of Table 2-1 (Q = diag(q1, q2, q3, q4), R = r).
+
+    ``[design]``: ``rows`` = [[q1, q2], ...], ``q34`` = [1, 1], ``r`` = 1.
+    """
+
+    KIND = "lqr-sweep"
+
+    @staticmethod
+    def validate_design(design, model, params, path):
+        fields.no_unknown(design, {"rows", "q34", "r"}, "design", path)
+        rows = design.get("rows")
+        if not isinstance(rows, list) or not rows:
+            raise ProblemFileError("must be a non-empty list of [q1, q2]", path, "design.rows")
+        return {"rows": [fields.number_list(r, f"design.rows[{i}]", path, 2, 0.0)
+                         for i, r in enumerate(rows)],
+                "q34": fields.number_list(design.get("q34", [1.0, 1.0]), "design.q34", path,
+                                          2, 0.0),
+                "r": fields.number(design.get("r", 1.0), "design.r", path, 0.0, exclusive=True)}
+
+    @staticmethod
+    def solve(problem):
+        from ..analysis.response import step_metrics
+        from .lqr import lqr_gain
+
+        A, B = _plant(problem)
+        d = problem.design
+        R = np.array([[d["r"]]])
+        columns = ["q1", "q2", "K0", "K1", "K2", "K3", "pole_fast", "pole_real",
+                   "pole_pair_re", "pole_pair_im", "overshoot_pct", "rise_time_s",
+                   "settling_time_s"]
+        rows, checks, gains = [], [], {}
+        base = _base(problem, LqrSweepKind.KIND)
+        for q1, q2 in d["rows"]:
+            Q = np.diag([q1, q2, *d["q34"]])
+            try:
+                G, _ = lqr_gain(A, B, Q, R)
+            except SolverError as exc:
+                checks.append(_check(f"q = ({q1:g}, {q2:g}): Riccati", False, None, str(exc)))
+                continue
+            poles = np.linalg.eigvals(A - B @ G)
+            real = np.sort(poles[np.abs(poles.imag) < 1e-9].real)
+            pair = poles[poles.imag > 1e-9]
+            if real.size != 2 or pair.size != 1:
+                pole_cols = [None] * 4
+            else:
+                pole_cols = [real[0], real[1], pair[0].real, pair[0].imag]
+            m = step_metrics(A, B, G, STEP * G[0, 0])
+            rows.append([q1, q2, *G.ravel().tolist(), *pole_cols, m["overshoot_pct"],
+                         m["rise_time_s"], m["settling_time_s"]])
+            gains[f"G[q1={q1:g},q2={q2:g}]"] = G.ravel().tolist()
+            checks += [{**c, "name": f"q = ({q1:g}, {q2:g}): {c['name']}"}
+                       for c in _lqr_checks(A, B, G, Q, R)]
+        ok = bool(rows) and all(c["passed"] for c in checks)
+        return Result(status="optimal" if ok else "failed",
+                      message="" if ok else "verification failed", gains=gains,
+                      tables={"table2_1": table(columns, rows)},
+                      solver={"name": "scipy.linalg.solve_continuous_are"},
+                      verification=checks, **base)
+
+    @staticmethod
+    def evaluate(problem, at):
+        raise ProblemFileError("lqr-sweep references use table rows, not `at`",
+                               str(problem.path), "reference.at")
+
+
+def inverse_lqr_verdict(A, B, G, R):
+    """SDP verdict for one gain, with the frequency-domain witness and their agreement.
+
+    Returns a dict with ``stable``, ``sdp`` (feasible / infeasible / None when
+    unstable), ``margin``, ``kalman_min``, ``omega``, ``agree``,
+    ``recovery_error`` and the certificate (``Q``) when feasible.
+    """
+    from .lqr import inverse_lqr_certificate, recover_gain, return_difference_minimum
+
+    G = np.atleast_2d(np.asarray(G, float))
+    stable = bool(np.linalg.eigvals(A - B @ G).real.max() < 0)
+    kalman, omega = return_difference_minimum(A, B, G)
+    out = {"stable": stable, "kalman_min": kalman, "omega": omega, "sdp": None,
+           "margin": None, "Q": None, "recovery_error": None}
+    if not stable:
+        out["agree"] = True  # no SDP: the structural reason decides
+        out["reason"] = "closed loop A - BG is not asymptotically stable, and every LQR gain is"
+        return out
+    cert = inverse_lqr_certificate(A, B, G, R)
+    out["sdp"] = "feasible" if cert["feasible"] else "infeasible"
+    out["margin"] = cert["margin"]
+    # Kalman: optimal iff |1 + L(jw)| >= 1 for all w; 1e-6 covers the grid search's
+    # resolution near the high-frequency limit 1.
+    out["agree"] = cert["feasible"] == (kalman >= 1.0 - 1e-6)
+    if cert["feasible"]:
+        out["Q"] = cert["Q"]
+        out["residual"] = cert["residual"]
+        Gr = recover_gain(cert)
+        out["recovery_error"] = float(np.linalg.norm(Gr - G) / np.linalg.norm(G))
+    return out
+
+
+class InverseLqrKind:
+    """``inverse-lqr``: is a given gain LQR-optimal for some Q >= 0?
+
+    ``[design]``: ``G`` = [g1, g2, g3, g4] or ``law`` = "A" | "B" | "C"
+    (default law A), ``r`` = 1, ``table_rows`` = Table 2-1 weights [[q1, q2], ...]
+    to test as well, ``scan`` = [n0, n1] grid of stabilising (K0, K1, 0, 0)
+    gains used to test condition 2-34.
+    """
+
+    KIND = "inverse-lqr"
+
+    @staticmethod
+    def validate_design(design, model, params, path):
+        fields.no_unknown(design, {"G", "law", "r", "table_rows", "scan"}, "design", path)
+        G, law = _gain_from_design(design, path, model=model)
+        rows = design.get("table_rows", [])
+        if not isinstance(rows, list):
+            raise ProblemFileError("must be a list of [q1, q2]", path, "design.table_rows")
+        scan = design.get("scan", [6, 6])
+        if not isinstance(scan, list) or len(scan) != 2:
+            raise ProblemFileError(f"must be [n0, n1]; got {scan!r}", path, "design.scan")
+        return {"G": G, "law": law,
+                "r": fields.number(design.get("r", 1.0), "design.r", path, 0.0, exclusive=True),
+                "table_rows": [fields.number_list(r, f"design.table_rows[{i}]", path, 2, 0.0)
+                               for i, r in enumerate(rows)],
+                "scan": [fields.integer(v, f"design.scan[{i}]", path, 0, 40)
+                         for i, v in enumerate(scan)]}
+
+    @staticmethod
+    def solve(problem):
+        from .lqr import lqr_gain
+
+        A, B = _plant(problem)
+        d = problem.design
+        R = np.array([[d["r"]]])
+        base = _base(problem, InverseLqrKind.KIND)
+        G = np.array([d["G"]])
+        try:
+            main = inverse_lqr_verdict(A, B, G, R)
+        except (SolverError, ParameterError) as exc:
+            return Result(status="failed", message=str(exc), **base)
+
+        cases = [(f"law {k}", np.array([v[0]])) for k, v in problem.model.CONTROL_LAWS.items()]
+        for q1, q2 in d["table_rows"]:
+            cases.append((f"Table 2-1 q=({q1:g},{q2:g})",
+                          lqr_gain(A, B, np.diag([q1, q2, 1.0, 1.0]), R)[0]))
+        columns = ["case", "K0", "K1", "K2", "K3", "stable", "sdp", "margin", "kalman_min",
+                   "omega_rad_s", "agree", "recovery_error", "K0_ge_102.86K1"]
+        rows, checks = [], []
+        for name, Gc in cases:
+            try:
+                v = inverse_lqr_verdict(A, B, Gc, R)
+            except (SolverError, ParameterError) as exc:
+                checks.append(_check(f"{name}: SDP", False, None, str(exc)))
+                continue
+            rows.append([name, *Gc.ravel().tolist(), v["stable"], v["sdp"], v["margin"],
+                         v["kalman_min"], v["omega"], v["agree"], v["recovery_error"],
+                         bool(Gc[0, 0] >= 102.86 * Gc[0, 1])
+                         if not Gc[0, 2:].any() else None])
+            checks.append(_check(f"{name}: SDP verdict agrees with Kalman's frequency test",
+                                 v["agree"], v["kalman_min"]))
+            if v["recovery_error"] is not None:
+                checks.append(_check(f"{name}: LQR with the certificate Q recovers G",
+                                     v["recovery_error"] <= 1e-6, v["recovery_error"]))
+        tables = {"cases": table(columns, rows)}
+        scan_rows = InverseLqrKind._scan(A, B, R, d["scan"], checks)
+        if scan_rows is not None:
+            tables["condition_2_34_scan"] = scan_rows
+
+        checks.insert(0, _check("SDP verdict agrees with Kalman's frequency test", main["agree"],
+                                main["kalman_min"],
+                                f"min |1 + L(jw)| = {main['kalman_min']:.6f} at "
+                                f"{main['omega']:.4g} rad/s"))
+        if main["recovery_error"] is not None:
+            checks.insert(1, _check("LQR with the certificate Q recovers G",
+                                    main["recovery_error"] <= 1e-6, main["recovery_error"]))
+        ok = all(c["passed"] for c in checks)
+        if main["sdp"] == "feasible":
+            status, certificate = "feasible", {"Q": main["Q"], "margin": main["margin"],
+                                               "recovery_error": main["recovery_error"]}
+        elif main["sdp"] == "infeasible":
+            status = "infeasible"
+            certificate = {"omega": main["omega"], "return_difference": main["kalman_min"],
+                           "margin": main["margin"]}
+        else:
+            status, certificate = "infeasible", {"reason": main["reason"]}
+        if not ok:
+            status = "failed"
+        return Result(status=status, message="" if ok else "verification failed: " + "; ".join(
+                          c["name"] for c in checks if not c["passed"]),
+                      gains={"G": G.ravel().tolist()}, certificate=certificate,
+                      closed_loop={"domain": "s", "poles": _poles_sorted(
+                          np.linalg.eigvals(A - B @ G)).tolist()},
+                      tables=tables, solver={"name": "clarabel (cvxpy)"},
+                      verification=checks, **base)
+
+    @staticmethod
+    def _scan(A, B, R, counts, checks):
+        """Condition 2-34 on a grid of (K0, K1, 0, 0): how many stable gains satisfy it,
+        and how many the SDP finds optimal."""
+        n0, n1 = counts
+        if n0 == 0 or n1 == 0:
+            return None
+        rows = []
+        for K0 in np.geomspace(10.0, 1e5, n0):
+            for K1 in np.geomspace(10.0, 1e5, n1):
+                G = np.array([[K0, K1, 0.0, 0.0]])
+                v = inverse_lqr_verdict(A, B, G, R)
+                rows.append([K0, K1, v["stable"], bool(K0 >= 102.86 * K1),
+                             v["sdp"] or "unstable", v["kalman_min"], v["agree"]])
+        checks.append(_check("scan of (K0, K1, 0, 0): SDP agrees with Kalman wherever stable",
+                             all(r[-1] for r in rows), len(rows)))
+        return table(["K0", "K1", "stable", "satisfies_2_34", "sdp", "kalman_min", "agree"],
+                     rows)
+
+    @staticmethod
+    def evaluate(problem, at):
+        raise ProblemFileError("inverse-lqr references use the solved result, not `at`",
+                               str(problem.path), "reference.at")
+
+
+class PolePlacementKind:
+    """``pole-placement``: exact single-input placement (eq. 2-35 ... 2-37).
+
+    ``[design]``: ``poles`` = [[re, im], ...] (default -500, -10, -4 +/- j4),
+    ``cases`` = array of tables ``{label, poles}`` tabulated like Table 2-2.
+    """
+
+    KIND = "pole-placement"
+    DEFAULT = [[-500.0, 0.0], [-10.0, 0.0], [-4.0, 4.0], [-4.0, -4.0]]
+
+    @staticmethod
+    def validate_design(design, model, params, path):
+        from .placement import check_pole_set
+
+        fields.no_unknown(design, {"poles", "cases"}, "design", path)
+
+        def poles_of(value, key):
+            poles = fields.complex_list(value, key, path)
+            try:
+                return list(check_pole_set(poles, model.ORDER))
+            except RedesignError as exc:
+                raise ProblemFileError(str(exc), path, key) from None
+
+        cases = []
+        for i, case in enumerate(design.get("cases", [])):
+            key = f"design.cases[{i}]"
+            fields.table(case, key, path)
+            fields.no_unknown(case, {"label", "poles"}, key, path)
+            cases.append({"label": fields.string(case.get("label"), f"{key}.label", path),
+                          "poles": poles_of(case.get("poles"), f"{key}.poles")})
+        return {"poles": poles_of(design.get("poles", PolePlacementKind.DEFAULT),
+                                  "design.poles"), "cases": cases}
+
+    @staticmethod
+    def _place(A, B, poles):
+        import control
+
+        from .placement import place_phase_variable
+
+        G, H, T = place_phase_variable(A, B, poles)
+        achieved = np.linalg.eigvals(A - B @ G)
+        # Poles matched as sets; relative error of a simple root of a well-scaled
+        # characteristic polynomial, 1e-6 covers -500 next to -4 +/- j4.
+        err = _set_distance(achieved, poles)
+        Gp = np.atleast_2d(control.place(A, B, poles))
+        Ga = np.atleast_2d(control.acker(A, B, poles))
+        rel_p = float(np.linalg.norm(Gp - G) / np.linalg.norm(G))
+        rel_a = float(np.linalg.norm(Ga - G) / np.linalg.norm(G))
+        checks = [_check("eigenvalues of A - BG are the target poles", err <= 1e-6, err,
+                         f"largest relative pole error {err:.1e}"),
+                  _check("control.place gives the same gain", rel_p <= 1e-6, rel_p),
+                  _check("control.acker gives the same gain", rel_a <= 1e-6, rel_a)]
+        return G, H, achieved, checks
+
+    @staticmethod
+    def solve(problem):
+        A, B = _plant(problem)
+        d = problem.design
+        base = _base(problem, PolePlacementKind.KIND)
+        try:
+            G, H, achieved, checks = PolePlacementKind._place(A, B, d["poles"])
+        except RedesignError as exc:
+            return Result(status="failed", message=str(exc), **base)
+        checks.append(_check("every element of H positive (negative feedback, ch. 2)",
+                             bool(np.all(H > 0)), H.ravel().tolist()))
+        rows = []
+        for case in d["cases"]:
+            Gc, Hc, _, case_checks = PolePlacementKind._place(A, B, case["poles"])
+            checks += [{**c, "name": f"{case['label']}: {c['name']}"} for c in case_checks]
+            rows.append([case["label"], ", ".join(_pole_text(p) for p in case["poles"]),
+                         *Hc.ravel().tolist(), *Gc.ravel().tolist(), bool(np.all(Hc > 0))])
+        tables = {}
+        if rows:
+            tables["cases"] = table(["label", "poles", "H0", "H1", "H2", "H3", "K0", "K1",
+                                     "K2", "K3", "H_positive"], rows)
+        placed = all(c["passed"] for c in checks if "H positive" not in c["name"])
+        return Result(status="optimal" if placed else "failed",
+                      message="" if placed else "verification failed",
+                      gains={"G": G.ravel().tolist(), "H": H.ravel().tolist()},
+                      closed_loop={"domain": "s", "poles": _poles_sorted(achieved).tolist()},
+                      tables=tables, solver={"name": "phase-variable placement (eq. 2-37)"},
+                      verification=checks, **base)
+
+    @staticmethod
+    def evaluate(problem, at):
+        raise ProblemFileError("pole-placement references use the solved result, not `at`",
+                               str(problem.path), "reference.at")
+
+
+def _pole_text(p):
+    p = complex(p)
+    return f"{p.real:g}" if p.imag == 0 else f"{p.real:g}{p.imag:+g}j"
+
+
+def _set_distance(achieved, target):
+    """Largest relative distance after matching two pole sets greedily."""
+    rest = list(np.asarray(target, complex))
+    worst = 0.0
+    for z in sorted(np.asarray(achieved, complex), key=lambda z: (z.real, z.imag)):
+        j = int(np.argmin([abs(z - w) for w in rest]))
+        worst = max(worst, abs(z - rest[j]) / max(1.0, abs(rest[j])))
+        rest.pop(j)
+    return float(worst)
+
+
+class RegionPlacementKind:
+    """``region-placement``: poles in {Re s <= -alpha, damping >= zeta, |s| <= radius}.
+
+    ``[design]``: ``region`` = {alpha = 1.0, zeta = 0.7, radius = 600.0}.
+    """
+
+    KIND = "region-placement"
+
+    @staticmethod
+    def validate_design(design, model, params, path):
+        fields.no_unknown(design, {"region"}, "design", path)
+        region = fields.table(design.get("region", {}), "design.region", path)
+        fields.no_unknown(region, {"alpha", "zeta", "radius"}, "design.region", path)
+        out = {"alpha": fields.number(region.get("alpha", 1.0), "design.region.alpha", path, 0.0),
+               "zeta": fields.number(region.get("zeta", 0.7), "design.region.zeta", path, 0.0),
+               "radius": fields.number(region.get("radius", 600.0), "design.region.radius",
+                                       path, 0.0, exclusive=True)}
+        if out["zeta"] >= 1.0:
+            raise ProblemFileError(f"must be < 1; got {out['zeta']:g}", path,
+                                   "design.region.zeta")
+        if out["alpha"] >= out["radius"]:
+            raise ProblemFileError("must be < design.region.radius", path, "design.region.alpha")
+        return {"region": out}
+
+    @staticmethod
+    def solve(problem):
+        from ..analysis.response import step_metrics
+        from ..analysis.stability import region_conditions
+        from .placement import in_region, region_placement
+
+        A, B = _plant(problem)
+        reg = problem.design["region"]
+        base = _base(problem, RegionPlacementKind.KIND)
+        try:
+            sol = region_placement(A, B, reg["alpha"], reg["zeta"], reg["radius"])
+        except SolverError as exc:
+            status = "infeasible" if isinstance(exc, InfeasibleDesignError) else "failed"
+            return Result(status=status, message=str(exc), **base)
+        G = sol["G"]
+        poles = np.linalg.eigvals(A - B @ G)
+        inside = in_region(poles, reg["alpha"], reg["zeta"], reg["radius"], tol=1e-9)
+        coeffs = np.real(np.poly(A - B @ G))
+        values, _ = region_conditions(list(coeffs), reg["alpha"], reg["zeta"], reg["radius"])
+        checks = [_check("numpy eigenvalues of A - BG inside the region", inside.all(),
+                         int(inside.sum())),
+                  _check("region conditions (Lienard-Chipart) on |sI - A + BG| hold",
+                         all(v > 0 for v in values), float(min(values)))]
+        columns = ["design", "K0", "K1", "K2", "K3", "norm_G", "poles_in_region",
+                   "slowest_decay", "min_damping", "overshoot_pct", "settling_time_s"]
+        rows = []
+        for name, Gc in [("LMI region design", G)] + [
+                (f"law {k}", np.array([v[0]])) for k, v in problem.model.CONTROL_LAWS.items()]:
+            pc = np.linalg.eigvals(A - B @ Gc)
+            m = step_metrics(A, B, Gc, STEP * Gc[0, 0])
+            rows.append([name, *Gc.ravel().tolist(), float(np.linalg.norm(Gc)),
+                         bool(in_region(pc, reg["alpha"], reg["zeta"], reg["radius"]).all()),
+                         float(-pc.real.max()), float((-pc.real / np.abs(pc)).min()),
+                         m["overshoot_pct"], m["settling_time_s"]])
+        ok = all(c["passed"] for c in checks)
+        return Result(status="feasible" if ok else "failed",
+                      message="" if ok else "verification failed",
+                      gains={"G": G.ravel().tolist()},
+                      objective={"name": "gain_norm_2", "value": float(np.linalg.norm(G))},
+                      closed_loop={"domain": "s", "poles": _poles_sorted(poles).tolist()},
+                      tables={"comparison": table(columns, rows)},
+                      solver={"name": "clarabel (cvxpy)", "status": sol["solver_status"]},
+                      verification=checks, **base)
+
+    @staticmethod
+    def evaluate(problem, at):
+        raise ProblemFileError("region-placement references use the solved result, not `at`",
+                               str(problem.path), "reference.at")

@@ -1,0 +1,185 @@
+"""Pole placement: exact (phase-variable / Ackermann) and by LMI regions.
+
+Exact single-input placement follows Kuo & Singh 1974, eq. 2-35 ... 2-37: in
+phase-variable coordinates the closed-loop characteristic polynomial is
+``s^n + (a_1 + H_{n-1}) s^{n-1} + ... + (a_n + H_0)``, so ``H_k = d_{n-k} -
+a_{n-k}`` for the desired coefficients ``d``, and ``G = H T``
+(:mod:`redesign.analysis.canonical`).
+
+Region placement finds a gain whose closed-loop poles all lie in
+``{Re s <= -alpha} ∩ {|s| <= radius} ∩ {damping >= zeta}``, an LMI region
+(Chilali & Gahinet 1996), with the smallest bound on ``||G||_2``.
+
+References
+----------
+M. Chilali and P. Gahinet, "H-infinity design with pole placement
+constraints: an LMI approach", IEEE Trans. Automat. Control 41 (1996) 358-367.
+"""
+
+import numpy as np
+
+from ..analysis.canonical import phase_variable_form
+from ..errors import DimensionError, InfeasibleDesignError, ParameterError, SolverError
+
+
+def check_pole_set(poles, n):
+    """Complex poles as an array; conjugate pairs complete, ``n`` of them."""
+    poles = np.asarray(poles, dtype=complex).ravel()
+    if poles.size != n:
+        raise DimensionError(f"need {n} poles; got {poles.size}")
+    if not np.all(np.isfinite(poles)):
+        raise ParameterError("poles must be finite")
+    rest = list(poles[np.abs(poles.imag) > 0])
+    while rest:
+        z = rest.pop()
+        partner = [i for i, w in enumerate(rest) if abs(w - np.conj(z)) <= 1e-9 * max(1, abs(z))]
+        if not partner:
+            raise ParameterError(f"pole {z.real:g}{z.imag:+g}j has no conjugate in the set")
+        rest.pop(partner[0])
+    return poles
+
+
+def place_phase_variable(A, B, poles):
+    """Exact single-input pole placement through the phase-variable form.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+    B : array_like, shape (n, 1)
+    poles : array_like of complex, length n
+        Desired closed-loop poles (conjugate pairs complete).
+
+    Returns
+    -------
+    G : ndarray, shape (1, n)
+        Physical-state gain, ``u = -G x``.
+    H : ndarray, shape (1, n)
+        Phase-variable gain ``[H_0, ..., H_{n-1}]`` (eq. 2-37).
+    T : ndarray, shape (n, n)
+        ``y = T x``, with ``G = H T``.
+    """
+    T, _, _, open_loop = phase_variable_form(A, B)
+    n = T.shape[0]
+    desired = np.real(np.poly(check_pole_set(poles, n)))
+    H = np.array([[desired[n - k] - open_loop[n - k] for k in range(n)]])
+    return H @ T, H, T
+
+
+def in_region(poles, alpha=None, zeta=None, radius=None, tol=1e-9):
+    """Which poles satisfy ``Re s <= -alpha``, ``damping >= zeta``, ``|s| <= radius``.
+
+    ``tol`` is relative to ``max(1, |s|)``; returns an array of bool.
+    """
+    s = np.asarray(poles, dtype=complex)
+    scale = tol * np.maximum(1.0, np.abs(s))
+    ok = np.ones(s.shape, dtype=bool)
+    if alpha is not None:
+        ok &= s.real <= -alpha + scale
+    if radius is not None:
+        ok &= np.abs(s) <= radius + scale
+    if zeta is not None:
+        ok &= -s.real >= zeta * np.abs(s) - scale
+    return ok
+
+
+def region_placement(A, B, alpha, zeta, radius):
+    """A gain with every closed-loop pole in an LMI region (convex feasibility).
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+    B : array_like, shape (n, m)
+    alpha : float
+        Decay rate: ``Re s <= -alpha`` (1/s, >= 0).
+    zeta : float
+        Minimum damping ratio, in [0, 1).
+    radius : float
+        Largest pole modulus (rad/s, > alpha).
+
+    Returns
+    -------
+    dict
+        ``G`` (m, n) and ``solver_status``.
+
+    Raises
+    ------
+    InfeasibleDesignError
+        No gain places the poles in the region (or the solver proves none).
+    SolverError
+        Clarabel gave no verdict.
+
+    Notes
+    -----
+    With ``X > 0`` and ``Y = G X`` and ``M = A X - B Y`` (so that the closed
+    loop ``A - BG`` is similar to ``M X^-1``), the region is (Chilali &
+    Gahinet 1996)::
+
+        M + M' + 2 alpha X < 0
+        [[-radius X, M], [M', -radius X]] < 0
+        [[sin(t)(M + M'), cos(t)(M - M')], [cos(t)(M' - M), sin(t)(M + M')]] < 0,
+        t = arccos(zeta)
+
+    and minimising ``k`` with ``[[k I, Y], [Y', X]] >= 0`` keeps the gain
+    small (``G X G' <= k``). The LMIs are solved in the coordinates where the
+    closed loop of :func:`reference_gain` has identity controllability
+    Gramian (:func:`~redesign.design.lqr.gramian_coordinates`): in the
+    physical or diagonally balanced LST coordinates Clarabel reports this
+    feasible region infeasible. The result is a feasible point, not a
+    minimum-norm gain (the norm is nonconvex in X, Y): it is the start of
+    :func:`min_norm_region_gain`.
+    """
+    import cvxpy as cp
+
+    from .lqr import _solve, gramian_coordinates
+
+    A = np.asarray(A, float)
+    B = np.asarray(B, float)
+    n, m = B.shape
+    if not 0.0 <= zeta < 1.0:
+        raise ParameterError(f"zeta must be in [0, 1); got {zeta}")
+    if not 0.0 <= alpha < radius:
+        raise ParameterError(f"need 0 <= alpha < radius; got alpha {alpha}, radius {radius}")
+    L, sigma = gramian_coordinates(A, B, reference_gain(A, B, alpha, zeta, radius))
+    Li = np.linalg.inv(L)
+    As = Li @ A @ L
+    Bs = Li @ B * sigma
+    X = cp.Variable((n, n), symmetric=True)
+    Y = cp.Variable((m, n))
+    k = cp.Variable()
+    M = As @ X - Bs @ Y
+    theta = np.arccos(zeta)
+    eps = 1e-7
+    I2n = np.eye(2 * n)
+    lmis = [
+        M + M.T + 2.0 * alpha * X << -eps * np.eye(n),
+        cp.bmat([[-radius * X, M], [M.T, -radius * X]]) << -eps * I2n,
+        cp.bmat([[np.sin(theta) * (M + M.T), np.cos(theta) * (M - M.T)],
+                 [np.cos(theta) * (M.T - M), np.sin(theta) * (M + M.T)]]) << -eps * I2n,
+        X >> 1e-3 * np.eye(n),
+        cp.bmat([[k * np.eye(m), Y], [Y.T, X]]) >> 0,
+    ]
+    status = _solve(cp.Problem(cp.Minimize(k), lmis))
+    if status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
+        raise InfeasibleDesignError("no state feedback puts every pole in the region "
+                                    f"(alpha {alpha:g}, zeta {zeta:g}, radius {radius:g})")
+    if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+        raise SolverError(f"region-placement SDP: Clarabel returned {status}")
+    Gs = Y.value @ np.linalg.inv(X.value)
+    return {"G": sigma * Gs @ Li, "solver_status": status}
+
+
+def reference_gain(A, B, alpha, zeta, radius):
+    """A gain placing the poles well inside the region (sets the LMI coordinates).
+
+    Poles on the real axis, spread geometrically between ``2 alpha + 1`` and
+    half the radius; placed exactly for a single input, by ``control.place``
+    otherwise.
+    """
+    n = np.shape(A)[0]
+    lo = min(2.0 * alpha + 1.0, 0.25 * radius)
+    poles = -np.geomspace(lo, 0.5 * radius, n)
+    if np.shape(B)[1] == 1:
+        return place_phase_variable(A, B, poles)[0]
+    import control
+
+    return np.asarray(control.place(A, B, poles))

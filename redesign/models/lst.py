@@ -1,0 +1,92 @@
+"""Large Space Telescope, single axis, simplified 4th-order model (Kuo & Singh 1974).
+
+State (eq. 2-1 ... 2-3, 4-1 ... 4-3)::
+
+    x = [theta_V, omega_V, x3, x4]
+
+with ``theta_V`` the vehicle attitude (rad), ``omega_V`` its rate (rad/s), and
+x3, x4 the CMG gimbal states of the PI gimbal-rate loop (x3 the gimbal rate,
+x4 = J_G times the gimbal acceleration; chapter 7 of the seed)::
+
+        [0  1  0       0     ]       [ 0 ]
+    A = [0  0  H/J_V   0     ]   B = [ 0 ]
+        [0  0  0       1/J_G ]       [ 0 ]
+        [0  0  -K_I   -K_p/J_G]      [K_I]
+
+Control ``u = chi - G x`` (eq. 2-4) with ``G = [K0, K1, K2, K3]``; ``chi`` is
+the command (``chi = 5e-8 K0`` gives theta_V -> 5e-8 rad, chapter 3).
+
+References
+----------
+B. C. Kuo and G. Singh, *Modern Sampled-Data Control Theory: Design of the
+Large Space Telescope*, NASA CR-2457, 1974, chapters 2-4.
+"""
+
+import numpy as np
+
+from .parameters import Parameter, validate_parameters
+
+NAME = "lst"
+TITLE = "Large Space Telescope, single axis, 4th-order linear model (Kuo & Singh 1974)"
+
+PARAMETERS = {
+    p.name: p
+    for p in (
+        Parameter("j_v", 1e5, "slug ft^2", "vehicle inertia J_V (chapter 3 data list)",
+                  0.0, None, True),
+        Parameter("j_g", 2.1, "slug ft^2", "CMG gimbal inertia J_G", 0.0, None, True),
+        Parameter("k_p", 216.0, "ft lb s/rad", "gimbal-rate loop proportional gain K_p",
+                  0.0, None),
+        Parameter("k_i", 9700.0, "ft lb/rad", "gimbal-rate loop integral gain K_I",
+                  0.0, None, True),
+        Parameter("h", 600.0, "ft lb s", "CMG angular momentum H", 0.0, None, True),
+    )
+}
+
+ORDER = 4
+STATE_NAMES = ("theta_v", "omega_v", "x3", "x4")
+
+#: Continuous-data control laws of chapter 4: (G(0), E(0), source).
+CONTROL_LAWS = {
+    "A": ([5758.0, 1371.0, 0.0, 0.0], 5758.0,
+          "Kuo & Singh 1974, ch. 4, control law A: classical design, damping 0.707 [1]"),
+    "B": ([5773.0, 2032.0, 0.97, 0.04], 5773.0,
+          "Kuo & Singh 1974, ch. 4, control law B: eigenvalue assignment "
+          "(Table 2-2, poles -500, -10, -4 +/- j4)"),
+    "C": ([7071.0, 5220.0, 10.6, 0.99], 7071.0,
+          "Kuo & Singh 1974, ch. 4, control law C: linear regulator "
+          "(Table 2-1, Q = diag(5e7, 5000, 1, 1))"),
+}
+
+
+def validate(values):
+    """Complete and check an LST parameter set (see :data:`PARAMETERS`)."""
+    return validate_parameters(PARAMETERS, values)
+
+
+def state_space(params):
+    """Matrices A (4x4) and B (4x1) of eq. 2-2, 2-3.
+
+    Parameters
+    ----------
+    params : mapping
+        ``j_v, j_g, k_p, k_i, h`` (floats).
+
+    Returns
+    -------
+    A : ndarray, shape (4, 4)
+    B : ndarray, shape (4, 1)
+    """
+    j_v, j_g, k_p, k_i, h = (float(params[k]) for k in ("j_v", "j_g", "k_p", "k_i", "h"))
+    A = np.array([[0.0, 1.0, 0.0, 0.0],
+                  [0.0, 0.0, h / j_v, 0.0],
+                  [0.0, 0.0, 0.0, 1.0 / j_g],
+                  [0.0, 0.0, -k_i, -k_p / j_g]])
+    B = np.array([[0.0], [0.0], [0.0], [k_i]])
+    return A, B
+
+
+def control_law(name):
+    """Gain row G (shape (1, 4)), feed-forward E and source of control law A, B or C."""
+    G, E, source = CONTROL_LAWS[name]
+    return np.array([G]), E, source
