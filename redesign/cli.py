@@ -38,6 +38,12 @@ def _solve(name, overrides=()):
     return problem, kind_module(problem.kind).solve(problem)
 
 
+def _verified(result):
+    from .problems.registry import verified_statuses
+
+    return result.status in verified_statuses(result.kind)
+
+
 def _print_table(columns, rows, out=None):
     out = out or sys.stdout
     text = [[_format_value(v) for v in row] for row in rows]
@@ -132,7 +138,7 @@ def cmd_solve(args):
         t0 = time.perf_counter()
         problem, result = _solve(name, args.set)
         refs = _references(problem, result) if args.all else None
-        if result.status != "optimal":
+        if not _verified(result):
             code = EXIT_MISMATCH
         if refs is not None and not all(r["passed"] for r in refs):
             code = EXIT_MISMATCH
@@ -182,7 +188,7 @@ def cmd_verify(args):
         _progress(i, len(names), name)
         problem, result = _solve(name)
         refs = _references(problem, result)
-        ok = result.status == "optimal" and all(r["passed"] for r in refs)
+        ok = _verified(result) and all(r["passed"] for r in refs)
         if not ok:
             code = EXIT_MISMATCH
         report.append({"problem": name, "status": result.status, "passed": ok,
@@ -212,7 +218,7 @@ def cmd_export(args):
         print(f"wrote {args.output} ({result.status})")
     else:
         sys.stdout.write(text)
-    return EXIT_OK if result.status == "optimal" else EXIT_MISMATCH
+    return EXIT_OK if _verified(result) else EXIT_MISMATCH
 
 
 def cmd_plot(args):
@@ -223,7 +229,7 @@ def cmd_plot(args):
     problem, result = _solve(args.name, args.set)
     plot_problem(problem, result, args.output)
     print(f"wrote {args.output}")
-    return EXIT_OK if result.status == "optimal" else EXIT_MISMATCH
+    return EXIT_OK if _verified(result) else EXIT_MISMATCH
 
 
 def cmd_report(args):

@@ -46,7 +46,7 @@ def render_report(entries):
                 seed += f" (corrected {format_value(ref['corrected'])})"
             diff = "" if ref["difference"] is None else f"{ref['difference']:+.2e}"
             lines.append(f"| {ref['source']} | {ref['label']} | `{quantity}` | {seed} | "
-                         f"{format_value(ref['ours'])} | {diff} | {ref['tol']:g} | "
+                         f"{format_value(ref['ours'])} | {diff} | {format_value(ref['tol'])} | "
                          f"{_verdict(ref)} |")
         notes = [f"- {ref['source']}: {ref['note']}" for ref in refs if ref.get("note")]
         if notes:
@@ -73,7 +73,7 @@ def write_report(path, progress=None):
         True when every problem is optimal and every reference matches.
     """
     from .problems import load_problem, problem_names
-    from .problems.registry import kind_module
+    from .problems.registry import kind_module, verified_statuses
     from .verify import check_references
 
     entries, ok = [], True
@@ -84,7 +84,8 @@ def write_report(path, progress=None):
         problem = load_problem(name)
         result = kind_module(problem.kind).solve(problem)
         refs = check_references(problem, result)
-        ok &= result.status == "optimal" and all(r["passed"] for r in refs)
+        ok &= (result.status in verified_statuses(problem.kind)
+               and all(r["passed"] for r in refs))
         entries.append((problem, result, refs))
     if progress:
         progress(len(names), len(names), "done")

@@ -32,7 +32,9 @@ def check_references(problem, result):
             raise ProblemFileError(f"quantity not in the result ({exc.args[0]})",
                                    str(problem.path), "reference.quantity") from None
         expected = ref.get("corrected", ref["value"])
-        if not isinstance(ours, (int, float)) or isinstance(ours, bool):
+        if isinstance(expected, str):
+            passed, diff = ours == expected, None
+        elif not isinstance(ours, (int, float)) or isinstance(ours, bool):
             passed, diff = False, None
         else:
             diff = float(ours) - expected

@@ -76,8 +76,11 @@ def test_plot_writes_a_png(run_cli, tmp_path):
 def test_solve_all_writes_gains_and_summary(run_cli, tmp_path):
     code, out, _ = run_cli("solve", "--all", "--out", str(tmp_path))
     assert code == 0
+    from redesign.problems.registry import verified_statuses
+
     for name in (p.stem for p in problems_dir().glob("*.toml")):
-        assert json.loads((tmp_path / f"{name}.json").read_text())["status"] == "optimal"
+        result = json.loads((tmp_path / f"{name}.json").read_text())
+        assert result["status"] in verified_statuses(result["kind"])
         assert name in out
     assert "p66-min-spectral-radius,optimal,tau_th," in (tmp_path / "gains.csv").read_text()
 
@@ -119,6 +122,20 @@ BAD_INPUT = [
     (["solve", "p66-best-lag", "--set", "design.variables=['tau_e', 'tau_e']"],
      "design.variables: lists a parameter twice"),
     (["plot", "p66-best-lag", "-o", "x.pdf"], "must end in .png"),
+    (["solve", "lst-lqr", "--set", "design.q=[1, 2, 3]"], "design.q: must be a list of 4 numbers"),
+    (["solve", "lst-lqr", "--set", "design.r=0"], "design.r: must be > 0"),
+    (["solve", "lst-lqr", "--set", "design.T=-0.1"], "design.T: must be > 0"),
+    (["solve", "lst-lqr", "--set", "model.k_i=0"], "model.k_i: must be > 0"),
+    (["solve", "lst-inverse-lqr", "--set", "design.G=[1, 2, 3, 4]", "--set", "design.law='A'"],
+     "design.law: give either design.G or design.law"),
+    (["solve", "lst-inverse-lqr", "--set", "design.law='D'"], "design.law: must be one of A, B, C"),
+    (["solve", "lst-pole-placement", "--set", "design.poles=[[-1, 1], [-2, 0], [-3, 0], [-4, 0]]"],
+     "design.poles: pole -1+1j has no conjugate"),
+    (["solve", "lst-pole-placement", "--set", "design.poles=[[-1, 0]]"], "need 4 poles"),
+    (["solve", "lst-region-placement", "--set", "design.region.zeta=1.0"],
+     "design.region.zeta: must be < 1"),
+    (["solve", "lst-region-placement", "--set", "design.region.alpha=700.0"],
+     "design.region.alpha: must be < design.region.radius"),
 ]
 
 
@@ -184,3 +201,39 @@ def test_unverified_optimum_is_failed_with_exit_1(run_cli, monkeypatch):
     assert code == 1
     result = json.loads(out)
     assert result["status"] == "failed" and "injected refutation" in result["message"]
+
+
+def test_discrete_lqr_by_set(run_cli):
+    code, out, _ = run_cli("solve", "lst-lqr", "--set", "design.T=0.1", "--json")
+    assert code == 0
+    r = json.loads(out)
+    assert r["closed_loop"]["domain"] == "z" and r["closed_loop"]["T"] == 0.1
+    assert max(abs(complex(*p)) for p in r["closed_loop"]["poles"]) < 1.0
+
+
+def test_inverse_lqr_of_an_optimal_law_is_feasible_with_q(run_cli):
+    code, out, _ = run_cli("solve", "lst-inverse-lqr", "--set", "design.law='C'",
+                           "--set", "design.scan=[0, 0]", "--set", "design.table_rows=[]",
+                           "--json")
+    assert code == 0
+    r = json.loads(out)
+    assert r["status"] == "feasible"
+    Q = r["certificate"]["Q"]
+    assert len(Q) == 4 and all(len(row) == 4 for row in Q)
+    assert r["certificate"]["recovery_error"] < 1e-4
+
+
+def test_unstable_gain_is_infeasible_with_a_reason(run_cli):
+    code, out, _ = run_cli("solve", "lst-inverse-lqr", "--set", "design.G=[1e5, 10, 0, 0]",
+                           "--set", "design.scan=[0, 0]", "--json")
+    assert code == 0  # a verified answer: unstable, so optimal for no Q >= 0
+    r = json.loads(out)
+    assert r["status"] == "infeasible"
+    assert "not asymptotically stable" in r["certificate"]["reason"]
+
+
+def test_unreachable_region_fails_cleanly(run_cli):
+    code, out, err = run_cli("solve", "lst-region-placement", "--set",
+                             "design.region={alpha = 599.0, zeta = 0.999, radius = 600.0}", "--json")
+    assert code == 1
+    assert json.loads(out)["status"] in ("failed", "infeasible") and "Traceback" not in err

@@ -12,12 +12,17 @@ PATHS = ["model.tau_e", "model.delta_d", "model.tau_th", "model.taurod", "model.
          "model.lag_over_taurod", "model.name", "design.variables", "design.bounds",
          "design.bounds.lag_over_taurod", "design.grid", "design.starts_per_axis",
          "design.random_starts", "design", "model", "kind", "design.bounds.tau_th",
-         "model.tau_e.x"]
+         "model.tau_e.x", "design.q", "design.r", "design.T", "design.G", "design.law",
+         "design.poles", "design.cases", "design.region", "design.region.zeta", "model.k_i",
+         "model.j_v", "design.rows", "design.scan"]
+NAMES = ["p66-best-lag", "lst-lqr", "lst-inverse-lqr", "lst-pole-placement",
+         "lst-region-placement", "lst-lqr-sweep", "p66-lag-sweep"]
 VALUES = st.sampled_from([
     "nan", "inf", "-inf", "-1", "0", "1e308", "-1e308", "1e-320", "'text'", "[]", "[1]",
     "[1, 2, 3]", "['a']", "true", "{}", "{a = 1}", "[0.5, 0.1]", "[-1e9, 1e9]", "3",
     "100000", "[3]", "['lag_over_taurod']", "['tau_e']", "0.3", "[[1, 2]]", "1979-05-27",
-    "", "=", "'", "[", "0x10",
+    "", "=", "'", "[", "0x10", "'A'", "'Z'", "[[-1, 0], [-2, 0], [-3, 1], [-3, -1]]",
+    "[[-1, 1]]", "{alpha = 1.0}", "{zeta = 2.0}", "[1, 1, 1, 1]", "[[1, 1]]", "[0, 0]",
 ])
 
 
@@ -30,9 +35,10 @@ def run(argv, capsys):
 
 
 @settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(st.lists(st.tuples(st.sampled_from(PATHS), VALUES), min_size=1, max_size=3))
-def test_fuzz_set_values(capsys, overrides):
-    argv = ["show", "p66-best-lag"]
+@given(st.sampled_from(NAMES),
+       st.lists(st.tuples(st.sampled_from(PATHS), VALUES), min_size=1, max_size=3))
+def test_fuzz_set_values(capsys, name, overrides):
+    argv = ["show", name]
     for path, value in overrides:
         argv += ["--set", f"{path}={value}"]
     run(argv, capsys)

@@ -19,9 +19,11 @@ def test_reference(name, index):
 
 
 @pytest.mark.parametrize("name", problem_names())
-def test_every_named_problem_solves_to_a_verified_optimum(name):
+def test_every_named_problem_solves_to_a_verified_answer(name):
+    from redesign.problems.registry import verified_statuses
+
     _, result = solved(name)
-    assert result.status == "optimal", result.message
+    assert result.status in verified_statuses(result.kind), result.message
     assert result.verification and all(c["passed"] for c in result.verification)
 
 

@@ -167,6 +167,13 @@ def gramian_coordinates(A, B, G):
 MARGIN_TOL = 1e-9
 
 
+#: Clarabel tolerances, tighter than its defaults (1e-8): the certificate's Q is
+#: handed to a Riccati solver whose error grows like tolerance / margin, and the
+#: margins of the LST's LQR designs are 1e-8 ... 1e-4.
+CLARABEL_SETTINGS = {"tol_gap_abs": 1e-11, "tol_gap_rel": 1e-11, "tol_feas": 1e-11,
+                     "max_iter": 400}
+
+
 def _solve(problem):
     import warnings
 
@@ -175,7 +182,7 @@ def _solve(problem):
     try:
         with warnings.catch_warnings():  # "may be inaccurate": the status says so, and is handled
             warnings.simplefilter("ignore", UserWarning)
-            problem.solve(solver=cp.CLARABEL)
+            problem.solve(solver=cp.CLARABEL, **CLARABEL_SETTINGS)
     except cp.error.SolverError as exc:
         raise SolverError(f"Clarabel: {exc}") from None
     except BaseException as exc:  # the Rust core can panic (pyo3 PanicException)

@@ -222,6 +222,13 @@ class LqrSweepKind:
                                str(problem.path), "reference.at")
 
 
+#: Relative error allowed when the certificate's Q is fed back to the Riccati
+#: solver: four significant digits of G, more than the seed prints. The error
+#: grows like (SDP tolerance 1e-11) / margin; the LST's designs reach 1e-12 to
+#: 1e-5 (docs/guide.md, inverse LQR).
+RECOVERY_TOL = 1e-4
+
+
 def inverse_lqr_verdict(A, B, G, R):
     """SDP verdict for one gain, with the frequency-domain witness and their agreement.
 
@@ -264,6 +271,7 @@ class InverseLqrKind:
     """
 
     KIND = "inverse-lqr"
+    VERIFIED_STATUSES = ("feasible", "infeasible")
 
     @staticmethod
     def validate_design(design, model, params, path):
@@ -317,7 +325,7 @@ class InverseLqrKind:
                                  v["agree"], v["kalman_min"]))
             if v["recovery_error"] is not None:
                 checks.append(_check(f"{name}: LQR with the certificate Q recovers G",
-                                     v["recovery_error"] <= 1e-6, v["recovery_error"]))
+                                     v["recovery_error"] <= RECOVERY_TOL, v["recovery_error"]))
         tables = {"cases": table(columns, rows)}
         scan_rows = InverseLqrKind._scan(A, B, R, d["scan"], checks)
         if scan_rows is not None:
@@ -329,7 +337,8 @@ class InverseLqrKind:
                                 f"{main['omega']:.4g} rad/s"))
         if main["recovery_error"] is not None:
             checks.insert(1, _check("LQR with the certificate Q recovers G",
-                                    main["recovery_error"] <= 1e-6, main["recovery_error"]))
+                                    main["recovery_error"] <= RECOVERY_TOL,
+                                    main["recovery_error"]))
         ok = all(c["passed"] for c in checks)
         if main["sdp"] == "feasible":
             status, certificate = "feasible", {"Q": main["Q"], "margin": main["margin"],
@@ -412,13 +421,13 @@ class PolePlacementKind:
     def _place(A, B, poles):
         import control
 
-        from .placement import place_phase_variable
+        from .placement import place_phase_variable, pole_set_distance
 
         G, H, T = place_phase_variable(A, B, poles)
         achieved = np.linalg.eigvals(A - B @ G)
         # Poles matched as sets; relative error of a simple root of a well-scaled
         # characteristic polynomial, 1e-6 covers -500 next to -4 +/- j4.
-        err = _set_distance(achieved, poles)
+        err = pole_set_distance(achieved, poles)
         Gp = np.atleast_2d(control.place(A, B, poles))
         Ga = np.atleast_2d(control.acker(A, B, poles))
         rel_p = float(np.linalg.norm(Gp - G) / np.linalg.norm(G))
@@ -469,17 +478,6 @@ def _pole_text(p):
     return f"{p.real:g}" if p.imag == 0 else f"{p.real:g}{p.imag:+g}j"
 
 
-def _set_distance(achieved, target):
-    """Largest relative distance after matching two pole sets greedily."""
-    rest = list(np.asarray(target, complex))
-    worst = 0.0
-    for z in sorted(np.asarray(achieved, complex), key=lambda z: (z.real, z.imag)):
-        j = int(np.argmin([abs(z - w) for w in rest]))
-        worst = max(worst, abs(z - rest[j]) / max(1.0, abs(rest[j])))
-        rest.pop(j)
-    return float(worst)
-
-
 class RegionPlacementKind:
     """``region-placement``: poles in {Re s <= -alpha, damping >= zeta, |s| <= radius}.
 
@@ -487,6 +485,7 @@ class RegionPlacementKind:
     """
 
     KIND = "region-placement"
+    VERIFIED_STATUSES = ("feasible", "infeasible")
 
     @staticmethod
     def validate_design(design, model, params, path):

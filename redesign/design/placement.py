@@ -39,6 +39,21 @@ def check_pole_set(poles, n):
     return poles
 
 
+def pole_set_distance(achieved, target):
+    """Largest relative distance between two pole sets matched greedily.
+
+    Each achieved pole is paired with the nearest unused target pole; the
+    distance is relative to ``max(1, |target|)``.
+    """
+    rest = list(np.asarray(target, complex).ravel())
+    worst = 0.0
+    for z in sorted(np.asarray(achieved, complex).ravel(), key=lambda z: (z.real, z.imag)):
+        j = int(np.argmin([abs(z - w) for w in rest]))
+        worst = max(worst, abs(z - rest[j]) / max(1.0, abs(rest[j])))
+        rest.pop(j)
+    return float(worst)
+
+
 def place_phase_variable(A, B, poles):
     """Exact single-input pole placement through the phase-variable form.
 

@@ -197,7 +197,7 @@ def _validate_reference(ref, index, path, model, params, module, design):
     prefix = f"reference[{index}]"
     fields.table(ref, prefix, path)
     fields.no_unknown(ref, REFERENCE_KEYS, prefix, path)
-    for key in ("source", "quantity", "value", "tol"):
+    for key in ("source", "quantity", "value"):
         if key not in ref:
             raise ProblemFileError("missing required key", path, f"{prefix}.{key}")
     out = dict(ref)
@@ -205,6 +205,14 @@ def _validate_reference(ref, index, path, model, params, module, design):
     out["label"] = fields.string(ref.get("label", "seed"), f"{prefix}.label", path,
                                  REFERENCE_LABELS)
     out["quantity"] = fields.string(ref["quantity"], f"{prefix}.quantity", path)
+    if isinstance(ref["value"], str):  # exact match, e.g. quantity = "status"
+        if "tol" in ref or "corrected" in ref:
+            raise ProblemFileError("a text value is matched exactly: no tol or corrected",
+                                   path, f"{prefix}.tol")
+        out["tol"] = None
+        return out
+    if "tol" not in ref:
+        raise ProblemFileError("missing required key", path, f"{prefix}.tol")
     out["value"] = fields.number(ref["value"], f"{prefix}.value", path)
     out["tol"] = fields.number(ref["tol"], f"{prefix}.tol", path, 0.0, exclusive=True)
     if "corrected" in ref:

@@ -20,6 +20,15 @@ _KINDS = {
 }
 
 
+def verified_statuses(kind):
+    """Statuses that mean a verified answer for ``kind`` (others give exit code 1).
+
+    A kind declares them as ``VERIFIED_STATUSES``; the default is ``("optimal",)``.
+    Decision problems (inverse LQR, region placement) have two verified answers.
+    """
+    return getattr(kind_module(kind), "VERIFIED_STATUSES", ("optimal",))
+
+
 def kind_names():
     """Registered design kinds, sorted."""
     return sorted(_KINDS)

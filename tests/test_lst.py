@@ -1,0 +1,186 @@
+"""LST continuous-data design (Kuo & Singh 1974, ch. 2-3) against independent routes."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from redesign.analysis.canonical import phase_variable_form
+from redesign.analysis.stability import region_conditions
+from redesign.design.lqr import (inverse_lqr_certificate, lqr_gain, recover_gain,
+                                 return_difference_minimum)
+from redesign.design.placement import (check_pole_set, in_region, place_phase_variable,
+                                       pole_set_distance)
+from redesign.errors import DimensionError, ParameterError
+from redesign.models import lst
+
+A, B = lst.state_space(lst.validate({}))
+
+
+def test_model_is_eq_2_9_and_2_10():
+    # printed to the digits of eq. 2-9 / 2-10
+    assert A[1, 2] == pytest.approx(6e-3)
+    assert A[2, 3] == pytest.approx(0.4762, abs=5e-5)
+    assert A[3, 2] == -9700.0
+    assert A[3, 3] == pytest.approx(-102.86, abs=5e-3)
+    assert B.ravel().tolist() == [0.0, 0.0, 0.0, 9700.0]
+
+
+def test_phase_variable_transformation_is_eq_2_18():
+    T, A1, B1, coeffs = phase_variable_form(A, B)
+    # T is diagonal for this model; eq. 2-18 prints it to 2-3 significant digits
+    np.testing.assert_allclose(np.diag(T), [0.036, 0.036, 0.000216, 0.000103], rtol=3e-3)
+    assert np.abs(T - np.diag(np.diag(T))).max() < 1e-10 * np.abs(T).max()
+    # A1's last row: the exact -K_I/J_G = -4619.05, not the printed -4623.7 (erratum E3)
+    assert A1[3, 2] == pytest.approx(-9700 / 2.1, rel=1e-12)
+    assert A1[3, 3] == pytest.approx(-216 / 2.1, rel=1e-12)
+
+
+@st.composite
+def controllable_pairs(draw):
+    n = draw(st.integers(2, 5))
+    seed = draw(st.integers(0, 2**32 - 1))
+    rng = np.random.default_rng(seed)
+    return rng.normal(size=(n, n)), rng.normal(size=(n, 1))
+
+
+@settings(max_examples=60, deadline=None)
+@given(controllable_pairs())
+def test_phase_variable_form_properties(pair):
+    A_, B_ = pair
+    T, A1, B1, coeffs = phase_variable_form(A_, B_)
+    n = A_.shape[0]
+    np.testing.assert_allclose(T @ A_ @ np.linalg.inv(T), A1, atol=1e-7 * max(1, np.abs(A1).max()))
+    np.testing.assert_allclose(T @ B_, B1, atol=1e-9 * np.abs(T).max())
+    np.testing.assert_allclose(coeffs, np.poly(A_), atol=1e-9 * max(1, np.abs(coeffs).max()))
+    assert A1[:-1, 1:].tolist() == np.eye(n - 1).tolist()
+
+
+def test_uncontrollable_pair_is_refused():
+    with pytest.raises(ParameterError, match="not controllable"):
+        phase_variable_form(np.diag([1.0, 2.0]), np.array([[1.0], [0.0]]))
+    with pytest.raises(DimensionError):
+        phase_variable_form(np.eye(2), np.ones((2, 2)))
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(1e-2, 1e9), st.floats(1e-2, 1e6))
+def test_lqr_k0_is_sqrt_q1(q1, q2):
+    # Kalman's identity at w -> 0, where the double integrator dominates:
+    # K0^2 |x1(jw)|^2 = q1 |x1(jw)|^2 (R = 1), so K0 = sqrt(q1) for every q2.
+    G, _ = lqr_gain(A, B, np.diag([q1, q2, 1, 1]), 1.0)
+    assert G[0, 0] == pytest.approx(np.sqrt(q1), rel=1e-7)
+
+
+@pytest.mark.parametrize("Q, R, message", [
+    (np.diag([1, 1, 1, -1.0]), 1.0, "positive semidefinite"),
+    (np.eye(4), 0.0, "positive definite"),
+    (np.eye(3), 1.0, "need A 4x4"),
+])
+def test_lqr_weights_are_checked(Q, R, message):
+    with pytest.raises((ParameterError, DimensionError), match=message):
+        lqr_gain(A, B, Q, R)
+
+
+@settings(max_examples=12, deadline=None)
+@given(st.lists(st.floats(-2, 6), min_size=4, max_size=4))
+def test_inverse_lqr_certifies_every_lqr_design(log_q):
+    # Every LQR gain with Q > 0 must be certified, and the certificate must give it back
+    # to RECOVERY_TOL (its error grows like 1e-11 / margin: see lst_kinds.RECOVERY_TOL).
+    from redesign.design.lst_kinds import RECOVERY_TOL
+
+    Q = np.diag(10.0 ** np.array(log_q))
+    G, _ = lqr_gain(A, B, Q, 1.0)
+    cert = inverse_lqr_certificate(A, B, G)
+    assert cert["feasible"] and cert["margin"] > 0
+    assert np.linalg.eigvalsh(cert["Q_normalised"]).min() > -1e-9
+    Gr = recover_gain(cert)
+    assert np.linalg.norm(Gr - G) / np.linalg.norm(G) < RECOVERY_TOL
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.floats(-2, 8), st.floats(-2, 6))
+def test_table_2_1_family_recovers_to_1e6(log_q1, log_q2):
+    # the Table 2-1 family (q3 = q4 = 1): margins >= 3e-6, errors <= 1e-7 observed
+    G, _ = lqr_gain(A, B, np.diag([10 ** log_q1, 10 ** log_q2, 1.0, 1.0]), 1.0)
+    Gr = recover_gain(inverse_lqr_certificate(A, B, G))
+    assert np.linalg.norm(Gr - G) / np.linalg.norm(G) < 1e-6
+
+
+@settings(max_examples=12, deadline=None)
+@given(st.floats(1.0, 5.0), st.floats(1.0, 4.5))
+def test_no_stabilising_k0_k1_law_is_optimal(log_k0, log_k1):
+    # With K2 = K3 = 0 every stabilising law violates K0 >= 102.86 K1 (Routh), and
+    # the SDP and Kalman's test must both say "not optimal".
+    G = np.array([[10 ** log_k0, 10 ** log_k1, 0.0, 0.0]])
+    if np.linalg.eigvals(A - B @ G).real.max() >= 0:
+        return
+    assert G[0, 0] < 102.86 * G[0, 1]
+    assert not inverse_lqr_certificate(A, B, G)["feasible"]
+    assert return_difference_minimum(A, B, G)[0] < 1.0
+
+
+def test_unstable_gain_has_a_structural_reason():
+    with pytest.raises(ParameterError, match="not asymptotically stable"):
+        inverse_lqr_certificate(A, B, np.array([[1e5, 10.0, 0.0, 0.0]]))
+
+
+def test_return_difference_witness_is_a_true_point():
+    G = lst.control_law("A")[0]
+    value, omega = return_difference_minimum(A, B, G)
+    direct = abs(1 + (G @ np.linalg.solve(1j * omega * np.eye(4) - A, B))[0, 0])
+    assert direct == pytest.approx(value, rel=1e-10)
+    assert value < 1.0
+
+
+@st.composite
+def lhp_pole_sets(draw):
+    pairs = draw(st.integers(0, 2))
+    poles = []
+    for _ in range(pairs):
+        re, im = -draw(st.floats(0.5, 300)), draw(st.floats(0.1, 100))
+        poles += [complex(re, im), complex(re, -im)]
+    poles += [-draw(st.floats(0.5, 800)) for _ in range(4 - 2 * pairs)]
+    return poles
+
+
+@settings(max_examples=60, deadline=None)
+@given(lhp_pole_sets())
+def test_placement_puts_the_poles_there(poles):
+    import control
+
+    G, H, T = place_phase_variable(A, B, poles)
+    np.testing.assert_allclose(H @ T, G)
+    achieved = np.linalg.eigvals(A - B @ G)
+    target = np.array(poles, complex)
+    # separated roots (gaps > 1 % of the largest pole): relative accuracy far below 1e-6;
+    # near-coincident draws are ill-conditioned by nature and only checked by control.place
+    scale = max(1.0, np.abs(target).max())
+    gaps = np.abs(target[:, None] - target[None, :]) + np.eye(4) * 1e9
+    if gaps.min() > 1e-2 * scale:
+        assert pole_set_distance(achieved, target) < 1e-6
+        # control.place (scipy's YT algorithm) loses digits as poles approach each other;
+        # at >= 1 % separation the two routes agree to 1e-4 (seen: 1e-6 at the worst draw)
+        Gp = np.atleast_2d(control.place(A, B, poles))
+        assert np.linalg.norm(Gp - G) / np.linalg.norm(G) < 1e-4
+
+
+@pytest.mark.parametrize("poles, message", [
+    ([-1, -2, -3 + 1j, -3 + 2j], "no conjugate"),
+    ([-1, -2, -3], "need 4 poles"),
+])
+def test_bad_pole_sets(poles, message):
+    with pytest.raises((ParameterError, DimensionError), match=message):
+        check_pole_set(poles, 4)
+
+
+@settings(max_examples=200, deadline=None)
+@given(lhp_pole_sets(), st.floats(0.0, 5.0), st.floats(0.0, 0.95), st.floats(10.0, 900.0))
+def test_region_conditions_agree_with_eigenvalues(poles, alpha, zeta, radius):
+    poles = np.array(poles, complex)
+    margin = min(np.abs(poles.real + alpha).min(), np.abs(np.abs(poles) - radius).min(),
+                 np.abs(-poles.real - zeta * np.abs(poles)).min())
+    if margin < 1e-3 or alpha >= radius:
+        return  # too close to the boundary to decide numerically
+    values, names = region_conditions(list(np.real(np.poly(poles))), alpha, zeta, radius)
+    assert len(values) == len(names)
+    assert all(v > 0 for v in values) == bool(in_region(poles, alpha, zeta, radius).all())
