@@ -186,7 +186,7 @@ class LqrSweepKind:
         R = np.array([[d["r"]]])
         columns = ["q1", "q2", "K0", "K1", "K2", "K3", "pole_fast", "pole_real",
                    "pole_pair_re", "pole_pair_im", "overshoot_pct", "rise_time_s",
-                   "settling_time_s"]
+                   "settling_time_s", "overshoot_two_gains_pct"]
         rows, checks, gains = [], [], {}
         base = _base(problem, LqrSweepKind.KIND)
         for q1, q2 in d["rows"]:
@@ -204,8 +204,12 @@ class LqrSweepKind:
             else:
                 pole_cols = [real[0], real[1], pair[0].real, pair[0].imag]
             m = step_metrics(A, B, G, STEP * G[0, 0])
+            # the seed's simulations feed back theta_V and omega_V only (ch. 3)
+            two = G.copy()
+            two[0, 2:] = 0.0
+            m2 = step_metrics(A, B, two, STEP * G[0, 0])
             rows.append([q1, q2, *G.ravel().tolist(), *pole_cols, m["overshoot_pct"],
-                         m["rise_time_s"], m["settling_time_s"]])
+                         m["rise_time_s"], m["settling_time_s"], m2["overshoot_pct"]])
             gains[f"G[q1={q1:g},q2={q2:g}]"] = G.ravel().tolist()
             checks += [{**c, "name": f"q = ({q1:g}, {q2:g}): {c['name']}"}
                        for c in _lqr_checks(A, B, G, Q, R)]
