@@ -73,7 +73,9 @@ def return_difference_minimum(A, B, G, omega=None):
         ``B`` shape (n, 1), ``G`` shape (1, n).
     omega : array_like, optional
         Frequencies (rad/s) to search; default 4000 log-spaced points from
-        1e-4 to 1e6 rad/s, refined around the minimum by bounded scalar search.
+        1/100 of the smallest to 100 times the largest non-zero modulus among
+        the open- and closed-loop eigenvalues, refined around the minimum by
+        bounded scalar search.
 
     Returns
     -------
@@ -100,7 +102,13 @@ def return_difference_minimum(A, B, G, omega=None):
         def magnitude(w):  # noqa: F811
             return float(np.abs(1.0 + (G @ np.linalg.solve(1j * w * np.eye(n) - A, B))[0, 0]))
 
-    grid = np.logspace(-4, 6, 4000) if omega is None else np.asarray(omega, float)
+    if omega is None:
+        moduli = np.abs(np.concatenate([lam, np.linalg.eigvals(A - B @ G)]))
+        moduli = moduli[moduli > 1e-12 * max(1.0, moduli.max())]
+        low, high = (moduli.min() / 100, moduli.max() * 100) if moduli.size else (1e-3, 1e3)
+        grid = np.logspace(np.log10(low), np.log10(high), 4000)
+    else:
+        grid = np.asarray(omega, float)
     values = np.array([magnitude(w) for w in grid])
     i = int(np.argmin(values))
     lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
