@@ -187,3 +187,14 @@ def test_region_conditions_agree_with_eigenvalues(poles, alpha, zeta, radius):
     values, names = region_conditions(list(np.real(np.poly(poles))), alpha, zeta, radius)
     assert len(values) == len(names)
     assert all(v > 0 for v in values) == bool(in_region(poles, alpha, zeta, radius).all())
+
+
+def test_h_and_g_maps_are_inverse():
+    from redesign.analysis.canonical import phase_variable_gain, physical_gain
+
+    T, *_ = phase_variable_form(A, B)
+    G = lst.control_law("B")[0]
+    H = phase_variable_gain(G, T)
+    np.testing.assert_allclose(physical_gain(H, T), G, rtol=1e-12)
+    # eq. 2-19: K0 = 0.036 H0 with the printed (rounded) factor
+    assert G[0, 0] / H[0, 0] == pytest.approx(0.036, rel=3e-3)

@@ -73,3 +73,13 @@ def phase_variable_form(A, B, cond_limit=1e14):
     W1 = controllability_matrix(A1, B1)
     T = W1 @ np.linalg.inv(W)
     return T, A1, B1, coeffs
+
+
+def phase_variable_gain(G, T):
+    """Phase-variable gain ``H = G T^-1`` of a physical gain ``G`` (eq. 2-18 inverted)."""
+    return np.atleast_2d(np.asarray(G, float)) @ np.linalg.inv(np.asarray(T, float))
+
+
+def physical_gain(H, T):
+    """Physical gain ``G = H T`` of a phase-variable gain ``H`` (eq. 2-18)."""
+    return np.atleast_2d(np.asarray(H, float)) @ np.asarray(T, float)

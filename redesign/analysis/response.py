@@ -3,6 +3,18 @@
 import numpy as np
 
 
+def closed_loop_system(A, B, G, amplitude, output=0):
+    """``control.StateSpace`` of ``x' = (A - BG) x + B amplitude chi``, ``y = x[output]``."""
+    import control
+
+    A = np.asarray(A, float)
+    B = np.asarray(B, float)
+    G = np.atleast_2d(np.asarray(G, float))
+    C = np.zeros((1, A.shape[0]))
+    C[0, output] = 1.0
+    return control.ss(A - B @ G, B * amplitude, C, 0.0)
+
+
 def step_metrics(A, B, G, amplitude, output=0, settling=0.02):
     """Step-response metrics of ``x' = (A - BG) x + B chi``, ``y = x[output]``.
 
@@ -26,12 +38,7 @@ def step_metrics(A, B, G, amplitude, output=0, settling=0.02):
     """
     import control
 
-    A = np.asarray(A, float)
-    B = np.asarray(B, float)
-    G = np.atleast_2d(np.asarray(G, float))
-    C = np.zeros((1, A.shape[0]))
-    C[0, output] = 1.0
-    sys = control.ss(A - B @ G, B * amplitude, C, 0.0)
+    sys = closed_loop_system(A, B, G, amplitude, output)
     info = control.step_info(sys, SettlingTimeThreshold=settling)
     return {"final": float(info["SteadyStateValue"]), "peak": float(info["Peak"]),
             "overshoot_pct": float(info["Overshoot"]), "rise_time_s": float(info["RiseTime"]),
@@ -42,12 +49,7 @@ def step_response(A, B, G, amplitude, output=0, t_final=None, points=2000):
     """Time and output arrays of the same step response (for plots)."""
     import control
 
-    A = np.asarray(A, float)
-    B = np.asarray(B, float)
-    G = np.atleast_2d(np.asarray(G, float))
-    C = np.zeros((1, A.shape[0]))
-    C[0, output] = 1.0
-    sys = control.ss(A - B @ G, B * amplitude, C, 0.0)
+    sys = closed_loop_system(A, B, G, amplitude, output)
     T = None if t_final is None else np.linspace(0.0, t_final, points)
     resp = control.step_response(sys, T=T)
     return np.asarray(resp.time), np.asarray(resp.outputs).ravel()

@@ -74,7 +74,18 @@ def _lqr_checks(A, B, G, Q, R):
     ]
 
 
-class LqrKind:
+class _Kind:
+    """Shared part of the LST kinds: their references address the solved result."""
+
+    KIND = ""
+
+    @classmethod
+    def evaluate(cls, problem, at):
+        raise ProblemFileError(f"{cls.KIND} references use the solved result or its tables, "
+                               "not `at`", str(problem.path), "reference.at")
+
+
+class LqrKind(_Kind):
     """``lqr``: one LQR design, continuous (default) or of the ZOH-sampled model.
 
     ``[design]``: ``q`` = [q1, q2, q3, q4] (default [1e8, 1e4, 1, 1]),
@@ -150,13 +161,9 @@ class LqrKind:
                     "time_s": time.perf_counter() - t0},
             verification=checks, **base)
 
-    @staticmethod
-    def evaluate(problem, at):
-        raise ProblemFileError("lqr references use the solved result, not `at`",
-                               str(problem.path), "reference.at")
 
 
-class LqrSweepKind:
+class LqrSweepKind(_Kind):
     """``lqr-sweep``: the rows of Table 2-1 (Q = diag(q1, q2, q3, q4), R = r).
 
     ``[design]``: ``rows`` = [[q1, q2], ...], ``q34`` = [1, 1], ``r`` = 1.
@@ -220,10 +227,6 @@ class LqrSweepKind:
                       solver={"name": "scipy.linalg.solve_continuous_are"},
                       verification=checks, **base)
 
-    @staticmethod
-    def evaluate(problem, at):
-        raise ProblemFileError("lqr-sweep references use table rows, not `at`",
-                               str(problem.path), "reference.at")
 
 
 #: Relative error allowed when the certificate's Q is fed back to the Riccati
@@ -265,7 +268,7 @@ def inverse_lqr_verdict(A, B, G, R):
     return out
 
 
-class InverseLqrKind:
+class InverseLqrKind(_Kind):
     """``inverse-lqr``: is a given gain LQR-optimal for some Q >= 0?
 
     ``[design]``: ``G`` = [g1, g2, g3, g4] or ``law`` = "A" | "B" | "C"
@@ -382,13 +385,9 @@ class InverseLqrKind:
         return table(["K0", "K1", "stable", "satisfies_2_34", "sdp", "kalman_min", "agree"],
                      rows)
 
-    @staticmethod
-    def evaluate(problem, at):
-        raise ProblemFileError("inverse-lqr references use the solved result, not `at`",
-                               str(problem.path), "reference.at")
 
 
-class PolePlacementKind:
+class PolePlacementKind(_Kind):
     """``pole-placement``: exact single-input placement (eq. 2-35 ... 2-37).
 
     ``[design]``: ``poles`` = [[re, im], ...] (default -500, -10, -4 +/- j4),
@@ -471,10 +470,6 @@ class PolePlacementKind:
                       tables=tables, solver={"name": "phase-variable placement (eq. 2-37)"},
                       verification=checks, **base)
 
-    @staticmethod
-    def evaluate(problem, at):
-        raise ProblemFileError("pole-placement references use the solved result, not `at`",
-                               str(problem.path), "reference.at")
 
 
 def _pole_text(p):
@@ -482,7 +477,7 @@ def _pole_text(p):
     return f"{p.real:g}" if p.imag == 0 else f"{p.real:g}{p.imag:+g}j"
 
 
-class RegionPlacementKind:
+class RegionPlacementKind(_Kind):
     """``region-placement``: poles in {Re s <= -alpha, damping >= zeta, |s| <= radius}.
 
     ``[design]``: ``region`` = {alpha = 1.0, zeta = 0.7, radius = 600.0}.
@@ -551,7 +546,3 @@ class RegionPlacementKind:
                       solver={"name": "clarabel (cvxpy)", "status": sol["solver_status"]},
                       verification=checks, **base)
 
-    @staticmethod
-    def evaluate(problem, at):
-        raise ProblemFileError("region-placement references use the solved result, not `at`",
-                               str(problem.path), "reference.at")

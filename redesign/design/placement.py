@@ -73,11 +73,13 @@ def place_phase_variable(A, B, poles):
     T : ndarray, shape (n, n)
         ``y = T x``, with ``G = H T``.
     """
+    from ..analysis.canonical import physical_gain
+
     T, _, _, open_loop = phase_variable_form(A, B)
     n = T.shape[0]
     desired = np.real(np.poly(check_pole_set(poles, n)))
     H = np.array([[desired[n - k] - open_loop[n - k] for k in range(n)]])
-    return H @ T, H, T
+    return physical_gain(H, T), H, T
 
 
 def in_region(poles, alpha=None, zeta=None, radius=None, tol=1e-9):
