@@ -198,3 +198,16 @@ def test_h_and_g_maps_are_inverse():
     np.testing.assert_allclose(physical_gain(H, T), G, rtol=1e-12)
     # eq. 2-19: K0 = 0.036 H0 with the printed (rounded) factor
     assert G[0, 0] / H[0, 0] == pytest.approx(0.036, rel=3e-3)
+
+
+def test_multi_input_placement_goes_through_control_place():
+    from redesign.design.placement import place_poles
+
+    rng = np.random.default_rng(3)
+    A2, B2 = rng.normal(size=(4, 4)), rng.normal(size=(4, 2))
+    target = [-1.0, -2.0, -3.0 + 1.0j, -3.0 - 1.0j]
+    G, H = place_poles(A2, B2, target)
+    assert H is None and G.shape == (2, 4)
+    assert pole_set_distance(np.linalg.eigvals(A2 - B2 @ G), target) < 1e-8
+    G1, H1 = place_poles(A, B, target)
+    assert H1 is not None and pole_set_distance(np.linalg.eigvals(A - B @ G1), target) < 1e-8

@@ -200,3 +200,25 @@ def reference_gain(A, B, alpha, zeta, radius):
     import control
 
     return np.asarray(control.place(A, B, poles))
+
+
+def place_poles(A, B, poles):
+    """State feedback with the given closed-loop poles, any number of inputs.
+
+    Single input: :func:`place_phase_variable` (exact, also returns H).
+    Several inputs: ``control.place`` (scipy's robust Kautsky-Nichols / Tits-Yang
+    method); the gain is not unique there and no phase-variable H exists.
+
+    Returns
+    -------
+    G : ndarray, shape (m, n)
+    H : ndarray or None
+    """
+    B = np.asarray(B, float)
+    poles = check_pole_set(poles, np.shape(A)[0])
+    if B.shape[1] == 1:
+        G, H, _ = place_phase_variable(A, B, poles)
+        return G, H
+    import control
+
+    return np.atleast_2d(np.asarray(control.place(A, B, poles))), None
