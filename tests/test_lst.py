@@ -85,17 +85,21 @@ def test_lqr_weights_are_checked(Q, R, message):
 @given(st.lists(st.floats(-2, 6), min_size=2, max_size=2),
        st.lists(st.floats(-2, 4), min_size=2, max_size=2))
 def test_inverse_lqr_certifies_every_lqr_design(log_q12, log_q34):
-    # Every LQR gain with Q > 0 must be certified, and the certificate must give it back
-    # to RECOVERY_TOL (its error grows like 1e-11 / margin: see lst_kinds.RECOVERY_TOL).
-    # q3, q4 <= 1e4: beyond, K3 ~ 1000 puts a pole near -1e7 and the recovery (not the
-    # verdict) degrades to ~1e-2, which the problem kind reports as a failed check.
-    from redesign.design.lst_kinds import RECOVERY_TOL
+    # Every LQR gain with Q > 0 must be certified; the certificate must solve the Riccati
+    # equation with a stabilising P, and a fresh LQR solve with it must give G back to
+    # RECOVERY_TOL (that solve is ill-conditioned for nearly singular Q: see lst_kinds).
+    # q3, q4 <= 1e4: beyond, K3 ~ 1000 puts a pole near -1e7 and the fresh solve degrades
+    # to ~3e-2, which the problem kind reports as a failed check.
+    from redesign.design.lqr import riccati_certificate_check
+    from redesign.design.lst_kinds import RECOVERY_TOL, RESIDUAL_TOL
 
     Q = np.diag(10.0 ** np.array(log_q12 + log_q34))
     G, _ = lqr_gain(A, B, Q, 1.0)
     cert = inverse_lqr_certificate(A, B, G)
     assert cert["feasible"] and cert["margin"] > 0
     assert np.linalg.eigvalsh(cert["Q_normalised"]).min() > -1e-9
+    residual, max_re = riccati_certificate_check(cert)
+    assert residual <= RESIDUAL_TOL and max_re < 0
     Gr = recover_gain(cert)
     assert np.linalg.norm(Gr - G) / np.linalg.norm(G) < RECOVERY_TOL
 

@@ -280,9 +280,34 @@ def inverse_lqr_certificate(A, B, G, R=1.0):
         out["Q"] = Li.T @ ((Qs + Qs.T) / 2) @ Li / c
         out["P"] = Li.T @ Ps @ Li / c
         out["Q_normalised"] = (Qs + Qs.T) / 2
+        out["P_normalised"] = Ps
         out["residual"] = float(np.linalg.norm(Bs.T @ Ps - Rs @ Gs) / np.linalg.norm(Rs @ Gs))
         out["scaled"] = (As, Bs, Rs, L, sigma)
     return out
+
+
+def riccati_certificate_check(certificate):
+    """Residual of the Riccati equation at the certificate's (P, Q), and stability.
+
+    The stabilising solution of ``A'P + PA - P B R^-1 B' P + Q = 0`` is unique,
+    so a symmetric P that solves it with ``A - B R^-1 B' P`` Hurwitz *is*
+    the LQR solution for Q, and ``R^-1 B' P = G`` is the LQR gain. Checked in
+    the SDP's normalised coordinates, where every term is of order one.
+
+    Returns
+    -------
+    (float, float)
+        Relative residual, and the largest real part of the closed-loop
+        eigenvalues (negative: stabilising).
+    """
+    As, Bs, Rs, _, _ = certificate["scaled"]
+    Qs = certificate["Q_normalised"]
+    Ps = certificate["P_normalised"]
+    K = np.linalg.solve(Rs, Bs.T @ Ps)
+    residual = As.T @ Ps + Ps @ As - Ps @ Bs @ K + Qs
+    scale = max(np.abs(Qs).max(), np.abs(Ps @ Bs @ K).max())
+    return (float(np.abs(residual).max() / scale),
+            float(np.linalg.eigvals(As - Bs @ K).real.max()))
 
 
 def recover_gain(certificate):

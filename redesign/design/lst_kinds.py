@@ -229,11 +229,15 @@ class LqrSweepKind(_Kind):
 
 
 
-#: Relative error allowed when the certificate's Q is fed back to the Riccati
-#: solver: four significant digits of G, more than the seed prints. The error
-#: grows like (SDP tolerance 1e-11) / margin; the LST's designs reach 1e-12 to
-#: 1e-5 (docs/guide.md, inverse LQR).
-RECOVERY_TOL = 1e-4
+#: The certificate is proved by the Riccati residual at (P, Q) with a stabilising
+#: P (unique stabilising solution). The residual is first order in the equality
+#: residual B'P - RG that Clarabel leaves (<= 1e-8 relative observed, its
+#: "inaccurate" level), and reached 5e-8 on the LST; 1e-6 leaves a margin of 20. Solving the LQR afresh from Q is the second route; its error
+#: is the Riccati solver's conditioning for a nearly singular Q (1e-12 ... 1e-3
+#: on the LST, docs/guide.md), so it is reported and only a gross disagreement
+#: (more than 1 %) fails.
+RESIDUAL_TOL = 1e-6
+RECOVERY_TOL = 1e-2
 
 
 def inverse_lqr_verdict(A, B, G, R):
@@ -243,7 +247,8 @@ def inverse_lqr_verdict(A, B, G, R):
     unstable), ``margin``, ``kalman_min``, ``omega``, ``agree``,
     ``recovery_error`` and the certificate (``Q``) when feasible.
     """
-    from .lqr import inverse_lqr_certificate, recover_gain, return_difference_minimum
+    from .lqr import (inverse_lqr_certificate, recover_gain, return_difference_minimum,
+                      riccati_certificate_check)
 
     G = np.atleast_2d(np.asarray(G, float))
     stable = bool(np.linalg.eigvals(A - B @ G).real.max() < 0)
@@ -263,9 +268,26 @@ def inverse_lqr_verdict(A, B, G, R):
     if cert["feasible"]:
         out["Q"] = cert["Q"]
         out["residual"] = cert["residual"]
+        out["riccati_residual"], out["closed_loop_max_re"] = riccati_certificate_check(cert)
         Gr = recover_gain(cert)
         out["recovery_error"] = float(np.linalg.norm(Gr - G) / np.linalg.norm(G))
     return out
+
+
+def _certificate_checks(verdict, prefix):
+    """Checks of a feasible verdict's certificate (none when infeasible)."""
+    if verdict["recovery_error"] is None:
+        return []
+    return [
+        _check(f"{prefix}certificate (P, Q) solves the Riccati equation with a stabilising P",
+               verdict["riccati_residual"] <= RESIDUAL_TOL and verdict["closed_loop_max_re"] < 0,
+               verdict["riccati_residual"],
+               f"relative residual {verdict['riccati_residual']:.1e}, closed-loop max Re "
+               f"{verdict['closed_loop_max_re']:.3g} (scaled)"),
+        _check(f"{prefix}LQR solved afresh with the certificate Q recovers G",
+               verdict["recovery_error"] <= RECOVERY_TOL, verdict["recovery_error"],
+               f"relative error {verdict['recovery_error']:.1e}"),
+    ]
 
 
 class InverseLqrKind(_Kind):
@@ -330,9 +352,7 @@ class InverseLqrKind(_Kind):
                          if not Gc[0, 2:].any() else None])
             checks.append(_check(f"{name}: SDP verdict agrees with Kalman's frequency test",
                                  v["agree"], v["kalman_min"]))
-            if v["recovery_error"] is not None:
-                checks.append(_check(f"{name}: LQR with the certificate Q recovers G",
-                                     v["recovery_error"] <= RECOVERY_TOL, v["recovery_error"]))
+            checks += _certificate_checks(v, f"{name}: ")
         tables = {"cases": table(columns, rows)}
         scan_rows = InverseLqrKind._scan(A, B, R, d["scan"], checks)
         if scan_rows is not None:
@@ -342,14 +362,13 @@ class InverseLqrKind(_Kind):
                                 main["kalman_min"],
                                 f"min |1 + L(jw)| = {main['kalman_min']:.6f} at "
                                 f"{main['omega']:.4g} rad/s"))
-        if main["recovery_error"] is not None:
-            checks.insert(1, _check("LQR with the certificate Q recovers G",
-                                    main["recovery_error"] <= RECOVERY_TOL,
-                                    main["recovery_error"]))
+        checks[1:1] = _certificate_checks(main, "")
         ok = all(c["passed"] for c in checks)
         if main["sdp"] == "feasible":
-            status, certificate = "feasible", {"Q": main["Q"], "margin": main["margin"],
-                                               "recovery_error": main["recovery_error"]}
+            status, certificate = "feasible", {
+                "Q": main["Q"], "margin": main["margin"],
+                "riccati_residual": main["riccati_residual"],
+                "recovery_error": main["recovery_error"]}
         elif main["sdp"] == "infeasible":
             status = "infeasible"
             certificate = {"omega": main["omega"], "return_difference": main["kalman_min"],
