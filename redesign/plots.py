@@ -83,9 +83,12 @@ def _gains_to_plot(problem, result):
     """(label, G) pairs shown in the step-response and pole panels."""
     laws = [(f"law {k}", np.array([v[0]])) for k, v in problem.model.CONTROL_LAWS.items()]
     if problem.kind == "lqr-sweep":
-        return [(name.replace("G", "q"), np.array([g])) for name, g in result.gains.items()]
+        return [(name[2:-1].replace(",", ", "), np.array([g])) for name, g in result.gains.items()]
     if "G" in result.gains:
-        return [(problem.kind, np.array([result.gains["G"]]))] + laws
+        G = np.array([result.gains["G"]])
+        same = [name for name, L in laws if np.array_equal(L, G)]
+        label = f"this design (= {same[0]})" if same else "this design"
+        return [(label, G)] + [(n, L) for n, L in laws if n not in same]
     return laws
 
 
@@ -96,7 +99,7 @@ def _plot_lst(problem, result, plt):
     fig, (ax_s, ax_t) = plt.subplots(1, 2, figsize=(12, 4.8))
     pairs = _gains_to_plot(problem, result)
     if problem.kind == "inverse-lqr":
-        w = np.logspace(-2, 4, 2000)
+        w = np.logspace(-2, 6, 2000)
         for i, (label, G) in enumerate(pairs):
             L = np.array([(G @ np.linalg.solve(1j * x * np.eye(4) - A, B))[0, 0] for x in w])
             ax_s.semilogx(w, np.abs(1 + L), f"C{i}-", label=label)
