@@ -42,6 +42,8 @@ def format_value(value):
         return "-"
     if isinstance(value, float):
         return f"{value:.6g}"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(format_value(v) for v in value) + "]"
     return str(value)
 
 

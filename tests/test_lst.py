@@ -82,14 +82,12 @@ def test_lqr_weights_are_checked(Q, R, message):
 
 
 @settings(max_examples=12, deadline=None)
-@given(st.lists(st.floats(-2, 6), min_size=2, max_size=2),
-       st.lists(st.floats(-2, 4), min_size=2, max_size=2))
+@given(st.lists(st.floats(-2, 8), min_size=2, max_size=2),
+       st.lists(st.floats(-2, 6), min_size=2, max_size=2))
 def test_inverse_lqr_certifies_every_lqr_design(log_q12, log_q34):
     # Every LQR gain with Q > 0 must be certified; the certificate must solve the Riccati
     # equation with a stabilising P, and a fresh LQR solve with it must give G back to
     # RECOVERY_TOL (that solve is ill-conditioned for nearly singular Q: see lst_kinds).
-    # q3, q4 <= 1e4: beyond, K3 ~ 1000 puts a pole near -1e7 and the fresh solve degrades
-    # to ~3e-2, which the problem kind reports as a failed check.
     from redesign.design.lqr import riccati_certificate_check
     from redesign.design.lst_kinds import RECOVERY_TOL, RESIDUAL_TOL
 

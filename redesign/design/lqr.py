@@ -168,8 +168,9 @@ def gramian_coordinates(A, B, G):
     return L, float(sigma)
 
 
-#: Margin below which the best-conditioned SDP cannot decide on its own; the
-#: plain feasibility SDP is then solved. The margin is the smallest
+#: Non-positive margin above which the best-conditioned SDP cannot decide on its
+#: own (a positive margin is a certificate, checked afterwards); the plain
+#: feasibility SDP is then solved. The margin is the smallest
 #: eigenvalue of Q in normalised coordinates (largest eigenvalue of G'RG = 1),
 #: so 1e-9 is at the level of Clarabel's default tolerances (1e-8).
 MARGIN_TOL = 1e-9
@@ -198,6 +199,35 @@ def _solve(problem):
             raise
         raise SolverError(f"Clarabel failed: {exc}") from None
     return problem.status
+
+
+def _affine_solutions(B, RG):
+    """All symmetric P with ``B'P = RG``: a particular solution and a basis of the rest.
+
+    The equality constraint is eliminated before the SDP (rather than passed
+    to the solver), so the certificate satisfies it to round-off.
+
+    Raises
+    ------
+    InfeasibleDesignError
+        If no symmetric P satisfies ``B'P = RG``.
+    """
+    from scipy.linalg import null_space
+
+    n, m = B.shape
+    elementary = []
+    for i in range(n):
+        for j in range(i, n):
+            E = np.zeros((n, n))
+            E[i, j] = E[j, i] = 1.0
+            elementary.append(E)
+    M = np.stack([(B.T @ E).ravel() for E in elementary], axis=1)
+    coef, *_ = np.linalg.lstsq(M, RG.ravel(), rcond=None)
+    if np.linalg.norm(M @ coef - RG.ravel()) > 1e-12 * max(1.0, np.linalg.norm(RG)):
+        raise InfeasibleDesignError("no symmetric P satisfies B'P = RG")
+    P0 = sum(c * E for c, E in zip(coef, elementary))
+    basis = [sum(c * E for c, E in zip(col, elementary)) for col in null_space(M).T]
+    return P0, basis
 
 
 def inverse_lqr_certificate(A, B, G, R=1.0):
@@ -229,11 +259,12 @@ def inverse_lqr_certificate(A, B, G, R=1.0):
 
     Notes
     -----
-    Unknown symmetric ``P``; constraints ``B'P = RG`` and
+    Unknown symmetric ``P`` on the affine set ``B'P = RG`` (parametrised
+    exactly, :func:`_affine_solutions`); constraint
     ``Q = G'RG - A'P - PA >= t I``; maximise ``t`` ("best-conditioned Q"),
     in the coordinates of :func:`gramian_coordinates`, with ``R`` scaled so
     that ``||G'RG|| = 1`` (Q, P, R scale together). ``t* > 0``: feasible with
-    ``Q > 0``. ``t* < 0``: infeasible. ``|t*| <= MARGIN_TOL``: the
+    ``Q > 0``. ``t* < -MARGIN_TOL``: infeasible. In between, the
     feasibility problem ``Q >= 0`` (minimum trace) decides. ``P >= 0``
     follows from ``Q >= 0`` and stability (Lyapunov) and is checked after.
     """
@@ -251,18 +282,19 @@ def inverse_lqr_certificate(A, B, G, R=1.0):
     c = 1.0 / np.linalg.norm(Gs.T @ (R * sigma ** 2) @ Gs, 2)
     Rs = R * sigma ** 2 * c
 
-    P = cp.Variable((n, n), symmetric=True)
+    P0, basis = _affine_solutions(Bs, Rs @ Gs)
+    z = cp.Variable(len(basis)) if basis else None
+    P = P0 + sum(z[k] * E for k, E in enumerate(basis)) if basis else cp.Constant(P0)
     Q = Gs.T @ Rs @ Gs - As.T @ P - P @ As
     Q = (Q + Q.T) / 2
     t = cp.Variable()
-    status = _solve(cp.Problem(cp.Maximize(t), [Q >> t * np.eye(n), Bs.T @ P == Rs @ Gs,
-                                                 t <= 1.0]))
+    status = _solve(cp.Problem(cp.Maximize(t), [Q >> t * np.eye(n), t <= 1.0]))
     if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
         raise SolverError(f"best-conditioned inverse-LQR SDP: Clarabel returned {status}")
     margin = float(t.value)
     feasible = margin > 0.0
-    if abs(margin) <= MARGIN_TOL:
-        status = _solve(cp.Problem(cp.Minimize(cp.trace(Q)), [Q >> 0, Bs.T @ P == Rs @ Gs]))
+    if -MARGIN_TOL <= margin <= 0.0:
+        status = _solve(cp.Problem(cp.Minimize(cp.trace(Q)), [Q >> 0]))
         if status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
             feasible = False
         elif status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
@@ -274,7 +306,7 @@ def inverse_lqr_certificate(A, B, G, R=1.0):
     out = {"feasible": feasible, "margin": margin, "solver_status": status, "Q": None,
            "P": None, "residual": None, "coordinates": coordinates}
     if feasible:
-        Ps = P.value
+        Ps = P0 + sum(float(z.value[k]) * E for k, E in enumerate(basis)) if basis else P0
         Qs = Gs.T @ Rs @ Gs - As.T @ Ps - Ps @ As
         Li = np.linalg.inv(L)
         out["Q"] = Li.T @ ((Qs + Qs.T) / 2) @ Li / c

@@ -229,15 +229,18 @@ class LqrSweepKind(_Kind):
 
 
 
-#: The certificate is proved by the Riccati residual at (P, Q) with a stabilising
-#: P (unique stabilising solution). The residual is first order in the equality
-#: residual B'P - RG that Clarabel leaves (<= 1e-8 relative observed, its
-#: "inaccurate" level), and reached 5e-8 on the LST; 1e-6 leaves a margin of 20. Solving the LQR afresh from Q is the second route; its error
-#: is the Riccati solver's conditioning for a nearly singular Q (1e-12 ... 1e-3
-#: on the LST, docs/guide.md), so it is reported and only a gross disagreement
-#: (more than 1 %) fails.
-RESIDUAL_TOL = 1e-6
-RECOVERY_TOL = 1e-2
+#: The certificate is proved by Q >= 0 and the Riccati residual at (P, Q) with a
+#: stabilising P (unique stabilising solution). B'P = RG is built into the SDP's
+#: parametrisation, so the residual is round-off (below 1e-14 seen); 1e-8.
+#: Q's smallest eigenvalue in normalised coordinates (largest about 1) may dip to
+#: Clarabel's tolerance below zero: -1e-9.
+RESIDUAL_TOL = 1e-8
+PSD_TOL = 1e-9
+#: Solving the LQR afresh from the certificate's Q is the second route. Its error
+#: is the Riccati solver's conditioning for a nearly singular Q: 1e-12 ... 2e-7 over
+#: random Q = diag(10^-2 ... 10^8), 2e-5 for q4 = 1e6 (K3 ~ 1000, a pole near
+#: -1e7). Four significant digits, more than the seed prints: 1e-4.
+RECOVERY_TOL = 1e-4
 
 
 def inverse_lqr_verdict(A, B, G, R):
@@ -269,6 +272,7 @@ def inverse_lqr_verdict(A, B, G, R):
         out["Q"] = cert["Q"]
         out["residual"] = cert["residual"]
         out["riccati_residual"], out["closed_loop_max_re"] = riccati_certificate_check(cert)
+        out["q_min_eig"] = float(np.linalg.eigvalsh(cert["Q_normalised"]).min())
         Gr = recover_gain(cert)
         out["recovery_error"] = float(np.linalg.norm(Gr - G) / np.linalg.norm(G))
     return out
@@ -279,6 +283,9 @@ def _certificate_checks(verdict, prefix):
     if verdict["recovery_error"] is None:
         return []
     return [
+        _check(f"{prefix}certificate Q is positive semidefinite",
+               verdict["q_min_eig"] >= -PSD_TOL, verdict["q_min_eig"],
+               f"smallest eigenvalue of the normalised Q {verdict['q_min_eig']:.2e}"),
         _check(f"{prefix}certificate (P, Q) solves the Riccati equation with a stabilising P",
                verdict["riccati_residual"] <= RESIDUAL_TOL and verdict["closed_loop_max_re"] < 0,
                verdict["riccati_residual"],
