@@ -70,6 +70,8 @@ def plot_problem(problem, result, path):
         fig.suptitle(problem.title, fontsize=10)
     elif problem.kind in LST_KINDS:
         fig = _plot_lst(problem, result, plt)
+    elif problem.kind in DIGITAL_KINDS:
+        fig = DIGITAL_KINDS[problem.kind](problem, result, plt)
     else:
         fig = _plot_spectral(problem, result, plt)
     _save_atomic(fig, path)
@@ -192,3 +194,124 @@ def _save_atomic(fig, path):
 
     with atomic_output(path) as tmp:
         fig.savefig(tmp, dpi=110, format="png")
+
+
+def _table_dicts(result, name):
+    tab = result.tables[name]
+    return [dict(zip(tab["columns"], row)) for row in tab["rows"]]
+
+
+def _plot_digital_redesign(problem, result, plt):
+    """z-plane roots versus T for each case (Figs. 4-1 ... 4-6) and G_W1 versus T."""
+    from .design.digital import digital_closed_loop, redesign_matrices, weighted_gains
+
+    A, B = problem.model.state_space(problem.model_params)
+    cases = [problem.design["main"]] + problem.design["cases"]
+    cols = min(len(cases), 3)
+    rows = -(-len(cases) // cols)
+    fig, axes = plt.subplots(rows, cols + 1, figsize=(4.2 * (cols + 1), 4 * rows), squeeze=False)
+    for ax, case in zip(axes[:, :cols].ravel(), cases):
+        Ts = np.geomspace(min(case["T"]), max(case["T"]), 120)
+        pts = []
+        for T in Ts:
+            try:
+                mats = redesign_matrices(A, B, np.array([case["G0"]]), T)
+                G, _ = weighted_gains(mats, np.array([case["H"]]), case["E0"])
+            except Exception:  # singular H theta at this T: no point
+                continue
+            pts += [(z, T) for z in digital_closed_loop(mats, G)[1]]
+        _axes_z(ax)
+        if pts:
+            z, T = np.array([p[0] for p in pts]), np.array([p[1] for p in pts])
+            sc = ax.scatter(z.real, z.imag, c=np.log10(T), s=4, cmap="viridis")
+            fig.colorbar(sc, ax=ax, label="log10 T (s)", shrink=0.7)
+        ax.set_xlim(-2, 2)
+        ax.set_ylim(-1.5, 1.5)
+        ax.set_title(f"{case['label']}: law {case['law']}, H = {case['H']}", fontsize=8)
+    ax = axes[0, cols]
+    by_case = {}
+    for row in _table_dicts(result, "redesign"):
+        if row["status"] == "ok":
+            by_case.setdefault(row["case"], []).append((row["T"], row["G_W1"]))
+    for name, data in by_case.items():
+        data.sort()
+        ax.semilogx([d[0] for d in data], [d[1] for d in data], "o-", ms=3, label=name)
+    ax.set_xlabel("T, s")
+    ax.set_ylabel("G_W1 (= E_W)")
+    ax.set_ylim(-2000, 8000)
+    ax.legend(fontsize=7)
+    ax.set_title("redesigned position gain", fontsize=9)
+    for extra in axes[1:, cols]:
+        extra.axis("off")
+    fig.suptitle(problem.title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def _plot_h_bounds(problem, result, plt):
+    """Fig. 5-1 (stable region, weighting line, stable segment) and Fig. 5-2 (H directions)."""
+    from .design.digital import admissible_ratios, redesign_matrices
+
+    A, B = problem.model.state_space(problem.model_params)
+    d = problem.design
+    mats = redesign_matrices(A, B, np.array([d["G0"]]), d["T"])
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.8))
+    g1 = np.linspace(-0.5, 3.0, 400)
+    g2 = np.linspace(-0.5, 3.0, 400)
+    G1, G2 = np.meshgrid(g1, g2)
+    M = mats["phi"][None, None] - mats["theta"][None, None] * np.stack([G1, G2], -1)[..., None, :]
+    rho = np.abs(np.linalg.eigvals(M)).max(-1)
+    ax1.contourf(G1, G2, rho < 1, levels=[0.5, 1.5], colors=["C2"], alpha=0.25)
+    line = result.certificate["line"]
+    ax1.plot(g1, line["slope"] * g1 + line["intercept"], "k-", lw=0.8, label="|theta G - D| = 0")
+    seg = np.array(result.gains["segment"])
+    ax1.plot(seg[:, 0], seg[:, 1], "C3-", lw=3, label="stable segment")
+    ax1.plot(seg[:, 0], seg[:, 1], "C3o")
+    ax1.set_xlim(-0.5, 3)
+    ax1.set_ylim(-0.5, 3)
+    ax1.set_xlabel("G1(T)")
+    ax1.set_ylabel("G2(T)")
+    ax1.set_title("Fig. 5-1: stable region (green) and the weighting line", fontsize=9)
+    ax1.legend(fontsize=8)
+    res = admissible_ratios(mats)
+    p, r = res["samples"]
+    ax2.plot(np.degrees(p), np.minimum(r, 3), "C0-")
+    ax2.axhline(1.0, color="k", lw=0.8)
+    for b in res["boundaries"]:
+        ax2.axvline(np.degrees(b["angle"]), color="C3", ls="--",
+                    label=f"h1/h2 = {b['h1_over_h2']:.4f}")
+    ax2.set_xlabel("direction of H = [cos p, sin p], degrees")
+    ax2.set_ylabel("spectral radius (clipped at 3)")
+    ax2.set_title("Fig. 5-2: which weightings H stabilise", fontsize=9)
+    ax2.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def _plot_optimal_h(problem, result, plt):
+    """Optimal spectral radius versus T against the seed's fixed H choices."""
+    rows = [r for r in _table_dicts(result, "schedule") if r["status"] == "ok"]
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.5))
+    T = [r["T"] for r in rows]
+    for key, label, style in (("rho", "optimised H", "C3o-"), ("rho_H_1100", "H = [1 1 0 0]", "C0s--"),
+                              ("rho_H_1000", "H = [1 0 0 0]", "C1^--"),
+                              ("rho_H_1111", "H = [1 1 1 1]", "C2v--")):
+        ax1.loglog(T, [max(r[key], 1e-6) for r in rows], style, ms=4, label=label)
+    ax1.axhline(1.0, color="k", lw=0.8)
+    ax1.set_xlabel("T, s")
+    ax1.set_ylabel("spectral radius of phi - theta G_W")
+    ax1.legend(fontsize=8)
+    ax1.set_title("optimised weighting vs the seed's choices", fontsize=9)
+    for j, style in zip(range(1, 3), ("C0o-", "C1s-")):
+        ax2.semilogx(T, [r[f"G_W{j}"] for r in rows], style, ms=4, label=f"G_W{j}")
+    ax2.set_xlabel("T, s")
+    ax2.set_ylabel("gain")
+    ax2.legend(fontsize=8)
+    ax2.set_title("recommended gain schedule", fontsize=9)
+    fig.suptitle(problem.title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+DIGITAL_KINDS = {"digital-redesign": _plot_digital_redesign, "h-bounds": _plot_h_bounds,
+                 "optimal-h": _plot_optimal_h}

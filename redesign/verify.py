@@ -32,8 +32,8 @@ def check_references(problem, result):
             raise ProblemFileError(f"quantity not in the result ({exc.args[0]})",
                                    str(problem.path), "reference.quantity") from None
         expected = ref.get("corrected", ref["value"])
-        if isinstance(expected, str):
-            passed, diff = ours == expected, None
+        if isinstance(expected, (str, bool)):
+            passed, diff = ours == expected and type(ours) is type(expected), None
         elif not isinstance(ours, (int, float)) or isinstance(ours, bool):
             passed, diff = False, None
         else:

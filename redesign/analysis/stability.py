@@ -176,7 +176,7 @@ def hurwitz_determinant(b, k):
     return _det(rows)
 
 
-def schur_margin_conditions(coeffs, radius=1.0):
+def schur_margin_conditions(coeffs, radius=1.0, scale_by_radius=False):
     """Smooth conditions for all roots inside the circle ``|z| < radius``.
 
     Parameters
@@ -186,6 +186,10 @@ def schur_margin_conditions(coeffs, radius=1.0):
         numpy arrays or CasADi symbols), ``a_0 > 0``.
     radius : term
         Radius ``r > 0`` of the circle (may be a decision variable).
+    scale_by_radius : bool
+        Use ``p(r z) / r^n`` (coefficients ``a_i / r^i``) instead of ``p(r z)``.
+        The signs are the same; the values stay of order one when the roots
+        are of order r, however small r is (deadbeat-like optima).
 
     Returns
     -------
@@ -205,7 +209,10 @@ def schur_margin_conditions(coeffs, radius=1.0):
     ``b_n`` (real root at ``+r``) or ``Delta_{n-1}`` (a complex pair).
     """
     n = len(coeffs) - 1
-    scaled = [coeffs[i] * radius ** (n - i) for i in range(n + 1)]
+    if scale_by_radius:
+        scaled = [coeffs[i] / radius ** i for i in range(n + 1)]
+    else:
+        scaled = [coeffs[i] * radius ** (n - i) for i in range(n + 1)]
     b = _linear_map(bilinear_matrix(n), scaled)
     values, names = lienard_chipart_conditions(b)
     names[0] = "root at z = -r"

@@ -2,18 +2,21 @@
 
 import importlib
 
-_MODULES = {"p66": "redesign.models.p66", "lst": "redesign.models.lst"}
+_MODULES = {"p66": "redesign.models.p66", "lst": "redesign.models.lst",
+            "double-integrator": "redesign.models.examples:DoubleIntegrator"}
 
 
 def get_model(name):
-    """Return the model module registered under ``name``.
+    """Return the model registered under ``name`` (a module, or a class in one).
 
     Raises
     ------
     KeyError
         If no model has that name.
     """
-    return importlib.import_module(_MODULES[name])
+    module, _, attr = _MODULES[name].partition(":")
+    target = importlib.import_module(module)
+    return getattr(target, attr) if attr else target
 
 
 def model_names():

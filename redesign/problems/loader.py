@@ -205,7 +205,7 @@ def _validate_reference(ref, index, path, model, params, module, design):
     out["label"] = fields.string(ref.get("label", "seed"), f"{prefix}.label", path,
                                  REFERENCE_LABELS)
     out["quantity"] = fields.string(ref["quantity"], f"{prefix}.quantity", path)
-    if isinstance(ref["value"], str):  # exact match, e.g. quantity = "status"
+    if isinstance(ref["value"], (str, bool)):  # exact match, e.g. quantity = "status"
         if "tol" in ref or "corrected" in ref:
             raise ProblemFileError("a text value is matched exactly: no tol or corrected",
                                    path, f"{prefix}.tol")

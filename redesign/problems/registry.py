@@ -17,6 +17,9 @@ _KINDS = {
     "inverse-lqr": "redesign.design.lst_kinds:InverseLqrKind",
     "pole-placement": "redesign.design.lst_kinds:PolePlacementKind",
     "region-placement": "redesign.design.lst_kinds:RegionPlacementKind",
+    "digital-redesign": "redesign.design.digital_kinds:DigitalRedesignKind",
+    "h-bounds": "redesign.design.digital_kinds:HBoundsKind",
+    "optimal-h": "redesign.design.digital_kinds:OptimalHKind",
 }
 
 

@@ -1,0 +1,440 @@
+"""Problem kinds of digital redesign (Kuo & Singh 1974, ch. 4-5).
+
+``digital-redesign`` (state matching for a law, a weighting H and sampling
+periods T) and ``h-bounds`` (the admissible weightings of a 2-state example).
+"""
+
+import numpy as np
+
+from ..errors import DimensionError, ParameterError, ProblemFileError, RedesignError
+from ..problems import fields
+from ..problems.result import Result, table
+from .lst_kinds import _Kind, _base, _check, _gain_from_design, _plant, _poles_sorted
+
+
+def _times(value, key, path):
+    """``T`` as a list of positive sampling periods (a number gives one)."""
+    values = value if isinstance(value, list) else [value]
+    if not values:
+        raise ProblemFileError("must be a number or a non-empty list", path, key)
+    return [fields.number(v, f"{key}[{i}]" if isinstance(value, list) else key, path, 0.0,
+                          exclusive=True) for i, v in enumerate(values)]
+
+
+def _law(design, path, model, n):
+    """Continuous law (G0, E0, label) from ``law`` or ``G0``/``E0``."""
+    if "G0" in design:
+        if "law" in design:
+            raise ProblemFileError("give either design.G0 or design.law, not both", path,
+                                   "design.law")
+        G0 = fields.number_list(design["G0"], "design.G0", path, n)
+        E0 = fields.number(design.get("E0", G0[0]), "design.E0", path)
+        return G0, E0, "user"
+    if "E0" in design:
+        raise ProblemFileError("design.E0 goes with design.G0", path, "design.E0")
+    name = fields.string(design.get("law", "A"), "design.law", path, sorted(model.CONTROL_LAWS))
+    G0, E0, _ = model.CONTROL_LAWS[name]
+    return list(G0), float(E0), name
+
+
+def redesign_row(A, B, G0, E0, H, T):
+    """One row of a redesign table: gains, roots and both stability verdicts."""
+    from .digital import digital_closed_loop, redesign_matrices, weighted_gains
+
+    mats = redesign_matrices(A, B, G0, T)
+    G_W, E_W = weighted_gains(mats, H, E0)
+    _, roots = digital_closed_loop(mats, G_W)
+    two = G_W.copy()
+    two[:, 2:] = 0.0  # the seed's simulations feed back theta_V and omega_V only
+    _, roots_two = digital_closed_loop(mats, two)
+    rho, rho_two = float(np.abs(roots).max()), float(np.abs(roots_two).max())
+    return {"G_W": G_W.ravel().tolist(), "E_W": float(E_W[0, 0]), "roots": roots,
+            "rho": rho, "stable": rho < 1.0, "rho_two_gains": rho_two,
+            "stable_two_gains": rho_two < 1.0}
+
+
+def _roots_text(roots):
+    roots = _poles_sorted(roots)
+    parts, skip = [], set()
+    for i, z in enumerate(roots):
+        if i in skip:
+            continue
+        if abs(z.imag) > 1e-9:
+            parts.append(f"{z.real:.3g} ± j{abs(z.imag):.3g}")
+            skip.update(j for j in range(i + 1, len(roots))
+                        if abs(roots[j] - np.conj(z)) < 1e-9 * max(1, abs(z)))
+        else:
+            parts.append(f"{z.real:.3g}")
+    return ", ".join(parts)
+
+
+class DigitalRedesignKind(_Kind):
+    """``digital-redesign``: G_W(T), E_W(T) and z-plane roots (Tables 4-1 ... 4-6).
+
+    ``[design]``: ``law`` (A, B, C) or ``G0`` with ``E0``; ``H``; ``T`` (a number
+    or a list); ``cases`` (array of tables with ``label``, ``law`` or ``G0``/``E0``,
+    ``H``, ``T``) tabulated alike; ``T_range`` = [lo, hi] searched for the
+    stability limits (default [1e-3, 5] s).
+    """
+
+    KIND = "digital-redesign"
+
+    @staticmethod
+    def validate_design(design, model, params, path):
+        n = model.ORDER
+
+        def one(d, prefix, label):
+            fields.no_unknown(d, {"law", "G0", "E0", "H", "T", "label"}, prefix.rstrip("."),
+                              path)
+            G0, E0, law = _law(d, path, model, n)
+            H = fields.number_list(d.get("H", [1.0, 1.0] + [0.0] * (n - 2)), f"{prefix}H", path, n)
+            if not any(H):
+                raise ProblemFileError("must not be all zero", path, f"{prefix}H")
+            return {"label": label, "law": law, "G0": G0, "E0": E0, "H": H,
+                    "T": _times(d.get("T", 0.1), f"{prefix}T", path)}
+
+        top = {k: v for k, v in design.items() if k not in ("cases", "T_range")}
+        main = one(top, "design.", "main")
+        cases = []
+        for i, case in enumerate(design.get("cases", [])):
+            fields.table(case, f"design.cases[{i}]", path)
+            label = fields.string(case.get("label"), f"design.cases[{i}].label", path)
+            cases.append(one(case, f"design.cases[{i}].", label))
+        T_range = fields.interval(design.get("T_range", [1e-3, 5.0]), "design.T_range", path)
+        if T_range[0] <= 0:
+            raise ProblemFileError("must be > 0", path, "design.T_range")
+        return {"main": main, "cases": cases, "T_range": T_range}
+
+    @staticmethod
+    def solve(problem):
+        from .digital import stability_limits
+
+        A, B = _plant(problem)
+        base = _base(problem, DigitalRedesignKind.KIND)
+        d = problem.design
+        columns = ["case", "law", "H", "T", "status", "G_W1", "G_W2", "G_W3", "G_W4", "E_W",
+                   "E_W_minus_G_W1", "rho", "stable", "roots", "rho_two_gains",
+                   "stable_two_gains"]
+        rows, limits, checks = [], [], []
+        main_row = None
+        for case in [d["main"]] + d["cases"]:
+            G0 = np.array([case["G0"]])
+            H = np.array([case["H"]])
+            for T in case["T"]:
+                try:
+                    r = redesign_row(A, B, G0, case["E0"], H, T)
+                except (ParameterError, DimensionError) as exc:
+                    rows.append([case["label"], case["law"], case["H"], T, str(exc)]
+                                + [None] * (len(columns) - 5))
+                    continue
+                rows.append([case["label"], case["law"], case["H"], T, "ok", *r["G_W"], r["E_W"],
+                             r["E_W"] - r["G_W"][0], r["rho"], r["stable"],
+                             _roots_text(r["roots"]), r["rho_two_gains"], r["stable_two_gains"]])
+                if case is d["main"] and main_row is None:
+                    main_row = r
+            for k, lim in enumerate(stability_limits(A, B, G0, H, d["T_range"]), 1):
+                limits.append([case["label"], case["law"], case["H"], k, lim["T"],
+                               lim["direction"]])
+        checks += DigitalRedesignKind._checks(A, B, d)
+        ok = all(c["passed"] for c in checks)
+        single = len(d["main"]["T"]) == 1 and main_row is not None
+        return Result(
+            status="optimal" if ok else "failed",
+            message="" if ok else "verification failed",
+            gains={"G_W": main_row["G_W"], "E_W": main_row["E_W"]} if single else {},
+            closed_loop={"domain": "z", "T": d["main"]["T"][0],
+                         "poles": _poles_sorted(main_row["roots"]).tolist(),
+                         "spectral_radius": main_row["rho"]} if single else None,
+            tables={"redesign": table(columns, rows),
+                    "stability_limits": table(["case", "law", "H", "crossing", "T", "direction"],
+                                              limits)},
+            solver={"name": "state matching (closed form)"}, verification=checks, **base)
+
+    @staticmethod
+    def _checks(A, B, d):
+        """Independent checks on the main case's first sampling period."""
+        from scipy.integrate import solve_ivp
+
+        from .digital import (digital_closed_loop, redesign_matrices, van_loan_difference,
+                              weighted_gains)
+
+        case, T = d["main"], d["main"]["T"][0]
+        G0 = np.array([case["G0"]])
+        mats = redesign_matrices(A, B, G0, T)
+        try:
+            G_W, E_W = weighted_gains(mats, np.array([case["H"]]), case["E0"])
+        except RedesignError as exc:
+            return [_check("main case solvable", False, None, str(exc))]
+        # 1. phi, theta against a numerical integration of the plant under a held input
+        Acl = A - B @ G0
+        x0 = np.array([1e-8, 0.0, 0.0, 0.0])[: A.shape[0]]
+        sol = solve_ivp(lambda t, x: Acl @ x, (0.0, T), x0, rtol=1e-12, atol=1e-22,
+                        method="DOP853")
+        cont = sol.y[:, -1]
+        err_c = float(np.abs(mats["phi_c"] @ x0 - cont).max() / np.abs(x0).max())
+        # 2. the weighted matching condition H x_digital(T) = H x_continuous(T) holds
+        M, _ = digital_closed_loop(mats, G_W)
+        H = np.array(case["H"])
+        match = float(abs(H @ (M @ x0) - H @ cont) / (np.abs(H).sum() * np.abs(x0).max()))
+        D_vl = van_loan_difference(A, B, G0, T)
+        err_d = float(np.abs(D_vl - mats["D"]).max() / max(np.abs(D_vl).max(), 1e-300))
+        checks = [
+            # DOP853 at rtol 1e-12 accumulates ~1e-9 of |x0| over the step here
+            _check("e^{(A-BG0)T} x0 equals a numerical integration (DOP853)", err_c <= 1e-7,
+                   err_c),
+            _check("D(T) = e^{AT} - e^{(A-BG0)T} equals its cancellation-free integral form",
+                   err_d <= 1e-9, err_d),
+            _check("H x_digital(T) = H x_continuous(T) (the matching condition, eq. 5-10)",
+                   match <= 1e-9, match),
+        ]
+        # 3. E_W = G_W11 when the first column of A is zero and E0 = K0 (derivation)
+        if not A[:, 0].any() and abs(case["E0"] - case["G0"][0]) == 0.0:
+            diff = float(abs(E_W[0, 0] - G_W[0, 0]) / max(1.0, abs(G_W[0, 0])))
+            checks.append(_check("E_W = G_W11 (first column of A zero, E0 = K0)", diff <= 1e-9,
+                                 diff))
+        return checks
+
+
+class HBoundsKind(_Kind):
+    """``h-bounds``: which weightings H stabilise the redesigned loop (ch. 5, n = 2).
+
+    ``[design]``: ``G0`` = [g1, g2] (default [2, 3]), ``E0``, ``T`` (default 1 s).
+    """
+
+    KIND = "h-bounds"
+
+    @staticmethod
+    def validate_design(design, model, params, path):
+        fields.no_unknown(design, {"G0", "E0", "T", "law"}, "design", path)
+        if model.ORDER != 2:
+            raise ProblemFileError("h-bounds needs a 2-state model", path, "model.name")
+        G0, E0, _ = _law({**design, "law": design.get("law", "example")}
+                         if "G0" not in design else design, path, model, 2)
+        return {"G0": G0, "E0": E0, "T": fields.number(design.get("T", 1.0), "design.T", path,
+                                                       0.0, exclusive=True)}
+
+    @staticmethod
+    def solve(problem):
+        from .digital import (admissible_ratios, gains_for_weightings, redesign_matrices,
+                              spectral_radii, weighting_line)
+
+        A, B = _plant(problem)
+        d = problem.design
+        base = _base(problem, HBoundsKind.KIND)
+        mats = redesign_matrices(A, B, np.array([d["G0"]]), d["T"])
+        a, b, c = weighting_line(mats)
+        res = admissible_ratios(mats)
+        checks = []
+        ends = res["boundaries"]
+        for e in ends:
+            G = np.array(e["G"])
+            on_line = abs(a * G[0] + b * G[1] + c) / (abs(a) + abs(b) + abs(c))
+            rho = float(spectral_radii(mats, G[None, :])[0])
+            checks.append(_check(f"end point {np.round(G, 4).tolist()} lies on the line 5-14",
+                                 on_line <= 1e-9, on_line))
+            checks.append(_check(f"end point {np.round(G, 4).tolist()} is marginally stable",
+                                 abs(rho - 1.0) <= 1e-9, rho))
+        # the stable part of the line is the set of G_W(H): sample H and compare with the
+        # Jury region in the (G1, G2) plane (eq. 5-20 ... 5-22 in general form)
+        from ..analysis.stability import is_schur_stable
+
+        p, rho = res["samples"]
+        Hs = np.stack([np.cos(p), np.sin(p)], axis=1)
+        G = gains_for_weightings(mats, Hs)
+        ok = np.all(np.isfinite(G), axis=1)
+        coeffs = np.array([np.real(np.poly(mats["phi"] - mats["theta"] @ g[None, :]))
+                           for g in G[ok][::50]])
+        agree = np.mean(is_schur_stable(coeffs) == (rho[ok][::50] < 1.0))
+        checks.append(_check("Jury test on |zI - phi + theta G_W| agrees with eigenvalues "
+                             "along the line", agree == 1.0, float(agree)))
+        ok_all = all(x["passed"] for x in checks) and len(ends) == 2
+        ratios = sorted(e["h1_over_h2"] for e in ends)
+        segment = [e["G"] for e in sorted(ends, key=lambda e: e["G"][0])]
+        stable_mid = float(spectral_radii(mats, gains_for_weightings(
+            mats, np.array([[np.mean(ratios), 1.0]])))[0]) < 1.0 if len(ends) == 2 else None
+        return Result(
+            status="optimal" if ok_all else "failed",
+            message="" if ok_all else "expected two end points on the stability boundary",
+            gains={"segment": segment,
+                   "h1_over_h2": ratios,
+                   "h1_over_h2_between_is_stable": stable_mid},
+            certificate={"line": {"a": a, "b": b, "c": c, "equation": "a G1 + b G2 + c = 0",
+                              "slope": -a / b, "intercept": -c / b},
+                         "singular_h1_over_h2": float(-mats["theta"][1, 0] / mats["theta"][0, 0]),
+                         "stable_fraction_of_directions": res["stable_fraction"]},
+            tables={"matrices": table(["name", "m11", "m12", "m21", "m22"],
+                                      [["phi", *mats["phi"].ravel().tolist()],
+                                       ["theta", *mats["theta"].ravel().tolist(), None, None],
+                                       ["D", *mats["D"].ravel().tolist()]]),
+                    "end_points": table(["G1", "G2", "h1_over_h2", "angle_rad"],
+                                        [[*e["G"], e["h1_over_h2"], e["angle"]] for e in ends])},
+            solver={"name": "closed form + Brent root finding"}, verification=checks, **base)
+
+
+class OptimalHKind(_Kind):
+    """``optimal-h``: the weighting H chosen by optimisation (ch. 5 posed as an NLP).
+
+    ``[design]``: ``law`` (or ``G0``/``E0``), ``T`` (number or list),
+    ``objective`` = "spectral_radius" | "matching", ``r_max`` (0.99),
+    ``gain_limit`` (multiple of max |G0|, default 2), ``horizon_s`` (5 s, for
+    matching), ``random_starts`` (8), ``samples`` (20000 verification directions).
+    """
+
+    KIND = "optimal-h"
+    SEED_CHOICES = ([1.0, 1.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], [1.0, 1.0, 1.0, 1.0])
+
+    @staticmethod
+    def validate_design(design, model, params, path):
+        fields.no_unknown(design, {"law", "G0", "E0", "T", "objective", "r_max", "gain_limit",
+                                   "horizon_s", "random_starts", "samples"}, "design", path)
+        G0, E0, law = _law(design, path, model, model.ORDER)
+        r_max = fields.number(design.get("r_max", 0.99), "design.r_max", path, 0.0,
+                              exclusive=True)
+        if r_max >= 1.0:
+            raise ProblemFileError(f"must be < 1; got {r_max:g}", path, "design.r_max")
+        return {"G0": G0, "E0": E0, "law": law, "T": _times(design.get("T", 0.1), "design.T", path),
+                "objective": fields.string(design.get("objective", "spectral_radius"),
+                                           "design.objective", path,
+                                           ["spectral_radius", "matching"]),
+                "r_max": r_max,
+                "gain_limit": fields.number(design.get("gain_limit", 2.0), "design.gain_limit",
+                                            path, 0.0, exclusive=True),
+                "horizon_s": fields.number(design.get("horizon_s", 5.0), "design.horizon_s", path,
+                                           0.0, exclusive=True),
+                "random_starts": fields.integer(design.get("random_starts", 8),
+                                                "design.random_starts", path, 0, 100),
+                "samples": fields.integer(design.get("samples", 10000), "design.samples", path,
+                                          100, 10 ** 6)}
+
+    @staticmethod
+    def solve(problem):
+        from .digital import gains_for_weightings, redesign_matrices
+        from .weighting import optimise_weighting, radii_for_weightings, sample_weightings
+
+        A, B = _plant(problem)
+        d = problem.design
+        base = _base(problem, OptimalHKind.KIND)
+        G0 = np.array([d["G0"]])
+        limit = d["gain_limit"] * float(np.abs(G0).max())
+        columns = ["T", "status", "H1", "H2", "H3", "H4", "G_W1", "G_W2", "G_W3", "G_W4",
+                   "objective", "rho", "infimum_rho", "sample_best", "rho_H_1100", "rho_H_1000",
+                   "rho_H_1111"]
+        rows, checks, first = [], [], None
+        for T in d["T"]:
+            mats = redesign_matrices(A, B, G0, T)
+            horizon = int(min(200, max(5, np.ceil(d["horizon_s"] / T))))
+            seed_rho = [float(radii_for_weightings(_map(mats), np.array([h]))[0])
+                        for h in OptimalHKind.SEED_CHOICES]
+            L = _map(mats)
+            try:
+                res = optimise_weighting(mats, d["objective"], d["r_max"], horizon,
+                                         OptimalHKind.SEED_CHOICES, d["random_starts"],
+                                         gain_limit=limit)
+            except RedesignError as exc:
+                res = None
+                failure = str(exc)
+            if d["objective"] == "spectral_radius":
+                res = _polish_radius(mats, L, res, limit, d["samples"])
+            if res is None:
+                rows.append([T, f"failed: {failure}"] + [None] * (len(columns) - 5) + seed_rho)
+                checks.append(_check(f"T = {T:g}: optimisation", False, None, failure))
+                continue
+            H = res["H"]
+            G_W = gains_for_weightings(mats, H)[0]
+            # verification sample: a different seed from the search's
+            Hs, rho_s = sample_weightings(L, d["samples"], seed=2)
+            G_s = gains_for_weightings(mats, Hs)
+            admissible = np.all(np.abs(G_s) <= limit, axis=1) & np.isfinite(rho_s)
+            best_sample = (float(np.nanmin(np.where(admissible, rho_s, np.nan)))
+                           if admissible.any() else float("nan"))
+            if d["objective"] == "spectral_radius":
+                checks.append(_check(f"T = {T:g}: no sampled admissible H has a smaller "
+                                     "spectral radius", not best_sample < res["value"] - 1e-7,
+                                     best_sample))
+                checks.append(_check(f"T = {T:g}: radius not below the closed-form infimum",
+                                     res["value"] >= res["infimum"] - 1e-9, res["infimum"]))
+            else:
+                checks.append(_check(f"T = {T:g}: every root inside r_max (eigenvalues)",
+                                     res["radius"] <= d["r_max"] * (1 + 1e-6), res["radius"]))
+            M = mats["phi"] - mats["theta"] @ G_W[None, :]
+            rho_eig = float(np.abs(np.linalg.eigvals(M)).max())
+            # An n-fold root of M is resolved by eigenvalues only to about
+            # (eps ||M||)^(1/n): 6e-4 for the LST's quadruple roots. Below that the
+            # polynomial route (roots of L H) is the accurate one; both are reported.
+            resolution = (1e-15 * np.linalg.norm(M, 2)) ** (1.0 / M.shape[0])
+            checks.append(_check(f"T = {T:g}: eigenvalues of phi - theta G_W give the radius",
+                                 abs(rho_eig - res["radius"]) <= 1e-6 * max(1.0, rho_eig)
+                                 + resolution, rho_eig,
+                                 f"eig {rho_eig:.3g}, polynomial {res['radius']:.3g}, "
+                                 f"resolution {resolution:.1e}"))
+            checks.append(_check(f"T = {T:g}: every |G_W| within the gain limit",
+                                 float(np.abs(G_W).max()) <= limit * (1 + 1e-6),
+                                 float(np.abs(G_W).max())))
+            rows.append([T, "ok", *H.ravel().tolist(), *G_W.tolist(), res["value"], rho_eig,
+                         res["infimum"], best_sample, *seed_rho])
+            if first is None:
+                first = (H, G_W, res, rho_eig)
+        ok = all(c["passed"] for c in checks) and first is not None
+        single = len(d["T"]) == 1 and first is not None
+        return Result(
+            status="optimal" if ok else "failed",
+            message="" if ok else "verification failed: " + "; ".join(
+                c["name"] for c in checks if not c["passed"]),
+            gains={"H": first[0].ravel().tolist(), "G_W": first[1].tolist()} if single else
+            {f"G_W[T={r[0]:g}]": r[6:10] for r in rows if r[1] == "ok"},
+            objective={"name": d["objective"], "value": first[2]["value"]} if single else None,
+            closed_loop={"domain": "z", "T": d["T"][0], "spectral_radius": first[3]}
+            if single else None,
+            tables={"schedule": table(columns, rows)},
+            solver={"name": "ipopt (casadi) + closed-form infimum"}, verification=checks,
+            **base)
+
+
+def _polish_radius(mats, L, res, limit, samples):
+    """Best achieved spectral radius among IPOPT's answer, a sample, and a direct search.
+
+    The epigraph optimum is a coalesced root that floating point splits, so the H
+    IPOPT returns can achieve less than its bound promises; the smallest radius a
+    weighting *achieves* (roots of L H) is what is delivered. Search sample: seed 1
+    (the verification uses seed 2). Nelder-Mead on the sphere polishes the best.
+    """
+    from scipy.optimize import minimize
+
+    from .digital import gains_for_weightings
+    from .weighting import exact_min_radius_weighting, radii_for_weightings, sample_weightings
+
+    def achieved(h):
+        h = np.asarray(h, float) / np.linalg.norm(h)
+        G = gains_for_weightings(mats, h[None, :])[0]
+        if not np.all(np.isfinite(G)):
+            return np.inf
+        excess = max(0.0, float(np.abs(G).max()) / limit - 1.0)
+        return float(radii_for_weightings(L, h[None, :])[0]) + 10.0 * excess
+
+    Hs, rho_s = sample_weightings(L, samples, seed=1)
+    G_s = gains_for_weightings(mats, Hs)
+    ok = np.all(np.abs(G_s) <= limit, axis=1) & np.isfinite(rho_s)
+    candidates = [] if res is None else [res["H"][0]]
+    if ok.any():
+        candidates.append(Hs[int(np.nanargmin(np.where(ok, rho_s, np.nan)))])
+    if not candidates:
+        return res
+    best = min(candidates, key=achieved)
+    polished = minimize(achieved, best, method="Nelder-Mead",
+                        options={"xatol": 1e-12, "fatol": 1e-14, "maxiter": 1500})
+    if polished.fun < achieved(best):
+        best = polished.x
+    best = best / np.linalg.norm(best)
+    value = achieved(best)
+    if not np.isfinite(value) or value > float(radii_for_weightings(L, best[None, :])[0]):
+        return res  # the polish left the admissible set: keep IPOPT's answer
+    infimum = exact_min_radius_weighting(L)["radius"]
+    return {"H": best[None, :], "value": value, "radius": value, "infimum": infimum,
+            "bound": None if res is None else res["bound"],
+            "solver_status": "ipopt + sample + Nelder-Mead" if res else "sample + Nelder-Mead"}
+
+
+def _map(mats):
+    from .weighting import characteristic_map
+
+    return characteristic_map(mats)
