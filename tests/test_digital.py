@@ -1,0 +1,141 @@
+"""Digital redesign (Kuo & Singh 1974, ch. 4-5) against independent routes."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from redesign.analysis.sampling import zoh
+from redesign.design.digital import (admissible_ratios, digital_closed_loop,
+                                     gains_for_weightings, redesign_matrices, spectral_radii,
+                                     stability_limits, van_loan_difference, weighted_gains,
+                                     weighting_line)
+from redesign.design.weighting import (characteristic_map, exact_min_radius_weighting,
+                                       radii_for_weightings, sample_weightings)
+from redesign.errors import ParameterError
+from redesign.models import lst
+
+A, B = lst.state_space(lst.validate({}))
+LAWS = {k: lst.control_law(k) for k in "ABC"}
+
+
+def test_zoh_against_quadrature():
+    from scipy.integrate import quad_vec
+    from scipy.linalg import expm
+
+    T = 0.1
+    phi, theta = zoh(A, B, T)
+    np.testing.assert_allclose(phi, expm(A * T), rtol=1e-12, atol=1e-14)
+    integral = quad_vec(lambda s: expm(A * s) @ B, 0.0, T, epsabs=1e-14, epsrel=1e-12)[0]
+    np.testing.assert_allclose(theta, integral, rtol=1e-9, atol=1e-12)
+    with pytest.raises(ParameterError, match="> 0"):
+        zoh(A, B, 0.0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.sampled_from("ABC"), st.floats(1e-3, 2.0))
+def test_d_by_two_routes(law, T):
+    # e^{AT} - e^{(A-BG0)T} against the cancellation-free Van Loan integral
+    G0 = LAWS[law][0]
+    mats = redesign_matrices(A, B, G0, T)
+    Dv = van_loan_difference(A, B, G0, T)
+    assert np.abs(Dv - mats["D"]).max() <= 1e-9 * np.abs(Dv).max()
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.sampled_from("ABC"), st.floats(1e-3, 1.0),
+       st.lists(st.floats(-1, 1), min_size=4, max_size=4).filter(lambda h: np.abs(h).max() > 0.1))
+def test_e_w_equals_g_w11(law, T, H):
+    # derivation in redesign.design.digital: A e1 = 0 and E0 = K0 give E_W = G_W e1
+    G0, E0, _ = LAWS[law]
+    mats = redesign_matrices(A, B, G0, T)
+    try:
+        G_W, E_W = weighted_gains(mats, np.array([H]), E0)
+    except ParameterError:
+        return
+    assert E_W[0, 0] == pytest.approx(G_W[0, 0], rel=1e-8, abs=1e-8)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.sampled_from("ABC"), st.floats(1e-2, 1.0),
+       st.lists(st.floats(-1, 1), min_size=4, max_size=4).filter(lambda h: np.abs(h).max() > 0.1))
+def test_matching_condition_holds(law, T, H):
+    # H (phi - theta G_W) = H e^{(A - BG0)T}: the weighted states match at t = T
+    G0, E0, _ = LAWS[law]
+    mats = redesign_matrices(A, B, G0, T)
+    H = np.array([H])
+    try:
+        G_W, _ = weighted_gains(mats, H, E0)
+    except ParameterError:
+        return
+    M, _ = digital_closed_loop(mats, G_W)
+    lhs, rhs = H @ M, H @ mats["phi_c"]
+    assert np.abs(lhs - rhs).max() <= 1e-8 * max(1.0, np.abs(rhs).max())
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.sampled_from("ABC"), st.floats(1e-2, 2.0),
+       st.lists(st.floats(-1, 1), min_size=4, max_size=4).filter(lambda h: np.abs(h).max() > 0.1))
+def test_characteristic_map_is_the_polynomial(law, T, H):
+    # (H theta) |zI - M(H)| = L H, checked against numpy's poly of the matrix
+    mats = redesign_matrices(A, B, LAWS[law][0], T)
+    L = characteristic_map(mats)
+    H = np.array(H)
+    G = gains_for_weightings(mats, H[None, :])[0]
+    if not np.all(np.isfinite(G)) or abs(H @ mats["theta"][:, 0]) < 1e-6:
+        return
+    poly = np.real(np.poly(mats["phi"] - mats["theta"] @ G[None, :])) * (H @ mats["theta"][:, 0])
+    np.testing.assert_allclose(L @ H, poly, atol=1e-9 * np.abs(poly).max())
+
+
+def test_singular_weighting_is_refused():
+    mats = redesign_matrices(A, B, LAWS["A"][0], 0.1)
+    th = mats["theta"][:, 0]
+    H = np.array([[th[1], -th[0], 0.0, 0.0]])  # H theta = 0
+    with pytest.raises(ParameterError, match="singular"):
+        weighted_gains(mats, H, 5758.0)
+
+
+def test_stability_limits_bracket_the_change():
+    G0 = LAWS["A"][0]
+    H = np.array([[1.0, 0.0, 0.0, 0.0]])
+    (lim,) = stability_limits(A, B, G0, H, (1e-3, 1.0))
+    assert lim["direction"] == "loses stability"
+    for T, stable in ((lim["T"] * (1 - 1e-6), True), (lim["T"] * (1 + 1e-6), False)):
+        mats = redesign_matrices(A, B, G0, T)
+        rho = spectral_radii(mats, gains_for_weightings(mats, H))[0]
+        assert (rho < 1.0) == stable
+
+
+def test_chapter_5_example_end_points_and_ratios():
+    A2 = np.array([[0.0, 1.0], [0.0, 0.0]])
+    B2 = np.array([[0.0], [1.0]])
+    mats = redesign_matrices(A2, B2, np.array([[2.0, 3.0]]), 1.0)
+    # D by hand: e^{(A-BG0)} for poles -1, -2
+    e1, e2 = np.exp(-1.0), np.exp(-2.0)
+    phi_c = np.array([[2 * e1 - e2, e1 - e2], [-2 * e1 + 2 * e2, -e1 + 2 * e2]])
+    np.testing.assert_allclose(mats["D"], np.array([[1, 1], [0, 1]]) - phi_c, atol=1e-13)
+    a, b, c = weighting_line(mats)
+    res = admissible_ratios(mats)
+    ends = sorted(res["boundaries"], key=lambda e: e["G"][0])
+    # one end on F(1) = G1 = 0, the other on F(-1) = 4 - 2 G2 = 0 (eq. 5-21, 5-22)
+    assert ends[0]["G"][0] == pytest.approx(0.0, abs=1e-9)
+    assert ends[1]["G"][1] == pytest.approx(2.0, abs=1e-9)
+    for e in ends:
+        assert abs(a * e["G"][0] + b * e["G"][1] + c) < 1e-12
+    # the singular ratio -2 (H theta = 0) lies in the excluded band
+    lo, hi = sorted(e["h1_over_h2"] for e in ends)
+    assert lo < -2.0 < hi
+
+
+@pytest.mark.parametrize("law, T", [("A", 0.1), ("B", 0.25), ("C", 1.0)])
+def test_closed_form_infimum_is_a_lower_bound_and_attained(law, T):
+    mats = redesign_matrices(A, B, LAWS[law][0], T)
+    L = characteristic_map(mats)
+    ex = exact_min_radius_weighting(L)
+    Hs, rho = sample_weightings(L, 5000)
+    assert np.nanmin(rho) >= ex["radius"] - 1e-12
+    # the returned H attains it: its polynomial is the multiple-root one
+    achieved = radii_for_weightings(L, ex["H"])[0]
+    # a quadruple root computed in double precision splits by about eps^(1/4) = 1.2e-4
+    # (absolute, monic coefficients of order one) plus the conditioning of H: 5e-3 rel
+    assert abs(achieved - ex["radius"]) <= 5e-3 * ex["radius"] + 2.2e-16 ** 0.25
