@@ -136,6 +136,19 @@ BAD_INPUT = [
      "design.region.zeta: must be < 1"),
     (["solve", "lst-region-placement", "--set", "design.region.alpha=700.0"],
      "design.region.alpha: must be < design.region.radius"),
+    (["solve", "lst-digital-redesign", "--set", "design.T=-0.1"], "design.T: must be > 0"),
+    (["solve", "lst-digital-redesign", "--set", "design.T=[0.1, 0]"], "design.T[1]: must be > 0"),
+    (["solve", "lst-digital-redesign", "--set", "design.H=[1, 1]"],
+     "design.H: must be a list of 4 numbers"),
+    (["solve", "lst-digital-redesign", "--set", "design.H=[0, 0, 0, 0]"],
+     "design.H: must not be all zero"),
+    (["solve", "lst-digital-redesign", "--set", "design.G0=[1, 2, 3, 4]"],
+     "design.law: give either design.G0 or design.law"),
+    (["solve", "lst-optimal-h-weighting", "--set", "design.r_max=1.5"],
+     "design.r_max: must be < 1"),
+    (["solve", "lst-optimal-h-weighting", "--set", "design.objective='fast'"],
+     "design.objective: must be one of"),
+    (["solve", "ch5-double-integrator-h-bounds", "--set", "design.T=0"], "design.T: must be > 0"),
 ]
 
 
@@ -237,3 +250,24 @@ def test_unreachable_region_fails_cleanly(run_cli):
                              "design.region={alpha = 599.0, zeta = 0.999, radius = 600.0}", "--json")
     assert code == 1
     assert json.loads(out)["status"] in ("failed", "infeasible") and "Traceback" not in err
+
+
+def test_singular_weighting_gives_a_row_status(run_cli, tmp_path):
+    # double integrator, T = 1: theta = [0.5, 1], so H = [2, -1] has H theta = 0 exactly;
+    # the sweep reports that row and carries on with T = 0.5
+    path = write(tmp_path, """
+name = "singular"
+title = "singular weighting"
+kind = "digital-redesign"
+[model]
+name = "double-integrator"
+[design]
+G0 = [2.0, 3.0]
+E0 = 2.0
+H = [2.0, -1.0]
+T = [1.0, 0.5]
+""")
+    code, out, err = run_cli("solve", path, "--json")
+    assert code == 1 and "Traceback" not in err
+    rows = json.loads(out)["tables"]["redesign"]["rows"]
+    assert "singular" in rows[0][4] and rows[1][4] == "ok"

@@ -14,9 +14,12 @@ PATHS = ["model.tau_e", "model.delta_d", "model.tau_th", "model.taurod", "model.
          "design.random_starts", "design", "model", "kind", "design.bounds.tau_th",
          "model.tau_e.x", "design.q", "design.r", "design.T", "design.G", "design.law",
          "design.poles", "design.cases", "design.region", "design.region.zeta", "model.k_i",
-         "model.j_v", "design.rows", "design.scan"]
+         "model.j_v", "design.rows", "design.scan", "design.H", "design.G0", "design.E0",
+         "design.objective", "design.r_max", "design.gain_limit", "design.T_range",
+         "design.samples"]
 NAMES = ["p66-best-lag", "lst-lqr", "lst-inverse-lqr", "lst-pole-placement",
-         "lst-region-placement", "lst-lqr-sweep", "p66-lag-sweep"]
+         "lst-region-placement", "lst-lqr-sweep", "p66-lag-sweep", "lst-digital-redesign",
+         "ch5-double-integrator-h-bounds", "lst-optimal-h-weighting"]
 VALUES = st.sampled_from([
     "nan", "inf", "-inf", "-1", "0", "1e308", "-1e308", "1e-320", "'text'", "[]", "[1]",
     "[1, 2, 3]", "['a']", "true", "{}", "{a = 1}", "[0.5, 0.1]", "[-1e9, 1e9]", "3",
