@@ -289,25 +289,48 @@ def _plot_h_bounds(problem, result, plt):
 
 
 def _plot_optimal_h(problem, result, plt):
-    """Optimal spectral radius versus T against the seed's fixed H choices."""
+    """Optimal spectral radius versus T against the seed's fixed H, and 2-D slices of
+    the admissible weightings (the H for which phi - theta G_W(H) is Schur stable)."""
+    from .design.digital import redesign_matrices
+    from .design.weighting import characteristic_map, radii_for_weightings
+
     rows = [r for r in _table_dicts(result, "schedule") if r["status"] == "ok"]
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.5))
-    T = [r["T"] for r in rows]
-    for key, label, style in (("rho", "optimised H", "C3o-"), ("rho_H_1100", "H = [1 1 0 0]", "C0s--"),
-                              ("rho_H_1000", "H = [1 0 0 0]", "C1^--"),
-                              ("rho_H_1111", "H = [1 1 1 1]", "C2v--")):
-        ax1.loglog(T, [max(r[key], 1e-6) for r in rows], style, ms=4, label=label)
-    ax1.axhline(1.0, color="k", lw=0.8)
-    ax1.set_xlabel("T, s")
-    ax1.set_ylabel("spectral radius of phi - theta G_W")
-    ax1.legend(fontsize=8)
-    ax1.set_title("optimised weighting vs the seed's choices", fontsize=9)
-    for j, style in zip(range(1, 3), ("C0o-", "C1s-")):
-        ax2.semilogx(T, [r[f"G_W{j}"] for r in rows], style, ms=4, label=f"G_W{j}")
-    ax2.set_xlabel("T, s")
-    ax2.set_ylabel("gain")
-    ax2.legend(fontsize=8)
-    ax2.set_title("recommended gain schedule", fontsize=9)
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.6))
+    laws = sorted({r["law"] for r in rows})
+    for k, law in enumerate(laws):
+        rl = [r for r in rows if r["law"] == law]
+        T = [r["T"] for r in rl]
+        axes[0].loglog(T, [max(r["rho"], 1e-6) for r in rl], f"C{k}o-", ms=4,
+                       label=f"law {law}: optimised H")
+        axes[0].loglog(T, [max(r["rho_H_1100"], 1e-6) for r in rl], f"C{k}s:", ms=3,
+                       label=f"law {law}: H = [1 1 0 0]")
+        axes[1].semilogx(T, [r["G_W1"] for r in rl], f"C{k}o-", ms=4, label=f"law {law}: G_W1")
+    axes[0].axhline(1.0, color="k", lw=0.8)
+    axes[0].set_xlabel("T, s")
+    axes[0].set_ylabel("spectral radius of phi - theta G_W")
+    axes[0].legend(fontsize=7)
+    axes[0].set_title("optimised weighting vs the seed's H = [1 1 0 0]", fontsize=9)
+    axes[1].set_xlabel("T, s")
+    axes[1].set_ylabel("G_W1")
+    axes[1].legend(fontsize=7)
+    axes[1].set_title("recommended gain schedules", fontsize=9)
+    A, B = problem.model.state_space(problem.model_params)
+    G0, _, law = problem.design["laws"][0]
+    T = 0.1
+    L = characteristic_map(redesign_matrices(A, B, np.array([G0]), T))
+    h = np.linspace(-1, 1, 301)
+    H1, H2 = np.meshgrid(h, h)
+    for pair, (cx, cy), cmap in (((0, 1), (0.0, 0.0), "Greens"), ((2, 3), (1.0, 1.0), "Blues")):
+        Hs = np.zeros((H1.size, 4))
+        Hs[:, pair[0]], Hs[:, pair[1]] = H1.ravel(), H2.ravel()
+        rest = [i for i in range(4) if i not in pair]
+        Hs[:, rest[0]], Hs[:, rest[1]] = cx, cy
+        stable = (radii_for_weightings(L, Hs) < 1.0).reshape(H1.shape)
+        axes[2].contourf(H1, H2, stable, levels=[0.5, 1.5], cmap=cmap, alpha=0.35)
+    axes[2].set_xlabel("first free weight")
+    axes[2].set_ylabel("second free weight")
+    axes[2].set_title(f"stable H, law {law}, T = {T} s: green (h1, h2) with h3 = h4 = 0;\n"
+                      "blue (h3, h4) with h1 = h2 = 1", fontsize=8)
     fig.suptitle(problem.title, fontsize=10)
     fig.tight_layout()
     return fig

@@ -35,10 +35,11 @@ def test_zoh_against_quadrature():
 @given(st.sampled_from("ABC"), st.floats(1e-3, 2.0))
 def test_d_by_two_routes(law, T):
     # e^{AT} - e^{(A-BG0)T} against the cancellation-free Van Loan integral
+    # (the subtraction loses ~eps ||phi|| / ||D|| to cancellation, far below 1e-9 here)
     G0 = LAWS[law][0]
     mats = redesign_matrices(A, B, G0, T)
-    Dv = van_loan_difference(A, B, G0, T)
-    assert np.abs(Dv - mats["D"]).max() <= 1e-9 * np.abs(Dv).max()
+    D_sub = mats["phi"] - mats["phi_c"]
+    assert np.abs(D_sub - mats["D"]).max() <= 1e-9 * np.abs(mats["D"]).max()
 
 
 @settings(max_examples=40, deadline=None)
@@ -52,7 +53,7 @@ def test_e_w_equals_g_w11(law, T, H):
         G_W, E_W = weighted_gains(mats, np.array([H]), E0)
     except ParameterError:
         return
-    assert E_W[0, 0] == pytest.approx(G_W[0, 0], rel=1e-8, abs=1e-8)
+    assert E_W[0, 0] == pytest.approx(G_W[0, 0], rel=1e-9, abs=1e-9)
 
 
 @settings(max_examples=40, deadline=None)

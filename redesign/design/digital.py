@@ -43,8 +43,9 @@ def redesign_matrices(A, B, G0, T):
     Returns
     -------
     dict
-        ``phi``, ``theta``, ``D`` (eq. 5-9), ``theta_c`` (the closed loop's
-        input integral), ``phi_c = e^{(A - BG0)T}``.
+        ``phi``, ``theta``, ``D`` (eq. 5-9, computed by
+        :func:`van_loan_difference`), ``theta_c`` (the closed loop's input
+        integral), ``phi_c = e^{(A - BG0)T}``.
     """
     A = np.asarray(A, float)
     B = np.asarray(B, float)
@@ -53,7 +54,10 @@ def redesign_matrices(A, B, G0, T):
         raise DimensionError(f"G0 must be {B.shape[1]}x{A.shape[0]}; got {G0.shape}")
     phi, theta = zoh(A, B, T)
     phi_c, theta_c = zoh(A - B @ G0, B, T)
-    return {"phi": phi, "theta": theta, "D": phi - phi_c, "theta_c": theta_c, "phi_c": phi_c}
+    # D by its integral form: the difference phi - phi_c loses digits to cancellation
+    # at small T (the two exponentials agree to O(T)); the subtraction is kept as a check
+    D = van_loan_difference(A, B, G0, T)
+    return {"phi": phi, "theta": theta, "D": D, "theta_c": theta_c, "phi_c": phi_c}
 
 
 def van_loan_difference(A, B, G0, T):
@@ -61,7 +65,7 @@ def van_loan_difference(A, B, G0, T):
 
     ``D(T) = int_0^T e^{A(T-s)} B G0 e^{(A-BG0)s} ds``, the top-right block of
     ``expm([[A, B G0], [0, A - B G0]] T)`` (Van Loan 1978). An independent
-    route for checking :func:`redesign_matrices`.
+    route to the plain difference, used by :func:`redesign_matrices`.
     """
     from scipy.linalg import expm
 

@@ -177,12 +177,14 @@ class DigitalRedesignKind(_Kind):
         H = np.array(case["H"])
         match = float(abs(H @ (M @ x0) - H @ cont) / (np.abs(H).sum() * np.abs(x0).max()))
         D_vl = van_loan_difference(A, B, G0, T)
-        err_d = float(np.abs(D_vl - mats["D"]).max() / max(np.abs(D_vl).max(), 1e-300))
+        D_sub = mats["phi"] - mats["phi_c"]
+        err_d = float(np.abs(D_vl - D_sub).max() / max(np.abs(D_vl).max(), 1e-300))
         checks = [
             # DOP853 at rtol 1e-12 accumulates ~1e-9 of |x0| over the step here
             _check("e^{(A-BG0)T} x0 equals a numerical integration (DOP853)", err_c <= 1e-7,
                    err_c),
-            _check("D(T) = e^{AT} - e^{(A-BG0)T} equals its cancellation-free integral form",
+            # the subtraction loses about eps ||phi|| / ||D|| to cancellation
+            _check("D(T) by its integral form equals e^{AT} - e^{(A-BG0)T}",
                    err_d <= 1e-9, err_d),
             _check("H x_digital(T) = H x_continuous(T) (the matching condition, eq. 5-10)",
                    match <= 1e-9, match),
@@ -287,12 +289,17 @@ class OptimalHKind(_Kind):
     def validate_design(design, model, params, path):
         fields.no_unknown(design, {"law", "G0", "E0", "T", "objective", "r_max", "gain_limit",
                                    "horizon_s", "random_starts", "samples"}, "design", path)
-        G0, E0, law = _law(design, path, model, model.ORDER)
+        if isinstance(design.get("law"), list):
+            if not design["law"] or "G0" in design:
+                raise ProblemFileError("a non-empty list of laws, without G0", path, "design.law")
+            laws = [_law({"law": name}, path, model, model.ORDER) for name in design["law"]]
+        else:
+            laws = [_law(design, path, model, model.ORDER)]
         r_max = fields.number(design.get("r_max", 0.99), "design.r_max", path, 0.0,
                               exclusive=True)
         if r_max >= 1.0:
             raise ProblemFileError(f"must be < 1; got {r_max:g}", path, "design.r_max")
-        return {"G0": G0, "E0": E0, "law": law, "T": _times(design.get("T", 0.1), "design.T", path),
+        return {"laws": laws, "T": _times(design.get("T", 0.1), "design.T", path),
                 "objective": fields.string(design.get("objective", "spectral_radius"),
                                            "design.objective", path,
                                            ["spectral_radius", "matching"]),
@@ -306,88 +313,109 @@ class OptimalHKind(_Kind):
                 "samples": fields.integer(design.get("samples", 10000), "design.samples", path,
                                           100, 10 ** 6)}
 
+    COLUMNS = ["law", "T", "status", "H1", "H2", "H3", "H4", "G_W1", "G_W2", "G_W3", "G_W4",
+               "objective", "rho", "infimum_rho", "sample_best", "rho_H_1100", "rho_H_1000",
+               "rho_H_1111", "stable_fraction"]
+
     @staticmethod
     def solve(problem):
-        from .digital import gains_for_weightings, redesign_matrices
-        from .weighting import optimise_weighting, radii_for_weightings, sample_weightings
-
         A, B = _plant(problem)
         d = problem.design
         base = _base(problem, OptimalHKind.KIND)
-        G0 = np.array([d["G0"]])
-        limit = d["gain_limit"] * float(np.abs(G0).max())
-        columns = ["T", "status", "H1", "H2", "H3", "H4", "G_W1", "G_W2", "G_W3", "G_W4",
-                   "objective", "rho", "infimum_rho", "sample_best", "rho_H_1100", "rho_H_1000",
-                   "rho_H_1111"]
-        rows, checks, first = [], [], None
-        for T in d["T"]:
-            mats = redesign_matrices(A, B, G0, T)
-            horizon = int(min(200, max(5, np.ceil(d["horizon_s"] / T))))
-            seed_rho = [float(radii_for_weightings(_map(mats), np.array([h]))[0])
-                        for h in OptimalHKind.SEED_CHOICES]
-            L = _map(mats)
-            try:
-                res = optimise_weighting(mats, d["objective"], d["r_max"], horizon,
-                                         OptimalHKind.SEED_CHOICES, d["random_starts"],
-                                         gain_limit=limit)
-            except RedesignError as exc:
-                res = None
-                failure = str(exc)
-            if d["objective"] == "spectral_radius":
-                res = _polish_radius(mats, L, res, limit, d["samples"])
-            if res is None:
-                rows.append([T, f"failed: {failure}"] + [None] * (len(columns) - 5) + seed_rho)
-                checks.append(_check(f"T = {T:g}: optimisation", False, None, failure))
-                continue
-            H = res["H"]
-            G_W = gains_for_weightings(mats, H)[0]
-            # verification sample: a different seed from the search's
-            Hs, rho_s = sample_weightings(L, d["samples"], seed=2)
-            G_s = gains_for_weightings(mats, Hs)
-            admissible = np.all(np.abs(G_s) <= limit, axis=1) & np.isfinite(rho_s)
-            best_sample = (float(np.nanmin(np.where(admissible, rho_s, np.nan)))
-                           if admissible.any() else float("nan"))
-            if d["objective"] == "spectral_radius":
-                checks.append(_check(f"T = {T:g}: no sampled admissible H has a smaller "
-                                     "spectral radius", not best_sample < res["value"] - 1e-7,
-                                     best_sample))
-                checks.append(_check(f"T = {T:g}: radius not below the closed-form infimum",
-                                     res["value"] >= res["infimum"] - 1e-9, res["infimum"]))
-            else:
-                checks.append(_check(f"T = {T:g}: every root inside r_max (eigenvalues)",
-                                     res["radius"] <= d["r_max"] * (1 + 1e-6), res["radius"]))
-            M = mats["phi"] - mats["theta"] @ G_W[None, :]
-            rho_eig = float(np.abs(np.linalg.eigvals(M)).max())
-            # An n-fold root of M is resolved by eigenvalues only to about
-            # (eps ||M||)^(1/n): 6e-4 for the LST's quadruple roots. Below that the
-            # polynomial route (roots of L H) is the accurate one; both are reported.
-            resolution = (1e-15 * np.linalg.norm(M, 2)) ** (1.0 / M.shape[0])
-            checks.append(_check(f"T = {T:g}: eigenvalues of phi - theta G_W give the radius",
-                                 abs(rho_eig - res["radius"]) <= 1e-6 * max(1.0, rho_eig)
-                                 + resolution, rho_eig,
-                                 f"eig {rho_eig:.3g}, polynomial {res['radius']:.3g}, "
-                                 f"resolution {resolution:.1e}"))
-            checks.append(_check(f"T = {T:g}: every |G_W| within the gain limit",
-                                 float(np.abs(G_W).max()) <= limit * (1 + 1e-6),
-                                 float(np.abs(G_W).max())))
-            rows.append([T, "ok", *H.ravel().tolist(), *G_W.tolist(), res["value"], rho_eig,
-                         res["infimum"], best_sample, *seed_rho])
-            if first is None:
-                first = (H, G_W, res, rho_eig)
-        ok = all(c["passed"] for c in checks) and first is not None
-        single = len(d["T"]) == 1 and first is not None
+        rows, checks, solved = [], [], []
+        for G0, _, law in d["laws"]:
+            for T in d["T"]:
+                row, row_checks, info = OptimalHKind._one(A, B, np.array([G0]), law, T, d)
+                rows.append(row)
+                checks += row_checks
+                if info is not None:
+                    solved.append(info)
+        ok = all(c["passed"] for c in checks) and bool(solved)
+        single = len(d["T"]) == 1 and len(d["laws"]) == 1 and bool(solved)
+        ok_rows = [r for r in rows if r[2] == "ok"]
+        infimum = [(r[0], r[1], r[13]) for r in ok_rows]
+        certificate = {"stabilising_H_exists": {
+            f"{law} T={T:g}": bool(inf < 1.0) for law, T, inf in infimum}}
         return Result(
             status="optimal" if ok else "failed",
             message="" if ok else "verification failed: " + "; ".join(
                 c["name"] for c in checks if not c["passed"]),
-            gains={"H": first[0].ravel().tolist(), "G_W": first[1].tolist()} if single else
-            {f"G_W[T={r[0]:g}]": r[6:10] for r in rows if r[1] == "ok"},
-            objective={"name": d["objective"], "value": first[2]["value"]} if single else None,
-            closed_loop={"domain": "z", "T": d["T"][0], "spectral_radius": first[3]}
+            gains={"H": solved[0]["H"], "G_W": solved[0]["G_W"]} if single else
+            {f"G_W[{r[0]},T={r[1]:g}]": r[7:11] for r in ok_rows},
+            objective={"name": d["objective"], "value": solved[0]["value"]} if single else None,
+            closed_loop={"domain": "z", "T": d["T"][0], "spectral_radius": solved[0]["rho"]}
             if single else None,
-            tables={"schedule": table(columns, rows)},
+            certificate=certificate,
+            tables={"schedule": table(OptimalHKind.COLUMNS, rows)},
             solver={"name": "ipopt (casadi) + closed-form infimum"}, verification=checks,
             **base)
+
+    @staticmethod
+    def _one(A, B, G0, law, T, d):
+        """One (law, T): optimised H, its checks, and the table row."""
+        from .digital import gains_for_weightings, redesign_matrices
+        from .weighting import (optimise_weighting, radii_for_weightings, sample_weightings,
+                                stable_weighting_fraction)
+
+        tag = f"law {law}, T = {T:g}"
+        mats = redesign_matrices(A, B, G0, T)
+        L = _map(mats)
+        limit = d["gain_limit"] * float(np.abs(G0).max())
+        horizon = int(min(200, max(5, np.ceil(d["horizon_s"] / T))))
+        seed_rho = [float(radii_for_weightings(L, np.array([h]))[0])
+                    for h in OptimalHKind.SEED_CHOICES]
+        fraction = stable_weighting_fraction(L, d["samples"])
+        res, failure = None, ""
+        try:
+            res = optimise_weighting(mats, d["objective"], d["r_max"], horizon,
+                                     OptimalHKind.SEED_CHOICES, d["random_starts"],
+                                     gain_limit=limit)
+        except RedesignError as exc:
+            failure = str(exc)
+        if d["objective"] == "spectral_radius":
+            res = _polish_radius(mats, L, res, limit, d["samples"])
+        if res is None:
+            row = [law, T, f"failed: {failure}"] + [None] * 11 + seed_rho + [fraction]
+            return row, [_check(f"{tag}: optimisation", False, None, failure)], None
+        H = res["H"]
+        G_W = gains_for_weightings(mats, H)[0]
+        # verification sample: a different seed from the search's
+        Hs, rho_s = sample_weightings(L, d["samples"], seed=2)
+        admissible = (np.all(np.abs(gains_for_weightings(mats, Hs)) <= limit, axis=1)
+                      & np.isfinite(rho_s))
+        best_sample = (float(np.nanmin(np.where(admissible, rho_s, np.nan)))
+                       if admissible.any() else float("nan"))
+        checks = []
+        if d["objective"] == "spectral_radius":
+            checks.append(_check(f"{tag}: no sampled admissible H has a smaller spectral radius",
+                                 not best_sample < res["value"] - 1e-7, best_sample))
+            checks.append(_check(f"{tag}: radius not below the closed-form infimum",
+                                 res["value"] >= res["infimum"] - 1e-9, res["infimum"]))
+        else:
+            checks.append(_check(f"{tag}: every root inside r_max (eigenvalues)",
+                                 res["radius"] <= d["r_max"] * (1 + 1e-6), res["radius"]))
+        M = mats["phi"] - mats["theta"] @ G_W[None, :]
+        rho_eig = float(np.abs(np.linalg.eigvals(M)).max())
+        # An n-fold root of M is resolved by eigenvalues only to about (eps ||M||)^(1/n):
+        # 6e-4 for the LST's quadruple roots. Below that the polynomial route (roots of
+        # L H) is the accurate one; both are reported.
+        resolution = (1e-15 * np.linalg.norm(M, 2)) ** (1.0 / M.shape[0])
+        checks.append(_check(f"{tag}: eigenvalues of phi - theta G_W give the radius",
+                             abs(rho_eig - res["radius"]) <= 1e-6 * max(1.0, rho_eig) + resolution,
+                             rho_eig, f"eig {rho_eig:.3g}, polynomial {res['radius']:.3g}, "
+                                      f"resolution {resolution:.1e}"))
+        checks.append(_check(f"{tag}: every |G_W| within the gain limit",
+                             float(np.abs(G_W).max()) <= limit * (1 + 1e-6),
+                             float(np.abs(G_W).max())))
+        infimum = res.get("infimum")
+        if infimum is None:
+            from .weighting import exact_min_radius_weighting
+
+            infimum = exact_min_radius_weighting(L)["radius"]
+        row = [law, T, "ok", *H.ravel().tolist(), *G_W.tolist(), res["value"], rho_eig,
+               infimum, best_sample, *seed_rho, fraction]
+        return row, checks, {"H": H.ravel().tolist(), "G_W": G_W.tolist(),
+                             "value": res["value"], "rho": rho_eig}
 
 
 def _polish_radius(mats, L, res, limit, samples):
