@@ -396,10 +396,11 @@ class OptimalHKind(_Kind):
                                  res["radius"] <= d["r_max"] * (1 + 1e-6), res["radius"]))
         M = mats["phi"] - mats["theta"] @ G_W[None, :]
         rho_eig = float(np.abs(np.linalg.eigvals(M)).max())
-        # An n-fold root of M is resolved by eigenvalues only to about (eps ||M||)^(1/n):
-        # 6e-4 for the LST's quadruple roots. Below that the polynomial route (roots of
-        # L H) is the accurate one; both are reported.
-        resolution = (1e-15 * np.linalg.norm(M, 2)) ** (1.0 / M.shape[0])
+        # An n-fold root of M is resolved by eigenvalues only to c (eps ||M||)^(1/n), c of
+        # order one (up to about 4 seen on the LST): 6e-4 ... 8e-3 for its quadruple roots.
+        # Below that the polynomial route (roots of L H) is the accurate one; both are
+        # reported.
+        resolution = 4.0 * (1e-15 * np.linalg.norm(M, 2)) ** (1.0 / M.shape[0])
         checks.append(_check(f"{tag}: eigenvalues of phi - theta G_W give the radius",
                              abs(rho_eig - res["radius"]) <= 1e-6 * max(1.0, rho_eig) + resolution,
                              rho_eig, f"eig {rho_eig:.3g}, polynomial {res['radius']:.3g}, "
