@@ -16,6 +16,20 @@ from redesign.models import lst
 
 A, B = lst.state_space(lst.validate({}))
 LAWS = {k: lst.control_law(k) for k in "ABC"}
+#: weightings with at least one entry of size 0.1
+weightings = st.lists(st.floats(-1, 1), min_size=4, max_size=4).filter(
+    lambda h: np.abs(h).max() > 0.1)
+
+
+def gains_or_none(law, T, H):
+    """(mats, G_W, E_W) of a redesign, or None where H theta is singular."""
+    G0, E0, _ = LAWS[law]
+    mats = redesign_matrices(A, B, G0, T)
+    try:
+        G_W, E_W = weighted_gains(mats, np.array([H]), E0)
+    except ParameterError:
+        return None
+    return mats, G_W, E_W
 
 
 def test_zoh_against_quadrature():
@@ -43,39 +57,32 @@ def test_d_by_two_routes(law, T):
 
 
 @settings(max_examples=40, deadline=None)
-@given(st.sampled_from("ABC"), st.floats(1e-3, 1.0),
-       st.lists(st.floats(-1, 1), min_size=4, max_size=4).filter(lambda h: np.abs(h).max() > 0.1))
+@given(st.sampled_from("ABC"), st.floats(1e-3, 1.0), weightings)
 def test_e_w_equals_g_w11(law, T, H):
     # derivation in redesign.design.digital: A e1 = 0 and E0 = K0 give E_W = G_W e1
-    G0, E0, _ = LAWS[law]
-    mats = redesign_matrices(A, B, G0, T)
-    try:
-        G_W, E_W = weighted_gains(mats, np.array([H]), E0)
-    except ParameterError:
+    solved = gains_or_none(law, T, H)
+    if solved is None:
         return
+    _, G_W, E_W = solved
     assert E_W[0, 0] == pytest.approx(G_W[0, 0], rel=1e-9, abs=1e-9)
 
 
 @settings(max_examples=40, deadline=None)
-@given(st.sampled_from("ABC"), st.floats(1e-2, 1.0),
-       st.lists(st.floats(-1, 1), min_size=4, max_size=4).filter(lambda h: np.abs(h).max() > 0.1))
+@given(st.sampled_from("ABC"), st.floats(1e-2, 1.0), weightings)
 def test_matching_condition_holds(law, T, H):
     # H (phi - theta G_W) = H e^{(A - BG0)T}: the weighted states match at t = T
-    G0, E0, _ = LAWS[law]
-    mats = redesign_matrices(A, B, G0, T)
-    H = np.array([H])
-    try:
-        G_W, _ = weighted_gains(mats, H, E0)
-    except ParameterError:
+    solved = gains_or_none(law, T, H)
+    if solved is None:
         return
+    mats, G_W, _ = solved
+    H = np.array([H])
     M, _ = digital_closed_loop(mats, G_W)
     lhs, rhs = H @ M, H @ mats["phi_c"]
     assert np.abs(lhs - rhs).max() <= 1e-8 * max(1.0, np.abs(rhs).max())
 
 
 @settings(max_examples=30, deadline=None)
-@given(st.sampled_from("ABC"), st.floats(1e-2, 2.0),
-       st.lists(st.floats(-1, 1), min_size=4, max_size=4).filter(lambda h: np.abs(h).max() > 0.1))
+@given(st.sampled_from("ABC"), st.floats(1e-2, 2.0), weightings)
 def test_characteristic_map_is_the_polynomial(law, T, H):
     # (H theta) |zI - M(H)| = L H, checked against numpy's poly of the matrix
     mats = redesign_matrices(A, B, LAWS[law][0], T)
