@@ -419,6 +419,13 @@ class OptimalHKind(_Kind):
                              "value": res["value"], "rho": rho_eig}
 
 
+def _within(mats, h, limit):
+    from .digital import gains_for_weightings
+
+    G = gains_for_weightings(mats, (np.asarray(h) / np.linalg.norm(h))[None, :])[0]
+    return bool(np.all(np.isfinite(G)) and np.abs(G).max() <= limit)
+
+
 def _polish_radius(mats, L, res, limit, samples):
     """Best achieved spectral radius among IPOPT's answer, a sample, and a direct search.
 
@@ -443,16 +450,37 @@ def _polish_radius(mats, L, res, limit, samples):
     Hs, rho_s = sample_weightings(L, samples, seed=1)
     G_s = gains_for_weightings(mats, Hs)
     ok = np.all(np.abs(G_s) <= limit, axis=1) & np.isfinite(rho_s)
-    candidates = [] if res is None else [res["H"][0]]
+    groups = [[] if res is None else [res["H"][0]], []]
     if ok.any():
-        candidates.append(Hs[int(np.nanargmin(np.where(ok, rho_s, np.nan)))])
-    if not candidates:
+        order = np.argsort(np.where(ok, rho_s, np.inf))
+        groups[1] = [Hs[i] for i in order[:4] if ok[i]]
+    if not any(groups):
         return res
-    best = min(candidates, key=achieved)
-    polished = minimize(achieved, best, method="Nelder-Mead",
-                        options={"xatol": 1e-12, "fatol": 1e-14, "maxiter": 1500})
-    if polished.fun < achieved(best):
-        best = polished.x
+    # the closed-form (unlimited-gain) optimum is usually just outside the gain limit:
+    # walk from each candidate towards it as far as the limit allows
+    H_exact = exact_min_radius_weighting(L)["H"][0]
+    walks = []
+    for start in groups[0] + groups[1]:
+        lo, hi = 0.0, 1.0
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            trial = (1 - mid) * start + mid * H_exact
+            if np.isfinite(achieved(trial)) and _within(mats, trial, limit):
+                lo = mid
+            else:
+                hi = mid
+        walks.append((1 - lo) * start + lo * H_exact)
+    groups.append(walks)
+    # narrow valleys: polish the best candidate of each kind (IPOPT, sample, walk)
+    best = min((c for g in groups for c in g), key=achieved)
+    for group in groups:
+        if not group:
+            continue
+        start = min(group, key=achieved)
+        polished = minimize(achieved, start, method="Nelder-Mead",
+                            options={"xatol": 1e-12, "fatol": 1e-14, "maxiter": 1500})
+        if polished.fun < achieved(best):
+            best = polished.x
     best = best / np.linalg.norm(best)
     value = achieved(best)
     if not np.isfinite(value) or value > float(radii_for_weightings(L, best[None, :])[0]):
