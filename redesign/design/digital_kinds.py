@@ -478,7 +478,7 @@ def _polish_radius(mats, L, res, limit, samples):
             continue
         start = min(group, key=achieved)
         polished = minimize(achieved, start, method="Nelder-Mead",
-                            options={"xatol": 1e-12, "fatol": 1e-14, "maxiter": 1500})
+                            options={"xatol": 1e-10, "fatol": 1e-12, "maxiter": 500})
         if polished.fun < achieved(best):
             best = polished.x
     best = best / np.linalg.norm(best)
