@@ -7,7 +7,7 @@ from hypothesis import given, settings, strategies as st
 from redesign.analysis.sampling import zoh
 from redesign.design.digital import (admissible_ratios, digital_closed_loop,
                                      gains_for_weightings, redesign_matrices, spectral_radii,
-                                     stability_limits, van_loan_difference, weighted_gains,
+                                     stability_limits, weighted_gains,
                                      weighting_line)
 from redesign.design.weighting import (characteristic_map, exact_min_radius_weighting,
                                        radii_for_weightings, sample_weightings)

@@ -9,7 +9,7 @@ import numpy as np
 from ..errors import DimensionError, ParameterError, ProblemFileError, RedesignError
 from ..problems import fields
 from ..problems.result import Result, table
-from .lst_kinds import _Kind, _base, _check, _gain_from_design, _plant, _poles_sorted
+from .lst_kinds import _Kind, _base, _check, _plant, _poles_sorted
 
 
 def _times(value, key, path):
