@@ -9,7 +9,7 @@ import numpy as np
 from ..errors import DimensionError, ParameterError, ProblemFileError, RedesignError
 from ..problems import fields
 from ..problems.result import Result, table
-from .lst_kinds import _Kind, _base, _check, _plant, _poles_sorted
+from .common import KindBase, check, plant, poles_sorted, result_base
 
 
 def _times(value, key, path):
@@ -54,7 +54,7 @@ def redesign_row(A, B, G0, E0, H, T):
 
 
 def _roots_text(roots):
-    roots = _poles_sorted(roots)
+    roots = poles_sorted(roots)
     parts, skip = [], set()
     for i, z in enumerate(roots):
         if i in skip:
@@ -68,7 +68,7 @@ def _roots_text(roots):
     return ", ".join(parts)
 
 
-class DigitalRedesignKind(_Kind):
+class DigitalRedesignKind(KindBase):
     """``digital-redesign``: G_W(T), E_W(T) and z-plane roots (Tables 4-1 ... 4-6).
 
     ``[design]``: ``law`` (A, B, C) or ``G0`` with ``E0``; ``H``; ``T`` (a number
@@ -109,8 +109,8 @@ class DigitalRedesignKind(_Kind):
     def solve(problem):
         from .digital import stability_limits
 
-        A, B = _plant(problem)
-        base = _base(problem, DigitalRedesignKind.KIND)
+        A, B = plant(problem)
+        base = result_base(problem, DigitalRedesignKind.KIND)
         d = problem.design
         columns = ["case", "law", "H", "T", "status", "G_W1", "G_W2", "G_W3", "G_W4", "E_W",
                    "E_W_minus_G_W1", "rho", "stable", "roots", "rho_two_gains",
@@ -143,7 +143,7 @@ class DigitalRedesignKind(_Kind):
             message="" if ok else "verification failed",
             gains={"G_W": main_row["G_W"], "E_W": main_row["E_W"]} if single else {},
             closed_loop={"domain": "z", "T": d["main"]["T"][0],
-                         "poles": _poles_sorted(main_row["roots"]).tolist(),
+                         "poles": poles_sorted(main_row["roots"]).tolist(),
                          "spectral_radius": main_row["rho"]} if single else None,
             tables={"redesign": table(columns, rows),
                     "stability_limits": table(["case", "law", "H", "crossing", "T", "direction"],
@@ -164,7 +164,7 @@ class DigitalRedesignKind(_Kind):
         try:
             G_W, E_W = weighted_gains(mats, np.array([case["H"]]), case["E0"])
         except RedesignError as exc:
-            return [_check("main case solvable", False, None, str(exc))]
+            return [check("main case solvable", False, None, str(exc))]
         # 1. phi, theta against a numerical integration of the plant under a held input
         Acl = A - B @ G0
         x0 = np.array([1e-8, 0.0, 0.0, 0.0])[: A.shape[0]]
@@ -181,23 +181,23 @@ class DigitalRedesignKind(_Kind):
         err_d = float(np.abs(D_vl - D_sub).max() / max(np.abs(D_vl).max(), 1e-300))
         checks = [
             # DOP853 at rtol 1e-12 accumulates ~1e-9 of |x0| over the step here
-            _check("e^{(A-BG0)T} x0 equals a numerical integration (DOP853)", err_c <= 1e-7,
+            check("e^{(A-BG0)T} x0 equals a numerical integration (DOP853)", err_c <= 1e-7,
                    err_c),
             # the subtraction loses about eps ||phi|| / ||D|| to cancellation
-            _check("D(T) by its integral form equals e^{AT} - e^{(A-BG0)T}",
+            check("D(T) by its integral form equals e^{AT} - e^{(A-BG0)T}",
                    err_d <= 1e-9, err_d),
-            _check("H x_digital(T) = H x_continuous(T) (the matching condition, eq. 5-10)",
+            check("H x_digital(T) = H x_continuous(T) (the matching condition, eq. 5-10)",
                    match <= 1e-9, match),
         ]
         # 3. E_W = G_W11 when the first column of A is zero and E0 = K0 (derivation)
         if not A[:, 0].any() and abs(case["E0"] - case["G0"][0]) == 0.0:
             diff = float(abs(E_W[0, 0] - G_W[0, 0]) / max(1.0, abs(G_W[0, 0])))
-            checks.append(_check("E_W = G_W11 (first column of A zero, E0 = K0)", diff <= 1e-9,
+            checks.append(check("E_W = G_W11 (first column of A zero, E0 = K0)", diff <= 1e-9,
                                  diff))
         return checks
 
 
-class HBoundsKind(_Kind):
+class HBoundsKind(KindBase):
     """``h-bounds``: which weightings H stabilise the redesigned loop (ch. 5, n = 2).
 
     ``[design]``: ``G0`` = [g1, g2] (default [2, 3]), ``E0``, ``T`` (default 1 s).
@@ -220,9 +220,9 @@ class HBoundsKind(_Kind):
         from .digital import (admissible_ratios, gains_for_weightings, redesign_matrices,
                               spectral_radii, weighting_line)
 
-        A, B = _plant(problem)
+        A, B = plant(problem)
         d = problem.design
-        base = _base(problem, HBoundsKind.KIND)
+        base = result_base(problem, HBoundsKind.KIND)
         mats = redesign_matrices(A, B, np.array([d["G0"]]), d["T"])
         a, b, c = weighting_line(mats)
         res = admissible_ratios(mats)
@@ -232,9 +232,9 @@ class HBoundsKind(_Kind):
             G = np.array(e["G"])
             on_line = abs(a * G[0] + b * G[1] + c) / (abs(a) + abs(b) + abs(c))
             rho = float(spectral_radii(mats, G[None, :])[0])
-            checks.append(_check(f"end point {np.round(G, 4).tolist()} lies on the line 5-14",
+            checks.append(check(f"end point {np.round(G, 4).tolist()} lies on the line 5-14",
                                  on_line <= 1e-9, on_line))
-            checks.append(_check(f"end point {np.round(G, 4).tolist()} is marginally stable",
+            checks.append(check(f"end point {np.round(G, 4).tolist()} is marginally stable",
                                  abs(rho - 1.0) <= 1e-9, rho))
         # the stable part of the line is the set of G_W(H): sample H and compare with the
         # Jury region in the (G1, G2) plane (eq. 5-20 ... 5-22 in general form)
@@ -247,7 +247,7 @@ class HBoundsKind(_Kind):
         coeffs = np.array([np.real(np.poly(mats["phi"] - mats["theta"] @ g[None, :]))
                            for g in G[ok][::50]])
         agree = np.mean(is_schur_stable(coeffs) == (rho[ok][::50] < 1.0))
-        checks.append(_check("Jury test on |zI - phi + theta G_W| agrees with eigenvalues "
+        checks.append(check("Jury test on |zI - phi + theta G_W| agrees with eigenvalues "
                              "along the line", agree == 1.0, float(agree)))
         ok_all = all(x["passed"] for x in checks) and len(ends) == 2
         ratios = sorted(e["h1_over_h2"] for e in ends)
@@ -273,7 +273,7 @@ class HBoundsKind(_Kind):
             solver={"name": "closed form + Brent root finding"}, verification=checks, **base)
 
 
-class OptimalHKind(_Kind):
+class OptimalHKind(KindBase):
     """``optimal-h``: the weighting H chosen by optimisation (ch. 5 posed as an NLP).
 
     ``[design]``: ``law`` (or ``G0``/``E0``), ``T`` (number or list),
@@ -319,9 +319,9 @@ class OptimalHKind(_Kind):
 
     @staticmethod
     def solve(problem):
-        A, B = _plant(problem)
+        A, B = plant(problem)
         d = problem.design
-        base = _base(problem, OptimalHKind.KIND)
+        base = result_base(problem, OptimalHKind.KIND)
         rows, checks, solved = [], [], []
         for G0, _, law in d["laws"]:
             for T in d["T"]:
@@ -376,7 +376,7 @@ class OptimalHKind(_Kind):
             res = _polish_radius(mats, L, res, limit, d["samples"])
         if res is None:
             row = [law, T, f"failed: {failure}"] + [None] * 11 + seed_rho + [fraction]
-            return row, [_check(f"{tag}: optimisation", False, None, failure)], None
+            return row, [check(f"{tag}: optimisation", False, None, failure)], None
         H = res["H"]
         G_W = gains_for_weightings(mats, H)[0]
         # verification sample: a different seed from the search's
@@ -387,12 +387,12 @@ class OptimalHKind(_Kind):
                        if admissible.any() else float("nan"))
         checks = []
         if d["objective"] == "spectral_radius":
-            checks.append(_check(f"{tag}: no sampled admissible H has a smaller spectral radius",
+            checks.append(check(f"{tag}: no sampled admissible H has a smaller spectral radius",
                                  not best_sample < res["value"] - 1e-7, best_sample))
-            checks.append(_check(f"{tag}: radius not below the closed-form infimum",
+            checks.append(check(f"{tag}: radius not below the closed-form infimum",
                                  res["value"] >= res["infimum"] - 1e-9, res["infimum"]))
         else:
-            checks.append(_check(f"{tag}: every root inside r_max (eigenvalues)",
+            checks.append(check(f"{tag}: every root inside r_max (eigenvalues)",
                                  res["radius"] <= d["r_max"] * (1 + 1e-6), res["radius"]))
         M = mats["phi"] - mats["theta"] @ G_W[None, :]
         rho_eig = float(np.abs(np.linalg.eigvals(M)).max())
@@ -401,11 +401,11 @@ class OptimalHKind(_Kind):
         # Below that the polynomial route (roots of L H) is the accurate one; both are
         # reported.
         resolution = 4.0 * (1e-15 * np.linalg.norm(M, 2)) ** (1.0 / M.shape[0])
-        checks.append(_check(f"{tag}: eigenvalues of phi - theta G_W give the radius",
+        checks.append(check(f"{tag}: eigenvalues of phi - theta G_W give the radius",
                              abs(rho_eig - res["radius"]) <= 1e-6 * max(1.0, rho_eig) + resolution,
                              rho_eig, f"eig {rho_eig:.3g}, polynomial {res['radius']:.3g}, "
                                       f"resolution {resolution:.1e}"))
-        checks.append(_check(f"{tag}: every |G_W| within the gain limit",
+        checks.append(check(f"{tag}: every |G_W| within the gain limit",
                              float(np.abs(G_W).max()) <= limit * (1 + 1e-6),
                              float(np.abs(G_W).max())))
         infimum = res.get("infimum")

@@ -22,7 +22,8 @@ import numpy as np
 
 from ..errors import ParameterError, ProblemFileError, SolverError
 from ..problems import fields
-from ..problems.result import Result, provenance, table
+from ..problems.result import Result, table
+from .common import result_base
 from . import spectral
 
 KIND = "lag-sweep"
@@ -133,8 +134,6 @@ def analyse_configuration(model, params, variable, bounds, step, probes):
 
 def solve(problem):
     """Analyse every configuration; ``optimal`` when every best gain verified."""
-    from .. import __version__
-
     design = problem.design
     variable = design["variable"]
     columns = (["label", "tau_e", "delta_d", "tau_th", "stable_lower", "stable_upper",
@@ -160,16 +159,14 @@ def solve(problem):
         checks += [{**c, "name": f"{config['label']}: {c['name']}"} for c in config_checks]
     ok = bool(rows) and all(c["passed"] for c in checks)
     return Result(
-        problem=problem.name, title=problem.title, kind=KIND,
         status="optimal" if ok else "failed",
         message="" if ok else "verification failed: " + "; ".join(
             c["name"] for c in checks if not c["passed"]),
-        model={"name": problem.model_name, "parameters": problem.model_params},
         gains=gains,
         tables={"configurations": table(columns, rows),
                 "loci": table(["label", variable, "root", "re", "im", "modulus"], loci)},
         solver={"name": "ipopt", "configurations": len(rows)},
-        verification=checks, provenance=provenance(problem, __version__))
+        verification=checks, **result_base(problem, KIND))
 
 
 def evaluate(problem, at):

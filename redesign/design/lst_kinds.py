@@ -13,22 +13,11 @@ import numpy as np
 from ..errors import (InfeasibleDesignError, ParameterError, ProblemFileError, RedesignError,
                       SolverError)
 from ..problems import fields
-from ..problems.result import Result, provenance, table
+from ..problems.result import Result, table
+from .common import KindBase, check, plant, poles_sorted, result_base
 
 #: Step command of chapter 3: chi = STEP * K0 gives theta_V -> STEP rad.
 STEP = 5e-8
-
-
-def _base(problem, kind):
-    from .. import __version__
-
-    return {"problem": problem.name, "title": problem.title, "kind": kind,
-            "model": {"name": problem.model_name, "parameters": problem.model_params},
-            "provenance": provenance(problem, __version__)}
-
-
-def _plant(problem):
-    return problem.model.state_space(problem.model_params)
 
 
 def _gain_from_design(design, path, key="G", default_law="A", model=None):
@@ -43,17 +32,6 @@ def _gain_from_design(design, path, key="G", default_law="A", model=None):
     return list(model.CONTROL_LAWS[law][0]), law
 
 
-def _poles_sorted(poles):
-    poles = np.asarray(poles, dtype=complex)
-    return poles[np.lexsort((poles.imag, poles.real))]
-
-
-def _check(name, passed, value=None, detail=""):
-    if not detail and isinstance(value, float):
-        detail = f"{value:.3g}"
-    return {"name": name, "passed": bool(passed), "value": value, "detail": detail}
-
-
 def _lqr_checks(A, B, G, Q, R):
     """Independent checks of a continuous LQR gain."""
     import control
@@ -65,27 +43,16 @@ def _lqr_checks(A, B, G, Q, R):
     poles = np.linalg.eigvals(A - B @ G)
     rd, omega = return_difference_minimum(A, B, G)
     return [
-        _check("python-control lqr gives the same gain", rel <= 1e-8, rel,
+        check("python-control lqr gives the same gain", rel <= 1e-8, rel,
                f"relative difference {rel:.1e}"),
-        _check("closed loop stable (eigenvalues of A - BG)", poles.real.max() < 0,
+        check("closed loop stable (eigenvalues of A - BG)", poles.real.max() < 0,
                float(poles.real.max())),
-        _check("Kalman return difference |1 + G(jwI - A)^-1 B| >= 1", rd >= 1 - 1e-6, rd,
+        check("Kalman return difference |1 + G(jwI - A)^-1 B| >= 1", rd >= 1 - 1e-6, rd,
                f"minimum {rd:.7f} at {omega:.3g} rad/s"),
     ]
 
 
-class _Kind:
-    """Shared part of the LST kinds: their references address the solved result."""
-
-    KIND = ""
-
-    @classmethod
-    def evaluate(cls, problem, at):
-        raise ProblemFileError(f"{cls.KIND} references use the solved result or its tables, "
-                               "not `at`", str(problem.path), "reference.at")
-
-
-class LqrKind(_Kind):
+class LqrKind(KindBase):
     """``lqr``: one LQR design, continuous (default) or of the ZOH-sampled model.
 
     ``[design]``: ``q`` = [q1, q2, q3, q4] (default [1e8, 1e4, 1, 1]),
@@ -111,11 +78,11 @@ class LqrKind(_Kind):
         from ..analysis.sampling import zoh
         from .lqr import dlqr_gain, lqr_gain
 
-        A, B = _plant(problem)
+        A, B = plant(problem)
         d = problem.design
         Q, R = np.diag(d["q"]), np.array([[d["r"]]])
         t0 = time.perf_counter()
-        base = _base(problem, LqrKind.KIND)
+        base = result_base(problem, LqrKind.KIND)
         try:
             if d["T"] is None:
                 G, P = lqr_gain(A, B, Q, R)
@@ -136,16 +103,16 @@ class LqrKind(_Kind):
                 K = R + theta.T @ P @ theta
                 residual = (phi.T @ P @ phi - P - phi.T @ P @ theta @ np.linalg.solve(
                     K, theta.T @ P @ phi) + Q)
-                checks = [_check("python-control dlqr gives the same gain", rel <= 1e-8, rel,
+                checks = [check("python-control dlqr gives the same gain", rel <= 1e-8, rel,
                                  f"relative difference {rel:.1e}"),
-                          _check("closed loop Schur stable (|eig| < 1)",
+                          check("closed loop Schur stable (|eig| < 1)",
                                  np.abs(poles).max() < 1, float(np.abs(poles).max()))]
                 domain = "z"
                 tables = {}
         except (SolverError, ParameterError) as exc:
             return Result(status="failed", message=str(exc), **base)
         rel_res = float(np.abs(residual).max() / max(np.abs(Q).max(), np.abs(P).max()))
-        checks.append(_check("Riccati residual", rel_res <= 1e-8, rel_res,
+        checks.append(check("Riccati residual", rel_res <= 1e-8, rel_res,
                              f"max |residual| / scale = {rel_res:.1e}"))
         ok = all(c["passed"] for c in checks)
         return Result(
@@ -153,7 +120,7 @@ class LqrKind(_Kind):
             message="" if ok else "verification failed",
             gains={"G": G.ravel().tolist()},
             objective=None,
-            closed_loop={"domain": domain, "poles": _poles_sorted(poles).tolist(),
+            closed_loop={"domain": domain, "poles": poles_sorted(poles).tolist(),
                          "T": d["T"]},
             tables=tables,
             solver={"name": "scipy.linalg.solve_%s_are" % ("continuous" if d["T"] is None
@@ -163,7 +130,7 @@ class LqrKind(_Kind):
 
 
 
-class LqrSweepKind(_Kind):
+class LqrSweepKind(KindBase):
     """``lqr-sweep``: the rows of Table 2-1 (Q = diag(q1, q2, q3, q4), R = r).
 
     ``[design]``: ``rows`` = [[q1, q2], ...], ``q34`` = [1, 1], ``r`` = 1.
@@ -188,20 +155,20 @@ class LqrSweepKind(_Kind):
         from ..analysis.response import step_metrics
         from .lqr import lqr_gain
 
-        A, B = _plant(problem)
+        A, B = plant(problem)
         d = problem.design
         R = np.array([[d["r"]]])
         columns = ["q1", "q2", "K0", "K1", "K2", "K3", "pole_fast", "pole_real",
                    "pole_pair_re", "pole_pair_im", "overshoot_pct", "rise_time_s",
                    "settling_time_s", "overshoot_two_gains_pct"]
         rows, checks, gains = [], [], {}
-        base = _base(problem, LqrSweepKind.KIND)
+        base = result_base(problem, LqrSweepKind.KIND)
         for q1, q2 in d["rows"]:
             Q = np.diag([q1, q2, *d["q34"]])
             try:
                 G, _ = lqr_gain(A, B, Q, R)
             except SolverError as exc:
-                checks.append(_check(f"q = ({q1:g}, {q2:g}): Riccati", False, None, str(exc)))
+                checks.append(check(f"q = ({q1:g}, {q2:g}): Riccati", False, None, str(exc)))
                 continue
             poles = np.linalg.eigvals(A - B @ G)
             real = np.sort(poles[np.abs(poles.imag) < 1e-9].real)
@@ -283,21 +250,21 @@ def _certificate_checks(verdict, prefix):
     if verdict["recovery_error"] is None:
         return []
     return [
-        _check(f"{prefix}certificate Q is positive semidefinite",
+        check(f"{prefix}certificate Q is positive semidefinite",
                verdict["q_min_eig"] >= -PSD_TOL, verdict["q_min_eig"],
                f"smallest eigenvalue of the normalised Q {verdict['q_min_eig']:.2e}"),
-        _check(f"{prefix}certificate (P, Q) solves the Riccati equation with a stabilising P",
+        check(f"{prefix}certificate (P, Q) solves the Riccati equation with a stabilising P",
                verdict["riccati_residual"] <= RESIDUAL_TOL and verdict["closed_loop_max_re"] < 0,
                verdict["riccati_residual"],
                f"relative residual {verdict['riccati_residual']:.1e}, closed-loop max Re "
                f"{verdict['closed_loop_max_re']:.3g} (scaled)"),
-        _check(f"{prefix}LQR solved afresh with the certificate Q recovers G",
+        check(f"{prefix}LQR solved afresh with the certificate Q recovers G",
                verdict["recovery_error"] <= RECOVERY_TOL, verdict["recovery_error"],
                f"relative error {verdict['recovery_error']:.1e}"),
     ]
 
 
-class InverseLqrKind(_Kind):
+class InverseLqrKind(KindBase):
     """``inverse-lqr``: is a given gain LQR-optimal for some Q >= 0?
 
     ``[design]``: ``G`` = [g1, g2, g3, g4] or ``law`` = "A" | "B" | "C"
@@ -330,10 +297,10 @@ class InverseLqrKind(_Kind):
     def solve(problem):
         from .lqr import lqr_gain
 
-        A, B = _plant(problem)
+        A, B = plant(problem)
         d = problem.design
         R = np.array([[d["r"]]])
-        base = _base(problem, InverseLqrKind.KIND)
+        base = result_base(problem, InverseLqrKind.KIND)
         G = np.array([d["G"]])
         try:
             main = inverse_lqr_verdict(A, B, G, R)
@@ -351,13 +318,13 @@ class InverseLqrKind(_Kind):
             try:
                 v = inverse_lqr_verdict(A, B, Gc, R)
             except (SolverError, ParameterError) as exc:
-                checks.append(_check(f"{name}: SDP", False, None, str(exc)))
+                checks.append(check(f"{name}: SDP", False, None, str(exc)))
                 continue
             rows.append([name, *Gc.ravel().tolist(), v["stable"], v["sdp"], v["margin"],
                          v["kalman_min"], v["omega"], v["agree"], v["recovery_error"],
                          bool(Gc[0, 0] >= 102.86 * Gc[0, 1])
                          if not Gc[0, 2:].any() else None])
-            checks.append(_check(f"{name}: SDP verdict agrees with Kalman's frequency test",
+            checks.append(check(f"{name}: SDP verdict agrees with Kalman's frequency test",
                                  v["agree"], v["kalman_min"]))
             checks += _certificate_checks(v, f"{name}: ")
         tables = {"cases": table(columns, rows)}
@@ -365,7 +332,7 @@ class InverseLqrKind(_Kind):
         if scan_rows is not None:
             tables["condition_2_34_scan"] = scan_rows
 
-        checks.insert(0, _check("SDP verdict agrees with Kalman's frequency test", main["agree"],
+        checks.insert(0, check("SDP verdict agrees with Kalman's frequency test", main["agree"],
                                 main["kalman_min"],
                                 f"min |1 + L(jw)| = {main['kalman_min']:.6f} at "
                                 f"{main['omega']:.4g} rad/s"))
@@ -387,7 +354,7 @@ class InverseLqrKind(_Kind):
         return Result(status=status, message="" if ok else "verification failed: " + "; ".join(
                           c["name"] for c in checks if not c["passed"]),
                       gains={"G": G.ravel().tolist()}, certificate=certificate,
-                      closed_loop={"domain": "s", "poles": _poles_sorted(
+                      closed_loop={"domain": "s", "poles": poles_sorted(
                           np.linalg.eigvals(A - B @ G)).tolist()},
                       tables=tables, solver={"name": "clarabel (cvxpy)"},
                       verification=checks, **base)
@@ -406,14 +373,14 @@ class InverseLqrKind(_Kind):
                 v = inverse_lqr_verdict(A, B, G, R)
                 rows.append([K0, K1, v["stable"], bool(K0 >= 102.86 * K1),
                              v["sdp"] or "unstable", v["kalman_min"], v["agree"]])
-        checks.append(_check("scan of (K0, K1, 0, 0): SDP agrees with Kalman wherever stable",
+        checks.append(check("scan of (K0, K1, 0, 0): SDP agrees with Kalman wherever stable",
                              all(r[-1] for r in rows), len(rows)))
         return table(["K0", "K1", "stable", "satisfies_2_34", "sdp", "kalman_min", "agree"],
                      rows)
 
 
 
-class PolePlacementKind(_Kind):
+class PolePlacementKind(KindBase):
     """``pole-placement``: exact single-input placement (eq. 2-35 ... 2-37).
 
     ``[design]``: ``poles`` = [[re, im], ...] (default -500, -10, -4 +/- j4),
@@ -461,22 +428,22 @@ class PolePlacementKind(_Kind):
         Ga = np.atleast_2d(control.acker(A, B, poles))
         rel_p = float(np.linalg.norm(Gp - G) / np.linalg.norm(G))
         rel_a = float(np.linalg.norm(Ga - G) / np.linalg.norm(G))
-        checks = [_check("eigenvalues of A - BG are the target poles", err <= 1e-6, err,
+        checks = [check("eigenvalues of A - BG are the target poles", err <= 1e-6, err,
                          f"largest relative pole error {err:.1e}"),
-                  _check("control.place gives the same gain", rel_p <= 1e-6, rel_p),
-                  _check("control.acker gives the same gain", rel_a <= 1e-6, rel_a)]
+                  check("control.place gives the same gain", rel_p <= 1e-6, rel_p),
+                  check("control.acker gives the same gain", rel_a <= 1e-6, rel_a)]
         return G, H, achieved, checks
 
     @staticmethod
     def solve(problem):
-        A, B = _plant(problem)
+        A, B = plant(problem)
         d = problem.design
-        base = _base(problem, PolePlacementKind.KIND)
+        base = result_base(problem, PolePlacementKind.KIND)
         try:
             G, H, achieved, checks = PolePlacementKind._place(A, B, d["poles"])
         except RedesignError as exc:
             return Result(status="failed", message=str(exc), **base)
-        checks.append(_check("every element of H positive (negative feedback, ch. 2)",
+        checks.append(check("every element of H positive (negative feedback, ch. 2)",
                              bool(np.all(H > 0)), H.ravel().tolist()))
         rows = []
         for case in d["cases"]:
@@ -492,7 +459,7 @@ class PolePlacementKind(_Kind):
         return Result(status="optimal" if placed else "failed",
                       message="" if placed else "verification failed",
                       gains={"G": G.ravel().tolist(), "H": H.ravel().tolist()},
-                      closed_loop={"domain": "s", "poles": _poles_sorted(achieved).tolist()},
+                      closed_loop={"domain": "s", "poles": poles_sorted(achieved).tolist()},
                       tables=tables, solver={"name": "phase-variable placement (eq. 2-37)"},
                       verification=checks, **base)
 
@@ -503,7 +470,7 @@ def _pole_text(p):
     return f"{p.real:g}" if p.imag == 0 else f"{p.real:g}{p.imag:+g}j"
 
 
-class RegionPlacementKind(_Kind):
+class RegionPlacementKind(KindBase):
     """``region-placement``: poles in {Re s <= -alpha, damping >= zeta, |s| <= radius}.
 
     ``[design]``: ``region`` = {alpha = 1.0, zeta = 0.7, radius = 600.0}.
@@ -534,9 +501,9 @@ class RegionPlacementKind(_Kind):
         from ..analysis.stability import region_conditions
         from .placement import in_region, region_placement
 
-        A, B = _plant(problem)
+        A, B = plant(problem)
         reg = problem.design["region"]
-        base = _base(problem, RegionPlacementKind.KIND)
+        base = result_base(problem, RegionPlacementKind.KIND)
         try:
             sol = region_placement(A, B, reg["alpha"], reg["zeta"], reg["radius"])
         except SolverError as exc:
@@ -547,9 +514,9 @@ class RegionPlacementKind(_Kind):
         inside = in_region(poles, reg["alpha"], reg["zeta"], reg["radius"], tol=1e-9)
         coeffs = np.real(np.poly(A - B @ G))
         values, _ = region_conditions(list(coeffs), reg["alpha"], reg["zeta"], reg["radius"])
-        checks = [_check("numpy eigenvalues of A - BG inside the region", inside.all(),
+        checks = [check("numpy eigenvalues of A - BG inside the region", inside.all(),
                          int(inside.sum())),
-                  _check("region conditions (Lienard-Chipart) on |sI - A + BG| hold",
+                  check("region conditions (Lienard-Chipart) on |sI - A + BG| hold",
                          all(v > 0 for v in values), float(min(values)))]
         columns = ["design", "K0", "K1", "K2", "K3", "norm_G", "poles_in_region",
                    "slowest_decay", "min_damping", "overshoot_pct", "settling_time_s"]
@@ -567,7 +534,7 @@ class RegionPlacementKind(_Kind):
                       message="" if ok else "verification failed",
                       gains={"G": G.ravel().tolist()},
                       objective={"name": "gain_norm_2", "value": float(np.linalg.norm(G))},
-                      closed_loop={"domain": "s", "poles": _poles_sorted(poles).tolist()},
+                      closed_loop={"domain": "s", "poles": poles_sorted(poles).tolist()},
                       tables={"comparison": table(columns, rows)},
                       solver={"name": "clarabel (cvxpy)", "status": sol["solver_status"]},
                       verification=checks, **base)

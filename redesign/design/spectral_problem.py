@@ -21,7 +21,8 @@ import numpy as np
 
 from ..errors import ParameterError, ProblemFileError, SolverError
 from ..problems import fields
-from ..problems.result import Result, provenance, table
+from ..problems.result import Result, table
+from .common import result_base
 from . import spectral
 
 KIND = "min-spectral-radius"
@@ -82,18 +83,16 @@ def _closed_loop(model, params):
 
 def evaluate(problem, at):
     """Closed loop of ``problem`` at fixed parameter values ``at`` (no optimisation)."""
-    from .. import __version__
-
     params = problem.model.validate({**problem.model_params, **at})
     poles = _closed_loop(problem.model, params)
     rho = float(np.abs(poles).max())
+    base = result_base(problem, KIND)
+    base["model"]["parameters"] = params
     return Result(
-        problem=problem.name, title=problem.title, kind=KIND, status="feasible",
-        model={"name": problem.model_name, "parameters": params},
-        gains={v: params[v] for v in problem.design["variables"]},
+        status="feasible", gains={v: params[v] for v in problem.design["variables"]},
         objective={"name": "spectral_radius", "value": rho},
         closed_loop={"domain": "z", "poles": poles.tolist(), "spectral_radius": rho},
-        message="evaluated at fixed values", provenance=provenance(problem, __version__))
+        message="evaluated at fixed values", **base)
 
 
 def _interval_table(model, params, variable, bounds, x_opt):
@@ -126,14 +125,10 @@ def _interval_table(model, params, variable, bounds, x_opt):
 
 def solve(problem):
     """Minimise the spectral radius and verify the optimum (status ``optimal`` only then)."""
-    from .. import __version__
-
     model, params, design = problem.model, problem.model_params, problem.design
     variables, bounds = design["variables"], design["bounds"]
     fixed = {k: v for k, v in params.items() if k not in variables}
-    base = {"problem": problem.name, "title": problem.title, "kind": KIND,
-            "model": {"name": problem.model_name, "parameters": params},
-            "provenance": provenance(problem, __version__)}
+    base = result_base(problem, KIND)
     t0 = time.perf_counter()
     extra = []
     for attempt in range(2):

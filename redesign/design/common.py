@@ -1,0 +1,44 @@
+"""Pieces shared by the problem kinds: result header, plant, checks, pole ordering."""
+
+import numpy as np
+
+from ..errors import ProblemFileError
+from ..problems.result import provenance
+
+
+def result_base(problem, kind):
+    """The Result fields every kind fills the same way (problem, model, provenance)."""
+    from .. import __version__
+
+    return {"problem": problem.name, "title": problem.title, "kind": kind,
+            "model": {"name": problem.model_name, "parameters": problem.model_params},
+            "provenance": provenance(problem, __version__)}
+
+
+def plant(problem):
+    """A and B of the problem's model at its validated parameters."""
+    return problem.model.state_space(problem.model_params)
+
+
+def poles_sorted(poles):
+    """Poles ordered by real part, then imaginary part."""
+    poles = np.asarray(poles, dtype=complex)
+    return poles[np.lexsort((poles.imag, poles.real))]
+
+
+def check(name, passed, value=None, detail=""):
+    """One verification entry of a Result (``detail`` defaults to the value)."""
+    if not detail and isinstance(value, float):
+        detail = f"{value:.3g}"
+    return {"name": name, "passed": bool(passed), "value": value, "detail": detail}
+
+
+class KindBase:
+    """Base of the kinds whose references address the solved result, not an ``at`` point."""
+
+    KIND = ""
+
+    @classmethod
+    def evaluate(cls, problem, at):
+        raise ProblemFileError(f"{cls.KIND} references use the solved result or its tables, "
+                               "not `at`", str(problem.path), "reference.at")
