@@ -32,10 +32,10 @@ def _progress(i, n, label):
 
 def _solve(name, overrides=()):
     from .problems import load_problem
-    from .problems.registry import kind_module
+    from .problems.registry import solve_problem
 
     problem = load_problem(name, overrides)
-    return problem, kind_module(problem.kind).solve(problem)
+    return problem, solve_problem(problem)
 
 
 def _verified(result):

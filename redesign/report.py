@@ -73,7 +73,7 @@ def write_report(path, progress=None):
         True when every problem is optimal and every reference matches.
     """
     from .problems import load_problem, problem_names
-    from .problems.registry import kind_module, verified_statuses
+    from .problems.registry import solve_problem, verified_statuses
     from .verify import check_references
 
     entries, ok = [], True
@@ -82,7 +82,7 @@ def write_report(path, progress=None):
         if progress:
             progress(i, len(names), name)
         problem = load_problem(name)
-        result = kind_module(problem.kind).solve(problem)
+        result = solve_problem(problem)
         refs = check_references(problem, result)
         ok &= (result.status in verified_statuses(problem.kind)
                and all(r["passed"] for r in refs))

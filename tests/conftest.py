@@ -6,14 +6,14 @@ import pytest
 
 from redesign.cli import main
 from redesign.problems import load_problem
-from redesign.problems.registry import kind_module
+from redesign.problems.registry import solve_problem
 
 
 @functools.lru_cache(maxsize=None)
 def solved(name):
     """(problem, result) of a named problem, solved once per test session."""
     problem = load_problem(name)
-    return problem, kind_module(problem.kind).solve(problem)
+    return problem, solve_problem(problem)
 
 
 @pytest.fixture

@@ -149,6 +149,12 @@ BAD_INPUT = [
     (["solve", "lst-optimal-h-weighting", "--set", "design.objective='fast'"],
      "design.objective: must be one of"),
     (["solve", "ch5-double-integrator-h-bounds", "--set", "design.T=0"], "design.T: must be > 0"),
+    (["solve", "lst-lqr", "--set", "design.q=[1e308, 1, 1, 1]"],
+     "design.q[0]: magnitude must be <= 1e+15"),
+    (["solve", "lst-digital-redesign", "--set", "design.T=1e308"],
+     "design.T: magnitude must be <= 10000"),
+    (["solve", "lst-pole-placement", "--set", "design.poles=[[1e308, 0], [-1, 0], [-2, 0], [-3, 0]]"],
+     "design.poles[0][0]: magnitude must be <= 1e+09"),
 ]
 
 
@@ -271,3 +277,25 @@ T = [1.0, 0.5]
     assert code == 1 and "Traceback" not in err
     rows = json.loads(out)["tables"]["redesign"]["rows"]
     assert "singular" in rows[0][4] and rows[1][4] == "ok"
+
+
+EXTREMES = [
+    ["lst-lqr", "--set", "model.k_i=1e300"],
+    ["lst-region-placement", "--set", "design.region.radius=1e9"],
+    ["lst-digital-redesign", "--set", "design.T=1e4", "--set", "design.cases=[]"],
+    ["lst-inverse-lqr", "--set", "design.G=[1e12, 1, 0, 0]", "--set", "design.scan=[0, 0]",
+     "--set", "design.table_rows=[]"],
+    ["p66-best-lag", "--set", "model.tau_e=1e-300"],
+    ["lst-pole-placement", "--set", "design.poles=[[-1e9, 0], [-1, 0], [-2, 0], [-3, 0]]",
+     "--set", "design.cases=[]"],
+]
+
+
+@pytest.mark.parametrize("argv", EXTREMES, ids=[" ".join(a) for a in EXTREMES])
+def test_extreme_but_valid_values_end_cleanly(run_cli, argv):
+    # valid inputs at the edge of double precision: a verified answer or a failed solve
+    # (exit 1 with one line), never a crash
+    code, _, err = run_cli("solve", *argv)
+    assert code in (0, 1)
+    assert "Traceback" not in err and "internal error" not in err
+    assert len(err.strip().splitlines()) <= 1

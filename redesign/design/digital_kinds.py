@@ -18,7 +18,8 @@ def _times(value, key, path):
     if not values:
         raise ProblemFileError("must be a number or a non-empty list", path, key)
     return [fields.number(v, f"{key}[{i}]" if isinstance(value, list) else key, path, 0.0,
-                          exclusive=True) for i, v in enumerate(values)]
+                          exclusive=True, maximum=fields.LIMITS["time"])
+            for i, v in enumerate(values)]
 
 
 def _law(design, path, model, n):
@@ -27,8 +28,10 @@ def _law(design, path, model, n):
         if "law" in design:
             raise ProblemFileError("give either design.G0 or design.law, not both", path,
                                    "design.law")
-        G0 = fields.number_list(design["G0"], "design.G0", path, n)
-        E0 = fields.number(design.get("E0", G0[0]), "design.E0", path)
+        G0 = fields.number_list(design["G0"], "design.G0", path, n,
+                                maximum=fields.LIMITS["gain"])
+        E0 = fields.number(design.get("E0", G0[0]), "design.E0", path,
+                           maximum=fields.LIMITS["gain"])
         return G0, E0, "user"
     if "E0" in design:
         raise ProblemFileError("design.E0 goes with design.G0", path, "design.E0")
@@ -96,7 +99,8 @@ class DigitalRedesignKind(KindBase):
         top = {k: v for k, v in design.items() if k not in ("cases", "T_range")}
         main = one(top, "design.", "main")
         cases = []
-        for i, case in enumerate(design.get("cases", [])):
+        for i, case in enumerate(fields.table_list(design.get("cases", []), "design.cases",
+                                                   path)):
             fields.table(case, f"design.cases[{i}]", path)
             label = fields.string(case.get("label"), f"design.cases[{i}].label", path)
             cases.append(one(case, f"design.cases[{i}].", label))
@@ -213,7 +217,8 @@ class HBoundsKind(KindBase):
         G0, E0, _ = _law({**design, "law": design.get("law", "example")}
                          if "G0" not in design else design, path, model, 2)
         return {"G0": G0, "E0": E0, "T": fields.number(design.get("T", 1.0), "design.T", path,
-                                                       0.0, exclusive=True)}
+                                                       0.0, exclusive=True,
+                                                       maximum=fields.LIMITS["time"])}
 
     @staticmethod
     def solve(problem):

@@ -26,7 +26,8 @@ def _gain_from_design(design, path, key="G", default_law="A", model=None):
         raise ProblemFileError(f"give either design.{key} or design.law, not both", path,
                                "design.law")
     if key in design:
-        return fields.number_list(design[key], f"design.{key}", path, 4), None
+        return fields.number_list(design[key], f"design.{key}", path, 4,
+                                  maximum=fields.LIMITS["gain"]), None
     law = fields.string(design.get("law", default_law), "design.law", path,
                         sorted(model.CONTROL_LAWS))
     return list(model.CONTROL_LAWS[law][0]), law
@@ -64,12 +65,15 @@ class LqrKind(KindBase):
     @staticmethod
     def validate_design(design, model, params, path):
         fields.no_unknown(design, {"q", "r", "T"}, "design", path)
+        W, Tmax = fields.LIMITS["weight"], fields.LIMITS["time"]
         out = {"q": fields.number_list(design.get("q", [1e8, 1e4, 1.0, 1.0]), "design.q",
-                                       path, 4, 0.0),
-               "r": fields.number(design.get("r", 1.0), "design.r", path, 0.0, exclusive=True),
+                                       path, 4, 0.0, maximum=W),
+               "r": fields.number(design.get("r", 1.0), "design.r", path, 0.0, exclusive=True,
+                                  maximum=W),
                "T": None}
         if "T" in design:
-            out["T"] = fields.number(design["T"], "design.T", path, 0.0, exclusive=True)
+            out["T"] = fields.number(design["T"], "design.T", path, 0.0, exclusive=True,
+                                     maximum=Tmax)
         return out
 
     @staticmethod
@@ -144,11 +148,13 @@ class LqrSweepKind(KindBase):
         rows = design.get("rows")
         if not isinstance(rows, list) or not rows:
             raise ProblemFileError("must be a non-empty list of [q1, q2]", path, "design.rows")
-        return {"rows": [fields.number_list(r, f"design.rows[{i}]", path, 2, 0.0)
+        W = fields.LIMITS["weight"]
+        return {"rows": [fields.number_list(r, f"design.rows[{i}]", path, 2, 0.0, maximum=W)
                          for i, r in enumerate(rows)],
                 "q34": fields.number_list(design.get("q34", [1.0, 1.0]), "design.q34", path,
-                                          2, 0.0),
-                "r": fields.number(design.get("r", 1.0), "design.r", path, 0.0, exclusive=True)}
+                                          2, 0.0, maximum=W),
+                "r": fields.number(design.get("r", 1.0), "design.r", path, 0.0, exclusive=True,
+                                   maximum=W)}
 
     @staticmethod
     def solve(problem):
@@ -287,8 +293,10 @@ class InverseLqrKind(KindBase):
         if not isinstance(scan, list) or len(scan) != 2:
             raise ProblemFileError(f"must be [n0, n1]; got {scan!r}", path, "design.scan")
         return {"G": G, "law": law,
-                "r": fields.number(design.get("r", 1.0), "design.r", path, 0.0, exclusive=True),
-                "table_rows": [fields.number_list(r, f"design.table_rows[{i}]", path, 2, 0.0)
+                "r": fields.number(design.get("r", 1.0), "design.r", path, 0.0, exclusive=True,
+                                   maximum=fields.LIMITS["weight"]),
+                "table_rows": [fields.number_list(r, f"design.table_rows[{i}]", path, 2, 0.0,
+                                                  maximum=fields.LIMITS["weight"])
                                for i, r in enumerate(rows)],
                 "scan": [fields.integer(v, f"design.scan[{i}]", path, 0, 40)
                          for i, v in enumerate(scan)]}
@@ -404,7 +412,8 @@ class PolePlacementKind(KindBase):
                 raise ProblemFileError(str(exc), path, key) from None
 
         cases = []
-        for i, case in enumerate(design.get("cases", [])):
+        for i, case in enumerate(fields.table_list(design.get("cases", []), "design.cases",
+                                                   path)):
             key = f"design.cases[{i}]"
             fields.table(case, key, path)
             fields.no_unknown(case, {"label", "poles"}, key, path)
@@ -487,7 +496,8 @@ class RegionPlacementKind(KindBase):
         out = {"alpha": fields.number(region.get("alpha", 1.0), "design.region.alpha", path, 0.0),
                "zeta": fields.number(region.get("zeta", 0.7), "design.region.zeta", path, 0.0),
                "radius": fields.number(region.get("radius", 600.0), "design.region.radius",
-                                       path, 0.0, exclusive=True)}
+                                       path, 0.0, exclusive=True,
+                                       maximum=fields.LIMITS["pole"])}
         if out["zeta"] >= 1.0:
             raise ProblemFileError(f"must be < 1; got {out['zeta']:g}", path,
                                    "design.region.zeta")

@@ -156,7 +156,11 @@ def region_placement(A, B, alpha, zeta, radius):
         raise ParameterError(f"zeta must be in [0, 1); got {zeta}")
     if not 0.0 <= alpha < radius:
         raise ParameterError(f"need 0 <= alpha < radius; got alpha {alpha}, radius {radius}")
-    L, sigma = gramian_coordinates(A, B, reference_gain(A, B, alpha, zeta, radius))
+    try:
+        L, sigma = gramian_coordinates(A, B, reference_gain(A, B, alpha, zeta, radius))
+    except ParameterError as exc:
+        raise SolverError(f"no well-conditioned coordinates for this region ({exc}); "
+                          "a narrower region (smaller radius) avoids it") from None
     Li = np.linalg.inv(L)
     As = Li @ A @ L
     Bs = Li @ B * sigma

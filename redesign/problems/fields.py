@@ -9,15 +9,22 @@ def _is_number(value):
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
-def number(value, key, path, minimum=None, exclusive=False):
-    """A finite number (optionally bounded below)."""
+def number(value, key, path, minimum=None, exclusive=False, maximum=None):
+    """A finite number (optionally bounded below and above, ``abs`` for the upper bound)."""
     if not _is_number(value) or not math.isfinite(value):
         raise ProblemFileError(f"must be a finite number; got {value!r}", path, key)
     value = float(value)
     if minimum is not None and (value <= minimum if exclusive else value < minimum):
         op = ">" if exclusive else ">="
         raise ProblemFileError(f"must be {op} {minimum:g}; got {value:g}", path, key)
+    if maximum is not None and abs(value) > maximum:
+        raise ProblemFileError(f"magnitude must be <= {maximum:g}; got {value:g}", path, key)
     return value
+
+
+#: Largest magnitudes accepted for the design quantities of the kinds: far beyond any
+#: physical design, small enough that matrix exponentials and Riccati solvers stay finite.
+LIMITS = {"time": 1e4, "weight": 1e15, "gain": 1e12, "pole": 1e9}
 
 
 def integer(value, key, path, minimum=1, maximum=None):
@@ -66,12 +73,13 @@ def no_unknown(mapping, allowed, prefix, path):
                                    path, key)
 
 
-def number_list(value, key, path, length=None, minimum=None):
-    """A list of finite numbers (optionally of a given length, bounded below)."""
+def number_list(value, key, path, length=None, minimum=None, maximum=None):
+    """A list of finite numbers (optionally of a given length, bounded)."""
     if not isinstance(value, list) or (length is not None and len(value) != length):
         size = f"{length} " if length is not None else ""
         raise ProblemFileError(f"must be a list of {size}numbers; got {value!r}", path, key)
-    return [number(v, f"{key}[{i}]", path, minimum) for i, v in enumerate(value)]
+    return [number(v, f"{key}[{i}]", path, minimum, maximum=maximum)
+            for i, v in enumerate(value)]
 
 
 def complex_list(value, key, path):
@@ -82,8 +90,15 @@ def complex_list(value, key, path):
     out = []
     for i, item in enumerate(value):
         if isinstance(item, list):
-            re, im = number_list(item, f"{key}[{i}]", path, 2)
+            re, im = number_list(item, f"{key}[{i}]", path, 2, maximum=LIMITS["pole"])
         else:
-            re, im = number(item, f"{key}[{i}]", path), 0.0
+            re, im = number(item, f"{key}[{i}]", path, maximum=LIMITS["pole"]), 0.0
         out.append(complex(re, im))
     return out
+
+
+def table_list(value, key, path):
+    """An array of tables (``[[...]]`` in TOML), possibly empty."""
+    if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
+        raise ProblemFileError(f"must be an array of tables; got {value!r}", path, key)
+    return value

@@ -42,3 +42,30 @@ def kind_module(kind):
     module, _, name = _KINDS[kind].partition(":")
     target = importlib.import_module(module)
     return getattr(target, name) if name else target
+
+
+def solve_problem(problem):
+    """Solve a validated problem with its kind; numerical breakdowns become SolverError.
+
+    Valid but extreme inputs (a sampling period of 1e300 s, weights of 1e308)
+    can overflow inside the linear algebra. That is a failed solve, reported
+    with one line and exit code 1, not a crash. Floating-point warnings are
+    silenced here: a non-finite intermediate shows up in the verification,
+    which then fails.
+    """
+    import warnings
+
+    import numpy as np
+
+    from ..errors import SolverError
+
+    try:
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return kind_module(problem.kind).solve(problem)
+    except (np.linalg.LinAlgError, FloatingPointError, OverflowError) as exc:
+        raise SolverError(f"{problem.name}: numerical failure ({type(exc).__name__}: {exc})") from None
+    except ValueError as exc:
+        if "inf" in str(exc).lower() or "nan" in str(exc).lower() or "finite" in str(exc).lower():
+            raise SolverError(f"{problem.name}: numerical failure ({exc})") from None
+        raise
