@@ -26,3 +26,13 @@ def run_cli(capsys):
         return code, out, err
 
     return run
+
+
+# CI runs a fixed set of examples (reproducible verdicts); local runs keep exploring.
+import os  # noqa: E402
+
+from hypothesis import settings  # noqa: E402
+
+settings.register_profile("ci", derandomize=True, print_blob=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
