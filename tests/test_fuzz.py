@@ -7,7 +7,6 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 from redesign.cli import main
 from redesign.problems import problems_dir
 
-BASE = (problems_dir() / "p66-best-lag.toml").read_text()
 PATHS = ["model.tau_e", "model.delta_d", "model.tau_th", "model.taurod", "model.dt",
          "model.lag_over_taurod", "model.name", "design.variables", "design.bounds",
          "design.bounds.lag_over_taurod", "design.grid", "design.starts_per_axis",
@@ -48,10 +47,11 @@ def test_fuzz_set_values(capsys, name, overrides):
 
 
 @settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(st.lists(st.tuples(st.integers(0, len(BASE) - 1), st.integers(0, 8),
+@given(st.sampled_from(NAMES),
+       st.lists(st.tuples(st.integers(0, 10 ** 6), st.integers(0, 8),
                           st.text(string.printable, max_size=6)), min_size=1, max_size=4))
-def test_fuzz_problem_file_text(tmp_path_factory, capsys, edits):
-    text = BASE
+def test_fuzz_problem_file_text(tmp_path_factory, capsys, name, edits):
+    text = (problems_dir() / f"{name}.toml").read_text()
     for position, length, insert in edits:
         position %= max(len(text), 1)
         text = text[:position] + insert + text[position + length:]
