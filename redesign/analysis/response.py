@@ -53,3 +53,39 @@ def step_response(A, B, G, amplitude, output=0, t_final=None, points=2000):
     T = None if t_final is None else np.linspace(0.0, t_final, points)
     resp = control.step_response(sys, T=T)
     return np.asarray(resp.time), np.asarray(resp.outputs).ravel()
+
+
+def sampled_step(A, B, C, times, discrete=False):
+    """Unit-step response of ``x' = Ax + Bu``, ``y = Cx`` at uniformly spaced ``times``.
+
+    Exact at the sample instants: the input is constant, so one step of the
+    grid is ``x <- Phi x + Gamma`` with ``[Phi, Gamma]`` from one augmented
+    matrix exponential of the balanced system (no integration error, stiff poles
+    are harmless). For
+    ``discrete=True`` the system is already ``x(k+1) = Ax(k) + Bu(k)`` and
+    ``times`` are the sample indices 0, 1, 2, ...
+
+    Returns
+    -------
+    ndarray, shape (len(times), outputs)
+    """
+    from .sampling import zoh
+
+    A, B, C = (np.atleast_2d(np.asarray(M, float)) for M in (A, B, C))
+    if discrete:
+        phi, gamma = A, B[:, 0]
+    else:
+        from scipy.linalg import matrix_balance
+
+        # Balanced coordinates z = S^-1 x: expm is accurate relative to the largest entry,
+        # and controller realisations mix entries from 1e-3 to 1e18.
+        A, (scale, _) = matrix_balance(A, permute=False, separate=True)
+        B, C = B / scale[:, None], C * scale[None, :]
+        phi, gamma = zoh(A, B, float(times[1] - times[0]))
+        gamma = gamma[:, 0]
+    x = np.zeros(A.shape[0])
+    states = np.empty((len(times), A.shape[0]))
+    for k in range(len(times)):
+        states[k] = x
+        x = phi @ x + gamma
+    return states @ C.T

@@ -3,6 +3,7 @@
 import numpy as np
 
 from ..errors import ProblemFileError
+from ..problems import fields
 from ..problems.result import provenance
 
 
@@ -42,3 +43,16 @@ class KindBase:
     def evaluate(cls, problem, at):
         raise ProblemFileError(f"{cls.KIND} references use the solved result or its tables, "
                                "not `at`", str(problem.path), "reference.at")
+
+
+def gain_from_design(design, path, key="G", default_law="A", model=None):
+    """A gain row from ``design.G`` (``model.ORDER`` numbers) or ``design.law`` (A, B, C)."""
+    if key in design and "law" in design:
+        raise ProblemFileError(f"give either design.{key} or design.law, not both", path,
+                               "design.law")
+    if key in design:
+        return fields.number_list(design[key], f"design.{key}", path, model.ORDER,
+                                  maximum=fields.LIMITS["gain"]), None
+    law = fields.string(design.get("law", default_law), "design.law", path,
+                        sorted(model.CONTROL_LAWS))
+    return list(model.CONTROL_LAWS[law][0]), law

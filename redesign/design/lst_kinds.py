@@ -14,23 +14,10 @@ from ..errors import (InfeasibleDesignError, ParameterError, ProblemFileError, R
                       SolverError)
 from ..problems import fields
 from ..problems.result import Result, table
-from .common import KindBase, check, plant, poles_sorted, result_base
+from .common import KindBase, check, gain_from_design, plant, poles_sorted, result_base
 
 #: Step command of chapter 3: chi = STEP * K0 gives theta_V -> STEP rad.
 STEP = 5e-8
-
-
-def _gain_from_design(design, path, key="G", default_law="A", model=None):
-    """A gain row from ``design.G`` (4 numbers) or ``design.law`` (A, B, C)."""
-    if key in design and "law" in design:
-        raise ProblemFileError(f"give either design.{key} or design.law, not both", path,
-                               "design.law")
-    if key in design:
-        return fields.number_list(design[key], f"design.{key}", path, 4,
-                                  maximum=fields.LIMITS["gain"]), None
-    law = fields.string(design.get("law", default_law), "design.law", path,
-                        sorted(model.CONTROL_LAWS))
-    return list(model.CONTROL_LAWS[law][0]), law
 
 
 def _lqr_checks(A, B, G, Q, R):
@@ -285,7 +272,7 @@ class InverseLqrKind(KindBase):
     @staticmethod
     def validate_design(design, model, params, path):
         fields.no_unknown(design, {"G", "law", "r", "table_rows", "scan"}, "design", path)
-        G, law = _gain_from_design(design, path, model=model)
+        G, law = gain_from_design(design, path, model=model)
         rows = design.get("table_rows", [])
         if not isinstance(rows, list):
             raise ProblemFileError("must be a list of [q1, q2]", path, "design.table_rows")

@@ -3,7 +3,9 @@
 import importlib
 
 _MODULES = {"p66": "redesign.models.p66", "lst": "redesign.models.lst",
-            "double-integrator": "redesign.models.examples:DoubleIntegrator"}
+            "double-integrator": "redesign.models.examples:DoubleIntegrator",
+            "triple-lag": "redesign.models.examples:TripleLag",
+            "sampled-motor": "redesign.models.examples:SampledMotor"}
 
 
 def get_model(name):

@@ -45,6 +45,7 @@ PARAMETERS = {
 
 ORDER = 4
 STATE_NAMES = ("theta_v", "omega_v", "x3", "x4")
+OUTPUTS = STATE_NAMES
 
 #: Continuous-data control laws of chapter 4: (G(0), E(0), source).
 CONTROL_LAWS = {
@@ -84,6 +85,17 @@ def state_space(params):
                   [0.0, 0.0, -k_i, -k_p / j_g]])
     B = np.array([[0.0], [0.0], [0.0], [k_i]])
     return A, B
+
+
+def output_matrix(params, names):
+    """C and D measuring the states ``names`` (from :data:`STATE_NAMES`; D = 0)."""
+    C = np.eye(ORDER)[[STATE_NAMES.index(name) for name in names]]
+    return C, np.zeros((len(names), 1))
+
+
+def sampling_period(params):
+    """None: the LST model is continuous (sampled models come from :mod:`redesign.analysis.sampling`)."""
+    return None
 
 
 def control_law(name):

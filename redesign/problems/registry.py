@@ -20,6 +20,8 @@ _KINDS = {
     "digital-redesign": "redesign.design.digital_kinds:DigitalRedesignKind",
     "h-bounds": "redesign.design.digital_kinds:HBoundsKind",
     "optimal-h": "redesign.design.digital_kinds:OptimalHKind",
+    "dynamic-controller": "redesign.design.dynamic_kinds:DynamicControllerKind",
+    "output-feedback": "redesign.design.dynamic_kinds:OutputFeedbackKind",
 }
 
 

@@ -34,7 +34,9 @@ class Result:
     """Outcome of solving one named problem.
 
     ``status`` is from :data:`STATUSES`; a result is ``optimal`` only after
-    the independent verification in ``verification`` passed.
+    the independent verification in ``verification`` passed. ``controller``
+    (dynamic controllers only) is ``{"num", "den", "dt"}``, coefficients
+    highest power first as ``control.tf`` takes them.
     """
 
     problem: str
@@ -51,6 +53,7 @@ class Result:
     verification: list = field(default_factory=list)
     message: str = ""
     provenance: dict = field(default_factory=dict)
+    controller: dict | None = None
 
     def __post_init__(self):
         if self.status not in STATUSES:
@@ -58,6 +61,7 @@ class Result:
 
     def to_dict(self):
         """Plain-JSON dictionary in the layout of DESIGN.md."""
+        extra = {"controller": self.controller} if self.controller is not None else {}
         return _plain({
             "problem": self.problem, "title": self.title, "kind": self.kind,
             "status": self.status, "message": self.message, "model": self.model,
@@ -65,6 +69,7 @@ class Result:
             "closed_loop": self.closed_loop, "certificate": self.certificate,
             "tables": self.tables, "solver": self.solver,
             "verification": self.verification, "provenance": self.provenance,
+            **extra,
         })
 
 
