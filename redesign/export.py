@@ -56,15 +56,23 @@ def _flat_gains(gains, prefix=""):
         elif isinstance(value, list):
             for i, item in enumerate(value):
                 yield from _flat_gains({f"{key}[{i}]": item})
-        else:
+        elif value is not None:
             yield key, value
+
+
+def _without_none(mapping):
+    """``mapping`` without its None entries (TOML has no null; dt = None means continuous)."""
+    return {k: _without_none(v) if isinstance(v, dict) else v
+            for k, v in mapping.items() if v is not None}
 
 
 def render(result, fmt):
     """Text of ``result`` (a ``Result.to_dict()``) in format ``fmt``.
 
     ``json`` is the whole result; ``toml`` and ``csv`` carry the recommended
-    gains with the status, objective and provenance needed to trace them.
+    gains (and a dynamic controller's coefficients, ``controller``; no
+    ``dt`` means continuous) with the status, objective and provenance
+    needed to trace them.
     """
     if fmt == "json":
         return json.dumps(result, indent=2) + "\n"
@@ -75,6 +83,8 @@ def render(result, fmt):
                "gains": dict(_flat_gains(result["gains"]))}
         if result.get("objective"):
             doc["objective"] = {k: v for k, v in result["objective"].items() if v is not None}
+        if result.get("controller"):
+            doc["controller"] = _without_none(result["controller"])
         doc["model"] = {"name": result["model"]["name"], **result["model"]["parameters"]}
         doc["provenance"] = {k: v for k, v in result["provenance"].items() if v is not None}
         return tomli_w.dumps(doc)
@@ -83,7 +93,10 @@ def render(result, fmt):
         writer = csv.writer(buffer, lineterminator="\n")
         writer.writerow(["problem", "status", "gain", "value", "objective", "sha256"])
         objective = (result.get("objective") or {}).get("value")
-        for name, value in _flat_gains(result["gains"]):
+        rows = dict(_flat_gains(result["gains"]))
+        if result.get("controller"):
+            rows.update(_flat_gains({"controller": _without_none(result["controller"])}))
+        for name, value in rows.items():
             writer.writerow([result["problem"], result["status"], name, repr(value),
                              "" if objective is None else repr(objective),
                              result["provenance"].get("sha256", "")])

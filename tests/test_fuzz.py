@@ -15,16 +15,19 @@ PATHS = ["model.tau_e", "model.delta_d", "model.tau_th", "model.taurod", "model.
          "design.poles", "design.cases", "design.region", "design.region.zeta", "model.k_i",
          "model.j_v", "design.rows", "design.scan", "design.H", "design.G0", "design.E0",
          "design.objective", "design.r_max", "design.gain_limit", "design.T_range",
-         "design.samples"]
+         "design.samples", "design.beta", "design.outputs", "design.p", "design.pole_factor",
+         "design.horizon"]
 NAMES = ["p66-best-lag", "lst-lqr", "lst-inverse-lqr", "lst-pole-placement",
          "lst-region-placement", "lst-lqr-sweep", "p66-lag-sweep", "lst-digital-redesign",
-         "ch5-double-integrator-h-bounds", "lst-optimal-h-weighting"]
+         "ch5-double-integrator-h-bounds", "lst-optimal-h-weighting",
+         "ex6-1-dynamic-controller", "ex6-2-discrete-dynamic-controller", "lst-output-feedback"]
 VALUES = st.sampled_from([
     "nan", "inf", "-inf", "-1", "0", "1e308", "-1e308", "1e-320", "'text'", "[]", "[1]",
     "[1, 2, 3]", "['a']", "true", "{}", "{a = 1}", "[0.5, 0.1]", "[-1e9, 1e9]", "3",
     "100000", "[3]", "['lag_over_taurod']", "['tau_e']", "0.3", "[[1, 2]]", "1979-05-27",
     "", "=", "'", "[", "0x10", "'A'", "'Z'", "[[-1, 0], [-2, 0], [-3, 1], [-3, -1]]",
     "[[-1, 1]]", "{alpha = 1.0}", "{zeta = 2.0}", "[1, 1, 1, 1]", "[[1, 1]]", "[0, 0]",
+    "['theta_v']", "['x3']", "['y', 'y']", "[[0.1], [0.2, 0.3]]", "[0.15, 0.0]",
 ])
 
 

@@ -368,7 +368,14 @@ def truncated_poles(A, B, C, D, series):
     I + sum_k s^k F_k D]``, found from its block-companion pencil
     (scipy.linalg.eig). Discrete data: the series is a proper FIR
     controller and the closed loop is an ordinary state-space system.
-    These poles contain the state-feedback poles exactly (eq. 6-18).
+    These poles contain the state-feedback poles exactly (eq. 6-18) when the
+    loop is well posed.
+
+    Raises
+    ------
+    ParameterError
+        The polynomial matrix is singular for every s (e.g. y = x2 of a double
+        integrator: y' = u, and the series can feed u back onto itself).
     """
     A, B, C, D = (np.atleast_2d(np.asarray(M, float)) for M in (A, B, C, D))
     n, r = B.shape
@@ -389,6 +396,20 @@ def truncated_poles(A, B, C, D, series):
         Fk = series.coefficients[:, :, k]
         P[k, n:, :n] += Fk @ C
         P[k, n:, n:] += Fk @ D
+    # det P(s) = det(sI - A) det(I + H_p(s) G(s)): ill-posed iff the second factor
+    # (dimensionless) vanishes identically; probe it on the scale of the closed loop.
+    rng = np.random.default_rng(0)
+    rho = max(np.abs(np.linalg.eigvals(A - B @ np.zeros((r, n)))).max(), 1.0)
+    vanishes = []
+    for z in rho * (rng.normal(size=3) + 1j * rng.normal(size=3)):
+        Gs = C @ np.linalg.solve(z * np.eye(n) - A, B) + D
+        Hs = sum(series.coefficients[:, :, k] * z ** k for k in range(p))
+        M = np.eye(r) + Hs @ Gs
+        vanishes.append(abs(np.linalg.det(M)) <= 1e-10 * (1 + np.linalg.norm(Hs @ Gs)) ** r)
+    if all(vanishes):
+        raise ParameterError("the truncated series makes the closed loop ill-posed (its "
+                             "characteristic polynomial vanishes identically: an output "
+                             "derivative fed back depends on u itself)")
     X = np.eye(N * degree)
     X[-N:, -N:] = P[degree]
     Y = np.zeros((N * degree, N * degree))

@@ -189,7 +189,11 @@ def _controller_key(elements, dt):
     nums = [[el.transfer(discrete)[0].tolist() for el in row] for row in elements]
     dens = [[el.transfer(discrete)[1].tolist() for el in row] for row in elements]
     if len(elements) == 1 and len(elements[0]) == 1:
-        return {"num": nums[0][0], "den": dens[0][0], "dt": dt}
+        num, den = np.array(nums[0][0]), np.array(dens[0][0])
+        # The seed's way of printing H: gain times monic numerator over monic denominator.
+        monic = {"gain": num[0] / den[0], "num": (num / num[0]).tolist(),
+                 "den": (den / den[0]).tolist()}
+        return {"num": nums[0][0], "den": dens[0][0], "dt": dt, "monic": monic}
     return {"num": nums, "den": dens, "dt": dt}
 
 
@@ -434,3 +438,15 @@ def _simulated_mismatch(A, B, C, D, G, loop, times):
     y_sf = response(A - B @ G, B, C - D @ G)
     y_of = response(loop.A, loop.B, loop.C)
     return mismatch(y_sf, y_of)
+
+
+def comparison(problem, result):
+    """(times, y_state_feedback, y_output_feedback, dt) of a solved realisation (for plots)."""
+    parts, series, _ = _realisation(problem, lambda s: None)
+    A, B, C, D, dt, G = parts
+    beta = result.gains["beta"]
+    betas = [[beta]] if not beta or not isinstance(beta[0], list) else beta
+    _, loop = _loop(A, B, C, D, series, betas, dt)
+    times = _times(result.closed_loop["horizon_s"], dt)
+    y_sf, y_of = _responses(A, B, C, D, G, loop, times, dt)
+    return times, y_sf, y_of, dt
