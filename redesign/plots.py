@@ -72,6 +72,8 @@ def plot_problem(problem, result, path):
         fig = _plot_lst(problem, result, plt)
     elif problem.kind in DIGITAL_KINDS:
         fig = DIGITAL_KINDS[problem.kind](problem, result, plt)
+    elif problem.kind == "robust-spectral-radius":
+        fig = _plot_robust(problem, result, plt)
     elif problem.kind in ("dynamic-controller", "output-feedback"):
         fig = _plot_dynamic(problem, result, plt)
     else:
@@ -379,5 +381,46 @@ def _plot_dynamic(problem, result, plt):
     ax.grid(alpha=0.3)
     fig.suptitle(problem.title, fontsize=10)
     fig.tight_layout()
+    return fig
+
+
+def _plot_robust(problem, result, plt):
+    """Heat maps of the spectral radius over the uncertainty box, one per compared design."""
+    import numpy as np
+
+    from .design.robust import worst_case
+
+    d = problem.design
+    uncertain, box = list(d["uncertainty"]), list(d["uncertainty"].values())
+    if len(box) != 2:
+        raise ValueError("the heat map needs exactly two uncertain parameters")
+    tab = result.tables["comparison"]
+    col = {c: i for i, c in enumerate(tab["columns"])}
+    rows = tab["rows"]
+    cols = 2
+    nrows = -(-len(rows) // cols)
+    fig, axes = plt.subplots(nrows, cols, figsize=(10, 4.3 * nrows), squeeze=False)
+    levels = np.linspace(0.0, 1.4, 15)
+    for ax in axes.ravel()[len(rows):]:
+        ax.axis("off")
+    for ax, row in zip(axes.ravel(), rows):
+        x = {v: row[col[v]] for v in d["variables"]}
+        _, _, radii = worst_case(problem.model, problem.model_params, x, uncertain, box, 61)
+        extent = [box[0][0], box[0][1], box[1][0], box[1][1]]
+        im = ax.imshow(radii.T, origin="lower", extent=extent, aspect="auto",
+                       vmin=levels[0], vmax=levels[-1], cmap="viridis")
+        cs = ax.contour(np.linspace(*box[0], 61), np.linspace(*box[1], 61), radii.T,
+                        levels=[1.0], colors="red", linewidths=1.5)
+        ax.clabel(cs, fmt="rho = 1", fontsize=7)
+        ax.plot(row[col[f"worst_{uncertain[0]}"]], row[col[f"worst_{uncertain[1]}"]], "w*",
+                ms=14, mec="k", clip_on=False, zorder=5)
+        ax.set_title(f"{row[0]}\n" + ", ".join(f"{v} = {x[v]:.4g}" for v in x)
+                     + f"\nworst rho = {row[col['rho_worst']]:.4f}", fontsize=8)
+        ax.set_xlabel(uncertain[0])
+        ax.set_ylabel(uncertain[1])
+    fig.suptitle("P66 spectral radius over the uncertain engine and delay "
+                 "(star: worst case; red: rho = 1)", fontsize=10)
+    fig.tight_layout(rect=(0, 0, 0.9, 0.96))
+    fig.colorbar(im, ax=axes.ravel().tolist(), shrink=0.8, label="spectral radius")
     return fig
 

@@ -16,11 +16,13 @@ PATHS = ["model.tau_e", "model.delta_d", "model.tau_th", "model.taurod", "model.
          "model.j_v", "design.rows", "design.scan", "design.H", "design.G0", "design.E0",
          "design.objective", "design.r_max", "design.gain_limit", "design.T_range",
          "design.samples", "design.beta", "design.outputs", "design.p", "design.pole_factor",
-         "design.horizon"]
+         "design.horizon", "design.uncertainty", "design.uncertainty.tau_e", "design.compare",
+         "design.design_grid"]
 NAMES = ["p66-best-lag", "lst-lqr", "lst-inverse-lqr", "lst-pole-placement",
          "lst-region-placement", "lst-lqr-sweep", "p66-lag-sweep", "lst-digital-redesign",
          "ch5-double-integrator-h-bounds", "lst-optimal-h-weighting",
-         "ex6-1-dynamic-controller", "ex6-2-discrete-dynamic-controller", "lst-output-feedback"]
+         "ex6-1-dynamic-controller", "ex6-2-discrete-dynamic-controller", "lst-output-feedback",
+         "p66-robust-redesign"]
 VALUES = st.sampled_from([
     "nan", "inf", "-inf", "-1", "0", "1e308", "-1e308", "1e-320", "'text'", "[]", "[1]",
     "[1, 2, 3]", "['a']", "true", "{}", "{a = 1}", "[0.5, 0.1]", "[-1e9, 1e9]", "3",

@@ -22,6 +22,7 @@ _KINDS = {
     "optimal-h": "redesign.design.digital_kinds:OptimalHKind",
     "dynamic-controller": "redesign.design.dynamic_kinds:DynamicControllerKind",
     "output-feedback": "redesign.design.dynamic_kinds:OutputFeedbackKind",
+    "robust-spectral-radius": "redesign.design.robust_problem:RobustSpectralKind",
 }
 
 

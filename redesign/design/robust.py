@@ -1,0 +1,177 @@
+"""Worst-case spectral radius over a box of uncertain parameters, by scenario exchange.
+
+The robust problem ``min_x max_theta rho(x, theta)`` is solved as a sequence of
+finite epigraph problems::
+
+    minimise  t   subject to  every root of p(z; x, theta_s) inside |z| <= t,  s in S
+
+with the Lienard-Chipart conditions of :func:`~redesign.analysis.stability.schur_margin_conditions`
+at every scenario theta_s (CasADi/IPOPT, smooth). After each solve the
+candidate x is verified over the *whole* box: a dense vectorised grid of
+theta, then bounded local maximisation (Nelder-Mead on rho) from the worst
+grid points. A scenario whose radius exceeds t is added to S and the
+problem is solved again, until the verified worst case equals t within
+:data:`EXCHANGE_TOL` (Hettich & Kortanek 1993, semi-infinite programming by
+exchange).
+"""
+
+from dataclasses import dataclass, field
+import time
+
+import numpy as np
+
+from ..analysis.stability import schur_margin_conditions
+from ..errors import SolverError
+from .spectral import spectral_radius_at
+
+#: Relative gap between the verified worst case and t at which the exchange stops.
+EXCHANGE_TOL = 1e-6
+#: Scenario-exchange rounds before giving up.
+MAX_ROUNDS = 20
+
+
+def worst_case(model, params, x, uncertain, box, grid=41, polish=4):
+    """Largest eigenvalue spectral radius over the uncertainty box, at fixed design x.
+
+    Parameters
+    ----------
+    model : module
+        Provides ``closed_loop_matrices``.
+    params : dict
+        Every model parameter (design values included, overridden by ``x``).
+    x : dict
+        Design values.
+    uncertain : list of str
+        Uncertain parameter names; ``box`` gives their (low, high).
+    grid : int
+        Grid points per uncertain axis (vectorised eigenvalues).
+    polish : int
+        Local maximisations started from the worst grid points.
+
+    Returns
+    -------
+    (float, dict, ndarray)
+        Worst radius, the worst scenario, and the grid of radii (for plots).
+    """
+    from scipy.optimize import minimize
+
+    fixed = {**params, **x}
+    axes = [np.linspace(lo, hi, grid) for lo, hi in box]
+    mesh = np.stack([m.ravel() for m in np.meshgrid(*axes, indexing="ij")], -1)
+    radii = spectral_radius_at(model, fixed, uncertain, mesh)
+    lo = np.array([b[0] for b in box])
+    hi = np.array([b[1] for b in box])
+    best_value, best_point = float(radii.max()), mesh[int(radii.argmax())]
+
+    def negative(theta):
+        theta = np.clip(theta, lo, hi)
+        return -float(spectral_radius_at(model, fixed, uncertain, theta[None, :])[0])
+
+    for index in np.argsort(-radii)[:polish]:
+        res = minimize(negative, mesh[index], method="Nelder-Mead",
+                       bounds=list(zip(lo, hi)), options={"xatol": 1e-9, "fatol": 1e-13})
+        if -res.fun > best_value:
+            best_value, best_point = float(-res.fun), np.clip(res.x, lo, hi)
+    return best_value, dict(zip(uncertain, best_point.tolist())), radii.reshape([grid] * len(box))
+
+
+def _solver(model, params, variables, scenarios):
+    import casadi
+
+    x = casadi.SX.sym("x", len(variables))
+    t = casadi.SX.sym("t")
+    g, names = [], []
+    for s, scenario in enumerate(scenarios):
+        p = {**params, **scenario}
+        for j, name in enumerate(variables):
+            p[name] = x[j]
+        values, labels = schur_margin_conditions(model.characteristic_coefficients(
+            p, exp=casadi.exp), t)
+        g += list(values)
+        names += [(s, label) for label in labels]
+    options = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+               "ipopt.tol": 1e-12, "ipopt.constr_viol_tol": 1e-11, "ipopt.max_iter": 1000}
+    nlp = {"x": casadi.vertcat(x, t), "f": t, "g": casadi.vertcat(*g)}
+    return casadi.nlpsol("robust", "ipopt", nlp, options), names
+
+
+def _scenario_radius(model, params, variables, x, scenarios):
+    values = []
+    for scenario in scenarios:
+        names = list(scenario)
+        point = np.array([[scenario[k] for k in names]])
+        values.append(float(spectral_radius_at(model, {**params, **dict(zip(variables, x))},
+                                               names, point)[0]))
+    return max(values)
+
+
+@dataclass
+class RobustOptimum:
+    """Outcome of :func:`minimise_worst_case`."""
+
+    x: dict
+    t: float
+    worst: float
+    worst_case: dict
+    scenarios: list
+    rounds: list = field(default_factory=list)
+    active: list = field(default_factory=list)
+    radii: np.ndarray | None = None
+    time_s: float = 0.0
+
+
+def minimise_worst_case(model, params, variables, bounds, uncertain, box, starts_per_axis=3,
+                        grid=41, progress=None):
+    """Scenario exchange for ``min_x max_theta rho`` (see the module notes).
+
+    Raises
+    ------
+    SolverError
+        If no IPOPT run succeeds in a round, or the exchange does not close
+        the gap within :data:`MAX_ROUNDS` rounds.
+    """
+    t0 = time.perf_counter()
+    corners = np.stack([m.ravel() for m in np.meshgrid(*box, indexing="ij")], -1)
+    centre = np.array([(lo + hi) / 2 for lo, hi in box])
+    scenarios = [dict(zip(uncertain, c.tolist())) for c in corners]
+    scenarios.append(dict(zip(uncertain, centre.tolist())))
+    lo = np.array([b[0] for b in bounds])
+    hi = np.array([b[1] for b in bounds])
+    frac = (np.arange(starts_per_axis) + 0.5) / starts_per_axis
+    lattice = np.stack([m.ravel() for m in np.meshgrid(*([frac] * len(variables)),
+                                                      indexing="ij")], -1)
+    starts = list(lo + lattice * (hi - lo))
+    rounds, previous = [], None
+    for round_ in range(MAX_ROUNDS):
+        solver, names = _solver(model, params, variables, scenarios)
+        best = None
+        for x0 in starts + ([previous] if previous is not None else []):
+            r0 = 1.02 * _scenario_radius(model, params, variables, x0, scenarios) + 1e-3
+            sol = solver(x0=np.append(x0, r0), lbx=np.append(lo, 1e-3), ubx=np.append(hi, 10.0),
+                         lbg=0.0, ubg=np.inf)
+            if not solver.stats()["success"]:
+                continue
+            z = np.asarray(sol["x"]).ravel()
+            if best is None or z[-1] < best[0][-1]:
+                best = (z, np.asarray(sol["lam_g"]).ravel())
+        if best is None:
+            raise SolverError(f"IPOPT failed from every start in exchange round {round_ + 1}")
+        z, lam = best
+        x = dict(zip(variables, z[:-1].tolist()))
+        t = float(z[-1])
+        worst, scenario, radii = worst_case(model, params, x, uncertain, box, grid)
+        rounds.append({"round": round_ + 1, "scenarios": len(scenarios), "t": t,
+                       "verified_worst": worst, **{f"worst_{k}": v for k, v in scenario.items()}})
+        if progress is not None:
+            progress(rounds[-1])
+        if worst <= t * (1 + EXCHANGE_TOL):
+            active = []
+            for (s, label), value in zip(names, np.abs(lam)):
+                if lam.size and value > 1e-6 * np.abs(lam).max():
+                    active.append({"scenario": scenarios[s], "condition": label})
+            return RobustOptimum(x, t, worst, scenario, scenarios, rounds, active, radii,
+                                 time.perf_counter() - t0)
+        scenarios.append(scenario)
+        previous = z[:-1]
+    raise SolverError(f"scenario exchange did not close the gap in {MAX_ROUNDS} rounds "
+                      f"(t = {t:.6g}, verified worst case {worst:.6g})")

@@ -1,0 +1,166 @@
+"""Kind ``robust-spectral-radius``: the smallest worst-case spectral radius over a box.
+
+``[design]``: ``variables`` and ``bounds`` (as ``min-spectral-radius``),
+``uncertainty`` = {name = [low, high], ...} of model parameters, ``grid``
+(points per uncertain axis of the verification grid, default 41),
+``starts_per_axis`` (IPOPT lattice, default 3), ``design_grid`` (points per
+design axis of the independent check, default 41) and ``compare`` =
+[{label, values = {variable = value}}, ...] designs tabulated next to the
+robust optimum. The model's own values are the nominal plant. The method is
+in :mod:`.robust`.
+"""
+
+import time
+
+import numpy as np
+
+from ..errors import ParameterError, ProblemFileError, SolverError
+from ..problems import fields
+from ..problems.result import Result, table
+from . import robust, spectral
+from .common import KindBase, check, result_base
+from .spectral_problem import validate_design as _validate_spectral
+
+KIND = "robust-spectral-radius"
+
+
+class RobustSpectralKind(KindBase):
+    """The kind's registry entry (see the module notes)."""
+
+    KIND = KIND
+
+    @staticmethod
+    def validate_design(design, model, params, path):
+        own = {"uncertainty", "grid", "design_grid", "compare"}
+        base = _validate_spectral({k: v for k, v in design.items() if k not in own},
+                                  model, params, path)
+        table_ = fields.table(design.get("uncertainty"), "design.uncertainty", path)
+        if not table_:
+            raise ProblemFileError("needs at least one uncertain parameter", path,
+                                   "design.uncertainty")
+        box = {}
+        for name, value in table_.items():
+            key = f"design.uncertainty.{name}"
+            if name not in model.PARAMETERS:
+                raise ProblemFileError(f"unknown model parameter (known: "
+                                       f"{', '.join(sorted(model.PARAMETERS))})", path, key)
+            if name in base["variables"]:
+                raise ProblemFileError("a design variable cannot also be uncertain", path, key)
+            low, high = fields.interval(value, key, path)
+            for end in (low, high):
+                try:
+                    model.validate({**params, name: end})
+                except ParameterError as exc:  # the model's own range, e.g. delta_d <= dt
+                    raise ProblemFileError(f"end {end:g} is invalid: {exc.args[0]}", path,
+                                           key) from None
+            box[name] = (low, high)
+        compare = []
+        for i, item in enumerate(fields.table_list(design.get("compare", []), "design.compare",
+                                                   path)):
+            key = f"design.compare[{i}]"
+            fields.no_unknown(item, {"label", "values"}, key, path)
+            values = fields.table(item.get("values", {}), f"{key}.values", path)
+            for name in values:
+                if name not in base["variables"]:
+                    raise ProblemFileError(f"not a design variable ({', '.join(base['variables'])})",
+                                           path, f"{key}.values.{name}")
+                fields.number(values[name], f"{key}.values.{name}", path)
+            compare.append({"label": fields.string(item.get("label"), f"{key}.label", path),
+                            "values": {k: float(v) for k, v in values.items()}})
+        return {**base, "uncertainty": box, "compare": compare,
+                "grid": fields.integer(design.get("grid", 41), "design.grid", path, 3, 401),
+                "design_grid": fields.integer(design.get("design_grid", 41), "design.design_grid",
+                                              path, 3, 201)}
+
+    @staticmethod
+    def solve(problem):
+        model, params, d = problem.model, problem.model_params, problem.design
+        variables, bounds = d["variables"], d["bounds"]
+        uncertain, box = list(d["uncertainty"]), list(d["uncertainty"].values())
+        base = result_base(problem, KIND)
+        t0 = time.perf_counter()
+        try:
+            opt = robust.minimise_worst_case(model, params, variables, bounds, uncertain, box,
+                                             d["starts_per_axis"], d["grid"])
+        except SolverError as exc:
+            return Result(status="failed", message=str(exc), **base)
+        checks = _checks(model, params, variables, bounds, uncertain, box, opt, d)
+        rows = [_compare_row("robust optimum", opt.x, model, params, variables, uncertain, box,
+                             d["grid"])]
+        for item in d["compare"]:
+            x = {v: item["values"].get(v, params[v]) for v in variables}
+            rows.append(_compare_row(item["label"], x, model, params, variables, uncertain,
+                                     box, d["grid"]))
+        nominal = spectral.minimise_spectral_radius(model, {k: v for k, v in params.items()
+                                                            if k not in variables},
+                                                    variables, bounds, d["starts_per_axis"])
+        rows.append(_compare_row("nominal optimum", nominal.x, model, params, variables,
+                                 uncertain, box, d["grid"]))
+        columns = ["design", *variables, "rho_nominal", "rho_worst",
+                   *[f"worst_{k}" for k in uncertain]]
+        ok = all(c["passed"] for c in checks)
+        return Result(
+            status="optimal" if ok else "failed",
+            message="" if ok else "verification failed: " + "; ".join(
+                c["name"] for c in checks if not c["passed"]),
+            gains=opt.x,
+            objective={"name": "worst-case spectral radius", "value": opt.worst,
+                       "epigraph_t": opt.t},
+            closed_loop={"domain": "z", "spectral_radius_nominal": rows[0][len(variables) + 1],
+                         "spectral_radius_worst": opt.worst},
+            certificate={"worst_case": opt.worst_case, "scenarios": opt.scenarios,
+                         "active_constraints": opt.active,
+                         "uncertainty": {k: list(v) for k, v in d["uncertainty"].items()}},
+            tables={"comparison": table(columns, rows),
+                    "exchange": table(list(opt.rounds[0]), [list(r.values()) for r in opt.rounds])},
+            solver={"name": "ipopt (CasADi), scenario exchange", "time_s": time.perf_counter() - t0,
+                    "rounds": len(opt.rounds)},
+            verification=checks, **base)
+
+
+def _compare_row(label, x, model, params, variables, uncertain, box, grid):
+    # Mean modulus of the leading cluster: optima have coalesced roots (module spectral).
+    nominal = float(spectral.leading_radius(model, params, variables,
+                                            [x[v] for v in variables])[0])
+    worst, scenario, _ = robust.worst_case(model, params, x, uncertain, box, grid)
+    return [label, *[float(x[v]) for v in variables], nominal, worst,
+            *[scenario[k] for k in uncertain]]
+
+
+def _checks(model, params, variables, bounds, uncertain, box, opt, d):
+    """Independent checks of a robust optimum."""
+    gap = abs(opt.worst - opt.t) / opt.t
+    checks = [check(f"worst case over the box ({d['grid']}^{len(box)} grid + local "
+                    "maximisation) equals the optimised t", gap <= robust.EXCHANGE_TOL, gap,
+                    f"t = {opt.t:.8g}, verified {opt.worst:.8g}")]
+    # Every design of a dense grid, screened by a coarse uncertainty grid that holds the
+    # box corners (a lower bound of its worst case); candidates below t are re-checked exactly.
+    axes = [np.linspace(lo, hi, d["design_grid"]) for lo, hi in bounds]
+    designs = np.stack([m.ravel() for m in np.meshgrid(*axes, indexing="ij")], -1)
+    coarse = [np.linspace(lo, hi, 9) for lo, hi in box]
+    thetas = np.stack([m.ravel() for m in np.meshgrid(*coarse, indexing="ij")], -1)
+    lower = np.zeros(len(designs))
+    for theta in thetas:
+        p = {**params, **dict(zip(uncertain, theta))}
+        lower = np.maximum(lower, spectral.spectral_radius_at(model, p, variables, designs))
+    suspects = designs[lower < opt.t * (1 - 1e-9)]
+    better = []
+    for x in suspects[np.argsort(lower[lower < opt.t * (1 - 1e-9)])][:20]:
+        worst, _, _ = robust.worst_case(model, params, dict(zip(variables, x)), uncertain, box,
+                                        d["grid"])
+        if worst < opt.t * (1 - 1e-6):
+            better.append((worst, x))
+    checks.append(check(f"no design of a {d['design_grid']}^{len(bounds)} grid has a smaller "
+                        "worst case", not better, float(lower.min()),
+                        f"{len(suspects)} grid designs below t on a 9^{len(box)} screen, "
+                        f"{len(better)} confirmed better"))
+    for item in opt.active:
+        scenario = item["scenario"]
+        rho = float(spectral.spectral_radius_at(
+            model, {**params, **scenario}, variables,
+            np.array([[opt.x[v] for v in variables]]))[0])
+        item["radius"] = rho
+    on = [abs(item["radius"] - opt.t) <= 1e-6 * opt.t for item in opt.active]
+    checks.append(check("every active scenario has radius t (eigenvalues)", bool(on) and all(on),
+                        len(on), f"{sum(on)} of {len(on)} active conditions on |z| = t"))
+    return checks

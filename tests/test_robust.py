@@ -1,0 +1,74 @@
+"""Robust P66 redesign: worst-case spectral radius over the uncertain engine and delay."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from redesign.design import robust
+from redesign.design.spectral import spectral_radius_at
+from redesign.models import p66
+
+from conftest import solved
+
+BOX = [(0.05, 0.3), (0.0, 0.3)]
+UNCERTAIN = ["tau_e", "delta_d"]
+
+
+def _dense_worst(x, n=151):
+    """Brute force: eigenvalue radius on an n x n grid of the box (independent of the polish)."""
+    params = {**p66.validate({}), **x}
+    axes = [np.linspace(lo, hi, n) for lo, hi in BOX]
+    mesh = np.stack([m.ravel() for m in np.meshgrid(*axes, indexing="ij")], -1)
+    return spectral_radius_at(p66, params, UNCERTAIN, mesh).max()
+
+
+def test_robust_optimum_reverified_on_a_dense_grid():
+    """151 x 151 grid: nothing above t (1e-9 relative), and t is attained (corner scenarios)."""
+    _, result = solved("p66-robust-redesign")
+    t = result.objective["value"]
+    worst = _dense_worst(result.gains)
+    assert worst <= t * (1 + 1e-9)
+    assert worst >= t * (1 - 1e-9)
+
+
+def test_robust_optimum_beats_every_compared_design():
+    _, result = solved("p66-robust-redesign")
+    tab = result.tables["comparison"]
+    col = tab["columns"].index("rho_worst")
+    robust_row, *others = tab["rows"]
+    assert all(robust_row[col] < row[col] for row in others)
+    apollo = next(row for row in others if row[0] == "Apollo 11/12")
+    assert apollo[col] > 1.0  # the flown constants are unstable somewhere in the box
+
+
+def test_robust_optimum_is_locally_optimal():
+    """Moving the design 1e-3 in any of eight directions raises the worst case (dense grid)."""
+    _, result = solved("p66-robust-redesign")
+    t = result.objective["value"]
+    x0 = np.array([result.gains["lag_over_taurod"], result.gains["tau_th"]])
+    for angle in np.linspace(0, 2 * np.pi, 8, endpoint=False):
+        x = x0 + 1e-3 * np.array([np.cos(angle), np.sin(angle)])
+        assert _dense_worst({"lag_over_taurod": x[0], "tau_th": x[1]}, 61) > t
+
+
+@settings(max_examples=8, deadline=None)
+@given(st.floats(-0.5, 0.8), st.floats(0.0, 0.6))
+def test_worst_case_search_is_at_least_the_grid(lag, tau_th):
+    """worst_case (41 x 41 grid + local maximisation) >= a 101 x 101 brute-force grid
+    minus the grid's resolution effect (relative 1e-3: the radius is Lipschitz on the box)."""
+    x = {"lag_over_taurod": lag, "tau_th": tau_th}
+    value, scenario, _ = robust.worst_case(p66, p66.validate({}), x, UNCERTAIN, BOX)
+    assert value >= _dense_worst(x, 101) * (1 - 1e-3)
+    assert BOX[0][0] <= scenario["tau_e"] <= BOX[0][1]
+
+
+@pytest.mark.parametrize("override, field", [
+    ("design.uncertainty={tau_th = [0.0, 0.2]}", "design.uncertainty.tau_th"),
+    ("design.uncertainty={bogus = [0.0, 0.2]}", "design.uncertainty.bogus"),
+    ("design.uncertainty={delta_d = [0.0, 2.0]}", "design.uncertainty.delta_d"),
+    ("design.uncertainty={}", "design.uncertainty"),
+    ("design.uncertainty={tau_e = [0.3, 0.05]}", "design.uncertainty.tau_e"),
+])
+def test_bad_uncertainty_is_an_input_error(run_cli, override, field):
+    code, _, err = run_cli("solve", "p66-robust-redesign", "--set", override)
+    assert code == 2 and field in err and "Traceback" not in err
