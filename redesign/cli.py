@@ -3,7 +3,8 @@
 Exit codes
 ----------
 0  success
-1  a solve did not reach ``optimal``, or a reference did not match
+1  a solve did not reach ``optimal``, a reference did not match, or a sweep
+   point did not reach a verified status
 2  bad input: unknown problem, malformed file, bad ``--set``, invalid value
 3  internal error (a bug: please report it with ``--debug`` output)
 """
@@ -232,6 +233,23 @@ def cmd_plot(args):
     return EXIT_OK if _verified(result) else EXIT_MISMATCH
 
 
+def cmd_sweep(args):
+    from .problems import load_problem
+    from .problems.registry import verified_statuses
+    from .sweep import progress_bar, run_sweep
+
+    kind = load_problem(args.name, args.set).kind
+    rows = run_sweep(args.name, args.grid, args.output, args.executor, args.scheduler,
+                     args.jobs, args.set, progress_bar())
+    counts = {}
+    for row in rows:
+        counts[row["status"]] = counts.get(row["status"], 0) + 1
+    print(f"{args.name}: {len(rows)} rows in {args.output} ("
+          + ", ".join(f"{n} {status}" for status, n in sorted(counts.items())) + ")")
+    ok = all(row["status"] in verified_statuses(kind) for row in rows)
+    return EXIT_OK if ok else EXIT_MISMATCH
+
+
 def cmd_report(args):
     from .report import write_report
 
@@ -285,6 +303,19 @@ def build_parser():
     p.add_argument("-o", "--output", required=True, metavar="FILE.png")
     with_set(p)
     p.set_defaults(func=cmd_plot)
+
+    p = sub.add_parser("sweep", help="solve a problem over a grid of overrides (resumable)")
+    p.add_argument("name")
+    p.add_argument("--grid", action="append", required=True, metavar="PATH=START:STOP:COUNT",
+                   help="grid axis (linspace, both ends included); repeat for a product grid")
+    p.add_argument("--executor", choices=["local", "dask"], default="local",
+                   help="local: a process per core; dask: a dask.distributed cluster")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="dask scheduler address (default: start a LocalCluster here)")
+    p.add_argument("--jobs", type=int, metavar="N", help="worker processes (default: all cores)")
+    p.add_argument("-o", "--output", required=True, metavar="FILE.csv|FILE.parquet")
+    with_set(p)
+    p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("report", help="write the reproduction report")
     p.add_argument("-o", "--output", default="docs/reproduction.md")

@@ -47,15 +47,15 @@ def format_value(value):
     return str(value)
 
 
-def _flat_gains(gains, prefix=""):
+def flat_gains(gains, prefix=""):
     """Scalar (name, value) pairs; matrices become ``name[i][j]``."""
     for name, value in gains.items():
         key = f"{prefix}{name}"
         if isinstance(value, dict):
-            yield from _flat_gains(value, f"{key}.")
+            yield from flat_gains(value, f"{key}.")
         elif isinstance(value, list):
             for i, item in enumerate(value):
-                yield from _flat_gains({f"{key}[{i}]": item})
+                yield from flat_gains({f"{key}[{i}]": item})
         elif value is not None:
             yield key, value
 
@@ -80,7 +80,7 @@ def render(result, fmt):
         import tomli_w
 
         doc = {"problem": result["problem"], "status": result["status"],
-               "gains": dict(_flat_gains(result["gains"]))}
+               "gains": dict(flat_gains(result["gains"]))}
         if result.get("objective"):
             doc["objective"] = {k: v for k, v in result["objective"].items() if v is not None}
         if result.get("controller"):
@@ -93,9 +93,9 @@ def render(result, fmt):
         writer = csv.writer(buffer, lineterminator="\n")
         writer.writerow(["problem", "status", "gain", "value", "objective", "sha256"])
         objective = (result.get("objective") or {}).get("value")
-        rows = dict(_flat_gains(result["gains"]))
+        rows = dict(flat_gains(result["gains"]))
         if result.get("controller"):
-            rows.update(_flat_gains({"controller": _without_none(result["controller"])}))
+            rows.update(flat_gains({"controller": _without_none(result["controller"])}))
         for name, value in rows.items():
             writer.writerow([result["problem"], result["status"], name, repr(value),
                              "" if objective is None else repr(objective),
