@@ -74,6 +74,8 @@ def plot_problem(problem, result, path):
         fig = DIGITAL_KINDS[problem.kind](problem, result, plt)
     elif problem.kind == "robust-spectral-radius":
         fig = _plot_robust(problem, result, plt)
+    elif problem.kind == "robust-weighting":
+        fig = _plot_robust_weighting(problem, result, plt)
     elif problem.kind in ("dynamic-controller", "output-feedback"):
         fig = _plot_dynamic(problem, result, plt)
     else:
@@ -422,5 +424,42 @@ def _plot_robust(problem, result, plt):
                  "(star: worst case; red: rho = 1)", fontsize=10)
     fig.tight_layout(rect=(0, 0, 0.9, 0.96))
     fig.colorbar(im, ax=axes.ravel().tolist(), shrink=0.8, label="spectral radius")
+    return fig
+
+
+def _plot_robust_weighting(problem, result, plt):
+    """Spectral radius versus T for each weighting: nominal plant and worst parameter corner."""
+    import itertools
+
+    import numpy as np
+
+    from .design import robust_weighting as rw
+
+    d = problem.design
+    G0 = np.array([d["G0"]], float)
+    names = list(d["uncertainty"])
+    cap = d["gain_limit"] * float(np.abs(G0).max())
+    Ts = np.geomspace(*d["T_range"], 120)
+    corners = list(itertools.product(*d["uncertainty"].values()))
+    tab = result.tables["comparison"]
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    for row in tab["rows"]:
+        H = np.array(row[1:5], float)
+        nominal = [problem.model_params[k] for k in names]
+        rho_nom = rw.scenario_radius(problem.model, problem.model_params, G0, names, H, cap)(
+            np.array([[T, *nominal] for T in Ts]))
+        worst = np.max([rw.scenario_radius(problem.model, problem.model_params, G0, names, H,
+                                           cap)(np.array([[T, *c] for T in Ts]))
+                        for c in corners], axis=0)
+        line, = axes[0].semilogx(Ts, rho_nom, label=row[0])
+        axes[1].semilogx(Ts, worst, color=line.get_color(), label=f"{row[0]}: {row[5]:.5f}")
+    for ax, title in zip(axes, ("nominal J_V, K_I", "worst parameter corner")):
+        ax.set_xlabel("T (s)")
+        ax.set_ylabel("spectral radius of phi - theta G_W")
+        ax.set_title(title, fontsize=9)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+    fig.suptitle(problem.title, fontsize=9)
+    fig.tight_layout()
     return fig
 

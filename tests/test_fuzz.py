@@ -17,12 +17,12 @@ PATHS = ["model.tau_e", "model.delta_d", "model.tau_th", "model.taurod", "model.
          "design.objective", "design.r_max", "design.gain_limit", "design.T_range",
          "design.samples", "design.beta", "design.outputs", "design.p", "design.pole_factor",
          "design.horizon", "design.uncertainty", "design.uncertainty.tau_e", "design.compare",
-         "design.design_grid"]
+         "design.design_grid", "design.uncertainty.j_v", "design.gain_limit"]
 NAMES = ["p66-best-lag", "lst-lqr", "lst-inverse-lqr", "lst-pole-placement",
          "lst-region-placement", "lst-lqr-sweep", "p66-lag-sweep", "lst-digital-redesign",
          "ch5-double-integrator-h-bounds", "lst-optimal-h-weighting",
          "ex6-1-dynamic-controller", "ex6-2-discrete-dynamic-controller", "lst-output-feedback",
-         "p66-robust-redesign"]
+         "p66-robust-redesign", "lst-robust-h-weighting"]
 VALUES = st.sampled_from([
     "nan", "inf", "-inf", "-1", "0", "1e308", "-1e308", "1e-320", "'text'", "[]", "[1]",
     "[1, 2, 3]", "['a']", "true", "{}", "{a = 1}", "[0.5, 0.1]", "[-1e9, 1e9]", "3",

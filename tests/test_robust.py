@@ -72,3 +72,27 @@ def test_worst_case_search_is_at_least_the_grid(lag, tau_th):
 def test_bad_uncertainty_is_an_input_error(run_cli, override, field):
     code, _, err = run_cli("solve", "p66-robust-redesign", "--set", override)
     assert code == 2 and field in err and "Traceback" not in err
+
+
+def test_robust_weighting_reverified_on_a_denser_box():
+    """25 log-spaced T x 9 x 9 parameter grid: nothing above the verified worst case (1e-9)."""
+    from redesign.design import robust_weighting as rw
+    from redesign.models import lst
+
+    problem, result = solved("lst-robust-h-weighting")
+    d = problem.design
+    G0 = np.array([d["G0"]], float)
+    names = list(d["uncertainty"])
+    box = [d["T_range"], *d["uncertainty"].values()]
+    radius_of = rw.scenario_radius(lst, problem.model_params, G0, names,
+                                   np.array(result.gains["H"][0] if isinstance(
+                                       result.gains["H"][0], list) else result.gains["H"]),
+                                   d["gain_limit"] * np.abs(G0).max())
+    axes = [np.geomspace(*box[0], 25)] + [np.linspace(lo, hi, 9) for lo, hi in box[1:]]
+    mesh = np.stack([m.ravel() for m in np.meshgrid(*axes, indexing="ij")], -1)
+    dense = radius_of(mesh)
+    assert np.all(np.isfinite(dense))  # the gain cap holds everywhere
+    assert dense.max() <= result.objective["value"] * (1 + 1e-9)
+    col = result.tables["comparison"]["columns"].index("rho_worst")
+    robust_row, *seed_rows = result.tables["comparison"]["rows"]
+    assert all(robust_row[col] < row[col] for row in seed_rows)

@@ -30,6 +30,52 @@ EXCHANGE_TOL = 1e-6
 MAX_ROUNDS = 20
 
 
+def worst_case_over(radius_of, box, grid=41, polish=4, spacing=None):
+    """Largest value of ``radius_of`` over a box: a dense grid, then local maximisation.
+
+    Parameters
+    ----------
+    radius_of : callable
+        ``radius_of(points) -> radii`` for points of shape (N, len(box)).
+    box : list of (low, high)
+    grid : int or list of int
+        Grid points per axis.
+    polish : int
+        Bounded Nelder-Mead maximisations started from the worst grid points.
+    spacing : list of {"linear", "log"}, optional
+        Grid spacing per axis (default linear).
+
+    Returns
+    -------
+    (float, ndarray, ndarray)
+        Worst value, the worst point, and the grid of values (one axis per box side).
+    """
+    from scipy.optimize import minimize
+
+    spacing = spacing or ["linear"] * len(box)
+    counts = [grid] * len(box) if np.ndim(grid) == 0 else list(grid)
+    axes = [np.geomspace(lo, hi, n) if kind == "log" else np.linspace(lo, hi, n)
+            for (lo, hi), kind, n in zip(box, spacing, counts)]
+    mesh = np.stack([m.ravel() for m in np.meshgrid(*axes, indexing="ij")], -1)
+    radii = np.asarray(radius_of(mesh), float)
+    lo = np.array([b[0] for b in box])
+    hi = np.array([b[1] for b in box])
+    safe = np.where(np.isfinite(radii), radii, np.inf)
+    best_value, best_point = float(safe.max()), mesh[int(safe.argmax())]
+
+    def negative(theta):
+        value = float(radius_of(np.clip(theta, lo, hi)[None, :])[0])
+        return -value if np.isfinite(value) else -np.inf
+
+    if np.isfinite(best_value):
+        for index in np.argsort(-safe)[:polish]:
+            res = minimize(negative, mesh[index], method="Nelder-Mead",
+                           bounds=list(zip(lo, hi)), options={"xatol": 1e-9, "fatol": 1e-13})
+            if -res.fun > best_value:
+                best_value, best_point = float(-res.fun), np.clip(res.x, lo, hi)
+    return best_value, best_point, radii.reshape(counts)
+
+
 def worst_case(model, params, x, uncertain, box, grid=41, polish=4):
     """Largest eigenvalue spectral radius over the uncertainty box, at fixed design x.
 
@@ -53,26 +99,10 @@ def worst_case(model, params, x, uncertain, box, grid=41, polish=4):
     (float, dict, ndarray)
         Worst radius, the worst scenario, and the grid of radii (for plots).
     """
-    from scipy.optimize import minimize
-
     fixed = {**params, **x}
-    axes = [np.linspace(lo, hi, grid) for lo, hi in box]
-    mesh = np.stack([m.ravel() for m in np.meshgrid(*axes, indexing="ij")], -1)
-    radii = spectral_radius_at(model, fixed, uncertain, mesh)
-    lo = np.array([b[0] for b in box])
-    hi = np.array([b[1] for b in box])
-    best_value, best_point = float(radii.max()), mesh[int(radii.argmax())]
-
-    def negative(theta):
-        theta = np.clip(theta, lo, hi)
-        return -float(spectral_radius_at(model, fixed, uncertain, theta[None, :])[0])
-
-    for index in np.argsort(-radii)[:polish]:
-        res = minimize(negative, mesh[index], method="Nelder-Mead",
-                       bounds=list(zip(lo, hi)), options={"xatol": 1e-9, "fatol": 1e-13})
-        if -res.fun > best_value:
-            best_value, best_point = float(-res.fun), np.clip(res.x, lo, hi)
-    return best_value, dict(zip(uncertain, best_point.tolist())), radii.reshape([grid] * len(box))
+    value, point, radii = worst_case_over(
+        lambda points: spectral_radius_at(model, fixed, uncertain, points), box, grid, polish)
+    return value, dict(zip(uncertain, point.tolist())), radii
 
 
 def _solver(model, params, variables, scenarios):

@@ -164,3 +164,143 @@ def _checks(model, params, variables, bounds, uncertain, box, opt, d):
     checks.append(check("every active scenario has radius t (eigenvalues)", bool(on) and all(on),
                         len(on), f"{sum(on)} of {len(on)} active conditions on |z| = t"))
     return checks
+
+
+class RobustWeightingKind(KindBase):
+    """``robust-weighting``: one H for a range of sampling periods and plant parameters.
+
+    ``[design]``: ``law`` or ``G0`` (the continuous law, default A),
+    ``T_range`` = [low, high] s, ``uncertainty`` = {parameter = [low, high]}
+    of the LST model, ``gain_limit`` (every |G_W,j| <= gain_limit max|G0|,
+    default 2), ``compare`` = [[h1, h2, h3, h4], ...] fixed weightings
+    (default the seed's [1, 0, 0, 0] and [1, 1, 0, 0]), ``samples`` (random
+    weightings of the independent check, default 4000). Method:
+    :mod:`.robust_weighting`.
+    """
+
+    KIND = "robust-weighting"
+
+    @staticmethod
+    def validate_design(design, model, params, path):
+        from .common import gain_from_design
+
+        fields.no_unknown(design, {"law", "G0", "T_range", "uncertainty", "gain_limit",
+                                   "compare", "samples"}, "design", path)
+        G0, law = gain_from_design(design, path, key="G0", model=model)
+        T_lo, T_hi = fields.interval(design.get("T_range", [0.01, 0.2]), "design.T_range", path)
+        if T_lo <= 0 or T_hi > fields.LIMITS["time"]:
+            raise ProblemFileError(f"must lie in (0, {fields.LIMITS['time']:g}] s", path,
+                                   "design.T_range")
+        box = {}
+        for name, value in fields.table(design.get("uncertainty", {}), "design.uncertainty",
+                                        path).items():
+            key = f"design.uncertainty.{name}"
+            if name not in model.PARAMETERS:
+                raise ProblemFileError(f"unknown model parameter (known: "
+                                       f"{', '.join(sorted(model.PARAMETERS))})", path, key)
+            low, high = fields.interval(value, key, path)
+            for end in (low, high):
+                try:
+                    model.validate({**params, name: end})
+                except ParameterError as exc:
+                    raise ProblemFileError(f"end {end:g} is invalid: {exc.args[0]}", path,
+                                           key) from None
+            box[name] = (low, high)
+        compare = [fields.number_list(h, f"design.compare[{i}]", path, model.ORDER,
+                                      maximum=fields.LIMITS["weight"])
+                   for i, h in enumerate(design.get("compare", [[1.0, 0.0, 0.0, 0.0],
+                                                                [1.0, 1.0, 0.0, 0.0]]))]
+        if any(not any(h) for h in compare):
+            raise ProblemFileError("a weighting cannot be all zero", path, "design.compare")
+        return {"G0": G0, "law": law, "T_range": (T_lo, T_hi), "uncertainty": box,
+                "gain_limit": fields.number(design.get("gain_limit", 2.0), "design.gain_limit",
+                                            path, 0.0, True, 1e6),
+                "compare": compare,
+                "samples": fields.integer(design.get("samples", 4000), "design.samples", path,
+                                          10, 10**6)}
+
+    @staticmethod
+    def solve(problem):
+        from . import robust_weighting as rw
+
+        model, params, d = problem.model, problem.model_params, problem.design
+        G0 = np.array([d["G0"]], float)
+        names = list(d["uncertainty"])
+        box = [d["T_range"], *d["uncertainty"].values()]
+        cap = d["gain_limit"] * float(np.abs(G0).max())
+        base = result_base(problem, RobustWeightingKind.KIND)
+        t0 = time.perf_counter()
+        starts = [np.asarray(h, float) for h in d["compare"]]
+        try:
+            opt = rw.minimise_worst_weighting(model, params, G0, names, box, cap, starts)
+        except SolverError as exc:
+            return Result(status="failed", message=str(exc), **base)
+        counts = [13] + [5] * len(names)
+        spacing = ["log"] + ["linear"] * len(names)
+        rows = [["robust optimum", *opt.H.tolist(), opt.worst,
+                 *[opt.worst_case[k] for k in ["T", *names]]]]
+        for h in starts:
+            H = h / np.linalg.norm(h)
+            value, point, _ = robust.worst_case_over(
+                rw.scenario_radius(model, params, G0, names, H, cap), box, counts, 3, spacing)
+            label = "H = [" + ", ".join(f"{v:g}" for v in h) + "]"
+            rows.append([label, *H.tolist(), value, *point.tolist()])
+        checks = [check("worst case over the box (13 log-spaced T x 5 per parameter, + local "
+                        "maximisation) equals the scenario-set radius",
+                        abs(opt.worst - opt.t) <= robust.EXCHANGE_TOL * opt.t,
+                        abs(opt.worst - opt.t) / opt.t, f"{opt.worst:.8g} vs {opt.t:.8g}"),
+                  _sampled_weightings_check(rw, model, params, G0, names, box, cap, opt,
+                                            d["samples"])]
+        ok = all(c["passed"] for c in checks)
+        columns = ["design", "h1", "h2", "h3", "h4", "rho_worst", "worst_T",
+                   *[f"worst_{k}" for k in names]]
+        return Result(
+            status="optimal" if ok else "failed",
+            message="" if ok else "verification failed: " + "; ".join(
+                c["name"] for c in checks if not c["passed"]),
+            gains={"H": opt.H.tolist()},
+            objective={"name": "worst-case spectral radius", "value": opt.worst},
+            certificate={"worst_case": opt.worst_case, "scenarios": opt.scenarios,
+                         "gain_cap": cap},
+            tables={"comparison": table(columns, rows),
+                    "exchange": table(list(opt.rounds[0]), [list(r.values())
+                                                            for r in opt.rounds])},
+            solver={"name": "ipopt (CasADi) + Nelder-Mead polish, scenario exchange",
+                    "time_s": time.perf_counter() - t0, "rounds": len(opt.rounds)},
+            verification=checks, **base)
+
+
+def _sampled_weightings_check(rw, model, params, G0, names, box, cap, opt, samples):
+    """Random unit weightings around and far from the optimum, screened on the final
+    scenario set (a lower bound of their worst case); any below t is re-checked on the box."""
+    from .weighting import radii_for_weightings
+
+    datas = [rw.scenario_data(model, params, G0, names,
+                              np.array([s[k] for k in ["T", *names]])) for s in opt.scenarios]
+    S = 1.0 / np.maximum(np.linalg.norm(datas[0][0], axis=0), 1e-300)
+    rng = np.random.default_rng(3)
+    v0 = opt.H / S
+    v0 /= np.linalg.norm(v0)
+    near = v0 + rng.normal(scale=1e-2, size=(samples // 2, v0.size))
+    far = rng.normal(size=(samples - samples // 2, v0.size))
+    Hs = np.vstack([near, far]) * S
+    Hs /= np.linalg.norm(Hs, axis=1, keepdims=True)
+    lower = np.zeros(len(Hs))
+    for L, theta, D in datas:
+        lead = Hs @ theta
+        Hs = np.where(lead[:, None] < 0, -Hs, Hs)
+        lead = np.abs(lead)
+        gains = np.abs(Hs @ D) / np.maximum(lead, 1e-300)[:, None]
+        rho = radii_for_weightings(L, Hs)
+        rho = np.where((gains.max(axis=1) <= cap) & np.isfinite(rho), rho, np.inf)
+        lower = np.maximum(lower, rho)
+    suspects = np.flatnonzero(lower < opt.t * (1 - 1e-9))
+    better = 0
+    for i in suspects[np.argsort(lower[suspects])][:5]:
+        value, _, _ = robust.worst_case_over(
+            rw.scenario_radius(model, params, G0, names, Hs[i], cap), box,
+            [13] + [5] * len(names), 3, ["log"] + ["linear"] * len(names))
+        better += value < opt.worst * (1 - 1e-6)
+    return check(f"no better weighting among {len(Hs)} random ones", better == 0,
+                 float(lower.min()), f"{len(suspects)} below t on the scenario set, "
+                 f"{better} confirmed better on the box")

@@ -23,6 +23,7 @@ _KINDS = {
     "dynamic-controller": "redesign.design.dynamic_kinds:DynamicControllerKind",
     "output-feedback": "redesign.design.dynamic_kinds:OutputFeedbackKind",
     "robust-spectral-radius": "redesign.design.robust_problem:RobustSpectralKind",
+    "robust-weighting": "redesign.design.robust_problem:RobustWeightingKind",
 }
 
 

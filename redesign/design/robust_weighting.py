@@ -1,0 +1,193 @@
+"""One weighting H for a range of sampling periods and plant parameters (LST, ch. 4-5).
+
+For a scenario s = (T, plant parameters) the redesigned loop's characteristic
+polynomial times ``H theta`` is linear in H, ``q_s = L_s h``
+(:func:`~redesign.design.weighting.characteristic_map`). The robust problem::
+
+    minimise t  over unit h and t
+    subject to  Schur-Cohn conditions of q_s(t z) >= 0,  h theta_s >= margin,
+                |h D_s,j| <= gain_limit |h theta_s|      for every scenario s
+
+is solved by IPOPT on a finite scenario set and verified over the whole box
+(:func:`redesign.design.robust.worst_case_over`: a grid with log-spaced T,
+then local maximisation); violators join the set until the verified worst
+case equals t. H is searched in coordinates scaled by one reference
+scenario's column norms of L (they differ by orders of magnitude).
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..analysis.stability import schur_margin_conditions
+from ..errors import SolverError
+from .digital import redesign_matrices
+from .robust import EXCHANGE_TOL, MAX_ROUNDS, worst_case_over
+from .weighting import LEAD_FRACTION, characteristic_map, radii_for_weightings
+
+
+def scenario_data(model, params, G0, names, point):
+    """(L, theta, D) of one scenario ``point`` = [T, values of ``names``...]."""
+    p = {**params, **dict(zip(names, point[1:]))}
+    A, B = model.state_space(p)
+    mats = redesign_matrices(A, B, G0, float(point[0]))
+    return characteristic_map(mats), mats["theta"][:, 0], mats["D"]
+
+
+def radius_and_gain(data, H):
+    """Spectral radius of the redesigned loop and max |G_W| for unit weighting H."""
+    L, theta, D = data
+    lead = float(H @ theta)
+    if lead == 0:
+        return np.inf, np.inf
+    return float(radii_for_weightings(L, H[None, :])[0]), float(np.abs(H @ D / lead).max())
+
+
+def scenario_radius(model, params, G0, names, H, gain_cap):
+    """``radius_of(points)`` for :func:`worst_case_over`; inf where |G_W| exceeds the cap."""
+
+    def radius_of(points):
+        out = np.empty(len(points))
+        for i, point in enumerate(points):
+            rho, gain = radius_and_gain(scenario_data(model, params, G0, names, point), H)
+            out[i] = rho if gain <= gain_cap * (1 + 1e-6) else np.inf
+        return out
+
+    return radius_of
+
+
+@dataclass
+class RobustWeighting:
+    H: np.ndarray
+    t: float
+    worst: float
+    worst_case: dict
+    scenarios: list
+    rounds: list = field(default_factory=list)
+
+
+def _solve_round(datas, S, gain_cap, starts):
+    import casadi
+
+    n = S.size
+    h = casadi.SX.sym("h", n)
+    t = casadi.SX.sym("t")
+    g, lbg = [casadi.dot(h, h) - 1.0], [0.0]
+    ubg = [0.0]
+    for L, theta, D in datas:
+        Ls = L * S[None, :]
+        Ls = Ls / np.linalg.norm(Ls[0])  # scaling a polynomial keeps its roots
+        q = casadi.mtimes(Ls, h)
+        values, _ = schur_margin_conditions([q[i] for i in range(n + 1)], t,
+                                            scale_by_radius=True)
+        g += [q[0], *values]
+        lbg += [LEAD_FRACTION, *[0.0] * len(values)]
+        ubg += [np.inf] * (1 + len(values))
+        Sth = theta * S
+        SD = D * S[:, None]
+        scale = max(np.linalg.norm(Sth), 1e-300)
+        for j in range(n):
+            g.append(((gain_cap * casadi.dot(h, Sth)) ** 2 - casadi.dot(h, SD[:, j]) ** 2)
+                     / scale ** 2)
+            lbg.append(0.0)
+            ubg.append(np.inf)
+    solver = casadi.nlpsol("robust_h", "ipopt", {"x": casadi.vertcat(h, t), "f": t,
+                                                 "g": casadi.vertcat(*g)},
+                           {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+                            "ipopt.tol": 1e-12, "ipopt.max_iter": 1500})
+    best = None
+    for H0 in starts:
+        h0 = H0 / S
+        h0 = h0 / np.linalg.norm(h0)
+        t0 = max(radius_and_gain(d, (h0 * S) / np.linalg.norm(h0 * S))[0] for d in datas)
+        t0 = min(1.05 * t0 + 1e-3, 5.0) if np.isfinite(t0) else 2.0
+        sol = solver(x0=np.append(h0, t0), lbx=[-1.0] * n + [1e-6], ubx=[1.0] * n + [10.0],
+                     lbg=lbg, ubg=ubg)
+        if not solver.stats()["success"]:
+            continue
+        z = np.asarray(sol["x"]).ravel()
+        if best is None or z[-1] < best[-1]:
+            best = z
+    return best
+
+
+def minimise_worst_weighting(model, params, G0, names, box, gain_cap, starts, grid=(13, 5)):
+    """Scenario exchange for the robust weighting (see the module notes).
+
+    Parameters
+    ----------
+    box : list of (low, high)
+        T first (s), then the ranges of the model parameters ``names``.
+    gain_cap : float
+        Largest admissible |G_W,j| (absolute).
+    starts : list of array_like
+        Starting weightings (e.g. the seed's fixed choices).
+    grid : (int, int)
+        Verification grid points: for T (log-spaced) and per parameter axis.
+    """
+    corners = np.stack([m.ravel() for m in np.meshgrid(*box, indexing="ij")], -1)
+    mid_T = float(np.sqrt(box[0][0] * box[0][1]))
+    reference = [mid_T] + [(lo + hi) / 2 for lo, hi in box[1:]]
+    points = [np.array(reference)] + list(corners)
+    L_ref = scenario_data(model, params, G0, names, np.array(reference))[0]
+    S = 1.0 / np.maximum(np.linalg.norm(L_ref, axis=0), 1e-300)
+    rounds, previous = [], None
+    counts = [grid[0]] + [grid[1]] * (len(box) - 1)
+    for round_ in range(MAX_ROUNDS):
+        datas = [scenario_data(model, params, G0, names, p) for p in points]
+        extra = [previous * S] if previous is not None else []  # last round's polished H
+        z = _solve_round(datas, S, gain_cap, list(starts) + extra)
+        if z is None:
+            raise SolverError(f"IPOPT failed from every start in exchange round {round_ + 1}")
+        H = z[:-1] * S
+        H = H / np.linalg.norm(H)
+        bound = float(z[-1])
+        # IPOPT meets the Schur-Cohn conditions to its tolerance, which coalesced roots
+        # magnify (a root of multiplicity m moves by tol^(1/m)); polishing H on the
+        # eigenvalue radii of the set gives the value the set really attains.
+        H = _polish(datas, H, S, gain_cap)
+        t = max(radius_and_gain(d, H)[0] for d in datas)
+        radius_of = scenario_radius(model, params, G0, names, H, gain_cap)
+        worst, point, _ = worst_case_over(radius_of, box, counts, polish=3,
+                                          spacing=["log"] + ["linear"] * (len(box) - 1))
+        rounds.append({"round": round_ + 1, "scenarios": len(points), "ipopt_t": bound, "t": t,
+                       "verified_worst": worst,
+                       **{f"worst_{k}": v for k, v in zip(["T", *names], point.tolist())}})
+        if worst <= t * (1 + EXCHANGE_TOL):
+            return RobustWeighting(H, t, worst, dict(zip(["T", *names], point.tolist())),
+                                   [dict(zip(["T", *names], p.tolist())) for p in points],
+                                   rounds)
+        previous = H / S
+        points.append(point)
+    raise SolverError(f"scenario exchange did not close the gap in {MAX_ROUNDS} rounds "
+                      f"(t = {t:.6g}, verified worst case {worst:.6g})")
+
+
+def _polish(datas, H, S, gain_cap):
+    """Nelder-Mead on the unit sphere (scaled coordinates): max eigenvalue radius of the set."""
+    from scipy.optimize import minimize
+
+    def f(v):
+        Hv = v * S
+        norm = np.linalg.norm(Hv)
+        if norm == 0:
+            return np.inf
+        Hv = Hv / norm
+        if Hv @ datas[0][1] < 0:
+            Hv = -Hv
+        worst = 0.0
+        for data in datas:
+            rho, gain = radius_and_gain(data, Hv)
+            if gain > gain_cap or not np.isfinite(rho):
+                return 1e3
+            worst = max(worst, rho)
+        return worst
+
+    v0 = H / S
+    res = minimize(f, v0 / np.linalg.norm(v0), method="Nelder-Mead",
+                   options={"xatol": 1e-10, "fatol": 1e-12, "maxiter": 4000})
+    best = res.x if res.fun < f(v0 / np.linalg.norm(v0)) else v0
+    Hb = best * S
+    Hb = Hb / np.linalg.norm(Hb)
+    return Hb if Hb @ datas[0][1] >= 0 else -Hb
+
