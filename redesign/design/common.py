@@ -56,3 +56,10 @@ def gain_from_design(design, path, key="G", default_law="A", model=None):
     law = fields.string(design.get("law", default_law), "design.law", path,
                         sorted(model.CONTROL_LAWS))
     return list(model.CONTROL_LAWS[law][0]), law
+
+
+def verdict(checks):
+    """``status`` and ``message`` of a Result from its checks: optimal only if all passed."""
+    failed = [c["name"] for c in checks if not c["passed"]]
+    return {"status": "failed" if failed else "optimal",
+            "message": "verification failed: " + "; ".join(failed) if failed else ""}

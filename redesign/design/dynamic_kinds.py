@@ -20,7 +20,7 @@ import numpy as np
 from ..errors import DimensionError, ParameterError, ProblemFileError
 from ..problems import fields
 from ..problems.result import Result, table
-from .common import KindBase, check, gain_from_design, poles_sorted, result_base
+from .common import KindBase, check, gain_from_design, poles_sorted, result_base, verdict
 from . import dynamic
 
 #: Response samples on the comparison horizon.
@@ -258,10 +258,7 @@ def _assemble(problem, kind, parts, series, elements, loop, t0, extra_checks=(),
         step_rows.append([label, float(y[-1]), float(y.max()), float(y.min())])
     tables = {"step": table(["loop", "final", "max", "min"], step_rows)}
     tables.update(extra_tables or {})
-    ok = all(c["passed"] for c in checks)
-    result = Result(status="optimal" if ok else "failed",
-                    message="" if ok else "verification failed: " + "; ".join(
-                        c["name"] for c in checks if not c["passed"]),
+    result = Result(**verdict(checks),
                     gains=gains, objective=objective, closed_loop=closed, tables=tables,
                     solver={"name": "redesign.design.dynamic", "time_s": time.perf_counter() - t0},
                     verification=checks, controller=controller, **base)

@@ -18,7 +18,7 @@ from ..errors import ParameterError, ProblemFileError, SolverError
 from ..problems import fields
 from ..problems.result import Result, table
 from . import robust, spectral
-from .common import KindBase, check, result_base
+from .common import KindBase, check, result_base, verdict
 from .spectral_problem import validate_design as _validate_spectral
 
 KIND = "robust-spectral-radius"
@@ -98,11 +98,8 @@ class RobustSpectralKind(KindBase):
                                  uncertain, box, d["grid"]))
         columns = ["design", *variables, "rho_nominal", "rho_worst",
                    *[f"worst_{k}" for k in uncertain]]
-        ok = all(c["passed"] for c in checks)
         return Result(
-            status="optimal" if ok else "failed",
-            message="" if ok else "verification failed: " + "; ".join(
-                c["name"] for c in checks if not c["passed"]),
+            **verdict(checks),
             gains=opt.x,
             objective={"name": "worst-case spectral radius", "value": opt.worst,
                        "epigraph_t": opt.t},
@@ -251,13 +248,10 @@ class RobustWeightingKind(KindBase):
                         abs(opt.worst - opt.t) / opt.t, f"{opt.worst:.8g} vs {opt.t:.8g}"),
                   _sampled_weightings_check(rw, model, params, G0, names, box, cap, opt,
                                             d["samples"])]
-        ok = all(c["passed"] for c in checks)
         columns = ["design", "h1", "h2", "h3", "h4", "rho_worst", "worst_T",
                    *[f"worst_{k}" for k in names]]
         return Result(
-            status="optimal" if ok else "failed",
-            message="" if ok else "verification failed: " + "; ".join(
-                c["name"] for c in checks if not c["passed"]),
+            **verdict(checks),
             gains={"H": opt.H.tolist()},
             objective={"name": "worst-case spectral radius", "value": opt.worst},
             certificate={"worst_case": opt.worst_case, "scenarios": opt.scenarios,

@@ -22,7 +22,7 @@ import numpy as np
 from ..errors import ParameterError, ProblemFileError, SolverError
 from ..problems import fields
 from ..problems.result import Result, table
-from .common import result_base
+from .common import result_base, verdict
 from . import spectral
 
 KIND = "min-spectral-radius"
@@ -156,11 +156,8 @@ def solve(problem):
                 checks.append({"name": "optimum lies inside an exact stable interval",
                                "value": float(x[0]), "passed": bool(inside),
                                "detail": "unit-circle crossings of the affine family"})
-    ok = all(c["passed"] for c in checks)
     return Result(
-        status="optimal" if ok else "failed",
-        message="" if ok else "verification failed: " + "; ".join(
-            c["name"] for c in checks if not c["passed"]),
+        **verdict(checks),
         gains=opt.x,
         objective={"name": "spectral_radius", "value": opt.radius},
         closed_loop={"domain": "z", "poles": poles.tolist(), "spectral_radius": opt.radius,
