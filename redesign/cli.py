@@ -11,6 +11,7 @@ Exit codes
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -180,21 +181,35 @@ def _references(problem, result):
     return check_references(problem, result)
 
 
+def _verify_one(name):
+    """Solve ``name`` and check its references (one task of ``verify``; picklable result)."""
+    problem, result = _solve(name)
+    refs = _references(problem, result)
+    ok = _verified(result) and all(r["passed"] for r in refs)
+    return {"problem": name, "status": result.status, "passed": ok, "references": refs}
+
+
 def cmd_verify(args):
     from .problems import problem_names
 
     names = problem_names() if args.all or not args.names else args.names
-    report, code = [], EXIT_OK
-    for i, name in enumerate(names):
-        _progress(i, len(names), name)
-        problem, result = _solve(name)
-        refs = _references(problem, result)
-        ok = _verified(result) and all(r["passed"] for r in refs)
-        if not ok:
-            code = EXIT_MISMATCH
-        report.append({"problem": name, "status": result.status, "passed": ok,
-                       "references": refs})
+    jobs = min(args.jobs or os.cpu_count() or 1, len(names))
+    if jobs > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            futures = [pool.submit(_verify_one, name) for name in names]
+            report = []
+            for i, future in enumerate(futures):
+                _progress(i, len(names), names[i])
+                report.append(future.result())
+    else:
+        report = []
+        for i, name in enumerate(names):
+            _progress(i, len(names), name)
+            report.append(_verify_one(name))
     _progress(len(names), len(names), "done")
+    code = EXIT_OK if all(entry["passed"] for entry in report) else EXIT_MISMATCH
     if args.json:
         print(json.dumps(report, indent=2, default=str))
         return code
@@ -289,6 +304,8 @@ def build_parser():
     p.add_argument("names", nargs="*", metavar="NAME")
     p.add_argument("--all", action="store_true")
     p.add_argument("--json", action="store_true")
+    p.add_argument("--jobs", type=int, metavar="N",
+                   help="problems solved in parallel (default: all cores)")
     p.set_defaults(func=cmd_verify)
 
     p = sub.add_parser("export", help="export a result (recommended gains with provenance)")
