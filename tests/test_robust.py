@@ -85,8 +85,7 @@ def test_robust_weighting_reverified_on_a_denser_box():
     names = list(d["uncertainty"])
     box = [d["T_range"], *d["uncertainty"].values()]
     radius_of = rw.scenario_radius(lst, problem.model_params, G0, names,
-                                   np.array(result.gains["H"][0] if isinstance(
-                                       result.gains["H"][0], list) else result.gains["H"]),
+                                   np.array(result.gains["H"]),
                                    d["gain_limit"] * np.abs(G0).max())
     axes = [np.geomspace(*box[0], 25)] + [np.linspace(lo, hi, 9) for lo, hi in box[1:]]
     mesh = np.stack([m.ravel() for m in np.meshgrid(*axes, indexing="ij")], -1)

@@ -221,10 +221,10 @@ class Element:
         num, den = self.numerator, self.denominator
         if not discrete:
             num, den = num[::-1], den[::-1]
-        return _trim(num), _trim(den)
+        return trim(num), trim(den)
 
 
-def _trim(poly):
+def trim(poly):
     """Drop leading zeros of a highest-first polynomial (keep at least one term)."""
     poly = np.asarray(poly, float)
     nz = np.flatnonzero(poly != 0)

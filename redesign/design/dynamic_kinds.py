@@ -137,12 +137,12 @@ def _siso_polynomials(A, B, C, D, element, dt):
     plant = control.ss2tf(control.ss(A, B, C[:1], D[:1], dt if dt is not None else 0))
     nG, dG = np.asarray(plant.num[0][0], float), np.asarray(plant.den[0][0], float)
     # ss2tf leaves rounding-level leading numerator terms (1e-16 s^2 for 1/s^3 plants).
-    nG = dynamic._trim(np.where(np.abs(nG) <= 1e-12 * np.abs(nG).max(), 0.0, nG))
+    nG = dynamic.trim(np.where(np.abs(nG) <= 1e-12 * np.abs(nG).max(), 0.0, nG))
     nH, dH = element.transfer(dt is not None)
     num = np.polymul(nG, dH)
     den = np.polyadd(np.polymul(dG, dH), np.polymul(nG, nH))
     lead = den[np.flatnonzero(den)[0]]
-    return (nG, dG), (dynamic._trim(num / lead), dynamic._trim(den / lead))
+    return (nG, dG), (dynamic.trim(num / lead), dynamic.trim(den / lead))
 
 
 def _checks(A, B, C, D, G, series, elements, loop, dt):
@@ -248,8 +248,8 @@ def _assemble(problem, kind, parts, series, elements, loop, t0, extra_checks=(),
             cnum = np.polymul(dG, dH)
             cden = np.polyadd(np.polymul(dG, dH), np.polymul(nG, np.polysub(nH, dH)))
             lead = cden[np.flatnonzero(cden)[0]]
-            controller["cascade"] = {"num": dynamic._trim(cnum / lead).tolist(),
-                                     "den": dynamic._trim(cden / lead).tolist()}
+            controller["cascade"] = {"num": dynamic.trim(cnum / lead).tolist(),
+                                     "den": dynamic.trim(cden / lead).tolist()}
             checks.append(_cascade_check(nG, dG, controller["cascade"], num, den))
     gains = _series_gains(series, elements, G)
     gains.update(extra_gains or {})
