@@ -24,6 +24,28 @@ from .spectral_problem import validate_design as _validate_spectral
 KIND = "robust-spectral-radius"
 
 
+def uncertainty_box(table_, model, params, path, design_variables=()):
+    """``design.uncertainty`` as {name: (low, high)}: known, non-design parameters whose
+    interval ends the model itself accepts (e.g. P66's delta_d <= dt)."""
+    box = {}
+    for name, value in table_.items():
+        key = f"design.uncertainty.{name}"
+        if name not in model.PARAMETERS:
+            raise ProblemFileError(f"unknown model parameter (known: "
+                                   f"{', '.join(sorted(model.PARAMETERS))})", path, key)
+        if name in design_variables:
+            raise ProblemFileError("a design variable cannot also be uncertain", path, key)
+        low, high = fields.interval(value, key, path)
+        for end in (low, high):
+            try:
+                model.validate({**params, name: end})
+            except ParameterError as exc:
+                raise ProblemFileError(f"end {end:g} is invalid: {exc.args[0]}", path,
+                                       key) from None
+        box[name] = (low, high)
+    return box
+
+
 class RobustSpectralKind(KindBase):
     """The kind's registry entry (see the module notes)."""
 
@@ -38,22 +60,7 @@ class RobustSpectralKind(KindBase):
         if not table_:
             raise ProblemFileError("needs at least one uncertain parameter", path,
                                    "design.uncertainty")
-        box = {}
-        for name, value in table_.items():
-            key = f"design.uncertainty.{name}"
-            if name not in model.PARAMETERS:
-                raise ProblemFileError(f"unknown model parameter (known: "
-                                       f"{', '.join(sorted(model.PARAMETERS))})", path, key)
-            if name in base["variables"]:
-                raise ProblemFileError("a design variable cannot also be uncertain", path, key)
-            low, high = fields.interval(value, key, path)
-            for end in (low, high):
-                try:
-                    model.validate({**params, name: end})
-                except ParameterError as exc:  # the model's own range, e.g. delta_d <= dt
-                    raise ProblemFileError(f"end {end:g} is invalid: {exc.args[0]}", path,
-                                           key) from None
-            box[name] = (low, high)
+        box = uncertainty_box(table_, model, params, path, base["variables"])
         compare = []
         for i, item in enumerate(fields.table_list(design.get("compare", []), "design.compare",
                                                    path)):
@@ -188,21 +195,8 @@ class RobustWeightingKind(KindBase):
         if T_lo <= 0 or T_hi > fields.LIMITS["time"]:
             raise ProblemFileError(f"must lie in (0, {fields.LIMITS['time']:g}] s", path,
                                    "design.T_range")
-        box = {}
-        for name, value in fields.table(design.get("uncertainty", {}), "design.uncertainty",
-                                        path).items():
-            key = f"design.uncertainty.{name}"
-            if name not in model.PARAMETERS:
-                raise ProblemFileError(f"unknown model parameter (known: "
-                                       f"{', '.join(sorted(model.PARAMETERS))})", path, key)
-            low, high = fields.interval(value, key, path)
-            for end in (low, high):
-                try:
-                    model.validate({**params, name: end})
-                except ParameterError as exc:
-                    raise ProblemFileError(f"end {end:g} is invalid: {exc.args[0]}", path,
-                                           key) from None
-            box[name] = (low, high)
+        box = uncertainty_box(fields.table(design.get("uncertainty", {}),
+                                           "design.uncertainty", path), model, params, path)
         compare = [fields.number_list(h, f"design.compare[{i}]", path, model.ORDER,
                                       maximum=fields.LIMITS["weight"])
                    for i, h in enumerate(design.get("compare", [[1.0, 0.0, 0.0, 0.0],
