@@ -26,15 +26,35 @@ def zoh(A, B, T):
     inverse of A is needed, so singular A (integrators) is fine. This is eq.
     5-5, 5-6 of Kuo & Singh 1974.
     """
-    from scipy.linalg import expm
-
     if not np.isfinite(T) or T <= 0:
         raise ParameterError(f"sampling period must be > 0 s; got {T}")
+    phi, theta = zoh_stack(A, B, np.array([T]))
+    return phi[0], theta[0]
+
+
+def zoh_stack(A, B, periods):
+    """:func:`zoh` at many sampling periods at once (stacked matrix exponentials).
+
+    Parameters
+    ----------
+    periods : ndarray, shape (k,)
+        Sampling periods, s (> 0).
+
+    Returns
+    -------
+    phi : ndarray, shape (k, n, n)
+    theta : ndarray, shape (k, n, m)
+    """
+    from scipy.linalg import expm
+
+    periods = np.asarray(periods, float)
+    if not np.all(np.isfinite(periods)) or np.any(periods <= 0):
+        raise ParameterError(f"sampling periods must be > 0 s; got {periods}")
     A = np.asarray(A, float)
     B = np.asarray(B, float)
     n, m = B.shape
     M = np.zeros((n + m, n + m))
     M[:n, :n] = A
     M[:n, n:] = B
-    E = expm(M * T)
-    return E[:n, :n], E[:n, n:]
+    E = expm(M[None] * periods[:, None, None])
+    return E[:, :n, :n], E[:, :n, n:]

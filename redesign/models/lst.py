@@ -16,6 +16,9 @@ x4 = J_G times the gimbal acceleration; chapter 7 of the seed)::
 Control ``u = chi - G x`` (eq. 2-4) with ``G = [K0, K1, K2, K3]``; ``chi`` is
 the command (``chi = 5e-8 K0`` gives theta_V -> 5e-8 rad, chapter 3).
 
+The nonlinear loop with CMG gimbal friction T_GF (chapters 1, 7) uses the
+5-state plant of :func:`friction_plant`; with T_GF = 0 it is the model above.
+
 References
 ----------
 B. C. Kuo and G. Singh, *Modern Sampled-Data Control Theory: Design of the
@@ -40,6 +43,8 @@ PARAMETERS = {
         Parameter("k_i", 9700.0, "ft lb/rad", "gimbal-rate loop integral gain K_I",
                   0.0, None, True),
         Parameter("h", 600.0, "ft lb s", "CMG angular momentum H", 0.0, None, True),
+        Parameter("t_gfo", 0.1, "ft lb", "CMG gimbal Coulomb friction level T_GFO of the Dahl "
+                  "law (chapter 7; used only by the friction loop)", 0.0, None, True),
     )
 }
 
@@ -102,3 +107,97 @@ def control_law(name):
     """Gain row G (shape (1, 4)), feed-forward E and source of control law A, B or C."""
     G, E, source = CONTROL_LAWS[name]
     return np.array([G]), E, source
+
+
+FRICTION_STATES = ("theta_v", "omega_v", "theta_g", "omega_g", "z")
+
+
+def friction_plant(params):
+    """The plant with the gimbal friction torque T_GF as a second input.
+
+    State ``[theta_V, omega_V, theta_G, omega_G, z]`` with z = K_I int(u - omega_G) dt
+    the integral part of the gimbal torque motor, T_M = z - K_p omega_G::
+
+        theta_V' = omega_V,   omega_V' = (H/J_V) omega_G,   theta_G' = omega_G,
+        J_G omega_G' = T_M - T_GF,   z' = K_I (u - omega_G).
+
+    Parameters
+    ----------
+    params : mapping
+        ``j_v, j_g, k_p, k_i, h`` of :data:`PARAMETERS`.
+
+    Returns
+    -------
+    A : ndarray, shape (5, 5)
+    B : ndarray, shape (5, 2)
+        Columns: u (rad/s command) and T_GF (ft lb).
+
+    Notes
+    -----
+    With T_GF = 0, (omega_G, J_G omega_G') is the state (x3, x4) of
+    :func:`state_space`, so the two models have the same transfer u -> theta_V.
+    """
+    j_v, j_g, k_p, k_i, h = (float(params[k]) for k in ("j_v", "j_g", "k_p", "k_i", "h"))
+    A = np.zeros((5, 5))
+    A[0, 1] = 1.0
+    A[1, 3] = h / j_v
+    A[2, 3] = 1.0
+    A[3, 3], A[3, 4] = -k_p / j_g, 1.0 / j_g
+    A[4, 3] = -k_i
+    B = np.zeros((5, 2))
+    B[4, 0] = k_i
+    B[3, 1] = -1.0 / j_g
+    return A, B
+
+
+def friction_feedback(params, G):
+    """The law u = chi - G x of the 4-state model, written on the friction plant's state.
+
+    x4 = J_G omega_G' = z - K_p omega_G - T_GF, so ``u = chi - L s + k_f T_GF``.
+
+    Returns
+    -------
+    L : ndarray, shape (5,)
+    k_f : float
+        Gain on T_GF (= K3: the gimbal acceleration feeds the friction torque through).
+    """
+    K0, K1, K2, K3 = (float(g) for g in np.ravel(G))
+    return np.array([K0, K1, 0.0, K2 - K3 * float(params["k_p"]), K3]), K3
+
+
+def friction_loop(params, G):
+    """The closed loop seen by the friction element: theta_G in response to -T_GF.
+
+    Returns ``(A_cl, b, c)`` with  s' = A_cl s + b (-T_GF),  theta_G = c s.
+    """
+    A, B = friction_plant(params)
+    L, k_f = friction_feedback(params, G)
+    A_cl = A - np.outer(B[:, 0], L)
+    b = -(B[:, 1] + B[:, 0] * k_f)
+    return A_cl, b, np.eye(5)[2]
+
+
+def sampled_friction_loop(params, G, periods):
+    """The loop of :func:`friction_loop` with both samplers (controller and T_GF), ZOH.
+
+    Parameters
+    ----------
+    periods : ndarray, shape (k,)
+        Sampling periods T, s.
+
+    Returns
+    -------
+    Phi_cl : ndarray, shape (k, 5, 5)
+    gamma : ndarray, shape (k, 5)
+        s(k+1) = Phi_cl s(k) + gamma (-T_GF(k)).
+    c : ndarray, shape (5,)
+        theta_G = c s.
+    """
+    from ..analysis.sampling import zoh_stack
+
+    A, B = friction_plant(params)
+    L, k_f = friction_feedback(params, G)
+    phi, theta = zoh_stack(A, B, periods)
+    Phi_cl = phi - theta[:, :, :1] * L[None, None, :]
+    gamma = -(theta[:, :, 1] + theta[:, :, 0] * k_f)
+    return Phi_cl, gamma, np.eye(5)[2]

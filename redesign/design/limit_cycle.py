@@ -1,0 +1,120 @@
+"""The LST friction loop as harmonic-balance equations (Kuo & Singh 1974, chapter 7).
+
+The Dahl element (:mod:`redesign.analysis.describing`) sees theta_G; the
+linear part is G = theta_G/(-T_GF) of the LST loop under a control law
+(:func:`redesign.models.lst.friction_loop`), continuous (eq. 7-1) or with
+both samplers (eq. 7-15, z = e^{j 2 pi/n}).
+"""
+
+import numpy as np
+
+from ..analysis import describing
+from ..analysis.harmonic import Balance
+from ..models import lst
+
+
+def _response(A, b, c, s):
+    """c (sI - A)^-1 b at each complex s (stacked solves); A may be stacked like s."""
+    s = np.asarray(s, complex)
+    n = len(c)
+    M = s[..., None, None] * np.eye(n) - A
+    rhs = np.broadcast_to(b, M.shape[:-1])[..., None]
+    return np.linalg.solve(M, rhs)[..., 0] @ c
+
+
+def continuous_response(params, G):
+    """omega (rad/s, array) -> G(j omega) = theta_G/(-T_GF) of the continuous loop, rad/(ft lb)."""
+    A_cl, b, c = lst.friction_loop(params, G)
+    return lambda w: _response(A_cl, b, c, 1j * np.asarray(w, float))
+
+
+class SampledLoop:
+    """The two-sampler loop's matrices Phi_cl(T), gamma(T), computed once per sampling period.
+
+    Scans over many (n, phi) evaluate G at the same grid and boundary periods;
+    the cache makes each further (n, phi) cost only its solves.
+    """
+
+    def __init__(self, params, G):
+        self.params, self.G = params, G
+        self._cache = {}
+
+    def matrices(self, T):
+        T = np.atleast_1d(np.asarray(T, float))
+        missing = np.unique([t for t in T if t not in self._cache])
+        if len(missing):
+            Phi, g, _ = lst.sampled_friction_loop(self.params, self.G, missing)
+            self._cache.update({float(t): (P, q) for t, P, q in zip(missing, Phi, g)})
+        Phi = np.stack([self._cache[float(t)][0] for t in T])
+        g = np.stack([self._cache[float(t)][1] for t in T])
+        return Phi, g
+
+    def response(self, n):
+        """T (s, array) -> G(T, z = e^{j 2 pi/n}) = theta_G/(-T_GF), rad/(ft lb)."""
+        z = np.exp(2j * np.pi / describing.check_order(n))
+        c = np.eye(5)[2]
+
+        def response(T):
+            Phi, g = self.matrices(T)
+            return _response(Phi, g, c, np.full(len(Phi), z))
+        return response
+
+
+def sampled_response(params, G, n):
+    """T (s, array) -> G(T, z = e^{j 2 pi/n}) of the two-sampler loop, rad/(ft lb)."""
+    return SampledLoop(params, G).response(n)
+
+
+def continuous_balance(params, G, gamma):
+    """1 + N(A) G(j omega) = 0 (eq. 7-1) for the LST loop under gains G."""
+    t0 = float(params["t_gfo"])
+    return Balance(lambda A: describing.dahl(A, gamma, t0), continuous_response(params, G))
+
+
+def discrete_balance(params, G, gamma, n, phi, loop=None):
+    """1 + N(A, phi, n) G(T, n) = 0 (eq. 7-15), two samplers, phi in rad.
+
+    ``loop``: a :class:`SampledLoop` of the same params and G to share between calls.
+    """
+    t0 = float(params["t_gfo"])
+    loop = loop or SampledLoop(params, G)
+    return Balance(lambda A: describing.dahl_discrete(A, phi, n, gamma, t0), loop.response(n))
+
+
+def small_amplitude_stiffness(params, gamma):
+    """Slope of the Dahl law at T_GF = 0: gamma T_GFO^2 (ft lb/rad), the limit of N as A -> 0."""
+    return float(gamma) * float(params["t_gfo"]) ** 2
+
+
+def linearised_radius(params, G, gamma, periods, samplers):
+    """Largest closed-loop root modulus of the small-amplitude loop (friction = spring).
+
+    samplers = 2: the held friction torque, s(k+1) = (Phi_cl - k gamma c^T) s(k);
+    samplers = 1: the spring acts continuously inside the ZOH plant.
+
+    Returns
+    -------
+    ndarray, shape (k,)
+    """
+    from ..analysis.sampling import zoh_stack
+
+    k = small_amplitude_stiffness(params, gamma)
+    periods = np.atleast_1d(np.asarray(periods, float))
+    if samplers == 2:
+        Phi, g, c = lst.sampled_friction_loop(params, G, periods)
+        F = Phi - k * g[:, :, None] * c[None, None, :]
+    else:
+        A, B = lst.friction_plant(params)
+        L, k_f = lst.friction_feedback(params, G)
+        c = np.eye(5)[2]
+        # T_GF = k theta_G: the continuous part with the spring, the controller sampled.
+        A_s = A + k * np.outer(B[:, 1], c)
+        phi, theta = zoh_stack(A_s, B[:, :1], periods)
+        F = phi - theta * (L + k_f * k * c)[None, None, :]
+    return np.abs(np.linalg.eigvals(F)).max(axis=1)
+
+
+def linearised_poles(params, G, gamma):
+    """Poles of the continuous small-amplitude loop (1/s)."""
+    A_cl, b, c = lst.friction_loop(params, G)
+    return np.linalg.eigvals(A_cl - small_amplitude_stiffness(params, gamma) * np.outer(b, c))
