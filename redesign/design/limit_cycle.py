@@ -111,10 +111,24 @@ def linearised_radius(params, G, gamma, periods, samplers):
         A_s = A + k * np.outer(B[:, 1], c)
         phi, theta = zoh_stack(A_s, B[:, :1], periods)
         F = phi - theta * (L + k_f * k * c)[None, None, :]
-    return np.abs(np.linalg.eigvals(F)).max(axis=1)
+    Q = _momentum_free_basis(params)
+    return np.abs(np.linalg.eigvals(Q.T @ F @ Q)).max(axis=1)
+
+
+def _momentum_free_basis(params):
+    """Orthonormal basis of w s = 0 (:func:`redesign.models.lst.friction_momentum`), 5 x 4.
+
+    The subspace is invariant under every friction-loop matrix, so Q^T F Q holds all
+    eigenvalues but the conserved one.
+    """
+    from scipy.linalg import null_space
+
+    return null_space(lst.friction_momentum(params)[None, :])
 
 
 def linearised_poles(params, G, gamma):
-    """Poles of the continuous small-amplitude loop (1/s)."""
+    """Poles of the continuous small-amplitude loop without the conserved mode (1/s)."""
     A_cl, b, c = lst.friction_loop(params, G)
-    return np.linalg.eigvals(A_cl - small_amplitude_stiffness(params, gamma) * np.outer(b, c))
+    Q = _momentum_free_basis(params)
+    return np.linalg.eigvals(Q.T @ (A_cl - small_amplitude_stiffness(params, gamma)
+                                    * np.outer(b, c)) @ Q)

@@ -150,6 +150,18 @@ def friction_plant(params):
     return A, B
 
 
+def friction_momentum(params):
+    """Row w with w s = omega_V - (H/J_V) theta_G, conserved by the friction loop (w A = 0, w B = 0).
+
+    The total angular momentum J_V omega_V - H theta_G does not change under
+    internal torques, so every loop built on :func:`friction_plant` has an
+    eigenvalue 0 (1 when sampled) along it, whatever the gains. The Dahl
+    element sees only increments of theta_G, so the level of this constant
+    does not matter to the friction; stability is decided on w s = 0.
+    """
+    return np.array([0.0, 1.0, -float(params["h"]) / float(params["j_v"]), 0.0, 0.0])
+
+
 def friction_feedback(params, G):
     """The law u = chi - G x of the 4-state model, written on the friction plant's state.
 

@@ -24,6 +24,9 @@ _KINDS = {
     "output-feedback": "redesign.design.dynamic_kinds:OutputFeedbackKind",
     "robust-spectral-radius": "redesign.design.robust_problem:RobustSpectralKind",
     "robust-weighting": "redesign.design.robust_problem:RobustWeightingKind",
+    "limit-cycle": "redesign.design.limit_cycle_kinds:LimitCycleKind",
+    "limit-cycle-discrete": "redesign.design.limit_cycle_kinds:LimitCycleDiscreteKind",
+    "sampling-period": "redesign.design.limit_cycle_kinds:SamplingPeriodKind",
 }
 
 

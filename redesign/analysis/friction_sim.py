@@ -1,0 +1,202 @@
+"""Time response of the LST loop with Dahl friction on the CMG gimbal (Kuo & Singh 1974, ch. 1, 3, 4).
+
+The plant is :func:`redesign.models.lst.friction_plant` plus the friction torque
+T_GF, integrated as a hybrid system. Between reversals of the gimbal rate the
+direction d = sgn(omega_G) is frozen, so the right-hand side is smooth::
+
+    T_GF' = gamma (T0 - d T_GF)^2 omega_G;
+
+a terminal event at omega_G = 0 (crossing against d) ends the segment, and the
+new direction is the sign of the first non-zero derivative of omega_G there. The
+solver never steps across the kink of the Dahl law.
+
+Sampler configurations (``samplers``):
+
+* 0 - continuous control, u = chi - L s + k_f T_GF at every instant;
+* 1 - the controller samples at t = kT and holds u (zero-order hold);
+* 2 - as 1, and a second synchronous sampler holds the T_GF the plant sees
+  (the model of the discrete describing function, chapter 7.4).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..models import lst
+
+SIGNALS = ("theta_v", "omega_v", "theta_g", "omega_g", "t_gf", "error")
+
+
+@dataclass
+class Simulation:
+    """Uniformly sampled response: ``t`` (s) and ``signals[name]`` for :data:`SIGNALS`.
+
+    ``error`` is chi - K0 theta_V - K1 omega_V, the input of the CMG loop (ch. 3).
+    ``reversals`` counts the gimbal-rate reversals handled as events.
+    """
+
+    t: np.ndarray
+    signals: dict
+    reversals: int
+    samplers: int
+    period: float | None
+
+
+def simulate(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=0.0,
+             chi=0.0, points=4001, rtol=1e-9):
+    """Simulate the nonlinear loop from rest (except theta_V(0)) under u = chi - G x.
+
+    Parameters
+    ----------
+    params : mapping
+        LST parameters including ``t_gfo`` (ft lb).
+    G : sequence of 4 floats
+        Gains on (theta_V, omega_V, x3 = omega_G, x4 = J_G omega_G'), as in eq. 2-4.
+    gamma : float
+        Dahl coefficient, 1/(ft lb rad) (> 0).
+    samplers : {0, 1, 2}
+    period : float
+        Sampling period T, s (samplers 1, 2).
+    t_end : float
+        Duration, s.
+    theta_v0 : float
+        Initial vehicle attitude, rad (chapters 1, 4: 5e-8, 1e-8).
+    chi : float
+        Constant command (chapter 1 step: chi = 5e-8 K0).
+    points : int
+        Samples of the returned uniform grid.
+    rtol : float
+        Relative tolerance of the integrator (absolute ones follow from the signal scales).
+
+    Returns
+    -------
+    Simulation
+    """
+    from scipy.integrate import solve_ivp
+
+    if not (np.isfinite(gamma) and gamma > 0):
+        raise ParameterError(f"gamma must be > 0; got {gamma}")
+    if samplers not in (0, 1, 2):
+        raise ParameterError(f"samplers must be 0, 1 or 2; got {samplers}")
+    if samplers and not (period and np.isfinite(period) and period > 0):
+        raise ParameterError(f"a sampled loop needs a sampling period > 0 s; got {period}")
+    if not (np.isfinite(t_end) and t_end > 0):
+        raise ParameterError(f"duration must be > 0 s; got {t_end}")
+    A, B = lst.friction_plant(params)
+    L, k_f = lst.friction_feedback(params, G)
+    t0 = float(params["t_gfo"])
+    G = np.ravel(G).astype(float)
+    scale = max(abs(theta_v0), abs(chi) / max(abs(G[0]), 1e-300), 1e-12)
+    # Typical sizes of (theta_V, omega_V, theta_G, omega_G, z, T_GF) per rad of theta_V.
+    atol = rtol * scale * np.array([1.0, 10.0, 1e3, 1e4, 1e5, 1e5])
+
+    def control(y):
+        return chi - L @ y[:5] + k_f * y[5]
+
+    def rhs(y, d, u, f):
+        s, torque = y[:5], y[5]
+        u = control(y) if u is None else u
+        f = torque if f is None else f
+        ds = A @ s + B[:, 0] * u + B[:, 1] * f
+        return np.append(ds, gamma * (t0 - d * torque) ** 2 * s[3])
+
+    def direction(y, u, f, previous):
+        a = rhs(y, 0.0, u, f)[3]
+        if abs(a) > 1e-14 * (abs(y[3]) + scale):
+            return float(np.sign(a))
+        # omega_G' = 0 as well: the sign of omega_G'' decides.
+        ydot = rhs(y, 0.0, u, f)
+        h = 1e-6
+        b = rhs(y + h * ydot, 0.0, u, f)[3]
+        return float(np.sign(b)) if b != 0 else -previous
+
+    grid = np.linspace(0.0, t_end, points)
+    y = np.zeros(6)
+    y[0] = theta_v0
+    times, states = [], []
+    d, reversals, t = 1.0, 0, 0.0
+    u_hold = f_hold = None
+    next_sample = 0.0 if samplers else np.inf
+    d = direction(y, None if not samplers else control(y), None if samplers < 2 else 0.0, -1.0)
+    while t < t_end - 1e-12 * t_end:
+        if samplers and t >= next_sample - 1e-12 * period:
+            u_hold = control(y)
+            f_hold = y[5] if samplers == 2 else None
+            next_sample += period
+        t1 = min(next_sample, t_end)
+        dd = d
+
+        def event(_, yy, dd=dd):
+            return dd * yy[3]
+        event.terminal, event.direction = True, -1
+        inside = grid[(grid > t) & (grid < t1)]
+        sol = solve_ivp(lambda _, yy: rhs(yy, dd, u_hold, f_hold), (t, t1), y, method="LSODA",
+                        rtol=rtol, atol=atol, events=event, dense_output=True)
+        if not sol.success:
+            raise ParameterError(f"integration failed at t = {t:.6g} s: {sol.message}")
+        t_stop = sol.t[-1]
+        keep = inside[inside <= t_stop]
+        if len(keep):
+            times.append(keep)
+            states.append(sol.sol(keep).T)
+        y, t = sol.y[:, -1].copy(), t_stop
+        if sol.status == 1:
+            reversals += 1
+            y[3] = 0.0
+            d = direction(y, u_hold, f_hold, dd)
+    times.append([t_end])
+    states.append(y[None, :])
+    tt = np.concatenate([[0.0], *times])
+    yy = np.vstack([np.r_[theta_v0, np.zeros(5)][None, :], *states])
+    tt, idx = np.unique(tt, return_index=True)
+    yy = yy[idx]
+    signals = {"theta_v": yy[:, 0], "omega_v": yy[:, 1], "theta_g": yy[:, 2],
+               "omega_g": yy[:, 3], "t_gf": yy[:, 5],
+               "error": chi - G[0] * yy[:, 0] - G[1] * yy[:, 1]}
+    return Simulation(tt, signals, reversals, samplers, period)
+
+
+def step_metrics(t, y, final, settling=0.02):
+    """Peak, overshoot (% of ``final``) and settling time (band ``settling`` of |final|) of y(t)."""
+    y = np.asarray(y)
+    peak_index = int(np.argmax(np.abs(y)))
+    overshoot = max(0.0, (np.max(y * np.sign(final)) - abs(final)) / abs(final) * 100.0) \
+        if final else float("nan")
+    band = settling * abs(final if final else np.max(np.abs(y)))
+    outside = np.flatnonzero(np.abs(y - final) > band)
+    settle = float(t[outside[-1] + 1]) if len(outside) and outside[-1] + 1 < len(t) else (
+        float("nan") if len(outside) else 0.0)
+    return {"peak": float(y[peak_index]), "t_peak": float(t[peak_index]),
+            "overshoot_pct": float(overshoot), "settling_time_s": settle}
+
+
+def oscillation(t, y, window=0.25):
+    """Amplitude and frequency of what remains of y over the last ``window`` of the run.
+
+    Returns
+    -------
+    dict
+        ``amplitude`` (half the peak-to-peak of y minus its mean over the window),
+        ``omega`` (rad/s, from the mean spacing of upward mean crossings; nan if fewer
+        than two), ``ratio`` (amplitude over the previous window of equal length:
+        about 1 for a self-sustained oscillation, < 1 while it decays).
+    """
+    t, y = np.asarray(t), np.asarray(y)
+    span = t[-1] - t[0]
+    last = t >= t[-1] - window * span
+    before = (t >= t[-1] - 2 * window * span) & ~last
+    seg = y[last] - y[last].mean()
+    amplitude = float((seg.max() - seg.min()) / 2)
+    prev = y[before] - y[before].mean()
+    previous = float((prev.max() - prev.min()) / 2) if before.any() else float("nan")
+    up = np.flatnonzero((seg[:-1] < 0) & (seg[1:] >= 0))
+    tl = t[last]
+    if len(up) >= 2:
+        # Linear interpolation of the crossing instants.
+        tc = tl[up] - seg[up] * (tl[up + 1] - tl[up]) / (seg[up + 1] - seg[up])
+        omega = float(2 * np.pi / np.mean(np.diff(tc)))
+    else:
+        omega = float("nan")
+    return {"amplitude": amplitude, "omega": omega,
+            "ratio": amplitude / previous if previous else float("nan")}
