@@ -87,7 +87,7 @@ def simulate(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=
     L, k_f = lst.friction_feedback(params, G)
     t0 = float(params["t_gfo"])
     G = np.ravel(G).astype(float)
-    scale = max(abs(theta_v0), abs(chi) / max(abs(G[0]), 1e-300), 1e-12)
+    scale = max(abs(theta_v0), abs(chi) / max(abs(G[0]), 1e-300)) or 1e-12
     # Typical sizes of (theta_V, omega_V, theta_G, omega_G, z, T_GF) per rad of theta_V.
     atol = rtol * scale * np.array([1.0, 10.0, 1e3, 1e4, 1e5, 1e5])
 
@@ -130,7 +130,7 @@ def simulate(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=
         def event(_, yy, dd=dd):
             return dd * yy[3]
         event.terminal, event.direction = True, -1
-        inside = grid[(grid > t) & (grid < t1)]
+        inside = grid[(grid > t) & (grid <= t1)]
         sol = solve_ivp(lambda _, yy: rhs(yy, dd, u_hold, f_hold), (t, t1), y, method="LSODA",
                         rtol=rtol, atol=atol, events=event, dense_output=True)
         if not sol.success:
@@ -200,3 +200,70 @@ def oscillation(t, y, window=0.25):
         omega = float("nan")
     return {"amplitude": amplitude, "omega": omega,
             "ratio": amplitude / previous if previous else float("nan")}
+
+
+def linear_response(params, G, gamma, samplers, period, t_end, theta_v0):
+    """theta_V of the loop with the friction replaced by the spring T_GF = gamma T0^2 theta_G.
+
+    Computed with matrix exponentials only (no ODE solver): the small-amplitude
+    limit against which :func:`simulate` is checked. Continuous loops are
+    returned on 401 points, sampled loops at the sampling instants.
+
+    Returns
+    -------
+    t, theta_v : ndarray
+    """
+    from scipy.linalg import expm
+
+    from .sampling import zoh
+
+    A, B = lst.friction_plant(params)
+    L, k_f = lst.friction_feedback(params, G)
+    k = float(gamma) * float(params["t_gfo"]) ** 2
+    c = np.eye(5)[2]
+    s0 = np.zeros(5)
+    s0[0] = theta_v0
+    if samplers == 0:
+        F = A - np.outer(B[:, 0], L) + np.outer(B[:, 0] * k_f + B[:, 1], k * c)
+        t = np.linspace(0.0, t_end, 401)
+        step = expm(F * (t[1] - t[0]))
+    else:
+        steps = int(round(t_end / period))
+        t = period * np.arange(steps + 1)
+        if samplers == 2:
+            phi, theta = zoh(A, B, period)
+            step = phi - np.outer(theta[:, 0], L) + np.outer(theta[:, 0] * k_f + theta[:, 1],
+                                                             k * c)
+        else:
+            phi, theta = zoh(A + np.outer(B[:, 1], k * c), B[:, :1], period)
+            step = phi - np.outer(theta[:, 0], L + k_f * k * c)
+    out = [s0]
+    for _ in range(len(t) - 1):
+        out.append(step @ out[-1])
+    return t, np.array(out)[:, 0]
+
+
+def reference_response(params, G, gamma, t_end, theta_v0, chi, t_eval, rtol=1e-10):
+    """theta_G of the continuous loop by Radau on the plain equations (sgn inside, no events).
+
+    An independent integration of :func:`simulate`'s continuous case, slower and only
+    for checking it.
+    """
+    from scipy.integrate import solve_ivp
+
+    A, B = lst.friction_plant(params)
+    L, k_f = lst.friction_feedback(params, G)
+    t0 = float(params["t_gfo"])
+
+    def rhs(_, y):
+        s, torque = y[:5], y[5]
+        u = chi - L @ s + k_f * torque
+        ds = A @ s + B[:, 0] * u + B[:, 1] * torque
+        return np.append(ds, gamma * (t0 - torque * np.sign(s[3])) ** 2 * s[3])
+
+    y0 = np.zeros(6)
+    y0[0] = theta_v0
+    scale = max(abs(theta_v0), abs(chi) / max(abs(float(np.ravel(G)[0])), 1e-300), 1e-12)
+    atol = 1e-3 * rtol * scale * np.array([1.0, 10.0, 1e3, 1e4, 1e5, 1e5])
+    sol = solve_ivp(rhs, (0.0, t_end), y0, method="Radau", rtol=rtol, atol=atol, t_eval=t_eval)
+    return sol.t, sol.y[2]

@@ -27,6 +27,7 @@ _KINDS = {
     "limit-cycle": "redesign.design.limit_cycle_kinds:LimitCycleKind",
     "limit-cycle-discrete": "redesign.design.limit_cycle_kinds:LimitCycleDiscreteKind",
     "sampling-period": "redesign.design.limit_cycle_kinds:SamplingPeriodKind",
+    "friction-simulation": "redesign.design.friction_sim_kind:FrictionSimulationKind",
 }
 
 
