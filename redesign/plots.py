@@ -78,12 +78,17 @@ def plot_problem(problem, result, path):
         fig = _plot_robust_weighting(problem, result, plt)
     elif problem.kind in ("dynamic-controller", "output-feedback"):
         fig = _plot_dynamic(problem, result, plt)
+    elif problem.kind in FRICTION_KINDS:
+        from .plots_friction import FRICTION_PLOTS
+
+        fig = FRICTION_PLOTS[problem.kind](problem, result, plt)
     else:
         fig = _plot_spectral(problem, result, plt)
     _save_atomic(fig, path)
     plt.close(fig)
 
 
+FRICTION_KINDS = ("limit-cycle", "limit-cycle-discrete", "sampling-period", "friction-simulation")
 LST_KINDS = ("lqr", "lqr-sweep", "inverse-lqr", "pole-placement", "region-placement")
 
 
