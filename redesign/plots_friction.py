@@ -126,8 +126,8 @@ def plot_sampling_period(problem, result, plt):
     fig, axes = plt.subplots(1, 2, figsize=(14, 5))
     ax = axes[0]
     lin = _rows(result, "linearised")
-    ax.plot([r["T"] for r in lin], [r["spectral_radius"] for r in lin],
-            label=f"small-amplitude loop, {d['samplers']} sampler(s)")
+    ax.plot([r["T"] for r in lin], [r["sector_radius"] for r in lin],
+            label=f"worst spring k in [0, gamma T0^2], {d['samplers']} sampler(s)")
     ax.axhline(1.0, color="k", lw=0.8)
     ax.set_yscale("log")
     t_max = result.gains.get("T_max")

@@ -33,7 +33,9 @@ class Simulation:
     """Uniformly sampled response: ``t`` (s) and ``signals[name]`` for :data:`SIGNALS`.
 
     ``error`` is chi - K0 theta_V - K1 omega_V, the input of the CMG loop (ch. 3).
-    ``reversals`` counts the gimbal-rate reversals handled as events.
+    ``reversals`` counts the gimbal-rate reversals handled as events. ``diverged``
+    is true when the run was stopped because theta_V grew beyond 1e6 times its
+    initial (or commanded) size; ``t`` then ends there.
     """
 
     t: np.ndarray
@@ -41,6 +43,7 @@ class Simulation:
     reversals: int
     samplers: int
     period: float | None
+    diverged: bool = False
 
 
 def simulate(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=0.0,
@@ -115,7 +118,7 @@ def simulate(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=
     y = np.zeros(6)
     y[0] = theta_v0
     times, states = [], []
-    d, reversals, t = 1.0, 0, 0.0
+    d, reversals, t, diverged = 1.0, 0, 0.0, False
     u_hold = f_hold = None
     next_sample = 0.0 if samplers else np.inf
     d = direction(y, None if not samplers else control(y), None if samplers < 2 else 0.0, -1.0)
@@ -125,6 +128,10 @@ def simulate(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=
             f_hold = y[5] if samplers == 2 else None
             next_sample += period
         t1 = min(next_sample, t_end)
+        if t1 - t <= 1e-12 * max(t1, 1.0):
+            # A reversal within rounding of a sampling instant: nothing left to integrate.
+            t = t1
+            continue
         dd = d
 
         def event(_, yy, dd=dd):
@@ -135,6 +142,9 @@ def simulate(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=
                         rtol=rtol, atol=atol, events=event, dense_output=True)
         if not sol.success:
             raise ParameterError(f"integration failed at t = {t:.6g} s: {sol.message}")
+        if not np.all(np.isfinite(sol.y)) or np.abs(sol.y[0]).max() > 1e6 * scale:
+            diverged = True
+            break
         t_stop = sol.t[-1]
         keep = inside[inside <= t_stop]
         if len(keep):
@@ -145,8 +155,9 @@ def simulate(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=
             reversals += 1
             y[3] = 0.0
             d = direction(y, u_hold, f_hold, dd)
-    times.append([t_end])
-    states.append(y[None, :])
+    if not diverged:
+        times.append([t_end])
+        states.append(y[None, :])
     tt = np.concatenate([[0.0], *times])
     yy = np.vstack([np.r_[theta_v0, np.zeros(5)][None, :], *states])
     tt, idx = np.unique(tt, return_index=True)
@@ -154,7 +165,7 @@ def simulate(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=
     signals = {"theta_v": yy[:, 0], "omega_v": yy[:, 1], "theta_g": yy[:, 2],
                "omega_g": yy[:, 3], "t_gf": yy[:, 5],
                "error": chi - G[0] * yy[:, 0] - G[1] * yy[:, 1]}
-    return Simulation(tt, signals, reversals, samplers, period)
+    return Simulation(tt, signals, reversals, samplers, period, diverged)
 
 
 def step_metrics(t, y, final, settling=0.02):
@@ -267,3 +278,19 @@ def reference_response(params, G, gamma, t_end, theta_v0, chi, t_eval, rtol=1e-1
     atol = 1e-3 * rtol * scale * np.array([1.0, 10.0, 1e3, 1e4, 1e5, 1e5])
     sol = solve_ivp(rhs, (0.0, t_end), y0, method="Radau", rtol=rtol, atol=atol, t_eval=t_eval)
     return sol.t, sol.y[2]
+
+
+def outcome(sim, scale):
+    """How a run ends: ``"diverges"``, ``"sustained"`` or ``"decays"``.
+
+    Sustained: the theta_G oscillation of the last quarter is at least 0.9 of the
+    quarter before, and theta_V still moves by more than 1e-6 ``scale`` (rad; the
+    initial or commanded attitude), which keeps rounding-level noise out.
+    """
+    if sim.diverged:
+        return "diverges"
+    osc_g = oscillation(sim.t, sim.signals["theta_g"])
+    osc_v = oscillation(sim.t, sim.signals["theta_v"])
+    if osc_g["ratio"] > 0.9 and osc_v["amplitude"] > 1e-6 * abs(scale):
+        return "sustained"
+    return "decays"

@@ -44,9 +44,18 @@ class Balance:
     G: object
 
     def residual_log(self, Y):
-        """1 + N G at rows (ln x, ln A) of ``Y`` (shape (k, 2)); complex (k,)."""
-        Y = np.atleast_2d(Y)
-        return 1.0 + self.N(np.exp(Y[:, 1])) * self.G(np.exp(Y[:, 0]))
+        """1 + N G at rows (ln x, ln A) of ``Y`` (shape (k, 2)); complex (k,).
+
+        Rows outside the representable range (x or A overflowing or vanishing) give nan,
+        which the solvers treat as a failed step.
+        """
+        Y = np.atleast_2d(np.asarray(Y, float))
+        out = np.full(len(Y), np.nan + 0j)
+        ok = np.all(np.isfinite(Y) & (np.abs(Y) < 700.0), axis=1)
+        if ok.any():
+            X = np.exp(Y[ok])
+            out[ok] = 1.0 + self.N(X[:, 1]) * self.G(X[:, 0])
+        return out
 
     def jacobian_log(self, Y):
         """d(Re, Im)/d(ln x, ln A) by central differences; shape (k, 2, 2)."""

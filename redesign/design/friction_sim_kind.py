@@ -28,7 +28,7 @@ from .common import KindBase, check, result_base
 KIND = "friction-simulation"
 STEP = 5e-8  # rad: the final theta_V of the seed's step responses (chapters 1, 3)
 COLUMNS = ["case", "samplers", "T", "gamma", "K0", "K1", "K2", "K3", "peak_theta_v",
-           "overshoot_pct", "settling_time_s", "sustained", "amplitude_theta_v",
+           "overshoot_pct", "settling_time_s", "ending", "amplitude_theta_v",
            "amplitude_theta_g", "omega_osc", "reversals"]
 
 
@@ -153,11 +153,11 @@ class FrictionSimulationKind(KindBase):
             osc_v = friction_sim.oscillation(sim.t, theta_v)
             osc_g = friction_sim.oscillation(sim.t, sim.signals["theta_g"])
             scale = max(abs(reference), 1e-300)
-            sustained = bool(osc_g["ratio"] > 0.9 and osc_v["amplitude"] > 1e-6 * scale)
+            ending = friction_sim.outcome(sim, scale)
             rows.append([case["label"], case["samplers"], case["T"], case["gamma"], *G,
-                         m["peak"], m["overshoot_pct"], m["settling_time_s"], sustained,
+                         m["peak"], m["overshoot_pct"], m["settling_time_s"], ending,
                          osc_v["amplitude"], osc_g["amplitude"],
-                         osc_g["omega"] if sustained else None, sim.reversals])
+                         osc_g["omega"] if ending == "sustained" else None, sim.reversals])
             gains[case["label"]] = G
         checks = _checks(d["cases"], params)
         failed = [c["name"] for c in checks if not c["passed"]]

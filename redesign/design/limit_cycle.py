@@ -86,19 +86,30 @@ def small_amplitude_stiffness(params, gamma):
     return float(gamma) * float(params["t_gfo"]) ** 2
 
 
-def linearised_radius(params, G, gamma, periods, samplers):
-    """Largest closed-loop root modulus of the small-amplitude loop (friction = spring).
+def linearised_radius(params, G, stiffness, periods, samplers):
+    """Largest closed-loop root modulus with the friction replaced by a spring T_GF = k theta_G.
 
-    samplers = 2: the held friction torque, s(k+1) = (Phi_cl - k gamma c^T) s(k);
-    samplers = 1: the spring acts continuously inside the ZOH plant.
+    k = gamma T0^2 (:func:`small_amplitude_stiffness`) is the small-amplitude loop,
+    k = 0 the loop whose friction has saturated (large amplitudes, N -> 0).
+
+    Parameters
+    ----------
+    stiffness : float
+        k, ft lb/rad.
+    periods : array_like
+        Sampling periods, s.
+    samplers : {1, 2}
+        2: the held friction torque, s(k+1) = (Phi_cl - k gamma c^T) s(k);
+        1: the spring acts continuously inside the ZOH plant.
 
     Returns
     -------
-    ndarray, shape (k,)
+    ndarray, shape (len(periods),)
+        The conserved momentum mode (eigenvalue 1) is left out.
     """
     from ..analysis.sampling import zoh_stack
 
-    k = small_amplitude_stiffness(params, gamma)
+    k = float(stiffness)
     periods = np.atleast_1d(np.asarray(periods, float))
     if samplers == 2:
         Phi, g, c = lst.sampled_friction_loop(params, G, periods)
@@ -107,12 +118,25 @@ def linearised_radius(params, G, gamma, periods, samplers):
         A, B = lst.friction_plant(params)
         L, k_f = lst.friction_feedback(params, G)
         c = np.eye(5)[2]
-        # T_GF = k theta_G: the continuous part with the spring, the controller sampled.
         A_s = A + k * np.outer(B[:, 1], c)
         phi, theta = zoh_stack(A_s, B[:, :1], periods)
         F = phi - theta * (L + k_f * k * c)[None, None, :]
     Q = _momentum_free_basis(params)
     return np.abs(np.linalg.eigvals(Q.T @ F @ Q)).max(axis=1)
+
+
+def sector_radius(params, G, gamma, periods, samplers, points=21):
+    """Largest radius over the springs k in [0, gamma T0^2] (the range of the real part of N).
+
+    Returns
+    -------
+    radius : ndarray, shape (len(periods),)
+    worst_k : ndarray
+        The k (ft lb/rad) that attains it at each period.
+    """
+    ks = np.linspace(0.0, small_amplitude_stiffness(params, gamma), points)
+    radii = np.stack([linearised_radius(params, G, k, periods, samplers) for k in ks])
+    return radii.max(axis=0), ks[radii.argmax(axis=0)]
 
 
 def _momentum_free_basis(params):

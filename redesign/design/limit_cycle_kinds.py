@@ -148,7 +148,7 @@ class LimitCycleKind(KindBase):
         if d["initial"] is not None:
             start = harmonic.newton(balance, [d["initial"]])[0]
             index = _match(start, sc.roots)
-            checks.append(_start_check(balance, d["initial"], start, index, "omega"))
+            checks.append(_start_check(balance, d["initial"], start, index, "omega", sc.roots))
             chosen = index
         elif any(s for s, _ in loeb):
             chosen = next(i for i, (s, _) in enumerate(loeb) if s)
@@ -218,14 +218,16 @@ def _degree_check(sc):
                  f"winding {sc.winding}, {len(sc.roots)} solutions, signed count {sc.degree}")
 
 
-def _start_check(balance, initial, start, index, name):
-    """Newton from design.initial reaches a scan solution, and the quasi-Newton method agrees."""
+def _start_check(balance, initial, start, index, name, roots):
+    """Newton from design.initial reaches a scan solution and the quasi-Newton method agrees,
+    or (no solution in the box) neither converges."""
     from ..analysis import harmonic
 
     qn = harmonic.quasi_newton(balance, initial)
-    agree = start.converged and qn.converged and _same(start, qn)
-    return check(f"Newton and hybr from design.initial reach the same scan solution",
-                 agree and index is not None, start.residual,
+    agree = start.converged and qn.converged and _same(start, qn) and index is not None
+    neither = not roots and not start.converged and not qn.converged
+    return check("Newton and hybr from design.initial reach the same scan solution (or, with "
+                 "none in the box, neither converges)", agree or neither, start.residual,
                  f"newton ({name} {start.x:.10g}, A {start.amplitude:.10g}, {start.iterations} it.),"
                  f" hybr ({qn.x:.10g}, {qn.amplitude:.10g}), scan solution {index}")
 
@@ -248,7 +250,7 @@ def _independent_check(params, d, roots):
                  "quadrature", worst <= 1e-8, worst, f"max |1 + N G| = {worst:.2e}")
 
 
-SIM_COLUMNS = ["theta_v0", "peak_theta_g", "expected", "sustained", "omega_sim",
+SIM_COLUMNS = ["theta_v0", "peak_theta_g", "expected", "ending", "omega_sim",
                "amplitude_sim", "omega_df", "amplitude_df", "omega_error_pct",
                "amplitude_error_pct"]
 
@@ -273,18 +275,18 @@ def _simulation_check(params, d, roots, loeb):
                                     theta_v0=theta_v0)
         osc = friction_sim.oscillation(sim.t, sim.signals["theta_g"])
         peak = float(np.abs(sim.signals["theta_g"]).max())
-        sustained = bool(osc["ratio"] > 0.9 and osc["amplitude"] > 1e-3 * theta_v0)
+        ending = friction_sim.outcome(sim, theta_v0)
+        sustained = ending == "sustained"
         expected = "decays" if peak < threshold else ("sustained" if stable else "decays")
-        ok &= sustained == (expected == "sustained")
+        ok &= ending == expected
         ref = stable[0] if stable else None
-        rows.append([theta_v0, peak, expected, sustained, osc["omega"], osc["amplitude"],
+        rows.append([theta_v0, peak, expected, ending, osc["omega"], osc["amplitude"],
                      ref.x if ref else None, ref.amplitude if ref else None,
                      100 * (osc["omega"] / ref.x - 1) if ref and sustained else None,
                      100 * (osc["amplitude"] / ref.amplitude - 1) if ref and sustained else None])
     return rows, [check("each simulation ends as the describing function predicts (decays inside "
                         "the unstable cycle, else reaches the stable one)", ok, len(rows),
-                        "; ".join(f"theta_V(0) = {r[0]:g}: {'sustained' if r[3] else 'decays'}"
-                                  for r in rows))]
+                        "; ".join(f"theta_V(0) = {r[0]:g}: {r[3]}" for r in rows))]
 
 
 class LimitCycleDiscreteKind(KindBase):
@@ -373,7 +375,7 @@ class LimitCycleDiscreteKind(KindBase):
         if d["initial"] is not None:
             start = harmonic.newton(balance, [d["initial"]])[0]
             chosen = _match(start, sc.roots)
-            checks.append(_start_check(balance, d["initial"], start, chosen, "T"))
+            checks.append(_start_check(balance, d["initial"], start, chosen, "T", sc.roots))
         elif sc.roots:
             chosen = 0  # the smallest T: the first oscillation met as T grows
         if sc.roots:
@@ -604,8 +606,8 @@ class SamplingPeriodKind(KindBase):
         base = result_base(problem, SamplingPeriodKind.KIND)
         t_start = time.perf_counter()
         lo, hi = d["T_range"]
-        t_lin, grid_T, radius = _linear_threshold(params, d, d["samplers"])
-        t_lin_other = _linear_threshold(params, d, 3 - d["samplers"])[0]
+        lin, grid_T, radius = _linear_thresholds(params, d, d["samplers"])
+        other = _linear_thresholds(params, d, 3 - d["samplers"])[0]
         loop = lc.SampledLoop(params, d["G"])
         per_n, incomplete = [], 0
         for n in range(3, d["n_max"] + 1):
@@ -620,14 +622,18 @@ class SamplingPeriodKind(KindBase):
             if best:
                 per_n.append(best)
         t_df = min((row[1] for row in per_n), default=None)
-        candidates = [(t, why) for t, why in ((t_lin, "small-amplitude loop unstable"),
-                                              (t_df, "discrete describing-function solution"))
-                      if t is not None]
+        candidates = [(t, why) for t, why in (
+            (lin["sector"], "an equivalent spring k in [0, gamma T0^2] destabilises the loop"),
+            (t_df, "discrete describing-function solution")) if t is not None]
         tables = {"df_solutions": table(["n", "T_min", "amplitude", "phi_deg"], per_n),
-                  "linearised": table(["T", "spectral_radius"],
+                  "linearised": table(["T", "sector_radius"],
                                       [[t, r] for t, r in zip(grid_T, radius)])}
-        summary = [["small-amplitude loop, this sampler model", t_lin],
-                   [f"small-amplitude loop, {3 - d['samplers']} sampler(s)", t_lin_other],
+        this, that = f"{d['samplers']} sampler(s)", f"{3 - d['samplers']} sampler(s)"
+        summary = [[f"small-amplitude loop (k = gamma T0^2), {this}", lin["small"]],
+                   [f"saturated friction (k = 0), {this}", lin["free"]],
+                   [f"worst k in [0, gamma T0^2], {this}", lin["sector"]],
+                   [f"small-amplitude loop, {that}", other["small"]],
+                   [f"worst k in [0, gamma T0^2], {that}", other["sector"]],
                    ["discrete describing function (two samplers), n = 3 .. "
                     f"{d['n_max']}", t_df]]
         checks = [check("every (n, phi) scan passed the degree check", incomplete == 0,
@@ -641,7 +647,7 @@ class SamplingPeriodKind(KindBase):
         t_max, reason = min(candidates)
         if d["simulate"]:
             rows, sim_checks = _sampling_simulations(params, d, t_max)
-            tables["simulation"] = table(["T", "samplers", "sustained", "amplitude_theta_v",
+            tables["simulation"] = table(["T", "samplers", "ending", "amplitude_theta_v",
                                           "amplitude_theta_g", "omega", "ratio"], rows)
             checks += sim_checks
         tables["summary"] = table(["prediction", "T_s"], summary)
@@ -658,21 +664,36 @@ class SamplingPeriodKind(KindBase):
                     "time_s": time.perf_counter() - t_start}, **base)
 
 
-def _linear_threshold(params, d, samplers):
-    """First T in T_range where the small-amplitude loop's radius reaches 1 (brentq), or None."""
+def _threshold(radius, lo, hi):
+    """First T in [lo, hi] where ``radius(T)`` (vectorised) reaches 1, by a grid and brentq; or None."""
     from scipy.optimize import brentq
 
-    lo, hi = d["T_range"]
-    T = np.geomspace(lo, hi, 400)
-    rho = lc.linearised_radius(params, d["G"], d["gamma"], T, samplers)
+    T = np.geomspace(lo, hi, 200)
+    rho = radius(T)
     above = np.flatnonzero(rho >= 1.0)
     if not len(above):
         return None, T, rho
     i = above[0]
     if i == 0:
         return float(lo), T, rho
-    f = lambda t: lc.linearised_radius(params, d["G"], d["gamma"], [t], samplers)[0] - 1.0
-    return float(brentq(f, T[i - 1], T[i], xtol=1e-12)), T, rho
+    return float(brentq(lambda t: radius([t])[0] - 1.0, T[i - 1], T[i], xtol=1e-12)), T, rho
+
+
+def _linear_thresholds(params, d, samplers):
+    """Stability limits in T of the equivalent linear loops (friction -> spring k).
+
+    Returns {name: T or None} for the small-amplitude spring k = gamma T0^2, the
+    saturated friction k = 0 and the worst k of the sector [0, gamma T0^2], and
+    the grid of the sector radius for the table and plot.
+    """
+    lo, hi = d["T_range"]
+    k_small = lc.small_amplitude_stiffness(params, d["gamma"])
+    small = _threshold(lambda T: lc.linearised_radius(params, d["G"], k_small, T, samplers),
+                       lo, hi)[0]
+    free = _threshold(lambda T: lc.linearised_radius(params, d["G"], 0.0, T, samplers), lo, hi)[0]
+    sector, T, rho = _threshold(lambda T: lc.sector_radius(params, d["G"], d["gamma"], T,
+                                                           samplers)[0], lo, hi)
+    return {"small": small, "free": free, "sector": sector}, T, rho
 
 
 def _sampling_simulations(params, d, t_max):
@@ -689,12 +710,12 @@ def _sampling_simulations(params, d, t_max):
                                         t_end=s["t_end"], theta_v0=s["theta_v0"])
             osc_v = friction_sim.oscillation(sim.t, sim.signals["theta_v"])
             osc_g = friction_sim.oscillation(sim.t, sim.signals["theta_g"])
-            sustained = bool(osc_g["ratio"] > 0.9 and osc_v["amplitude"] > 1e-6 * s["theta_v0"])
-            outcome[(factor, samplers)] = sustained
-            rows.append([T, samplers, sustained, osc_v["amplitude"], osc_g["amplitude"],
+            ending = friction_sim.outcome(sim, s["theta_v0"])
+            outcome[(factor, samplers)] = ending != "decays"
+            rows.append([T, samplers, ending, osc_v["amplitude"], osc_g["amplitude"],
                          osc_g["omega"], osc_g["ratio"]])
     below, above = 1 - s["margin"], 1 + s["margin"]
     return rows, [check(f"simulation ({d['samplers']} sampler(s)): the oscillation dies out at "
-                        f"{below:g} T_max and is sustained at {above:g} T_max",
+                        f"{below:g} T_max and not at {above:g} T_max",
                         not outcome[(below, d["samplers"])] and outcome[(above, d["samplers"])],
                         t_max, f"T_max = {t_max:.6g} s")]
