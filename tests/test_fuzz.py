@@ -17,12 +17,17 @@ PATHS = ["model.tau_e", "model.delta_d", "model.tau_th", "model.taurod", "model.
          "design.objective", "design.r_max", "design.gain_limit", "design.T_range",
          "design.samples", "design.beta", "design.outputs", "design.p", "design.pole_factor",
          "design.horizon", "design.uncertainty", "design.uncertainty.tau_e", "design.compare",
-         "design.design_grid", "design.uncertainty.j_v", "design.gain_limit"]
+         "design.design_grid", "design.uncertainty.j_v", "design.gain_limit", "design.gamma",
+         "design.n", "design.phi_deg", "design.initial", "design.box", "design.box.T",
+         "design.box.omega", "design.starts", "design.gammas", "design.simulate",
+         "design.simulate.theta_v0", "design.continuation", "design.curves", "design.samplers",
+         "design.n_max", "design.phi_points", "design.amplitude", "design.plot", "model.t_gfo"]
 NAMES = ["p66-best-lag", "lst-lqr", "lst-inverse-lqr", "lst-pole-placement",
          "lst-region-placement", "lst-lqr-sweep", "p66-lag-sweep", "lst-digital-redesign",
          "ch5-double-integrator-h-bounds", "lst-optimal-h-weighting",
          "ex6-1-dynamic-controller", "ex6-2-discrete-dynamic-controller", "lst-output-feedback",
-         "p66-robust-redesign", "lst-robust-h-weighting"]
+         "p66-robust-redesign", "lst-robust-h-weighting", "lst-limit-cycle",
+         "lst-limit-cycle-discrete", "lst-sampling-period", "lst-simulate"]
 VALUES = st.sampled_from([
     "nan", "inf", "-inf", "-1", "0", "1e308", "-1e308", "1e-320", "'text'", "[]", "[1]",
     "[1, 2, 3]", "['a']", "true", "{}", "{a = 1}", "[0.5, 0.1]", "[-1e9, 1e9]", "3",
@@ -30,6 +35,8 @@ VALUES = st.sampled_from([
     "", "=", "'", "[", "0x10", "'A'", "'Z'", "[[-1, 0], [-2, 0], [-3, 1], [-3, -1]]",
     "[[-1, 1]]", "{alpha = 1.0}", "{zeta = 2.0}", "[1, 1, 1, 1]", "[[1, 1]]", "[0, 0]",
     "['theta_v']", "['x3']", "['y', 'y']", "[[0.1], [0.2, 0.3]]", "[0.15, 0.0]",
+    "2", "[20, 18]", "{T = [0.1, 1.0]}", "[[{n = 3}]]", "{n_phi = [3, 2]}", "false",
+    "[{label = 'a', law = 'A'}]", "[4.0, 1e-5]",
 ])
 
 
