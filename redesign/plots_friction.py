@@ -67,8 +67,11 @@ def plot_limit_cycle(problem, result, plt):
     if d["simulate"]:
         from .analysis import friction_sim
 
+        from .design.limit_cycle_kinds import simulation_length
+
+        t_end = simulation_length(params, d["G"], d["gamma"], d["simulate"]["t_end"])
         for theta_v0 in d["simulate"]["theta_v0"]:
-            sim = friction_sim.simulate(params, d["G"], d["gamma"], t_end=d["simulate"]["t_end"],
+            sim = friction_sim.simulate(params, d["G"], d["gamma"], t_end=t_end,
                                         theta_v0=theta_v0)
             ax.plot(sim.t, sim.signals["theta_g"], lw=0.8, label=f"theta_V(0) = {theta_v0:g}")
         for s in sols:

@@ -272,6 +272,9 @@ def test_oscillation_measure():
     assert abs(m["ratio"] - 1) < 1e-3
     decaying = friction_sim.oscillation(t, np.exp(-0.2 * t) * np.sin(2.5 * t))
     assert decaying["ratio"] < 0.5
+    harmonics = friction_sim.oscillation(t, 3e-6 * np.cos(2.5 * t) + 5e-7 * np.sin(7.5 * t))
+    assert abs(harmonics["fundamental"] / 3e-6 - 1) < 1e-6
+    assert abs(harmonics["third_harmonic"] - 1 / 6) < 1e-6
 
 
 def test_simulation_bad_input():

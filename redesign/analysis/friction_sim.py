@@ -191,7 +191,9 @@ def oscillation(t, y, window=0.25):
         ``amplitude`` (half the peak-to-peak of y minus its mean over the window),
         ``omega`` (rad/s, from the mean spacing of upward mean crossings; nan if fewer
         than two), ``ratio`` (amplitude over the previous window of equal length:
-        about 1 for a self-sustained oscillation, < 1 while it decays).
+        about 1 for a self-sustained oscillation, < 1 while it decays),
+        ``fundamental`` (amplitude of the first harmonic at omega, least squares: what a
+        describing function predicts) and ``third_harmonic`` (its ratio to the first).
     """
     t, y = np.asarray(t), np.asarray(y)
     span = t[-1] - t[0]
@@ -209,8 +211,16 @@ def oscillation(t, y, window=0.25):
         omega = float(2 * np.pi / np.mean(np.diff(tc)))
     else:
         omega = float("nan")
+    fundamental = third = float("nan")
+    if np.isfinite(omega):
+        # Least-squares fit of a mean and harmonics 1 ... 3 at omega over the window.
+        cols = [np.ones_like(tl)] + [f(k * omega * tl) for k in (1, 2, 3) for f in (np.cos, np.sin)]
+        coef = np.linalg.lstsq(np.stack(cols, -1), y[last], rcond=None)[0]
+        fundamental = float(np.hypot(coef[1], coef[2]))
+        third = float(np.hypot(coef[5], coef[6]) / fundamental) if fundamental else float("nan")
     return {"amplitude": amplitude, "omega": omega,
-            "ratio": amplitude / previous if previous else float("nan")}
+            "ratio": amplitude / previous if previous else float("nan"),
+            "fundamental": fundamental, "third_harmonic": third}
 
 
 def linear_response(params, G, gamma, samplers, period, t_end, theta_v0):
@@ -281,16 +291,18 @@ def reference_response(params, G, gamma, t_end, theta_v0, chi, t_eval, rtol=1e-1
 
 
 def outcome(sim, scale):
-    """How a run ends: ``"diverges"``, ``"sustained"`` or ``"decays"``.
+    """How a run ends: ``"diverges"``, ``"sustained"``, ``"decays"`` or ``"undetermined"``.
 
     Sustained: the theta_G oscillation of the last quarter is at least 0.9 of the
     quarter before, and theta_V still moves by more than 1e-6 ``scale`` (rad; the
-    initial or commanded attitude), which keeps rounding-level noise out.
+    initial or commanded attitude), which keeps rounding-level noise out;
+    undetermined if the last quarter holds fewer than two periods (run too short).
     """
     if sim.diverged:
         return "diverges"
     osc_g = oscillation(sim.t, sim.signals["theta_g"])
     osc_v = oscillation(sim.t, sim.signals["theta_v"])
     if osc_g["ratio"] > 0.9 and osc_v["amplitude"] > 1e-6 * abs(scale):
-        return "sustained"
+        # Without two periods in the window a slow transient looks the same.
+        return "sustained" if np.isfinite(osc_g["omega"]) else "undetermined"
     return "decays"

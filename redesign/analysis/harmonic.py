@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 TOL_RESIDUAL = 1e-11
-TOL_STEP = 1e-11
+TOL_STEP = 1e-9
 FD_STEP = 1e-6
 
 
@@ -88,7 +88,8 @@ def newton(balance, starts, max_iter=60):
 
     Each step solves J dy = -F in log coordinates, is limited to |dy| <= 2 and is
     halved (up to 20 times) until |F| decreases. A row converges when |F| <=
-    1e-11 and the last step is <= 1e-11 (relative change of x and A).
+    1e-11 and the last step is <= 1e-9 (relative change of x and A; near small amplitudes
+    the residual has a rounding floor of ~1e-12, below which steps only jitter).
 
     Returns
     -------

@@ -98,8 +98,8 @@ class LimitCycleKind(KindBase):
     """``limit-cycle``: continuous describing-function solutions of the LST friction loop.
 
     ``[design]``: ``gamma`` (default 1.38e7), ``G`` or ``law``, ``initial`` =
-    [omega0, A0] (optional), ``box`` = {omega = [0.1, 100] rad/s, amplitude =
-    [1e-10, 1e-3] rad}, ``grid`` (points per axis of the scan, default 160),
+    [omega0, A0] (optional), ``box`` = {omega = [0.01, 100] rad/s, amplitude =
+    [1e-12, 1e-3] rad}, ``grid`` (points per axis of the scan, default 160),
     ``starts`` = [[omega0, A0], ...] (iteration table), ``gammas`` (continuation
     from the stable solution), ``simulate`` = {t_end = 30, theta_v0 = [1e-10,
     5e-8]} (initial attitudes, rad) or false.
@@ -115,7 +115,7 @@ class LimitCycleKind(KindBase):
         G, law = _gains(design, path, model)
         out = {"gamma": validate_gamma(design, path, 1.38e7), "G": G, "law": law,
                "box": validate_box(design.get("box", {}),
-                                   {"omega": [0.1, 100.0], "amplitude": [1e-10, 1e-3]}, path),
+                                   {"omega": [0.01, 100.0], "amplitude": [1e-12, 1e-3]}, path),
                "grid": fields.integer(design.get("grid", 160), "design.grid", path, 8, 2000),
                "initial": (validate_point(design["initial"], "design.initial", path)
                            if "initial" in design else None),
@@ -251,8 +251,19 @@ def _independent_check(params, d, roots):
 
 
 SIM_COLUMNS = ["theta_v0", "peak_theta_g", "expected", "ending", "omega_sim",
-               "amplitude_sim", "omega_df", "amplitude_df", "omega_error_pct",
-               "amplitude_error_pct"]
+               "amplitude_sim", "fundamental_sim", "third_harmonic", "omega_df", "amplitude_df",
+               "omega_error_pct", "fundamental_error_pct"]
+
+
+def simulation_length(params, G, gamma, t_end):
+    """``t_end`` or longer: 5 time constants and 8 periods of the slowest small-amplitude mode
+    (s), so that the last quarter of the run can tell decay from a sustained cycle."""
+    poles = lc.linearised_poles(params, G, gamma)
+    slow = poles[np.argmin(-poles.real)]
+    need = 5.0 / max(-slow.real, 1e-3)
+    if abs(slow.imag) > 0:
+        need = max(need, 8 * 2 * math.pi / abs(slow.imag))
+    return float(min(max(t_end, need), fields.LIMITS["time"]))
 
 
 def _simulation_check(params, d, roots, loeb):
@@ -270,20 +281,23 @@ def _simulation_check(params, d, roots, loeb):
     unstable = [r.amplitude for r, (st, _) in zip(roots, loeb) if not st]
     threshold = min(unstable, default=math.inf)
     rows, ok = [], True
+    t_end = simulation_length(params, d["G"], d["gamma"], s["t_end"])
     for theta_v0 in s["theta_v0"]:
-        sim = friction_sim.simulate(params, d["G"], d["gamma"], t_end=s["t_end"],
-                                    theta_v0=theta_v0)
+        sim = friction_sim.simulate(params, d["G"], d["gamma"], t_end=t_end, theta_v0=theta_v0,
+                                    points=max(4001, int(200 * t_end)))
         osc = friction_sim.oscillation(sim.t, sim.signals["theta_g"])
         peak = float(np.abs(sim.signals["theta_g"]).max())
         ending = friction_sim.outcome(sim, theta_v0)
         sustained = ending == "sustained"
-        expected = "decays" if peak < threshold else ("sustained" if stable else "decays")
+        expected = "sustained" if stable and peak >= threshold else "decays"
         ok &= ending == expected
         ref = stable[0] if stable else None
         rows.append([theta_v0, peak, expected, ending, osc["omega"], osc["amplitude"],
+                     osc["fundamental"], osc["third_harmonic"],
                      ref.x if ref else None, ref.amplitude if ref else None,
                      100 * (osc["omega"] / ref.x - 1) if ref and sustained else None,
-                     100 * (osc["amplitude"] / ref.amplitude - 1) if ref and sustained else None])
+                     100 * (osc["fundamental"] / ref.amplitude - 1) if ref and sustained
+                     else None])
     return rows, [check("each simulation ends as the describing function predicts (decays inside "
                         "the unstable cycle, else reaches the stable one)", ok, len(rows),
                         "; ".join(f"theta_V(0) = {r[0]:g}: {r[3]}" for r in rows))]
