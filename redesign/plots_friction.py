@@ -1,7 +1,5 @@
 """Plots of the friction-loop kinds: limit cycles, discrete solutions, sampling period, responses."""
 
-import math
-
 import numpy as np
 
 

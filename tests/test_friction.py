@@ -354,3 +354,15 @@ def test_simulate_problem_rows():
     # Chapter 1: sampling at 0.25 s raises the overshoot far above the continuous loop's.
     assert rows["fig1-11 T=0.25 one sampler step"]["overshoot_pct"] > \
         5 * rows["fig1-5 continuous step"]["overshoot_pct"]
+
+
+@pytest.mark.parametrize("gamma, omega_stable", [(6.9e7, 5.22178), (1.38e8, 5.41950)])
+def test_larger_gamma_scan_is_complete(gamma, omega_stable):
+    # The unstable cycle shrinks (A ~ 1e-8 rad at 1.38e8, where the residual's rounding
+    # floor is 3e-12); the degree check proves the scan still holds both solutions.
+    balance = lc.continuous_balance(PARAMS, LAW_A, gamma)
+    sc = harmonic.scan(balance, (0.01, 100.0), (1e-12, 1e-3), 160)
+    assert sc.complete and len(sc.roots) == 2
+    classes = [harmonic.loeb(balance, r)[0] for r in sc.roots]
+    assert classes == [False, True]
+    assert abs(sc.roots[1].x / omega_stable - 1) < 1e-4

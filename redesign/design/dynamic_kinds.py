@@ -147,7 +147,6 @@ def _siso_polynomials(A, B, C, D, element, dt):
 
 def _checks(A, B, C, D, G, series, elements, loop, dt):
     """Independent checks of one realisation, and the closed-loop pole sets."""
-    n = A.shape[0]
     O = dynamic.derivative_stack(A, B, C, D, G, series.p, series.discrete)
     residual = float(np.linalg.norm(series.F @ O - G) / np.linalg.norm(G))
     sf = np.linalg.eigvals(A - B @ G)

@@ -23,7 +23,7 @@ import numpy as np
 from ..errors import ProblemFileError
 from ..problems import fields
 from ..problems.result import Result, table
-from .common import KindBase, check, result_base
+from .common import KindBase, check, result_base, verdict
 
 KIND = "friction-simulation"
 STEP = 5e-8  # rad: the final theta_V of the seed's step responses (chapters 1, 3)
@@ -160,10 +160,7 @@ class FrictionSimulationKind(KindBase):
                          osc_g["omega"] if ending == "sustained" else None, sim.reversals])
             gains[case["label"]] = G
         checks = _checks(d["cases"], params)
-        failed = [c["name"] for c in checks if not c["passed"]]
-        return Result(status="failed" if failed else "optimal",
-                      message="verification failed: " + "; ".join(failed) if failed else "",
-                      gains=gains, tables={"responses": table(COLUMNS, rows)},
+        return Result(**verdict(checks), gains=gains, tables={"responses": table(COLUMNS, rows)},
                       solver={"name": "LSODA with gimbal-rate reversal events",
                               "time_s": time.perf_counter() - t0},
                       verification=checks, **base)

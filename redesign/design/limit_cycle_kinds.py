@@ -22,10 +22,10 @@ import time
 
 import numpy as np
 
-from ..errors import ParameterError, ProblemFileError
+from ..errors import ProblemFileError
 from ..problems import fields
 from ..problems.result import Result, table
-from .common import KindBase, check, gain_from_design, result_base
+from .common import KindBase, check, gain_from_design, result_base, verdict
 from . import limit_cycle as lc
 
 #: Agreement of two solvers (or a solver and a scan) on one solution, relative.
@@ -56,11 +56,6 @@ def validate_point(value, key, path):
     if x0 <= 0 or a0 <= 0:
         raise ProblemFileError(f"both entries must be > 0; got {value!r}", path, key)
     return [x0, a0]
-
-
-def _gains(design, path, model):
-    G, law = gain_from_design(design, path, model=model)
-    return G, law
 
 
 def _same(r, q):
@@ -112,7 +107,7 @@ class LimitCycleKind(KindBase):
     def validate_design(design, model, params, path):
         fields.no_unknown(design, {"gamma", "G", "law", "initial", "box", "grid", "starts",
                                    "gammas", "simulate"}, "design", path)
-        G, law = _gains(design, path, model)
+        G, law = gain_from_design(design, path, model=model)
         out = {"gamma": validate_gamma(design, path, 1.38e7), "G": G, "law": law,
                "box": validate_box(design.get("box", {}),
                                    {"omega": [0.01, 100.0], "amplitude": [1e-12, 1e-3]}, path),
@@ -158,13 +153,7 @@ class LimitCycleKind(KindBase):
         if sc.roots:
             checks.append(_independent_check(params, d, sc.roots))
         if chosen is None:
-            status = "infeasible" if not sc.roots and sc.complete else "failed"
-            message = ("no limit cycle in the box (winding number 0, no bracket)"
-                       if status == "infeasible" else
-                       "the start reached no solution in the box" if sc.roots else
-                       "no solution found, and the degree check is inconclusive")
-            return Result(status=status, message=message, tables=tables, verification=checks,
-                          solver=_solver(t_start, sc), **base)
+            return _unsolved(sc, tables, checks, t_start, base)
         root, (stable, dsigma) = sc.roots[chosen], loeb[chosen]
         if d["gammas"]:
             tables["continuation_gamma"] = table(
@@ -176,10 +165,8 @@ class LimitCycleKind(KindBase):
             sim_rows, sim_checks = _simulation_check(params, d, sc.roots, loeb)
             tables["simulation"] = table(SIM_COLUMNS, sim_rows)
             checks += sim_checks
-        failed = [c["name"] for c in checks if not c["passed"]]
         return Result(
-            status="failed" if failed else "optimal",
-            message="verification failed: " + "; ".join(failed) if failed else "",
+            **verdict(checks),
             gains={"omega": root.x, "amplitude": root.amplitude, "stable": stable},
             objective={"name": "|1 + N(A) G(j omega)| at the solution", "value": root.residual},
             closed_loop={"domain": "s", "dsigma_dA": dsigma, "solutions": len(sc.roots),
@@ -205,6 +192,17 @@ def _validate_simulate(value, path):
             "theta_v0": fields.number_list(_list(table_.get("theta_v0", [1e-10, 5e-8]),
                                                  "design.simulate.theta_v0", path),
                                            "design.simulate.theta_v0", path, None, 1e-300, 1.0)}
+
+
+def _unsolved(sc, tables, checks, t_start, base):
+    """The Result when no solution is reported: a verified ``infeasible`` only when the box
+    holds none (winding number 0 and no bracket), else ``failed``."""
+    status = "infeasible" if not sc.roots and sc.complete else "failed"
+    message = ("no solution in the box (winding number 0, no bracket)" if status == "infeasible"
+               else "the start reached no solution in the box" if sc.roots else
+               "no solution found, and the degree check is inconclusive")
+    return Result(status=status, message=message, tables=tables, verification=checks,
+                  solver=_solver(t_start, sc), **base)
 
 
 def _solver(t_start, sc):
@@ -320,7 +318,7 @@ class LimitCycleDiscreteKind(KindBase):
     def validate_design(design, model, params, path):
         fields.no_unknown(design, {"gamma", "G", "law", "n", "phi_deg", "initial", "box", "grid",
                                    "continuation", "curves"}, "design", path)
-        G, law = _gains(design, path, model)
+        G, law = gain_from_design(design, path, model=model)
         out = {"gamma": validate_gamma(design, path, 1.38e7), "G": G, "law": law,
                "n": _order(design.get("n", 20), "design.n", path),
                "phi_deg": fields.number(design.get("phi_deg", 0.0), "design.phi_deg", path,
@@ -415,18 +413,10 @@ class LimitCycleDiscreteKind(KindBase):
         if d["curves"]:
             tables.update(_curves(params, d, loop))
         if chosen is None:
-            status = "infeasible" if not sc.roots and sc.complete else "failed"
-            message = ("no solution in the box (winding number 0, no bracket)"
-                       if status == "infeasible" else
-                       "the start reached no solution in the box" if sc.roots else
-                       "no solution found, and the degree check is inconclusive")
-            return Result(status=status, message=message, tables=tables, verification=checks,
-                          solver=_solver(t_start, sc), **base)
+            return _unsolved(sc, tables, checks, t_start, base)
         root = sc.roots[chosen]
-        failed = [c["name"] for c in checks if not c["passed"]]
         return Result(
-            status="failed" if failed else "optimal",
-            message="verification failed: " + "; ".join(failed) if failed else "",
+            **verdict(checks),
             gains={"T": root.x, "amplitude": root.amplitude,
                    "frequency": 2 * math.pi / (d["n"] * root.x)},
             objective={"name": "|1 + N(A, phi, n) G(T, n)| at the solution",
@@ -586,7 +576,7 @@ class SamplingPeriodKind(KindBase):
     def validate_design(design, model, params, path):
         fields.no_unknown(design, {"gamma", "samplers", "G", "law", "T_range", "n_max",
                                    "phi_points", "amplitude", "simulate"}, "design", path)
-        G, law = _gains(design, path, model)
+        G, law = gain_from_design(design, path, model=model)
         samplers = design.get("samplers", 2)
         if samplers not in (1, 2) or isinstance(samplers, bool):
             raise ProblemFileError(f"must be 1 or 2; got {samplers!r}", path, "design.samplers")
@@ -665,10 +655,8 @@ class SamplingPeriodKind(KindBase):
                                           "amplitude_theta_g", "omega", "ratio"], rows)
             checks += sim_checks
         tables["summary"] = table(["prediction", "T_s"], summary)
-        failed = [c["name"] for c in checks if not c["passed"]]
         return Result(
-            status="failed" if failed else "optimal",
-            message="verification failed: " + "; ".join(failed) if failed else "",
+            **verdict(checks),
             gains={"T_max": t_max},
             objective={"name": "largest sampling period without predicted oscillation",
                        "value": t_max, "reason": reason},
