@@ -205,18 +205,22 @@ def _validate_reference(ref, index, path, model, params, module, design):
     out["label"] = fields.string(ref.get("label", "seed"), f"{prefix}.label", path,
                                  REFERENCE_LABELS)
     out["quantity"] = fields.string(ref["quantity"], f"{prefix}.quantity", path)
-    if isinstance(ref["value"], (str, bool)):  # exact match, e.g. quantity = "status"
-        if "tol" in ref or "corrected" in ref:
-            raise ProblemFileError("a text value is matched exactly: no tol or corrected",
-                                   path, f"{prefix}.tol")
+    exact = isinstance(ref["value"], (str, bool))  # matched exactly, e.g. quantity = "status"
+    if exact:
+        if "tol" in ref:
+            raise ProblemFileError("a text or boolean value is matched exactly: no tol", path,
+                                   f"{prefix}.tol")
         out["tol"] = None
-        return out
-    if "tol" not in ref:
-        raise ProblemFileError("missing required key", path, f"{prefix}.tol")
-    out["value"] = fields.number(ref["value"], f"{prefix}.value", path)
-    out["tol"] = fields.number(ref["tol"], f"{prefix}.tol", path, 0.0, exclusive=True)
+    else:
+        if "tol" not in ref:
+            raise ProblemFileError("missing required key", path, f"{prefix}.tol")
+        out["value"] = fields.number(ref["value"], f"{prefix}.value", path)
+        out["tol"] = fields.number(ref["tol"], f"{prefix}.tol", path, 0.0, exclusive=True)
     if "corrected" in ref:
-        out["corrected"] = fields.number(ref["corrected"], f"{prefix}.corrected", path)
+        if exact and type(ref["corrected"]) is not type(ref["value"]):
+            raise ProblemFileError("must be of the type of value", path, f"{prefix}.corrected")
+        if not exact:
+            out["corrected"] = fields.number(ref["corrected"], f"{prefix}.corrected", path)
         if "erratum" not in ref:
             raise ProblemFileError("a corrected value needs an erratum id", path,
                                    f"{prefix}.erratum")
