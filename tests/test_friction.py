@@ -366,3 +366,20 @@ def test_larger_gamma_scan_is_complete(gamma, omega_stable):
     classes = [harmonic.loeb(balance, r)[0] for r in sc.roots]
     assert classes == [False, True]
     assert abs(sc.roots[1].x / omega_stable - 1) < 1e-4
+
+
+@pytest.mark.parametrize("name, override, field", [
+    ("lst-sampling-period", "design.T_range=[-1, 1]", "design.T_range"),
+    ("lst-sampling-period", "design.samplers=3", "design.samplers"),
+    ("lst-sampling-period", "design.amplitude=[1e-3, 1e-4]", "design.amplitude"),
+    ("lst-limit-cycle", "design.gamma=0", "design.gamma"),
+    ("lst-limit-cycle", "design.box={omega=[0, 1]}", "design.box.omega"),
+    ("lst-limit-cycle", "design.starts=[[1, 0]]", "design.starts[0]"),
+    ("lst-simulate", "design.cases=[]", "design.cases"),
+    ("lst-simulate", "design.plot=['nope']", "design.plot"),
+    ("lst-simulate", "design.cases=[{label = 'a', law = 'A', samplers = 1}]", "design.cases[0].T"),
+    ("lst-simulate", "model.t_gfo=0", "model.t_gfo"),
+])
+def test_friction_kinds_bad_input(run_cli, name, override, field):
+    code, _, err = run_cli("show", name, "--set", override)
+    assert code == 2 and field in err and "Traceback" not in err

@@ -41,13 +41,16 @@ def validate_box(value, names, path, key="design.box"):
     """``design.box`` = {name = [low, high]} with 0 < low < high for each of ``names``."""
     table_ = fields.table(value, key, path)
     fields.no_unknown(table_, set(names), key, path)
-    box = {}
-    for name, default in names.items():
-        low, high = fields.interval(table_.get(name, default), f"{key}.{name}", path)
-        if low <= 0:
-            raise ProblemFileError(f"must be > 0; got {low:g}", path, f"{key}.{name}[0]")
-        box[name] = (low, high)
-    return box
+    return {name: positive_interval(table_.get(name, default), f"{key}.{name}", path)
+            for name, default in names.items()}
+
+
+def positive_interval(value, key, path):
+    """[low, high] with 0 < low < high."""
+    low, high = fields.interval(value, key, path)
+    if low <= 0:
+        raise ProblemFileError(f"must be > 0; got {low:g}", path, f"{key}[0]")
+    return (low, high)
 
 
 def validate_point(value, key, path):
@@ -580,9 +583,12 @@ class SamplingPeriodKind(KindBase):
         samplers = design.get("samplers", 2)
         if samplers not in (1, 2) or isinstance(samplers, bool):
             raise ProblemFileError(f"must be 1 or 2; got {samplers!r}", path, "design.samplers")
-        box = validate_box({"T": design.get("T_range", [0.005, 1.0]),
-                            "amplitude": design.get("amplitude", [1e-11, 1e-2])},
-                           {"T": None, "amplitude": None}, path, "design")
+        T_range = positive_interval(design.get("T_range", [0.005, 1.0]), "design.T_range", path)
+        amplitude = positive_interval(design.get("amplitude", [1e-11, 1e-2]), "design.amplitude",
+                                      path)
+        if T_range[1] > fields.LIMITS["time"]:
+            raise ProblemFileError(f"must be <= {fields.LIMITS['time']:g} s", path,
+                                   "design.T_range")
         sim = design.get("simulate", {})
         if sim is not False:
             s = fields.table(sim, "design.simulate", path)
@@ -596,7 +602,7 @@ class SamplingPeriodKind(KindBase):
         else:
             sim = None
         return {"gamma": validate_gamma(design, path, 1.38e5), "samplers": samplers, "G": G,
-                "law": law, "T_range": box["T"], "amplitude": box["amplitude"],
+                "law": law, "T_range": T_range, "amplitude": amplitude,
                 "n_max": fields.integer(design.get("n_max", 40), "design.n_max", path, 3, 1000),
                 "phi_points": fields.integer(design.get("phi_points", 7), "design.phi_points",
                                              path, 1, 60),
