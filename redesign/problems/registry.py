@@ -26,7 +26,7 @@ _KINDS = {
     "robust-weighting": "redesign.design.robust_problem:RobustWeightingKind",
     "limit-cycle": "redesign.design.limit_cycle_kinds:LimitCycleKind",
     "limit-cycle-discrete": "redesign.design.limit_cycle_kinds:LimitCycleDiscreteKind",
-    "sampling-period": "redesign.design.limit_cycle_kinds:SamplingPeriodKind",
+    "sampling-period": "redesign.design.sampling_period_kind:SamplingPeriodKind",
     "friction-simulation": "redesign.design.friction_sim_kind:FrictionSimulationKind",
 }
 
