@@ -208,7 +208,8 @@ def _save_atomic(fig, path):
 
 
 def _table_dicts(result, name):
-    tab = result.tables[name]
+    """Rows of a result table as dicts (none if the table is absent)."""
+    tab = result.tables.get(name, {"columns": [], "rows": []})
     return [dict(zip(tab["columns"], row)) for row in tab["rows"]]
 
 

@@ -2,10 +2,7 @@
 
 import numpy as np
 
-
-def _rows(result, name):
-    tab = result.tables.get(name, {"columns": [], "rows": []})
-    return [dict(zip(tab["columns"], row)) for row in tab["rows"]]
+from .plots import _table_dicts
 
 
 def plot_limit_cycle(problem, result, plt):
@@ -15,7 +12,7 @@ def plot_limit_cycle(problem, result, plt):
 
     d, params = problem.design, problem.model_params
     balance = lc.continuous_balance(params, d["G"], d["gamma"])
-    sols = _rows(result, "solutions")
+    sols = _table_dicts(result, "solutions")
     fig, axes = plt.subplots(1, 3, figsize=(16, 5))
     ax = axes[0]
     w = np.linspace(0.5, 10.0, 70)
@@ -87,7 +84,7 @@ def plot_limit_cycle(problem, result, plt):
 def plot_limit_cycle_discrete(problem, result, plt):
     """Figs. 7-12 and 7-13: amplitude and frequency 2 pi/(nT) of the solutions versus T."""
     fig, axes = plt.subplots(2, 2, figsize=(13, 9))
-    phi_rows, n_rows = _rows(result, "curve_phi"), _rows(result, "curve_n")
+    phi_rows, n_rows = _table_dicts(result, "curve_phi"), _table_dicts(result, "curve_n")
     for col, rows, title in ((0, phi_rows, "Fig. 7-12: n = 3 ... 10, phi over its range"),
                              (1, n_rows, "Fig. 7-13: n = 10 ... 100, phi = 0")):
         orders = sorted({r["n"] for r in rows})
@@ -126,7 +123,7 @@ def plot_sampling_period(problem, result, plt):
     d, params = problem.design, problem.model_params
     fig, axes = plt.subplots(1, 2, figsize=(14, 5))
     ax = axes[0]
-    lin = _rows(result, "linearised")
+    lin = _table_dicts(result, "linearised")
     ax.plot([r["T"] for r in lin], [r["sector_radius"] for r in lin],
             label=f"worst spring k in [0, gamma T0^2], {d['samplers']} sampler(s)")
     ax.axhline(1.0, color="k", lw=0.8)
@@ -134,7 +131,7 @@ def plot_sampling_period(problem, result, plt):
     t_max = result.gains.get("T_max")
     if t_max:
         ax.axvline(t_max, color="C3", ls="--", label=f"T_max = {t_max:.4g} s")
-    for r in _rows(result, "df_solutions"):
+    for r in _table_dicts(result, "df_solutions"):
         ax.axvline(r["T_min"], color="0.6", lw=0.5)
     ax.set_xscale("log")
     ax.set_xlabel("T, s")
@@ -142,7 +139,7 @@ def plot_sampling_period(problem, result, plt):
     ax.set_title("grey: smallest T of DF solutions per n", fontsize=9)
     ax.legend(fontsize=8)
     ax = axes[1]
-    for r in _rows(result, "simulation"):
+    for r in _table_dicts(result, "simulation"):
         sim = friction_sim.simulate(params, d["G"], d["gamma"], samplers=r["samplers"],
                                     period=r["T"], t_end=d["simulate"]["t_end"],
                                     theta_v0=d["simulate"]["theta_v0"])

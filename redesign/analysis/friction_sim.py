@@ -90,9 +90,7 @@ def simulate(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=
     L, k_f = lst.friction_feedback(params, G)
     t0 = float(params["t_gfo"])
     G = np.ravel(G).astype(float)
-    scale = max(abs(theta_v0), abs(chi) / max(abs(G[0]), 1e-300)) or 1e-12
-    # Typical sizes of (theta_V, omega_V, theta_G, omega_G, z, T_GF) per rad of theta_V.
-    atol = rtol * scale * np.array([1.0, 10.0, 1e3, 1e4, 1e5, 1e5])
+    scale, atol = _tolerances(theta_v0, chi, G, rtol)
 
     def control(y):
         return chi - L @ y[:5] + k_f * y[5]
@@ -168,6 +166,23 @@ def simulate(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=
     return Simulation(tt, signals, reversals, samplers, period, diverged)
 
 
+def _tolerances(theta_v0, chi, G, rtol):
+    """The attitude scale (rad) of a run and absolute tolerances of its six states.
+
+    Typical sizes of (theta_V, omega_V, theta_G, omega_G, z, T_GF) per rad of theta_V.
+    """
+    scale = max(abs(theta_v0), abs(chi) / max(abs(float(np.ravel(G)[0])), 1e-300)) or 1e-12
+    return scale, rtol * scale * np.array([1.0, 10.0, 1e3, 1e4, 1e5, 1e5])
+
+
+def settling_time(t, y, final, band):
+    """First time after which |y - final| stays within ``band`` (nan if it never does)."""
+    outside = np.flatnonzero(np.abs(np.asarray(y) - final) > band)
+    if not len(outside):
+        return 0.0
+    return float(t[outside[-1] + 1]) if outside[-1] + 1 < len(t) else float("nan")
+
+
 def step_metrics(t, y, final, settling=0.02):
     """Peak, overshoot (% of ``final``) and settling time (band ``settling`` of |final|) of y(t)."""
     y = np.asarray(y)
@@ -175,11 +190,8 @@ def step_metrics(t, y, final, settling=0.02):
     overshoot = max(0.0, (np.max(y * np.sign(final)) - abs(final)) / abs(final) * 100.0) \
         if final else float("nan")
     band = settling * abs(final if final else np.max(np.abs(y)))
-    outside = np.flatnonzero(np.abs(y - final) > band)
-    settle = float(t[outside[-1] + 1]) if len(outside) and outside[-1] + 1 < len(t) else (
-        float("nan") if len(outside) else 0.0)
     return {"peak": float(y[peak_index]), "t_peak": float(t[peak_index]),
-            "overshoot_pct": float(overshoot), "settling_time_s": settle}
+            "overshoot_pct": float(overshoot), "settling_time_s": settling_time(t, y, final, band)}
 
 
 def oscillation(t, y, window=0.25):
@@ -236,28 +248,15 @@ def linear_response(params, G, gamma, samplers, period, t_end, theta_v0):
     """
     from scipy.linalg import expm
 
-    from .sampling import zoh
-
-    A, B = lst.friction_plant(params)
-    L, k_f = lst.friction_feedback(params, G)
     k = float(gamma) * float(params["t_gfo"]) ** 2
-    c = np.eye(5)[2]
     s0 = np.zeros(5)
     s0[0] = theta_v0
     if samplers == 0:
-        F = A - np.outer(B[:, 0], L) + np.outer(B[:, 0] * k_f + B[:, 1], k * c)
         t = np.linspace(0.0, t_end, 401)
-        step = expm(F * (t[1] - t[0]))
+        step = expm(lst.spring_loop(params, G, k, 0) * (t[1] - t[0]))
     else:
-        steps = int(round(t_end / period))
-        t = period * np.arange(steps + 1)
-        if samplers == 2:
-            phi, theta = zoh(A, B, period)
-            step = phi - np.outer(theta[:, 0], L) + np.outer(theta[:, 0] * k_f + theta[:, 1],
-                                                             k * c)
-        else:
-            phi, theta = zoh(A + np.outer(B[:, 1], k * c), B[:, :1], period)
-            step = phi - np.outer(theta[:, 0], L + k_f * k * c)
+        t = period * np.arange(int(round(t_end / period)) + 1)
+        step = lst.spring_loop(params, G, k, samplers, [period])[0]
     out = [s0]
     for _ in range(len(t) - 1):
         out.append(step @ out[-1])
@@ -284,8 +283,7 @@ def reference_response(params, G, gamma, t_end, theta_v0, chi, t_eval, rtol=1e-1
 
     y0 = np.zeros(6)
     y0[0] = theta_v0
-    scale = max(abs(theta_v0), abs(chi) / max(abs(float(np.ravel(G)[0])), 1e-300), 1e-12)
-    atol = 1e-3 * rtol * scale * np.array([1.0, 10.0, 1e3, 1e4, 1e5, 1e5])
+    atol = 1e-3 * _tolerances(theta_v0, chi, G, rtol)[1]
     sol = solve_ivp(rhs, (0.0, t_end), y0, method="Radau", rtol=rtol, atol=atol, t_eval=t_eval)
     return sol.t, sol.y[2]
 

@@ -168,10 +168,9 @@ class FrictionSimulationKind(KindBase):
 
 def _zero_input_metrics(t, y, y0):
     """Peak, undershoot below zero (% of y0) and 2 % settling time of a zero-input response."""
-    band = 0.02 * abs(y0)
-    outside = np.flatnonzero(np.abs(y) > band)
-    settle = float(t[outside[-1] + 1]) if len(outside) and outside[-1] + 1 < len(t) else (
-        float("nan") if len(outside) else 0.0)
+    from ..analysis.friction_sim import settling_time
+
+    settle = settling_time(t, y, 0.0, 0.02 * abs(y0))
     under = float(max(0.0, -np.min(y * np.sign(y0))) / abs(y0) * 100.0) if y0 else float("nan")
     peak = int(np.argmax(np.abs(y)))
     return {"peak": float(y[peak]), "overshoot_pct": under, "settling_time_s": settle}

@@ -107,20 +107,7 @@ def linearised_radius(params, G, stiffness, periods, samplers):
     ndarray, shape (len(periods),)
         The conserved momentum mode (eigenvalue 1) is left out.
     """
-    from ..analysis.sampling import zoh_stack
-
-    k = float(stiffness)
-    periods = np.atleast_1d(np.asarray(periods, float))
-    if samplers == 2:
-        Phi, g, c = lst.sampled_friction_loop(params, G, periods)
-        F = Phi - k * g[:, :, None] * c[None, None, :]
-    else:
-        A, B = lst.friction_plant(params)
-        L, k_f = lst.friction_feedback(params, G)
-        c = np.eye(5)[2]
-        A_s = A + k * np.outer(B[:, 1], c)
-        phi, theta = zoh_stack(A_s, B[:, :1], periods)
-        F = phi - theta * (L + k_f * k * c)[None, None, :]
+    F = lst.spring_loop(params, G, stiffness, samplers, periods)
     Q = _momentum_free_basis(params)
     return np.abs(np.linalg.eigvals(Q.T @ F @ Q)).max(axis=1)
 
@@ -152,7 +139,6 @@ def _momentum_free_basis(params):
 
 def linearised_poles(params, G, gamma):
     """Poles of the continuous small-amplitude loop without the conserved mode (1/s)."""
-    A_cl, b, c = lst.friction_loop(params, G)
+    F = lst.spring_loop(params, G, small_amplitude_stiffness(params, gamma), 0)
     Q = _momentum_free_basis(params)
-    return np.linalg.eigvals(Q.T @ (A_cl - small_amplitude_stiffness(params, gamma)
-                                    * np.outer(b, c)) @ Q)
+    return np.linalg.eigvals(Q.T @ F @ Q)

@@ -213,3 +213,37 @@ def sampled_friction_loop(params, G, periods):
     Phi_cl = phi - theta[:, :, :1] * L[None, None, :]
     gamma = -(theta[:, :, 1] + theta[:, :, 0] * k_f)
     return Phi_cl, gamma, np.eye(5)[2]
+
+
+def spring_loop(params, G, stiffness, samplers, periods=None):
+    """The friction loop with T_GF replaced by the spring T_GF = k theta_G.
+
+    Parameters
+    ----------
+    stiffness : float
+        k, ft lb/rad (gamma T_GFO^2: the Dahl law's small-amplitude slope; 0: no friction).
+    samplers : {0, 1, 2}
+        0: continuous, s' = F s; 1: controller sampled (the spring acts inside the ZOH
+        plant); 2: the spring torque is sampled and held too.
+    periods : array_like, shape (k,)
+        Sampling periods, s (samplers 1, 2).
+
+    Returns
+    -------
+    ndarray, shape (5, 5) for samplers = 0, else (k, 5, 5) with s(k+1) = F s(k).
+    """
+    from ..analysis.sampling import zoh_stack
+
+    k = float(stiffness)
+    A, B = friction_plant(params)
+    L, k_f = friction_feedback(params, G)
+    c = np.eye(5)[2]
+    if samplers == 0:
+        return A - np.outer(B[:, 0], L) + np.outer(B[:, 0] * k_f + B[:, 1], k * c)
+    periods = np.atleast_1d(np.asarray(periods, float))
+    if samplers == 2:
+        phi, theta = zoh_stack(A, B, periods)
+        return (phi - theta[:, :, :1] * L[None, None, :]
+                + (theta[:, :, 0] * k_f + theta[:, :, 1])[:, :, None] * (k * c)[None, None, :])
+    phi, theta = zoh_stack(A + np.outer(B[:, 1], k * c), B[:, :1], periods)
+    return phi - theta * (L + k_f * k * c)[None, None, :]
