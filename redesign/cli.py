@@ -7,19 +7,21 @@ Exit codes
    point did not reach a verified status
 2  bad input: unknown problem, malformed file, bad ``--set``, invalid value
 3  internal error (a bug: please report it with ``--debug`` output)
+130 interrupted (Ctrl-C or SIGTERM): one line; finished sweep rows are kept
 """
 
 import argparse
 import json
 import os
+import signal
 import sys
 import time
 from pathlib import Path
 
-from .errors import RedesignError, SolverError
+from .errors import OutputPathError, RedesignError, SolverError
 from .export import format_value as _format_value
 
-EXIT_OK, EXIT_MISMATCH, EXIT_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+EXIT_OK, EXIT_MISMATCH, EXIT_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
 
 def _progress(i, n, label):
@@ -117,12 +119,25 @@ def cmd_show(args):
     return EXIT_OK
 
 
+def _output_dir(out_dir):
+    """``--out DIR``: created if missing; an existing non-directory is bad input."""
+    path = Path(out_dir)
+    if path.exists() and not path.is_dir():
+        raise OutputPathError(f"--out {out_dir}: exists and is not a directory")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputPathError(f"--out {out_dir}: {exc.strerror}") from None
+    return path
+
+
 def _write_outputs(result, out_dir):
-    from .export import atomic_write, render
+    from .export import render
+    from .outputs import write_text
 
     data = result.to_dict()
     for fmt in ("json", "toml"):
-        atomic_write(Path(out_dir) / f"{result.problem}.{fmt}", render(data, fmt))
+        write_text(Path(out_dir) / f"{result.problem}.{fmt}", render(data, fmt))
     return data
 
 
@@ -135,6 +150,8 @@ def cmd_solve(args):
     if args.all and args.set:
         raise RedesignError("--set applies to one problem, not to --all")
     summary, code, csv_parts = [], EXIT_OK, []
+    if args.out:
+        _output_dir(args.out)
     for i, name in enumerate(names):
         _progress(i, len(names), name)
         t0 = time.perf_counter()
@@ -162,11 +179,11 @@ def cmd_solve(args):
                         f"{time.perf_counter() - t0:.1f}", gains])
     _progress(len(names), len(names), "done")
     if args.out and csv_parts:
-        from .export import atomic_write
+        from .outputs import write_text
 
         header = csv_parts[0].splitlines()[0]
         body = [line for part in csv_parts for line in part.splitlines()[1:]]
-        atomic_write(Path(args.out) / "gains.csv", "\n".join([header, *body]) + "\n")
+        write_text(Path(args.out) / "gains.csv", "\n".join([header, *body]) + "\n")
     if args.all and not args.json:
         _print_table(["problem", "status", "objective", "references", "time_s",
                       "recommended gains"], summary)
@@ -195,14 +212,12 @@ def cmd_verify(args):
     names = problem_names() if args.all or not args.names else args.names
     jobs = min(args.jobs or os.cpu_count() or 1, len(names))
     if jobs > 1:
-        from concurrent.futures import ProcessPoolExecutor
+        from .parallel import pool_map
 
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = [pool.submit(_verify_one, name) for name in names]
-            report = []
-            for i, future in enumerate(futures):
-                _progress(i, len(names), names[i])
-                report.append(future.result())
+        report = []
+        for i, entry in enumerate(pool_map(_verify_one, [(name,) for name in names], jobs)):
+            _progress(i, len(names), names[i])
+            report.append(entry)
     else:
         report = []
         for i, name in enumerate(names):
@@ -225,12 +240,15 @@ def cmd_verify(args):
 
 
 def cmd_export(args):
-    from .export import atomic_write, render
+    from .export import render
+    from .outputs import output_target, write_text
 
+    if args.output:
+        output_target(args.output)  # a bad path fails before the solve
     _, result = _solve(args.name, args.set)
     text = render(result.to_dict(), args.format)
-    if args.output:
-        atomic_write(args.output, text)
+    if args.output and args.output != "-":
+        write_text(args.output, text)
         print(f"wrote {args.output} ({result.status})")
     else:
         sys.stdout.write(text)
@@ -238,10 +256,11 @@ def cmd_export(args):
 
 
 def cmd_plot(args):
-    from .plots import plot_problem
+    from .outputs import output_target
+    from .plots import figure_format, plot_problem
 
-    if not str(args.output).lower().endswith(".png"):
-        raise RedesignError(f"-o {args.output}: the plot file must end in .png")
+    figure_format(args.output)
+    output_target(args.output)
     problem, result = _solve(args.name, args.set)
     plot_problem(problem, result, args.output)
     print(f"wrote {args.output}")
@@ -266,8 +285,10 @@ def cmd_sweep(args):
 
 
 def cmd_report(args):
+    from .outputs import output_target
     from .report import write_report
 
+    output_target(args.output)
     ok = write_report(args.output, progress=_progress)
     print(f"wrote {args.output}")
     return EXIT_OK if ok else EXIT_MISMATCH
@@ -277,6 +298,8 @@ def build_parser():
     parser = argparse.ArgumentParser(
         prog="redesign", description="Optimisation-based controller redesign with verified optima.")
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
+    parser.add_argument("--verbose", action="store_true",
+                        help="let the solvers print their warnings (CasADi, IPOPT)")
     sub = parser.add_subparsers(dest="command", required=True)
 
     def with_set(p):
@@ -340,33 +363,73 @@ def build_parser():
     return parser
 
 
+#: Longest error line printed; longer messages keep their start and end.
+MESSAGE_LIMIT = 400
+
+
+def one_line(text, limit=MESSAGE_LIMIT):
+    """``text`` as one printable line: control characters escaped, the middle elided."""
+    text = "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(text))
+    if len(text) > limit:
+        keep = (limit - 5) // 2
+        text = f"{text[:keep]} ... {text[-keep:]}"
+    return text
+
+
+def _fail(message, code):
+    print(f"redesign: {one_line(message)}", file=sys.stderr)
+    return code
+
+
 def main(argv=None):
-    """Run the CLI; returns the exit code."""
+    """Run the CLI; returns the exit code (see the module notes)."""
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse: usage errors are bad input
         return EXIT_INPUT if exc.code else EXIT_OK
+    if args.verbose:
+        from .design.nlp import VERBOSE_ENV
+
+        os.environ[VERBOSE_ENV] = "1"  # read by the solver set-up, also in worker processes
+    previous = _terminate_as_interrupt()
     try:
         return args.func(args)
-    except SolverError as exc:
+    except KeyboardInterrupt:
+        return _fail("interrupted", EXIT_INTERRUPTED)
+    except BrokenPipeError:  # e.g. `redesign list | head`: the reader left, nothing to say
+        sys.stderr.close()
+        return EXIT_OK
+    except Exception as exc:
         if args.debug:
             raise
-        print(f"redesign: error: {exc}", file=sys.stderr)
-        return EXIT_MISMATCH
-    except RedesignError as exc:
-        if args.debug:
-            raise
-        print(f"redesign: error: {exc}", file=sys.stderr)
-        return EXIT_INPUT
-    except OSError as exc:
-        if args.debug:
-            raise
-        print(f"redesign: error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
-        return EXIT_INPUT
-    except Exception as exc:  # a bug: one line, documented code, traceback with --debug
-        if args.debug:
-            raise
-        print(f"redesign: internal error: {type(exc).__name__}: {exc} (rerun with --debug)",
-              file=sys.stderr)
-        return EXIT_INTERNAL
+        if isinstance(exc, SolverError):
+            return _fail(f"error: {exc}", EXIT_MISMATCH)
+        if isinstance(exc, RedesignError):
+            return _fail(f"error: {exc}", EXIT_INPUT)
+        if isinstance(exc, MemoryError):
+            return _fail("error: out of memory (see the limits in docs/problem-files.md)",
+                         EXIT_MISMATCH)
+        if isinstance(exc, OSError):
+            return _fail(f"error: {exc.filename or ''}: {exc.strerror or exc}", EXIT_INPUT)
+        return _fail(f"internal error: {type(exc).__name__}: {exc} (rerun with --debug)",
+                     EXIT_INTERNAL)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _terminate_as_interrupt():
+    """SIGTERM raises KeyboardInterrupt, so that a killed run cleans up as after Ctrl-C.
+
+    Returns the previous handler (None when not in the main thread).
+    """
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    return signal.signal(signal.SIGTERM, interrupt)

@@ -38,6 +38,14 @@ class DimensionError(RedesignError, ValueError):
     """Arrays of inconsistent shapes were passed."""
 
 
+class OutputPathError(RedesignError, ValueError):
+    """An output path that cannot be written safely (a directory, a missing parent, ...)."""
+
+
+class LimitError(RedesignError, ValueError):
+    """A request beyond a documented resource limit (see ``redesign.limits``)."""
+
+
 class UnknownProblemError(RedesignError, LookupError):
     """No named problem matches the requested name."""
 

@@ -1,39 +1,13 @@
-"""Write results and recommended gains to JSON, TOML or CSV, atomically."""
+"""Render results and recommended gains as JSON, TOML or CSV text.
 
-from contextlib import contextmanager
+Files are written by :mod:`redesign.outputs` (atomic for regular files).
+"""
+
 import csv
 import io
 import json
-import os
-from pathlib import Path
-import tempfile
 
 FORMATS = ("json", "toml", "csv")
-
-
-@contextmanager
-def atomic_output(path):
-    """Yield a temporary path beside ``path``; rename it onto ``path`` on success.
-
-    An interrupted or failed write leaves either the old file or none, never
-    half a file, and no temporary behind.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        yield tmp
-        os.replace(tmp, path)
-    finally:
-        Path(tmp).unlink(missing_ok=True)
-
-
-def atomic_write(path, text):
-    """Write ``text`` to ``path`` atomically (see :func:`atomic_output`)."""
-    with atomic_output(path) as tmp:
-        with open(tmp, "w", encoding="utf-8", newline="") as handle:
-            handle.write(text)
 
 
 def format_value(value):

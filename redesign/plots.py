@@ -200,11 +200,27 @@ def _plot_spectral(problem, result, plt):
     return fig
 
 
-def _save_atomic(fig, path):
-    from .export import atomic_output
+#: Figure formats by file suffix.
+FIGURE_FORMATS = ("png", "svg", "pdf")
 
-    with atomic_output(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
+
+def _save_atomic(fig, path):
+    from .outputs import open_output
+
+    fmt = figure_format(path)
+    with open_output(path, binary=True) as handle:
+        fig.savefig(handle, dpi=110, format=fmt)
+
+
+def figure_format(path):
+    """The figure format of ``path`` from its suffix (``.png``, ``.svg`` or ``.pdf``)."""
+    from .errors import OutputPathError
+
+    suffix = str(path).rsplit(".", 1)[-1].lower() if "." in str(path) else ""
+    if suffix not in FIGURE_FORMATS:
+        raise OutputPathError(f"-o {path}: the figure file must end in "
+                              + ", ".join(f".{f}" for f in FIGURE_FORMATS))
+    return suffix
 
 
 def _table_dicts(result, name):

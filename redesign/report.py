@@ -1,6 +1,7 @@
 """Write ``docs/reproduction.md``: every reference value, ours, difference, verdict."""
 
-from .export import atomic_write, format_value
+from .export import format_value
+from .outputs import write_text
 
 HEADER = """# Reproduction report
 
@@ -89,5 +90,5 @@ def write_report(path, progress=None):
         entries.append((problem, result, refs))
     if progress:
         progress(len(names), len(names), "done")
-    atomic_write(path, render_report(entries))
+    write_text(path, render_report(entries))
     return ok

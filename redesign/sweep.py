@@ -29,7 +29,8 @@ import sys
 import time
 from pathlib import Path
 
-from .errors import RedesignError
+from .errors import LimitError, RedesignError
+from .limits import BUDGETS
 
 #: Seconds between atomic rewrites of the output file while a sweep runs.
 REWRITE_EVERY = 2.0
@@ -55,18 +56,25 @@ def parse_grid(specs):
         except ValueError:
             raise RedesignError(f"--grid {spec!r}: START and STOP must be numbers, COUNT an "
                                 "integer") from None
-        if not (math.isfinite(start) and math.isfinite(stop)) or count < 1 or count > 10**6:
-            raise RedesignError(f"--grid {spec!r}: finite ends and 1 <= COUNT <= 1e6 required")
+        if not (math.isfinite(start) and math.isfinite(stop)) or not 1 <= count <= BUDGETS[
+                "sweep_points"]:
+            raise RedesignError(f"--grid {spec!r}: finite ends and 1 <= COUNT <= "
+                                f"{BUDGETS['sweep_points']} required")
         if path in seen:
             raise RedesignError(f"--grid {path}: given twice")
         seen.add(path)
-        values = [start] if count == 1 else [start + (stop - start) * k / (count - 1)
+        # 12 significant digits: the grid value asked for (0.05, not 0.049999999999999996)
+        values = [start] if count == 1 else [float(f"{start + (stop - start) * k / (count - 1):.12g}")
                                                for k in range(count)]
         if integral and all(float(v).is_integer() for v in values):
             values = [int(v) for v in values]  # integer fields (counts, orders) stay integers
         axes.append((path, values))
     if not axes:
         raise RedesignError("give at least one --grid PATH=START:STOP:COUNT")
+    total = math.prod(len(values) for _, values in axes)
+    if total > BUDGETS["sweep_points"]:
+        raise LimitError(f"--grid: {total:.3g} points; a sweep has at most "
+                         f"{BUDGETS['sweep_points']} (split it into several output files)")
     return axes
 
 
@@ -187,17 +195,18 @@ def read_rows(path):
 
 def write_rows(path, rows, paths):
     """Atomically replace ``path`` with ``rows`` (CSV or parquet by suffix)."""
-    from .export import atomic_output
+    from .outputs import open_output
 
     columns = _columns(rows, paths)
     fmt = _format(path)
-    with atomic_output(path) as tmp:
-        if fmt == "csv":
-            Path(tmp).write_text(_render_csv(rows, columns), encoding="utf-8")
-        else:
-            pa, pq = _parquet()
-            table = pa.table({c: [r.get(c) for r in rows] for c in columns})
-            pq.write_table(table, tmp)
+    if fmt == "csv":
+        with open_output(path) as handle:
+            handle.write(_render_csv(rows, columns))
+    else:
+        pa, pq = _parquet()
+        table = pa.table({c: [r.get(c) for r in rows] for c in columns})
+        with open_output(path, binary=True) as handle:
+            pq.write_table(table, handle)
 
 
 def _journal(path):
@@ -219,12 +228,9 @@ def _read_journal(path):
 # --- executors ---------------------------------------------------------------------------
 
 def _local(tasks, jobs):
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from .parallel import pool_map
 
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        futures = [pool.submit(solve_point, *task) for task in tasks]
-        for future in as_completed(futures):
-            yield future.result()
+    yield from pool_map(solve_point, tasks, jobs, ordered=False)
 
 
 def _dask(tasks, jobs, scheduler):
@@ -275,8 +281,12 @@ def run_sweep(name, grid_specs, output, executor="local", scheduler=None, jobs=N
     """
     from .problems import load_problem
 
+    from .outputs import require_regular
+
     axes = parse_grid(grid_specs)
     _format(output)
+    require_regular(output, "sweep output")
+    require_regular(_journal(output), "sweep journal")
     load_problem(name, base_overrides)  # a bad problem or base override fails once, up front
     paths = [p for p, _ in axes]
     points = grid_points(axes)

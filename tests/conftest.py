@@ -28,11 +28,12 @@ def run_cli(capsys):
     return run
 
 
-# CI runs a fixed set of examples (reproducible verdicts); local runs keep exploring.
+# Every run uses the same examples (reproducible verdicts, here and in CI);
+# HYPOTHESIS_PROFILE=explore draws new ones, and prints how to reproduce a failure.
 import os  # noqa: E402
 
 from hypothesis import settings  # noqa: E402
 
-settings.register_profile("ci", derandomize=True, print_blob=True)
-if os.environ.get("CI"):
-    settings.load_profile("ci")
+settings.register_profile("fixed", derandomize=True, print_blob=True)
+settings.register_profile("explore", derandomize=False, print_blob=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "fixed"))

@@ -93,15 +93,16 @@ def test_verify_all_passes(run_cli):
 
 def test_verify_reports_a_mismatch(run_cli, tmp_path):
     text = (problems_dir() / "p66-best-lag.toml").read_text()
-    bad = tmp_path / "bad.toml"
+    bad = tmp_path / "p66-best-lag.toml"  # a problem file is named after its problem
     bad.write_text(text.replace("value = 0.15", "value = 0.45"))
     code, out, _ = run_cli("verify", str(bad))
     assert code == 1
     assert "MISMATCH gains.lag_over_taurod" in out
 
 
-def write(tmp_path, text):
-    path = tmp_path / "p.toml"
+def write(tmp_path, text, name="p66-best-lag"):
+    """A problem file in tmp_path named after its problem (``name``, as its text declares)."""
+    path = tmp_path / f"{name}.toml"
     path.write_text(text)
     return str(path)
 
@@ -112,7 +113,7 @@ BAD_INPUT = [
     (["solve", "p66-min-spectral-radus"], "did you mean p66-min-spectral-radius"),
     (["solve", "p66-best-lag", "--set", "model.tau_e=-1"], "model.tau_e: must be > 0"),
     (["solve", "p66-best-lag", "--set", "model.tau_x=1"], "model.tau_x: unknown parameter"),
-    (["solve", "p66-best-lag", "--set", "model.tau_e=abc"], "not a TOML value"),
+    (["solve", "p66-best-lag", "--set", "model.tau_e=abc"], "not one TOML value"),
     (["solve", "p66-best-lag", "--set", "model.tau_e"], "expected PATH=VALUE"),
     (["solve", "p66-best-lag", "--set", "design.bounds.lag_over_taurod=[1, 0]"],
      "design.bounds.lag_over_taurod: must have low < high"),
@@ -121,7 +122,7 @@ BAD_INPUT = [
     (["solve", "p66-best-lag", "--set", "model.delta_d=2"], "model.delta_d: must be <= dt"),
     (["solve", "p66-best-lag", "--set", "design.variables=['tau_e', 'tau_e']"],
      "design.variables: lists a parameter twice"),
-    (["plot", "p66-best-lag", "-o", "x.pdf"], "must end in .png"),
+    (["plot", "p66-best-lag", "-o", "x.gif"], "must end in .png, .svg, .pdf"),
     (["solve", "lst-lqr", "--set", "design.q=[1, 2, 3]"], "design.q: must be a list of 4 numbers"),
     (["solve", "lst-lqr", "--set", "design.r=0"], "design.r: must be > 0"),
     (["solve", "lst-lqr", "--set", "design.T=-0.1"], "design.T: must be > 0"),
@@ -272,7 +273,7 @@ G0 = [2.0, 3.0]
 E0 = 2.0
 H = [2.0, -1.0]
 T = [1.0, 0.5]
-""")
+""", name="singular")
     code, out, err = run_cli("solve", path, "--json")
     assert code == 1 and "Traceback" not in err
     rows = json.loads(out)["tables"]["redesign"]["rows"]

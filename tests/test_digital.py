@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import assume, given, settings, strategies as st
 
 from redesign.analysis.sampling import zoh
 from redesign.design.digital import (admissible_ratios, digital_closed_loop,
@@ -61,8 +61,7 @@ def test_d_by_two_routes(law, T):
 def test_e_w_equals_g_w11(law, T, H):
     # derivation in redesign.design.digital: A e1 = 0 and E0 = K0 give E_W = G_W e1
     solved = gains_or_none(law, T, H)
-    if solved is None:
-        return
+    assume(solved is not None)
     _, G_W, E_W = solved
     assert E_W[0, 0] == pytest.approx(G_W[0, 0], rel=1e-9, abs=1e-9)
 
@@ -72,8 +71,7 @@ def test_e_w_equals_g_w11(law, T, H):
 def test_matching_condition_holds(law, T, H):
     # H (phi - theta G_W) = H e^{(A - BG0)T}: the weighted states match at t = T
     solved = gains_or_none(law, T, H)
-    if solved is None:
-        return
+    assume(solved is not None)
     mats, G_W, _ = solved
     H = np.array([H])
     M, _ = digital_closed_loop(mats, G_W)
@@ -89,8 +87,7 @@ def test_characteristic_map_is_the_polynomial(law, T, H):
     L = characteristic_map(mats)
     H = np.array(H)
     G = gains_for_weightings(mats, H[None, :])[0]
-    if not np.all(np.isfinite(G)) or abs(H @ mats["theta"][:, 0]) < 1e-6:
-        return
+    assume(np.all(np.isfinite(G)) and abs(H @ mats["theta"][:, 0]) >= 1e-6)
     poly = np.real(np.poly(mats["phi"] - mats["theta"] @ G[None, :])) * (H @ mats["theta"][:, 0])
     np.testing.assert_allclose(L @ H, poly, atol=1e-9 * np.abs(poly).max())
 

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import assume, given, settings, strategies as st
 
 from redesign.design import dynamic as dy
 from redesign.errors import DimensionError, ParameterError
@@ -82,14 +82,12 @@ def test_truncated_series_keeps_state_feedback_poles(plant):
     Poles from the polynomial-matrix pencil; tolerance 1e-6 relative for
     stacks with condition number < 1e6.
     """
-    import control
+    from redesign.design.placement import place_poles
 
     A, B, C, poles = plant
-    if not _controllable(A, B):
-        return
-    G = np.atleast_2d(control.place(A, B, poles))
-    if not _observable_closed_loop(A, B, C, G):
-        return
+    assume(_controllable(A, B))
+    G = place_poles(A, B, poles)[0]  # exact single-input placement (near-equal poles too)
+    assume(_observable_closed_loop(A, B, C, G))
     series = dy.truncated_series(A, B, C, np.zeros((1, 1)), G)
     assert np.linalg.norm(series.F @ dy.derivative_stack(A, B, C, np.zeros((1, 1)), G, series.p)
                           - G) <= 1e-8 * np.linalg.norm(G)

@@ -9,7 +9,7 @@ import math
 import control
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import assume, given, settings, strategies as st
 
 from redesign.analysis import describing, friction_sim, harmonic
 from redesign.design import limit_cycle as lc
@@ -96,8 +96,7 @@ def test_discrete_tends_to_continuous_as_n_grows():
 @given(st.integers(2, 25), st.floats(0.0, 2 * math.pi), st.floats(-8.0, -4.0))
 def test_discrete_phase_periods(n, phi, log_a):
     A = 10.0 ** log_a
-    if n == 2 and abs(math.cos(phi)) < 1e-3 or n == 2 and abs(math.cos(phi + math.pi)) < 1e-3:
-        return
+    assume(n != 2 or abs(math.cos(phi)) >= 1e-3)  # cos(phi + pi) = -cos(phi)
     base = describing.dahl_discrete(A, phi, n, GAMMA, T0)
     # Relabelling the samples: period 2 pi/n for every n ...
     shifted = describing.dahl_discrete(A, phi + 2 * math.pi / n, n, GAMMA, T0)

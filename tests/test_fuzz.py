@@ -67,6 +67,6 @@ def test_fuzz_problem_file_text(tmp_path_factory, capsys, name, edits):
     for position, length, insert in edits:
         position %= max(len(text), 1)
         text = text[:position] + insert + text[position + length:]
-    path = tmp_path_factory.mktemp("fuzz") / "p.toml"
+    path = tmp_path_factory.mktemp("fuzz") / f"{name}.toml"
     path.write_text(text)
     run(["show", str(path)], capsys)

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import assume, given, settings, strategies as st
 
 from redesign.analysis.canonical import phase_variable_form
 from redesign.analysis.stability import region_conditions
@@ -117,8 +117,7 @@ def test_no_stabilising_k0_k1_law_is_optimal(log_k0, log_k1):
     # With K2 = K3 = 0 every stabilising law violates K0 >= 102.86 K1 (Routh), and
     # the SDP and Kalman's test must both say "not optimal".
     G = np.array([[10 ** log_k0, 10 ** log_k1, 0.0, 0.0]])
-    if np.linalg.eigvals(A - B @ G).real.max() >= 0:
-        return
+    assume(np.linalg.eigvals(A - B @ G).real.max() < 0)
     assert G[0, 0] < 102.86 * G[0, 1]
     assert not inverse_lqr_certificate(A, B, G)["feasible"]
     assert return_difference_minimum(A, B, G)[0] < 1.0

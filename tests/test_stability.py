@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import assume, given, settings, strategies as st
 
 from redesign.analysis.stability import (bilinear_matrix, is_schur_stable, jury_conditions,
                                          schur_margin_conditions, spectral_radius)
@@ -45,8 +45,7 @@ def test_lienard_chipart_agrees_with_roots(case):
 def test_radius_condition_is_roots_inside_r(case, r):
     coeffs, roots = case
     coeffs = coeffs * np.sign(coeffs[0])
-    if np.min(np.abs(np.abs(roots) - r)) < 1e-6:
-        return
+    assume(np.min(np.abs(np.abs(roots) - r)) >= 1e-6)
     values, _ = schur_margin_conditions(list(coeffs), r)
     assert all(v > 0 for v in values) == bool(np.abs(roots).max() < r)
 

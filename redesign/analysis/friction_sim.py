@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
+from ..limits import BUDGETS
 from ..models import lst
 
 SIGNALS = ("theta_v", "omega_v", "theta_g", "omega_g", "t_gf", "error")
@@ -33,9 +34,12 @@ class Simulation:
     """Uniformly sampled response: ``t`` (s) and ``signals[name]`` for :data:`SIGNALS`.
 
     ``error`` is chi - K0 theta_V - K1 omega_V, the input of the CMG loop (ch. 3).
-    ``reversals`` counts the gimbal-rate reversals handled as events. ``diverged``
-    is true when the run was stopped because theta_V grew beyond 1e6 times its
-    initial (or commanded) size; ``t`` then ends there.
+    ``reversals`` counts the gimbal-rate reversals handled as events. ``stopped``
+    says why a run ended before ``t_end`` (``t`` then ends there): ``"diverged"``
+    (theta_V beyond 1e6 times its initial or commanded size), ``"decayed"``
+    (with no command, the motion below 1e-6 of its start where the integrator
+    can no longer locate a rate reversal: what is left is rounding) or ``"budget"`` (the work budget
+    ``BUDGETS["simulation_evaluations"]`` was used up, e.g. by chattering).
     """
 
     t: np.ndarray
@@ -43,11 +47,20 @@ class Simulation:
     reversals: int
     samplers: int
     period: float | None
-    diverged: bool = False
+    stopped: str | None = None
+
+    @property
+    def diverged(self):
+        """True when the run was stopped because theta_V grew without bound."""
+        return self.stopped == "diverged"
+
+
+class _BudgetExhausted(Exception):
+    """Raised inside the right-hand side when the evaluation budget is used up."""
 
 
 def simulate(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=0.0,
-             chi=0.0, points=4001, rtol=1e-9):
+             chi=0.0, points=4001, rtol=1e-9, budget=None):
     """Simulate the nonlinear loop from rest (except theta_V(0)) under u = chi - G x.
 
     Parameters
@@ -68,9 +81,12 @@ def simulate(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=
     chi : float
         Constant command (chapter 1 step: chi = 5e-8 K0).
     points : int
-        Samples of the returned uniform grid.
+        Samples of the returned uniform grid (at most ``BUDGETS["simulation_points"]``).
     rtol : float
         Relative tolerance of the integrator (absolute ones follow from the signal scales).
+    budget : int, optional
+        Right-hand-side evaluations allowed (default ``BUDGETS["simulation_evaluations"]``);
+        a run that needs more ends early with ``stopped = "budget"``.
 
     Returns
     -------
@@ -91,11 +107,18 @@ def simulate(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=
     t0 = float(params["t_gfo"])
     G = np.ravel(G).astype(float)
     scale, atol = _tolerances(theta_v0, chi, G, rtol)
+    budget = BUDGETS["simulation_evaluations"] if budget is None else int(budget)
+    points = min(int(points), BUDGETS["simulation_points"])
+    evaluations = 0
 
     def control(y):
         return chi - L @ y[:5] + k_f * y[5]
 
     def rhs(y, d, u, f):
+        nonlocal evaluations
+        evaluations += 1
+        if evaluations > budget:
+            raise _BudgetExhausted
         s, torque = y[:5], y[5]
         u = control(y) if u is None else u
         f = torque if f is None else f
@@ -116,7 +139,7 @@ def simulate(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=
     y = np.zeros(6)
     y[0] = theta_v0
     times, states = [], []
-    d, reversals, t, diverged = 1.0, 0, 0.0, False
+    d, reversals, t, stopped = 1.0, 0, 0.0, None
     u_hold = f_hold = None
     next_sample = 0.0 if samplers else np.inf
     d = direction(y, None if not samplers else control(y), None if samplers < 2 else 0.0, -1.0)
@@ -136,12 +159,24 @@ def simulate(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=
             return dd * yy[3]
         event.terminal, event.direction = True, -1
         inside = grid[(grid > t) & (grid <= t1)]
-        sol = solve_ivp(lambda _, yy: rhs(yy, dd, u_hold, f_hold), (t, t1), y, method="LSODA",
-                        rtol=rtol, atol=atol, events=event, dense_output=True)
+        try:
+            sol = solve_ivp(lambda _, yy: rhs(yy, dd, u_hold, f_hold), (t, t1), y,
+                            method="LSODA", rtol=rtol, atol=atol, events=event,
+                            dense_output=True)
+        except _BudgetExhausted:
+            stopped = "budget"
+            break
+        except ValueError as exc:  # scipy's event location found no sign change
+            if not chi and np.all(np.abs(y[:4]) <= 1e3 * atol[:4]):
+                # The motion is 1e-6 of its start and the event function rounding noise;
+                # the friction torque may stay, held by the stuck gimbal.
+                stopped = "decayed"
+                break
+            raise ParameterError(f"integration failed at t = {t:.6g} s: {exc}") from None
         if not sol.success:
             raise ParameterError(f"integration failed at t = {t:.6g} s: {sol.message}")
         if not np.all(np.isfinite(sol.y)) or np.abs(sol.y[0]).max() > 1e6 * scale:
-            diverged = True
+            stopped = "diverged"
             break
         t_stop = sol.t[-1]
         keep = inside[inside <= t_stop]
@@ -152,8 +187,12 @@ def simulate(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=
         if sol.status == 1:
             reversals += 1
             y[3] = 0.0
-            d = direction(y, u_hold, f_hold, dd)
-    if not diverged:
+            try:
+                d = direction(y, u_hold, f_hold, dd)
+            except _BudgetExhausted:
+                stopped = "budget"
+                break
+    if stopped is None:
         times.append([t_end])
         states.append(y[None, :])
     tt = np.concatenate([[0.0], *times])
@@ -163,7 +202,7 @@ def simulate(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=
     signals = {"theta_v": yy[:, 0], "omega_v": yy[:, 1], "theta_g": yy[:, 2],
                "omega_g": yy[:, 3], "t_gf": yy[:, 5],
                "error": chi - G[0] * yy[:, 0] - G[1] * yy[:, 1]}
-    return Simulation(tt, signals, reversals, samplers, period, diverged)
+    return Simulation(tt, signals, reversals, samplers, period, stopped)
 
 
 def _tolerances(theta_v0, chi, G, rtol):
@@ -173,25 +212,6 @@ def _tolerances(theta_v0, chi, G, rtol):
     """
     scale = max(abs(theta_v0), abs(chi) / max(abs(float(np.ravel(G)[0])), 1e-300)) or 1e-12
     return scale, rtol * scale * np.array([1.0, 10.0, 1e3, 1e4, 1e5, 1e5])
-
-
-def settling_time(t, y, final, band):
-    """First time after which |y - final| stays within ``band`` (nan if it never does)."""
-    outside = np.flatnonzero(np.abs(np.asarray(y) - final) > band)
-    if not len(outside):
-        return 0.0
-    return float(t[outside[-1] + 1]) if outside[-1] + 1 < len(t) else float("nan")
-
-
-def step_metrics(t, y, final, settling=0.02):
-    """Peak, overshoot (% of ``final``) and settling time (band ``settling`` of |final|) of y(t)."""
-    y = np.asarray(y)
-    peak_index = int(np.argmax(np.abs(y)))
-    overshoot = max(0.0, (np.max(y * np.sign(final)) - abs(final)) / abs(final) * 100.0) \
-        if final else float("nan")
-    band = settling * abs(final if final else np.max(np.abs(y)))
-    return {"peak": float(y[peak_index]), "t_peak": float(t[peak_index]),
-            "overshoot_pct": float(overshoot), "settling_time_s": settling_time(t, y, final, band)}
 
 
 def oscillation(t, y, window=0.25):
@@ -294,10 +314,15 @@ def outcome(sim, scale):
     Sustained: the theta_G oscillation of the last quarter is at least 0.9 of the
     quarter before, and theta_V still moves by more than 1e-6 ``scale`` (rad; the
     initial or commanded attitude), which keeps rounding-level noise out;
-    undetermined if the last quarter holds fewer than two periods (run too short).
+    undetermined if the last quarter holds fewer than two periods (run too short)
+    or the run used up its work budget.
     """
-    if sim.diverged:
+    if sim.stopped == "diverged":
         return "diverges"
+    if sim.stopped == "decayed":
+        return "decays"
+    if sim.stopped == "budget":
+        return "undetermined"
     osc_g = oscillation(sim.t, sim.signals["theta_g"])
     osc_v = oscillation(sim.t, sim.signals["theta_v"])
     if osc_g["ratio"] > 0.9 and osc_v["amplitude"] > 1e-6 * abs(scale):

@@ -34,15 +34,60 @@ def step_metrics(A, B, G, amplitude, output=0, settling=0.02):
     -------
     dict
         ``final`` (steady value), ``peak``, ``overshoot_pct``, ``rise_time_s``
-        (10-90 %), ``settling_time_s``, from :func:`control.step_info`.
+        (10-90 %), ``settling_time_s``. The response comes from
+        :func:`control.step_response` on its default horizon; the metrics
+        are computed here, and are ``nan`` where they do not exist (a loop
+        that is not asymptotically stable has no final value, a response
+        that never reaches 90 % no rise time) rather than an error.
     """
-    import control
+    A = np.asarray(A, float)
+    Acl = A - np.asarray(B, float) @ np.atleast_2d(np.asarray(G, float))
+    nan = float("nan")
+    if not np.all(np.isfinite(Acl)) or np.max(np.linalg.eigvals(Acl).real) >= 0:
+        return {"final": nan, "peak": nan, "overshoot_pct": nan, "rise_time_s": nan,
+                "settling_time_s": nan}
+    t, y = step_response(A, B, G, amplitude, output)
+    sys_B = np.asarray(B, float)[:, 0] * amplitude
+    final = float(-np.linalg.solve(Acl, sys_B)[output])
+    return {"final": final, **response_metrics(t, y, final, settling)}
 
-    sys = closed_loop_system(A, B, G, amplitude, output)
-    info = control.step_info(sys, SettlingTimeThreshold=settling)
-    return {"final": float(info["SteadyStateValue"]), "peak": float(info["Peak"]),
-            "overshoot_pct": float(info["Overshoot"]), "rise_time_s": float(info["RiseTime"]),
-            "settling_time_s": float(info["SettlingTime"])}
+
+def settling_time(t, y, final, band):
+    """First time after which ``|y - final|`` stays within ``band`` (nan if it never does)."""
+    outside = np.flatnonzero(np.abs(np.asarray(y) - final) > band)
+    if not len(outside):
+        return float(t[0])
+    return float(t[outside[-1] + 1]) if outside[-1] + 1 < len(t) else float("nan")
+
+
+def response_metrics(t, y, final, settling=0.02):
+    """Peak, overshoot (% of ``final``), 10-90 % rise and settling time of a sampled y(t).
+
+    Parameters
+    ----------
+    t, y : array_like
+        Time (s) and response.
+    final : float
+        Steady value (0 for a zero-input response: overshoot and rise time are nan,
+        the settling band is ``settling`` times the largest ``|y|``).
+    settling : float
+        Settling band as a fraction of ``|final|``.
+    """
+    t, y = np.asarray(t, float), np.asarray(y, float)
+    peak_index = int(np.argmax(np.abs(y)))
+    nan = float("nan")
+    if final:
+        sign = np.sign(final)
+        overshoot = max(0.0, (np.max(y * sign) - abs(final)) / abs(final) * 100.0)
+        low = np.flatnonzero(y * sign >= 0.1 * abs(final))
+        high = np.flatnonzero(y * sign >= 0.9 * abs(final))
+        rise = float(t[high[0]] - t[low[0]]) if len(low) and len(high) else nan
+    else:
+        overshoot = rise = nan
+    band = settling * abs(final if final else np.max(np.abs(y)))
+    return {"peak": float(y[peak_index]), "t_peak": float(t[peak_index]),
+            "overshoot_pct": float(overshoot), "rise_time_s": rise,
+            "settling_time_s": settling_time(t, y, final, band)}
 
 
 def step_response(A, B, G, amplitude, output=0, t_final=None, points=2000):

@@ -259,14 +259,21 @@ class HBoundsKind(KindBase):
         segment = [e["G"] for e in sorted(ends, key=lambda e: e["G"][0])]
         stable_mid = float(spectral_radii(mats, gains_for_weightings(
             mats, np.array([[np.mean(ratios), 1.0]])))[0]) < 1.0 if len(ends) == 2 else None
+        if ok_all:
+            status, message = "optimal", ""
+        elif not ends and res["stable_fraction"] == 0.0:
+            status, message = "infeasible", ("no weighting H gives a stable loop (every "
+                                             "sampled direction of H is unstable)")
+        else:
+            status, message = "failed", "expected two end points on the stability boundary"
         return Result(
-            status="optimal" if ok_all else "failed",
-            message="" if ok_all else "expected two end points on the stability boundary",
+            status=status, message=message,
             gains={"segment": segment,
                    "h1_over_h2": ratios,
                    "h1_over_h2_between_is_stable": stable_mid},
             certificate={"line": {"a": a, "b": b, "c": c, "equation": "a G1 + b G2 + c = 0",
-                              "slope": -a / b, "intercept": -c / b},
+                              "slope": -a / b if b else None,  # a vertical line has none
+                                  "intercept": -c / b if b else None},
                          "singular_h1_over_h2": float(-mats["theta"][1, 0] / mats["theta"][0, 0]),
                          "stable_fraction_of_directions": res["stable_fraction"]},
             tables={"matrices": table(["name", "m11", "m12", "m21", "m22"],

@@ -23,6 +23,7 @@ import numpy as np
 from ..errors import ProblemFileError
 from ..problems import fields
 from ..problems.result import Result, table
+from ..analysis.response import response_metrics
 from .common import KindBase, check, result_base, verdict
 
 KIND = "friction-simulation"
@@ -148,7 +149,7 @@ class FrictionSimulationKind(KindBase):
             theta_v = sim.signals["theta_v"]
             final = STEP if case["step"] else 0.0
             reference = final if final else case["theta_v0"]
-            m = (friction_sim.step_metrics(sim.t, theta_v, final) if final else
+            m = (response_metrics(sim.t, theta_v, final) if final else
                  _zero_input_metrics(sim.t, theta_v, reference))
             osc_v = friction_sim.oscillation(sim.t, theta_v)
             osc_g = friction_sim.oscillation(sim.t, sim.signals["theta_g"])
@@ -168,7 +169,7 @@ class FrictionSimulationKind(KindBase):
 
 def _zero_input_metrics(t, y, y0):
     """Peak, undershoot below zero (% of y0) and 2 % settling time of a zero-input response."""
-    from ..analysis.friction_sim import settling_time
+    from ..analysis.response import settling_time
 
     settle = settling_time(t, y, 0.0, 0.02 * abs(y0))
     under = float(max(0.0, -np.min(y * np.sign(y0))) / abs(y0) * 100.0) if y0 else float("nan")

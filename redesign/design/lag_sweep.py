@@ -42,8 +42,9 @@ def validate_design(design, model, params, path):
                              path, list(model.PARAMETERS))
     low, high = fields.interval(design.get("range", [-1.5, 1.5]), "design.range", path)
     step = fields.number(design.get("step", 0.05), "design.step", path, 0.0, exclusive=True)
-    if (high - low) / step > 1e6:
-        raise ProblemFileError("gives more than 1e6 grid points", path, "design.step")
+    if (high - low) / step + 1 > fields.BUDGETS["locus_points"]:
+        raise ProblemFileError(f"gives more than {fields.BUDGETS['locus_points']} grid points "
+                               "(limits in docs/problem-files.md)", path, "design.step")
     probes = design.get("probes", [0.4, 0.4133])
     if not isinstance(probes, list):
         raise ProblemFileError("must be a list of numbers", path, "design.probes")

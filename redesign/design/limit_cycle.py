@@ -108,7 +108,7 @@ def linearised_radius(params, G, stiffness, periods, samplers):
         The conserved momentum mode (eigenvalue 1) is left out.
     """
     F = lst.spring_loop(params, G, stiffness, samplers, periods)
-    Q = _momentum_free_basis(params)
+    Q = momentum_free_basis(params)
     return np.abs(np.linalg.eigvals(Q.T @ F @ Q)).max(axis=1)
 
 
@@ -126,7 +126,7 @@ def sector_radius(params, G, gamma, periods, samplers, points=21):
     return radii.max(axis=0), ks[radii.argmax(axis=0)]
 
 
-def _momentum_free_basis(params):
+def momentum_free_basis(params):
     """Orthonormal basis of w s = 0 (:func:`redesign.models.lst.friction_momentum`), 5 x 4.
 
     The subspace is invariant under every friction-loop matrix, so Q^T F Q holds all
@@ -140,5 +140,5 @@ def _momentum_free_basis(params):
 def linearised_poles(params, G, gamma):
     """Poles of the continuous small-amplitude loop without the conserved mode (1/s)."""
     F = lst.spring_loop(params, G, small_amplitude_stiffness(params, gamma), 0)
-    Q = _momentum_free_basis(params)
+    Q = momentum_free_basis(params)
     return np.linalg.eigvals(Q.T @ F @ Q)

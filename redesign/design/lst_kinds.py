@@ -413,21 +413,31 @@ class PolePlacementKind(KindBase):
     def _place(A, B, poles):
         import control
 
-        from .placement import place_phase_variable, pole_set_distance
+        from .placement import (largest_multiplicity, place_phase_variable, pole_set_distance,
+                                pole_tolerance)
 
         G, H, T = place_phase_variable(A, B, poles)
         achieved = np.linalg.eigvals(A - B @ G)
-        # Poles matched as sets; relative error of a simple root of a well-scaled
-        # characteristic polynomial, 1e-6 covers -500 next to -4 +/- j4.
-        err = pole_set_distance(achieved, poles)
-        Gp = np.atleast_2d(control.place(A, B, poles))
+        # Coefficients of |sI - A + BG| from its eigenvalues (np.poly): symmetric
+        # functions of the roots, well conditioned even where roots repeat; 1e-6
+        # relative covers the eigenvalue rounding of a plant whose entries span
+        # 1e-2 .. 1e5. Poles matched as sets, with the tolerance that repeated
+        # roots need (pole_tolerance).
+        desired = np.real(np.poly(poles))
+        coeff = float(np.max(np.abs(np.real(np.poly(A - B @ G)) - desired)
+                             / np.maximum(np.abs(desired), 1.0)))
+        err, tol = pole_set_distance(achieved, poles), pole_tolerance(poles, coeff)
+        checks = [check("characteristic polynomial of A - BG has the target coefficients",
+                        coeff <= 1e-6, coeff, f"largest relative coefficient error {coeff:.1e}"),
+                  check("eigenvalues of A - BG are the target poles", err <= tol, err,
+                        f"largest relative pole error {err:.1e} (tolerance {tol:.0e})")]
         Ga = np.atleast_2d(control.acker(A, B, poles))
-        rel_p = float(np.linalg.norm(Gp - G) / np.linalg.norm(G))
         rel_a = float(np.linalg.norm(Ga - G) / np.linalg.norm(G))
-        checks = [check("eigenvalues of A - BG are the target poles", err <= 1e-6, err,
-                         f"largest relative pole error {err:.1e}"),
-                  check("control.place gives the same gain", rel_p <= 1e-6, rel_p),
-                  check("control.acker gives the same gain", rel_a <= 1e-6, rel_a)]
+        if largest_multiplicity(poles) == 1:  # control.place refuses repeated poles
+            Gp = np.atleast_2d(control.place(A, B, poles))
+            rel_p = float(np.linalg.norm(Gp - G) / np.linalg.norm(G))
+            checks.append(check("control.place gives the same gain", rel_p <= 1e-6, rel_p))
+        checks.append(check("control.acker gives the same gain", rel_a <= 1e-6, rel_a))
         return G, H, achieved, checks
 
     @staticmethod

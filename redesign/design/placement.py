@@ -39,6 +39,26 @@ def check_pole_set(poles, n):
     return poles
 
 
+def largest_multiplicity(poles, rel=1e-9):
+    """How often the most repeated pole of a set occurs (poles within ``rel`` count as equal)."""
+    poles = np.asarray(poles, complex).ravel()
+    return max((int(np.sum(np.abs(poles - p) <= rel * max(1.0, abs(p)))) for p in poles),
+               default=0)
+
+
+def pole_tolerance(poles, coefficient_error=1e-15):
+    """Relative pole error to accept after an exact placement of ``poles``.
+
+    A simple root moves by about the relative error of the characteristic
+    coefficients, far below 1e-6 for the plants here; a root of multiplicity
+    m moves by the m-th root of it. The bound is therefore
+    ``max(1e-6, 10 * coefficient_error**(1/m))``: with coefficients right to
+    1e-9, 2e-2 for a fourfold root.
+    """
+    m = max(largest_multiplicity(poles), 1)
+    return max(1e-6, 10.0 * max(coefficient_error, 1e-16) ** (1.0 / m))
+
+
 def pole_set_distance(achieved, target):
     """Largest relative distance between two pole sets matched greedily.
 
@@ -198,12 +218,7 @@ def reference_gain(A, B, alpha, zeta, radius):
     """
     n = np.shape(A)[0]
     lo = min(2.0 * alpha + 1.0, 0.25 * radius)
-    poles = -np.geomspace(lo, 0.5 * radius, n)
-    if np.shape(B)[1] == 1:
-        return place_phase_variable(A, B, poles)[0]
-    import control
-
-    return np.asarray(control.place(A, B, poles))
+    return place_poles(A, B, -np.geomspace(lo, 0.5 * radius, n))[0]
 
 
 def place_poles(A, B, poles):
@@ -225,4 +240,9 @@ def place_poles(A, B, poles):
         return G, H
     import control
 
+    rank = np.linalg.matrix_rank(B)
+    if largest_multiplicity(poles) > rank:
+        raise ParameterError(f"a pole repeated more than rank(B) = {rank} times cannot be "
+                             "placed with several inputs by control.place; separate the "
+                             "poles slightly")
     return np.atleast_2d(np.asarray(control.place(A, B, poles))), None

@@ -22,6 +22,7 @@ import numpy as np
 
 from ..analysis.stability import schur_margin_conditions
 from ..errors import SolverError
+from .nlp import ipopt_solver
 from .spectral import spectral_radius_at
 
 #: Relative gap between the verified worst case and t at which the exchange stops.
@@ -119,10 +120,8 @@ def _solver(model, params, variables, scenarios):
             p, exp=casadi.exp), t)
         g += list(values)
         names += [(s, label) for label in labels]
-    options = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-               "ipopt.tol": 1e-12, "ipopt.constr_viol_tol": 1e-11, "ipopt.max_iter": 1000}
     nlp = {"x": casadi.vertcat(x, t), "f": t, "g": casadi.vertcat(*g)}
-    return casadi.nlpsol("robust", "ipopt", nlp, options), names
+    return ipopt_solver("robust", nlp, max_iter=1000, constr_viol_tol=1e-11), names
 
 
 def _scenario_radius(model, params, variables, x, scenarios):

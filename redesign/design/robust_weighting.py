@@ -21,6 +21,7 @@ import numpy as np
 
 from ..analysis.stability import schur_margin_conditions
 from ..errors import SolverError
+from .nlp import ipopt_solver
 from .digital import redesign_matrices
 from .robust import EXCHANGE_TOL, MAX_ROUNDS, worst_case_over
 from .weighting import LEAD_FRACTION, characteristic_map, radii_for_weightings
@@ -91,10 +92,8 @@ def _solve_round(datas, S, gain_cap, starts):
                      / scale ** 2)
             lbg.append(0.0)
             ubg.append(np.inf)
-    solver = casadi.nlpsol("robust_h", "ipopt", {"x": casadi.vertcat(h, t), "f": t,
-                                                 "g": casadi.vertcat(*g)},
-                           {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-                            "ipopt.tol": 1e-12, "ipopt.max_iter": 1500})
+    solver = ipopt_solver("robust_h", {"x": casadi.vertcat(h, t), "f": t,
+                                       "g": casadi.vertcat(*g)}, max_iter=1500)
     best = None
     for H0 in starts:
         h0 = H0 / S

@@ -74,6 +74,14 @@ class SamplingPeriodKind(KindBase):
         base = result_base(problem, SamplingPeriodKind.KIND)
         t_start = time.perf_counter()
         lo, hi = d["T_range"]
+        unsafe = _unsafe_at_lower_end(params, d)
+        if unsafe is not None:
+            checks, message = unsafe
+            return Result(**_earned("infeasible", checks, message),
+                          closed_loop={"domain": "z", "samplers": d["samplers"]},
+                          verification=checks,
+                          solver={"name": "linearised loop at the lower end of T_range",
+                                  "time_s": time.perf_counter() - t_start}, **base)
         lin, grid_T, radius = _linear_thresholds(params, d, d["samplers"])
         other = _linear_thresholds(params, d, 3 - d["samplers"])[0]
         loop = lc.SampledLoop(params, d["G"])
@@ -108,8 +116,9 @@ class SamplingPeriodKind(KindBase):
                         incomplete, f"{incomplete} incomplete scans")]
         if not candidates:
             tables["summary"] = table(["prediction", "T_s"], summary)
-            return Result(status="infeasible", tables=tables, verification=checks,
-                          message=f"no oscillation predicted for T in [{lo:g}, {hi:g}] s",
+            return Result(**_earned("infeasible", checks,
+                                    f"no oscillation predicted for T in [{lo:g}, {hi:g}] s"),
+                          tables=tables, verification=checks,
                           solver={"name": "linearised loop + discrete DF scans",
                                   "time_s": time.perf_counter() - t_start}, **base)
         t_max, reason = min(candidates)
@@ -128,6 +137,39 @@ class SamplingPeriodKind(KindBase):
             tables=tables, verification=checks,
             solver={"name": "linearised loop (brentq) + discrete DF scans",
                     "time_s": time.perf_counter() - t_start}, **base)
+
+
+def _earned(status, checks, message):
+    """``status`` with ``message`` when every check passed, else ``failed`` naming the checks."""
+    if all(c["passed"] for c in checks):
+        return {"status": status, "message": message}
+    return verdict(checks)
+
+
+def _unsafe_at_lower_end(params, d):
+    """Checks and message when the loop is already unsafe at the smallest T of the range.
+
+    Then no T of the range is safe: the answer is "none", not the lower end.
+    The sector radius (eigenvalues) decides; the Jury test on the
+    characteristic polynomial of the same loop, with the conserved mode
+    removed, confirms it. Returns None when the lower end is safe.
+    """
+    from ..analysis.stability import is_schur_stable
+    from ..models import lst
+
+    lo, hi = d["T_range"]
+    rho, worst_k = lc.sector_radius(params, d["G"], d["gamma"], [lo], d["samplers"])
+    if rho[0] < 1.0:
+        return None
+    F = lst.spring_loop(params, d["G"], float(worst_k[0]), d["samplers"], [lo])[0]
+    Q = lc.momentum_free_basis(params)
+    jury_unstable = not bool(is_schur_stable(np.real(np.poly(Q.T @ F @ Q)))[()])
+    checks = [check("Jury test: the equivalent loop at the lower end of T_range is not "
+                    "Schur stable", jury_unstable, float(rho[0]),
+                    f"radius {rho[0]:.6g} with k = {worst_k[0]:.6g} ft lb/rad at T = {lo:g} s")]
+    message = (f"no safe T in [{lo:g}, {hi:g}] s: at T = {lo:g} s the loop with an equivalent "
+               f"spring k = {worst_k[0]:.4g} ft lb/rad already has radius {rho[0]:.4g} >= 1")
+    return checks, message
 
 
 def _threshold(radius, lo, hi):

@@ -32,6 +32,7 @@ import numpy as np
 
 from ..analysis.stability import is_schur_stable, schur_margin_conditions
 from ..errors import SolverError
+from .nlp import ipopt_solver
 
 #: Relative agreement required between r* and the eigenvalue spectral radius.
 #: IPOPT stops at constraint violation <= 1e-10 on conditions of order
@@ -154,14 +155,10 @@ def _build_nlp(model, params, variables):
     for j, name in enumerate(variables):
         p[name] = x[j]
     coeffs = model.characteristic_coefficients(p, exp=casadi.exp)
-    values, names = schur_margin_conditions(coeffs, r)
+    values, names = schur_margin_conditions(coeffs, r, scale_by_radius=True)
     g = casadi.vertcat(*values)
     nlp = {"x": casadi.vertcat(x, r), "f": r, "g": g}
-    options = {
-        "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-        "ipopt.tol": 1e-12, "ipopt.constr_viol_tol": 1e-11, "ipopt.max_iter": 500,
-    }
-    return casadi.nlpsol("spectral", "ipopt", nlp, options), names
+    return ipopt_solver("spectral", nlp, max_iter=500, constr_viol_tol=1e-11), names
 
 
 def minimise_spectral_radius(model, params, variables, bounds, starts_per_axis=4,

@@ -61,8 +61,9 @@ def validate_design(design, model, params, path):
     if not isinstance(grid, list) or len(grid) != n:
         raise ProblemFileError(f"must be a list of {n} integers", path, "design.grid")
     grid = [fields.integer(g, f"design.grid[{i}]", path, 3, 200001) for i, g in enumerate(grid)]
-    if int(np.prod(grid)) > 2_000_000:
-        raise ProblemFileError("more than 2e6 grid points", path, "design.grid")
+    if int(np.prod(grid)) > fields.BUDGETS["grid_points"]:
+        raise ProblemFileError(f"more than {fields.BUDGETS['grid_points']:.0e} grid points",
+                               path, "design.grid")
     return {
         "variables": list(variables),
         "bounds": bounds,
@@ -119,8 +120,22 @@ def _interval_table(model, params, variable, bounds, x_opt):
 
     intervals = stable_intervals(a, b, *bounds)
     rows = [[lo, hi, describe(lo), describe(hi)] for lo, hi in intervals]
-    inside = any(lo < x_opt < hi for lo, hi in intervals)
+    # Closed intervals: an optimum on a bound of the box is inside the (clipped) interval.
+    slack = 1e-9 * (bounds[1] - bounds[0])
+    inside = any(lo - slack <= x_opt <= hi + slack for lo, hi in intervals)
     return table(["lower", "upper", "crossing_at_lower", "crossing_at_upper"], rows), inside
+
+
+def active_bounds(variables, bounds, x, rel=1e-8):
+    """(name, value, "lower" | "upper") of every variable at a bound of the box."""
+    out = []
+    for name, (lo, hi), value in zip(variables, bounds, np.ravel(x)):
+        slack = rel * (hi - lo)
+        if value <= lo + slack:
+            out.append((name, lo, "lower"))
+        elif value >= hi - slack:
+            out.append((name, hi, "upper"))
+    return out
 
 
 def solve(problem):
@@ -156,13 +171,27 @@ def solve(problem):
                 checks.append({"name": "optimum lies inside an exact stable interval",
                                "value": float(x[0]), "passed": bool(inside),
                                "detail": "unit-circle crossings of the affine family"})
+    bound_text = [f"{name} at its {side} bound {value:g}"
+                  for name, value, side in active_bounds(variables, bounds, x)]
+    outcome = verdict(checks)
+    notes = []
+    if bound_text:
+        notes.append("constrained optimum: " + ", ".join(bound_text))
+    if opt.radius >= 1.0:
+        notes.append(f"no point of the box is stable: the smallest spectral radius is "
+                     f"{opt.radius:.6g} >= 1, the loop is unstable for every choice")
+    outcome["message"] = "; ".join(filter(None, [outcome["message"], *notes]))
     return Result(
-        **verdict(checks),
+        **outcome,
         gains=opt.x,
         objective={"name": "spectral_radius", "value": opt.radius},
         closed_loop={"domain": "z", "poles": poles.tolist(), "spectral_radius": opt.radius,
                      "active_roots": groups},
-        certificate={"active_constraints": opt.active_constraints, "active_roots": groups},
+        certificate={"active_constraints": opt.active_constraints, "active_roots": groups,
+                     "active_bounds": [{"variable": name, "bound": side, "value": value}
+                                       for name, value, side in active_bounds(variables, bounds,
+                                                                              x)],
+                     "stable": bool(opt.radius < 1.0)},
         tables=tables,
         solver={"name": "ipopt", "time_s": time.perf_counter() - t0,
                 "iterations": opt.iterations, "status": opt.solver_status,

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..analysis.stability import is_schur_stable, polynomial_roots, schur_margin_conditions
 from ..errors import DimensionError, SolverError
+from .nlp import ipopt_solver
 
 
 def characteristic_map(mats):
@@ -155,9 +156,7 @@ def optimise_weighting(mats, objective="spectral_radius", r_max=0.99, horizon=20
     g = casadi.vertcat(*constraints, *values)
     lbg += [0.0] * len(values)
     ubg += [np.inf] * len(values)
-    solver = casadi.nlpsol("weighting", "ipopt", {"x": x, "f": f, "g": g}, {
-        "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-        "ipopt.tol": 1e-12, "ipopt.max_iter": 600})
+    solver = ipopt_solver("weighting", {"x": x, "f": f, "g": g}, max_iter=600)
     runs, best = [], None
     starts = _starts(n, seed_choices, random_starts, seed)
     exact = None

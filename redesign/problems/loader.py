@@ -87,7 +87,10 @@ class Problem:
 
 
 def parse_override(text):
-    """Split ``"a.b=VALUE"`` into (``["a", "b"]``, value parsed as TOML)."""
+    """Split ``"a.b=VALUE"`` into (``["a", "b"]``, value parsed as TOML).
+
+    VALUE is exactly one TOML value: no second line, no comment, nothing after it.
+    """
     if "=" not in text:
         raise ProblemFileError(f"--set {text!r}: expected PATH=VALUE")
     key, raw = text.split("=", 1)
@@ -95,11 +98,19 @@ def parse_override(text):
     parts = key.split(".")
     if not key or any(not part for part in parts):
         raise ProblemFileError(f"--set {text!r}: empty path element")
+    if any(not c.isprintable() for c in key + raw):
+        raise ProblemFileError(f"--set {key!r}: control characters (a line break?) in the "
+                               "override; give one TOML value")
     try:
         value = tomllib.loads(f"v = {raw}")["v"]
+        # Inside brackets, a trailing comment would swallow the "]" and anything after
+        # the value would add an element: this admits exactly one value.
+        alone = tomllib.loads(f"v = [{raw}]")["v"]
     except tomllib.TOMLDecodeError:
-        raise ProblemFileError(f"--set {key}: value {raw!r} is not a TOML value "
-                               "(strings need quotes)") from None
+        raise ProblemFileError(f"--set {key}: value {raw!r} is not one TOML value "
+                               "(strings need quotes; no comments)") from None
+    if len(alone) != 1:
+        raise ProblemFileError(f"--set {key}: value {raw!r} is not one TOML value")
     return parts, value
 
 
@@ -151,11 +162,13 @@ def load_problem(name_or_path, overrides=()):
         apply_override(data, parts, value, shown)
 
     fields.no_unknown(data, TOP_KEYS, "", shown)
+    for section in ("model", "design"):
+        fields.bounded_lists(data.get(section), section, shown)
     for key in ("name", "title", "kind"):
         if key not in data:
             raise ProblemFileError("missing required key", shown, key)
     name = fields.string(data["name"], "name", shown)
-    if name_or_path == path.stem and name != path.stem:
+    if name != path.stem:  # one rule, by name or by path: results are named after the file
         raise ProblemFileError(f"must equal the file name {path.stem!r}; got {name!r}",
                                shown, "name")
     title = fields.string(data["title"], "title", shown)

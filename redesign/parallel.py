@@ -1,0 +1,109 @@
+"""A local process pool whose workers stop when asked and never outlive their parent.
+
+Used by ``redesign verify`` (problems in parallel) and ``redesign sweep``
+(grid points in parallel). Workers
+
+* ignore SIGINT: Ctrl-C reaches the whole process group, and only the parent
+  should answer it (one line, exit code 130);
+* on Linux, receive SIGTERM when the parent dies, even by SIGKILL
+  (``prctl(PR_SET_PDEATHSIG)``); elsewhere a watchdog thread ends a worker
+  whose parent has gone;
+* are terminated at once when the parent stops iterating (an interrupt, an
+  error, or the end of the work), instead of finishing the queue first.
+"""
+
+import os
+import signal
+import sys
+import threading
+import time
+
+
+def _die_with_parent(parent):
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            PR_SET_PDEATHSIG = 1
+            if libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0) == 0:
+                if os.getppid() != parent:  # the parent died before prctl took effect
+                    os._exit(1)
+                return
+        except (OSError, AttributeError):
+            pass
+
+    def watch():
+        while True:
+            if os.getppid() != parent:
+                os._exit(1)
+            time.sleep(0.5)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
+def _worker_init(parent, initializer):
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _die_with_parent(parent)
+    if initializer is not None:
+        initializer()
+
+
+def pool_map(func, tasks, jobs, ordered=True, initializer=None):
+    """Yield ``func(*task)`` for every task, computed in ``jobs`` worker processes.
+
+    Parameters
+    ----------
+    func : callable
+        A module-level (picklable) function.
+    tasks : sequence of tuple
+        Arguments of each call.
+    jobs : int
+        Worker processes (at most one per task).
+    ordered : bool
+        Yield in task order (else as results arrive).
+    initializer : callable, optional
+        Run once in each worker after the signal set-up.
+
+    Raises
+    ------
+    SolverError
+        A worker process died (killed, or out of memory).
+
+    Notes
+    -----
+    The generator terminates the workers in its ``finally``: closing it
+    early, or an exception in the consumer (KeyboardInterrupt included),
+    stops every worker within moments instead of after the queue.
+    """
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures.process import BrokenProcessPool
+
+    from .errors import SolverError
+
+    tasks = list(tasks)
+    if not tasks:
+        return
+    jobs = max(1, min(int(jobs), len(tasks)))
+    pool = ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init,
+                               initargs=(os.getpid(), initializer))
+    try:
+        futures = [pool.submit(func, *task) for task in tasks]
+        try:
+            yield from (f.result() for f in (futures if ordered else as_completed(futures)))
+        except BrokenProcessPool:
+            raise SolverError("a worker process died (killed, or out of memory)") from None
+    finally:
+        _stop(pool)
+
+
+def _stop(pool):
+    """Cancel what has not started and end the workers now (not after the queue)."""
+    processes = list(getattr(pool, "_processes", {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
+    for process in processes:
+        process.join(timeout=5)
