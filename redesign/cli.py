@@ -394,6 +394,10 @@ def main(argv=None):
         os.environ[VERBOSE_ENV] = "1"  # read by the solver set-up, also in worker processes
     previous = _terminate_as_interrupt()
     try:
+        if args.func not in (cmd_list,):
+            from .parallel import limit_blas_threads
+
+            limit_blas_threads()
         return args.func(args)
     except KeyboardInterrupt:
         return _fail("interrupted", EXIT_INTERRUPTED)

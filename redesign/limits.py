@@ -16,8 +16,10 @@ LIMITS = {"time": 1e4, "weight": 1e15, "gain": 1e12, "pole": 1e9}
 #: any list in a ``[design]`` (rows, cases, gammas, starts, ...);
 #: ``sweep_points``: grid points of one ``redesign sweep``;
 #: ``simulation_evaluations``: right-hand-side evaluations of one nonlinear
-#: simulation (about 10 s of CPU; the named problems need under 5e4); ``simulation_points``: samples kept per signal;
-#: ``locus_points``: parameter values of one root-locus table (each gives a row per root).
+#: simulation, and ``simulation_segments``: integrator restarts (sampling instants
+#: and gimbal-rate reversals) of one simulation, together about 5 s of CPU (the
+#: named problems need under 5e4 and 2e3); ``simulation_points``: samples kept per
+#: signal; ``locus_points``: parameter values of one root-locus table (a row per root each).
 BUDGETS = {"grid_points": 2_000_000, "sweep_points": 100_000, "list_items": 1000,
-           "simulation_evaluations": 300_000, "simulation_points": 400_001,
-           "locus_points": 20_001}
+           "simulation_evaluations": 200_000, "simulation_segments": 10_000,
+           "simulation_points": 400_001, "locus_points": 20_001}

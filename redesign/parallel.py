@@ -42,10 +42,34 @@ def _die_with_parent(parent):
     threading.Thread(target=watch, daemon=True).start()
 
 
+#: Environment variable: BLAS/OpenMP threads for the toolkit's work (default 1).
+THREADS_ENV = "REDESIGN_BLAS_THREADS"
+_limits = []
+
+
+def limit_blas_threads():
+    """Limit BLAS and OpenMP to ``$REDESIGN_BLAS_THREADS`` threads (default 1), once per process.
+
+    The toolkit's matrices are 2 x 2 to 20 x 20: a threaded BLAS spends far
+    longer waking its threads than computing (on a loaded 2-core machine one
+    5 x 5 ``expm`` took 1000 times longer with the default threads), and
+    parallel work comes from processes instead (``verify``, ``sweep``).
+    """
+    if _limits:
+        return
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # a missing optional speed-up is no reason to fail
+        return
+    threads = int(os.environ.get(THREADS_ENV, "1") or 1)
+    _limits.append(threadpool_limits(limits=max(threads, 1)))
+
+
 def _worker_init(parent, initializer):
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     _die_with_parent(parent)
+    limit_blas_threads()
     if initializer is not None:
         initializer()
 

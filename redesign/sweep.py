@@ -103,9 +103,11 @@ def solve_point(name, point, base_overrides=()):
 
     from .errors import ProblemFileError, SolverError
     from .export import flat_gains
+    from .parallel import limit_blas_threads
     from .problems import load_problem
     from .problems.registry import solve_problem
 
+    limit_blas_threads()  # also in Dask workers, which run no initializer of ours
     row = dict(point)
     overrides = list(base_overrides) + [f"{path}={value!r}" for path, value in point.items()]
     t0 = time.perf_counter()

@@ -1,19 +1,51 @@
 """Shared fixtures: solved named problems (solved once per session) and a CLI runner."""
 
-import functools
+import os
 
 import pytest
 
 from redesign.cli import main
-from redesign.problems import load_problem
+from redesign.problems import load_problem, problem_names
 from redesign.problems.registry import solve_problem
 
+from redesign.parallel import limit_blas_threads
 
-@functools.lru_cache(maxsize=None)
-def solved(name):
-    """(problem, result) of a named problem, solved once per test session."""
+limit_blas_threads()  # as the CLI does: one BLAS thread for small matrices
+_SOLVED = {}
+
+
+def _solve_named(name):
     problem = load_problem(name)
-    return problem, solve_problem(problem)
+    return name, (problem, solve_problem(problem))
+
+
+def solved(name):
+    """(problem, result) of a named problem, solved once per test session.
+
+    The first call solves every named problem at once on all cores (the same
+    ``solve_problem`` the CLI calls), so that the suite pays for each solve once.
+    """
+    if not _SOLVED:
+        from redesign.parallel import pool_map
+
+        _SOLVED.update(pool_map(_solve_named, [(n,) for n in problem_names()],
+                                os.cpu_count() or 1, ordered=False))
+    if name not in _SOLVED:
+        _SOLVED[name] = _solve_named(name)[1]
+    return _SOLVED[name]
+
+
+@pytest.fixture
+def cached_cli(monkeypatch):
+    """The CLI with named problems (no overrides) taken from :func:`solved`."""
+    import redesign.cli
+
+    real = redesign.cli._solve
+
+    def solve(name, overrides=()):
+        return solved(name) if not overrides and name in problem_names() else real(name, overrides)
+
+    monkeypatch.setattr(redesign.cli, "_solve", solve)
 
 
 @pytest.fixture

@@ -73,7 +73,7 @@ def test_plot_writes_a_png(run_cli, tmp_path):
     assert target.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_solve_all_writes_gains_and_summary(run_cli, tmp_path):
+def test_solve_all_writes_gains_and_summary(cached_cli, run_cli, tmp_path):
     code, out, _ = run_cli("solve", "--all", "--out", str(tmp_path))
     assert code == 0
     from redesign.problems.registry import verified_statuses
@@ -85,8 +85,8 @@ def test_solve_all_writes_gains_and_summary(run_cli, tmp_path):
     assert "p66-min-spectral-radius,optimal,tau_th," in (tmp_path / "gains.csv").read_text()
 
 
-def test_verify_all_passes(run_cli):
-    code, out, _ = run_cli("verify", "--all")
+def test_verify_all_passes(cached_cli, run_cli):
+    code, out, _ = run_cli("verify", "--all", "--jobs", "1")
     assert code == 0, out
     assert "MISMATCH" not in out
 

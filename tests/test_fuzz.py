@@ -2,6 +2,8 @@
 
 import string
 
+import pytest
+
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 from redesign.cli import main
@@ -70,3 +72,109 @@ def test_fuzz_problem_file_text(tmp_path_factory, capsys, name, edits):
     path = tmp_path_factory.mktemp("fuzz") / f"{name}.toml"
     path.write_text(text)
     run(["show", str(path)], capsys)
+
+
+class _Budget(BaseException):
+    """Raised by the alarm when one fuzz case runs past its wall-clock budget.
+
+    A BaseException, so that the CLI's error handling cannot turn it into an exit code.
+    """
+
+
+#: Wall-clock budget of one fuzzed solve, s. The reduced bases below solve in
+#: under 3 s here; a case that takes 20 s is a hang in the making.
+CASE_BUDGET_S = 20
+
+#: Every kind, on a base that solves quickly (the heavy tables cut down), so
+#: that a mutation that stays valid costs seconds, not minutes.
+SOLVE_BASES = {
+    "p66-best-lag": [], "p66-min-spectral-radius": ["design.grid=[41, 41]"],
+    "p66-lag-sweep": [], "p66-robust-redesign": ["design.grid=9", "design.design_grid=9"],
+    "lst-lqr": [], "lst-lqr-sweep": [], "lst-inverse-lqr": ["design.table_rows=[]",
+                                                           "design.scan=[1, 1]"],
+    "lst-pole-placement": [], "lst-region-placement": [], "lst-digital-redesign": [],
+    "ch5-double-integrator-h-bounds": [], "ex6-1-dynamic-controller": [],
+    "ex6-2-discrete-dynamic-controller": [], "lst-output-feedback": [],
+    "lst-optimal-h-weighting": ["design.law='A'", "design.T=[0.1]", "design.samples=500"],
+    "lst-robust-h-weighting": ["design.T_range=[0.05, 0.1]"],
+    "lst-limit-cycle": ["design.simulate=false"],
+    "lst-limit-cycle-discrete": ["design.continuation=[]",
+                                 "design.curves={n_phi=[3, 4], phi_points=2, n_zero=[10, 11]}"],
+    "lst-sampling-period": ["design.simulate=false", "design.n_max=4", "design.phi_points=1"],
+    "lst-simulate": ["design.cases=[{label = 'a', G = [5758.35, 1371.02, 0, 0], t_end = 1.0}]",
+                     "design.plot=['a']"],
+}
+
+
+CODES = {}  # exit codes seen by test_fuzz_solve (read by the test after it)
+
+
+def _alarm(signum, frame):
+    raise _Budget
+
+
+def own_paths(name):
+    """Dotted paths of the model and design fields a problem file sets (valid keys)."""
+    import tomllib
+
+    data = tomllib.loads((problems_dir() / f"{name}.toml").read_text())
+    return sorted(f"{section}.{key}" for section in ("model", "design")
+                  for key in data.get(section, {}) if key != "name")
+
+
+#: Values near the ones the problems use: mutations that often stay valid and solve.
+NEAR_VALUES = st.sampled_from(["0.1", "0.2", "0.5", "1.0", "2", "5", "0.05", "[0.1, 0.3]",
+                               "[1.0, 2.0]", "'A'", "'B'", "1e5", "[1, 1, 1, 1]", "4"])
+
+
+@settings(max_examples=60, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@given(st.sampled_from(sorted(SOLVE_BASES)), st.data())
+def test_fuzz_solve(capsys, name, data):
+    """``solve`` on mutated overrides: exit 0, 1 or 2, one line on 2, within the budget.
+
+    Paths are mostly the problem's own fields and values mostly near the ones
+    the problems use, so that many mutations stay valid and really solve.
+    """
+    import signal
+
+    paths = st.one_of(st.sampled_from(own_paths(name)), st.sampled_from(PATHS))
+    overrides = data.draw(st.lists(st.tuples(paths, st.one_of(NEAR_VALUES, VALUES)),
+                                   min_size=1, max_size=2))
+    argv = ["solve", name]
+    for value in SOLVE_BASES[name]:
+        argv += ["--set", value]
+    for path, value in overrides:
+        argv += ["--set", f"{path}={value}"]
+    previous = signal.signal(signal.SIGALRM, _alarm)
+    signal.alarm(CASE_BUDGET_S)
+    try:
+        code = main(argv)
+    except _Budget:
+        raise AssertionError(f"{argv} ran past {CASE_BUDGET_S} s") from None
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+    _, err = capsys.readouterr()
+    assert code in (0, 1, 2), (argv, code, err)
+    assert "Traceback" not in err and "internal error" not in err, (argv, err)
+    CODES[code] = CODES.get(code, 0) + 1
+    if code == 2:
+        assert len(err.strip().splitlines()) == 1, (argv, err)
+
+
+@pytest.mark.parametrize("name", sorted(SOLVE_BASES))
+def test_solve_bases_are_valid_and_cover_every_kind(name):
+    """Each reduced base loads (so the fuzz mutates valid problems), and every kind has one."""
+    from redesign.problems import load_problem
+    from redesign.problems.registry import kind_names
+
+    load_problem(name, SOLVE_BASES[name])
+    kinds = {load_problem(n, SOLVE_BASES[n]).kind for n in SOLVE_BASES}
+    assert kinds == set(kind_names())
+
+
+def test_fuzz_solve_reaches_real_solves():
+    """The fuzz above is no exercise in rejection: some cases must solve (exit 0 or 1)."""
+    assert CODES, "run with test_fuzz_solve"
+    assert CODES.get(0, 0) + CODES.get(1, 0) >= 5, CODES

@@ -86,7 +86,8 @@ def simulate(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=
         Relative tolerance of the integrator (absolute ones follow from the signal scales).
     budget : int, optional
         Right-hand-side evaluations allowed (default ``BUDGETS["simulation_evaluations"]``);
-        a run that needs more ends early with ``stopped = "budget"``.
+        a run that needs more, or more than ``BUDGETS["simulation_segments"]``
+        integrator restarts, ends early with ``stopped = "budget"``.
 
     Returns
     -------
@@ -143,7 +144,12 @@ def simulate(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=
     u_hold = f_hold = None
     next_sample = 0.0 if samplers else np.inf
     d = direction(y, None if not samplers else control(y), None if samplers < 2 else 0.0, -1.0)
+    segments = 0
     while t < t_end - 1e-12 * t_end:
+        segments += 1
+        if segments > BUDGETS["simulation_segments"]:
+            stopped = "budget"
+            break
         if samplers and t >= next_sample - 1e-12 * period:
             u_hold = control(y)
             f_hold = y[5] if samplers == 2 else None
@@ -283,11 +289,13 @@ def linear_response(params, G, gamma, samplers, period, t_end, theta_v0):
     return t, np.array(out)[:, 0]
 
 
-def reference_response(params, G, gamma, t_end, theta_v0, chi, t_eval, rtol=1e-10):
+def reference_response(params, G, gamma, t_end, theta_v0, chi, t_eval, rtol=1e-10,
+                       budget=None):
     """theta_G of the continuous loop by Radau on the plain equations (sgn inside, no events).
 
     An independent integration of :func:`simulate`'s continuous case, slower and only
-    for checking it.
+    for checking it. Returns ``None`` when it needs more than ``budget``
+    right-hand-side evaluations (default ``BUDGETS["simulation_evaluations"]``).
     """
     from scipy.integrate import solve_ivp
 
@@ -295,7 +303,14 @@ def reference_response(params, G, gamma, t_end, theta_v0, chi, t_eval, rtol=1e-1
     L, k_f = lst.friction_feedback(params, G)
     t0 = float(params["t_gfo"])
 
+    budget = BUDGETS["simulation_evaluations"] if budget is None else int(budget)
+    evaluations = 0
+
     def rhs(_, y):
+        nonlocal evaluations
+        evaluations += 1
+        if evaluations > budget:
+            raise _BudgetExhausted
         s, torque = y[:5], y[5]
         u = chi - L @ s + k_f * torque
         ds = A @ s + B[:, 0] * u + B[:, 1] * torque
@@ -304,7 +319,11 @@ def reference_response(params, G, gamma, t_end, theta_v0, chi, t_eval, rtol=1e-1
     y0 = np.zeros(6)
     y0[0] = theta_v0
     atol = 1e-3 * _tolerances(theta_v0, chi, G, rtol)[1]
-    sol = solve_ivp(rhs, (0.0, t_end), y0, method="Radau", rtol=rtol, atol=atol, t_eval=t_eval)
+    try:
+        sol = solve_ivp(rhs, (0.0, t_end), y0, method="Radau", rtol=rtol, atol=atol,
+                        t_eval=t_eval)
+    except _BudgetExhausted:
+        return None
     return sol.t, sol.y[2]
 
 

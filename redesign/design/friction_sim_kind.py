@@ -218,8 +218,13 @@ def _radau_check(cases, params):
     t_end = min(5.0, case["t_end"])
     sim = friction_sim.simulate(params, G, case["gamma"], t_end=t_end, theta_v0=case["theta_v0"],
                                 chi=chi, points=501)
-    t_ref, y_ref = friction_sim.reference_response(params, G, case["gamma"], t_end,
-                                                   case["theta_v0"], chi, sim.t)
+    name = (f"case {case['label']!r} over {t_end:g} s: theta_G agrees with Radau run without "
+            "events (relative 1e-6)")
+    reference = friction_sim.reference_response(params, G, case["gamma"], t_end,
+                                                case["theta_v0"], chi, sim.t)
+    if reference is None or sim.stopped == "budget":
+        return check(name, False, None, "a run used up its work budget (limits in "
+                                        "docs/problem-files.md): no comparison")
+    t_ref, y_ref = reference
     err = float(np.abs(sim.signals["theta_g"] - y_ref).max() / np.abs(y_ref).max())
-    return check(f"case {case['label']!r} over {t_end:g} s: theta_G agrees with Radau run without "
-                 "events (relative 1e-6)", err <= 1e-6, err, f"{err:.1e}")
+    return check(name, err <= 1e-6, err, f"{err:.1e}")

@@ -170,6 +170,14 @@ def _checks(model, params, variables, bounds, uncertain, box, opt, d):
     return checks
 
 
+def _list_of(value, key, path):
+    """``value`` if it is a non-empty list (of rows), else a one-line error naming ``key``."""
+    if not isinstance(value, list) or not value:
+        raise ProblemFileError(f"must be a non-empty list of rows; got {fields.short(value)}",
+                               path, key)
+    return value
+
+
 class RobustWeightingKind(KindBase):
     """``robust-weighting``: one H for a range of sampling periods and plant parameters.
 
@@ -199,8 +207,9 @@ class RobustWeightingKind(KindBase):
                                            "design.uncertainty", path), model, params, path)
         compare = [fields.number_list(h, f"design.compare[{i}]", path, model.ORDER,
                                       maximum=fields.LIMITS["weight"])
-                   for i, h in enumerate(design.get("compare", [[1.0, 0.0, 0.0, 0.0],
-                                                                [1.0, 1.0, 0.0, 0.0]]))]
+                   for i, h in enumerate(_list_of(design.get("compare", [[1.0, 0.0, 0.0, 0.0],
+                                                                         [1.0, 1.0, 0.0, 0.0]]),
+                                                  "design.compare", path))]
         if any(not any(h) for h in compare):
             raise ProblemFileError("a weighting cannot be all zero", path, "design.compare")
         return {"G0": G0, "law": law, "T_range": (T_lo, T_hi), "uncertainty": box,
