@@ -74,7 +74,7 @@ def _worker_init(parent, initializer):
         initializer()
 
 
-def pool_map(func, tasks, jobs, ordered=True, initializer=None):
+def pool_map(func, tasks, jobs, ordered=True, initializer=None, start_method=None):
     """Yield ``func(*task)`` for every task, computed in ``jobs`` worker processes.
 
     Parameters
@@ -89,6 +89,10 @@ def pool_map(func, tasks, jobs, ordered=True, initializer=None):
         Yield in task order (else as results arrive).
     initializer : callable, optional
         Run once in each worker after the signal set-up.
+    start_method : {"fork", "spawn", "forkserver"}, optional
+        How workers start (default: the platform's). Callers running
+        outside the main thread need ``"forkserver"`` or ``"spawn"``: a
+        fork copies locks that other threads hold.
 
     Raises
     ------
@@ -110,7 +114,10 @@ def pool_map(func, tasks, jobs, ordered=True, initializer=None):
     if not tasks:
         return
     jobs = max(1, min(int(jobs), len(tasks)))
-    pool = ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init,
+    import multiprocessing
+
+    context = multiprocessing.get_context(start_method) if start_method else None
+    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=context, initializer=_worker_init,
                                initargs=(os.getpid(), initializer))
     try:
         futures = [pool.submit(func, *task) for task in tasks]

@@ -171,7 +171,11 @@ def optimise_weighting(mats, objective="spectral_radius", r_max=0.99, horizon=20
                          "bound": exact["radius"], "rho": rho_e, "status": "closed form",
                          "confirmed": True})
             best = runs[-1]
-        starts.append(He)
+            # The infimum is attained and admissible: it is the optimum (Blondel et al.
+            # 2012), and no local search can improve on it.
+            starts = []
+        else:
+            starts.append(He)
     for H0 in starts:
         h0 = H0 / S
         h0 /= np.linalg.norm(h0)
