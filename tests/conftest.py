@@ -13,6 +13,10 @@ from redesign.parallel import limit_blas_threads
 limit_blas_threads()  # as the CLI does: one BLAS thread for small matrices
 _SOLVED = {}
 
+#: Named problems that take longest, submitted first so that the cores finish together.
+SLOW_FIRST = ("lst-optimal-h-weighting", "lst-sampling-period", "lst-robust-h-weighting",
+              "lst-simulate", "lst-limit-cycle-discrete", "lst-inverse-lqr")
+
 
 def _solve_named(name):
     problem = load_problem(name)
@@ -28,8 +32,11 @@ def solved(name):
     if not _SOLVED:
         from redesign.parallel import pool_map
 
-        _SOLVED.update(pool_map(_solve_named, [(n,) for n in problem_names()],
-                                os.cpu_count() or 1, ordered=False))
+        names = sorted(problem_names(), key=lambda n: (n not in SLOW_FIRST,
+                                                       SLOW_FIRST.index(n) if n in SLOW_FIRST
+                                                       else 0, n))
+        _SOLVED.update(pool_map(_solve_named, [(n,) for n in names], os.cpu_count() or 1,
+                                ordered=False))
     if name not in _SOLVED:
         _SOLVED[name] = _solve_named(name)[1]
     return _SOLVED[name]

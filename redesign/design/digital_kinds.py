@@ -172,8 +172,11 @@ class DigitalRedesignKind(KindBase):
         # 1. phi, theta against a numerical integration of the plant under a held input
         Acl = A - B @ G0
         x0 = np.array([1e-8, 0.0, 0.0, 0.0])[: A.shape[0]]
+        # DOP853 (explicit, accurate) while its step count T |lambda_max| stays small;
+        # beyond, the stiff-switching LSODA (the state has long decayed by then)
+        stiff = T * float(np.abs(np.linalg.eigvals(Acl)).max()) > 1e4
         sol = solve_ivp(lambda t, x: Acl @ x, (0.0, T), x0, rtol=1e-12, atol=1e-22,
-                        method="DOP853")
+                        method="LSODA" if stiff else "DOP853")
         cont = sol.y[:, -1]
         err_c = float(np.abs(mats["phi_c"] @ x0 - cont).max() / np.abs(x0).max())
         # 2. the weighted matching condition H x_digital(T) = H x_continuous(T) holds
@@ -185,8 +188,8 @@ class DigitalRedesignKind(KindBase):
         err_d = float(np.abs(D_vl - D_sub).max() / max(np.abs(D_vl).max(), 1e-300))
         checks = [
             # DOP853 at rtol 1e-12 accumulates ~1e-9 of |x0| over the step here
-            check("e^{(A-BG0)T} x0 equals a numerical integration (DOP853)", err_c <= 1e-7,
-                   err_c),
+            check("e^{(A-BG0)T} x0 equals a numerical integration "
+                  f"({'LSODA' if stiff else 'DOP853'})", err_c <= 1e-7, err_c),
             # the subtraction loses about eps ||phi|| / ||D|| to cancellation
             check("D(T) by its integral form equals e^{AT} - e^{(A-BG0)T}",
                    err_d <= 1e-9, err_d),
