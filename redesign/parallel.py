@@ -57,12 +57,19 @@ def limit_blas_threads():
     """
     if _limits:
         return
+    threads = str(max(int(os.environ.get(THREADS_ENV, "1") or 1), 1))
+    # Libraries loaded later (and child processes) read these when they start ...
+    for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(name, threads)
     try:
         from threadpoolctl import threadpool_limits
     except ImportError:  # a missing optional speed-up is no reason to fail
         return
-    threads = int(os.environ.get(THREADS_ENV, "1") or 1)
-    _limits.append(threadpool_limits(limits=max(threads, 1)))
+    # ... and those already loaded are limited now: numpy's and scipy's own OpenBLAS
+    # (scipy.linalg loads the latter, so it is imported first).
+    import scipy.linalg  # noqa: F401
+
+    _limits.append(threadpool_limits(limits=int(threads)))
 
 
 def _worker_init(parent, initializer):
