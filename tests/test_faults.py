@@ -397,3 +397,24 @@ def test_workers_do_not_outlive_a_killed_sweep(tmp_path):
     while time.monotonic() < deadline and any(_alive(pid) for pid in workers):
         time.sleep(0.1)
     assert not any(_alive(pid) for pid in workers)
+
+
+def test_simulation_cut_by_its_budget_fails_the_result(run_cli):
+    code, out, _ = run_cli("solve", "lst-simulate", "--set",
+                           "design.cases=[{label = 'a', G = [5758.35, 1371.02, 0, 0], "
+                           "samplers = 2, T = 0.25, theta_v0 = 5e-8, t_end = 1e4}]",
+                           "--set", "design.plot=['a']")
+    assert code == 1
+    assert "[FAIL] every simulation ran to its end within the work budget" in out
+
+
+def test_interrupted_solve_is_one_line_exit_130(run_cli, monkeypatch):
+    import redesign.cli
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(redesign.cli, "_solve", interrupted)
+    for argv in (["solve", "p66-best-lag"], ["export", "p66-best-lag"]):
+        code, out, err = run_cli(*argv)
+        assert code == 130 and err == "redesign: interrupted\n" and out == ""

@@ -143,9 +143,11 @@ class FrictionSimulationKind(KindBase):
         params, d = problem.model_params, problem.design
         base = result_base(problem, KIND)
         t0 = time.perf_counter()
-        rows, gains = [], {}
+        rows, gains, cut = [], {}, []
         for case in d["cases"]:
             sim, G, chi = run_case(case, params)
+            if sim.stopped == "budget":
+                cut.append(f"{case['label']} at t = {sim.t[-1]:.4g} s")
             theta_v = sim.signals["theta_v"]
             final = STEP if case["step"] else 0.0
             reference = final if final else case["theta_v0"]
@@ -160,7 +162,9 @@ class FrictionSimulationKind(KindBase):
                          osc_v["amplitude"], osc_g["amplitude"],
                          osc_g["omega"] if ending == "sustained" else None, sim.reversals])
             gains[case["label"]] = G
-        checks = _checks(d["cases"], params)
+        checks = [check("every simulation ran to its end within the work budget "
+                        "(limits in docs/problem-files.md)", not cut, len(cut),
+                        "; ".join(cut) or "all ran to t_end")] + _checks(d["cases"], params)
         return Result(**verdict(checks), gains=gains, tables={"responses": table(COLUMNS, rows)},
                       solver={"name": "LSODA with gimbal-rate reversal events",
                               "time_s": time.perf_counter() - t0},
