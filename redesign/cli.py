@@ -107,8 +107,11 @@ def cmd_show(args):
         print(problem.description.strip())
     print(f"\nmodel {problem.model_name}:")
     for key, value in problem.model_params.items():
-        spec = problem.model.PARAMETERS[key]
-        print(f"  {key} = {value:g} {spec.unit}   # {spec.description}")
+        spec = problem.model.PARAMETERS.get(key)
+        if spec is None:  # a model given as data: matrices, names, units
+            print(f"  {key} = {value}")
+        else:
+            print(f"  {key} = {value:g} {spec.unit}   # {spec.description}")
     print("\ndesign:")
     for key, value in problem.design.items():
         if key != "configurations":

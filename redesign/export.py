@@ -59,7 +59,8 @@ def render(result, fmt):
             doc["objective"] = {k: v for k, v in result["objective"].items() if v is not None}
         if result.get("controller"):
             doc["controller"] = _without_none(result["controller"])
-        doc["model"] = {"name": result["model"]["name"], **result["model"]["parameters"]}
+        doc["model"] = _without_none({"name": result["model"]["name"],
+                                      **result["model"]["parameters"]})
         doc["provenance"] = {k: v for k, v in result["provenance"].items() if v is not None}
         return tomli_w.dumps(doc)
     if fmt == "csv":

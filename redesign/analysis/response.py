@@ -3,16 +3,27 @@
 import numpy as np
 
 
+def output_row(output, n):
+    """``C`` (1 x n) of an output: a state index, or a row of coefficients."""
+    if np.ndim(output) == 0:
+        C = np.zeros((1, n))
+        C[0, int(output)] = 1.0
+        return C
+    return np.asarray(output, float).reshape(1, n)
+
+
 def closed_loop_system(A, B, G, amplitude, output=0):
-    """``control.StateSpace`` of ``x' = (A - BG) x + B amplitude chi``, ``y = x[output]``."""
+    """``control.StateSpace`` of ``x' = (A - BG) x + B[:, 0] amplitude chi``, ``y = C x``.
+
+    ``output`` is a state index or a row C (see :func:`output_row`).
+    """
     import control
 
     A = np.asarray(A, float)
     B = np.asarray(B, float)
     G = np.atleast_2d(np.asarray(G, float))
-    C = np.zeros((1, A.shape[0]))
-    C[0, output] = 1.0
-    return control.ss(A - B @ G, B * amplitude, C, 0.0)
+    C = output_row(output, A.shape[0])
+    return control.ss(A - B @ G, B[:, :1] * amplitude, C, 0.0)
 
 
 def step_metrics(A, B, G, amplitude, output=0, settling=0.02):
@@ -29,6 +40,9 @@ def step_metrics(A, B, G, amplitude, output=0, settling=0.02):
         Index of the state observed.
     settling : float
         Settling band as a fraction of the final value (2 %).
+
+    The command enters the first input; ``output`` is a state index or a
+    row C (:func:`output_row`).
 
     Returns
     -------
@@ -47,8 +61,8 @@ def step_metrics(A, B, G, amplitude, output=0, settling=0.02):
         return {"final": nan, "peak": nan, "overshoot_pct": nan, "rise_time_s": nan,
                 "settling_time_s": nan}
     t, y = step_response(A, B, G, amplitude, output)
-    sys_B = np.asarray(B, float)[:, 0] * amplitude
-    final = float(-np.linalg.solve(Acl, sys_B)[output])
+    command = np.asarray(B, float)[:, 0] * amplitude
+    final = float((output_row(output, A.shape[0]) @ -np.linalg.solve(Acl, command))[0])
     return {"final": final, **response_metrics(t, y, final, settling)}
 
 

@@ -81,6 +81,8 @@ class DigitalRedesignKind(KindBase):
     """
 
     KIND = "digital-redesign"
+    #: Tables sized for the LST and the two-state example (to be generalised).
+    MODELS = ("lst", "double-integrator")
 
     @staticmethod
     def validate_design(design, model, params, path):
@@ -298,6 +300,8 @@ class OptimalHKind(KindBase):
     """
 
     KIND = "optimal-h"
+    #: Written for the LST: its tables and laws name the LST states (to be generalised).
+    MODELS = ("lst",)
     SEED_CHOICES = ([1.0, 1.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], [1.0, 1.0, 1.0, 1.0])
 
     @staticmethod

@@ -118,6 +118,8 @@ class FrictionSimulationKind(KindBase):
     """The kind's registry entry (see the module notes)."""
 
     KIND = KIND
+    #: The CMG friction loop exists in the LST model only.
+    MODELS = ("lst",)
 
     @staticmethod
     def validate_design(design, model, params, path):

@@ -27,6 +27,7 @@ from .common import result_base
 from . import spectral
 
 KIND = "lag-sweep"
+MODEL_NEEDS = ("characteristic_coefficients", "closed_loop_matrices")
 KEYS = {"variable", "range", "step", "probes", "configurations"}
 
 

@@ -101,6 +101,8 @@ class LimitCycleKind(KindBase):
     """
 
     KIND = "limit-cycle"
+    #: The CMG friction loop exists in the LST model only.
+    MODELS = ("lst",)
     VERIFIED_STATUSES = ("optimal", "infeasible")
 
     @staticmethod
@@ -312,6 +314,8 @@ class LimitCycleDiscreteKind(KindBase):
     """
 
     KIND = "limit-cycle-discrete"
+    #: The CMG friction loop exists in the LST model only.
+    MODELS = ("lst",)
     VERIFIED_STATUSES = ("optimal", "infeasible")
 
     @staticmethod

@@ -25,8 +25,25 @@ def _check_weights(A, B, Q, R):
     return A, B, Q, R
 
 
-def lqr_gain(A, B, Q, R):
-    """Continuous LQR gain ``G = R^-1 B' P`` (eq. 2-6, 2-7).
+def _cross(N, n, m):
+    if N is None:
+        return np.zeros((n, m))
+    N = np.atleast_2d(np.asarray(N, float))
+    if N.shape != (n, m):
+        raise DimensionError(f"need N {n}x{m}; got {N.shape}")
+    return N
+
+
+def lqr_gain(A, B, Q, R, N=None):
+    """Continuous LQR gain ``G = R^-1 (B'P + N')`` (eq. 2-6, 2-7 with N = 0).
+
+    Parameters
+    ----------
+    A, B : array_like, shapes (n, n), (n, m)
+    Q, R : array_like, shapes (n, n), (m, m)
+        State and input weights (Q >= 0, R > 0).
+    N : array_like, shape (n, m), optional
+        Cross weight of the cost ``x'Qx + u'Ru + 2 x'N u``.
 
     Returns
     -------
@@ -42,23 +59,25 @@ def lqr_gain(A, B, Q, R):
     from scipy.linalg import solve_continuous_are
 
     A, B, Q, R = _check_weights(A, B, Q, R)
+    N = _cross(N, *B.shape)
     try:
-        P = solve_continuous_are(A, B, Q, R)
+        P = solve_continuous_are(A, B, Q, R, s=N)
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise SolverError(f"continuous Riccati equation: {exc}") from None
-    return np.linalg.solve(R, B.T @ P), P
+    return np.linalg.solve(R, B.T @ P + N.T), P
 
 
-def dlqr_gain(phi, theta, Q, R):
-    """Discrete LQR gain ``G = (R + theta'P theta)^-1 theta'P phi`` of a sampled model."""
+def dlqr_gain(phi, theta, Q, R, N=None):
+    """Discrete LQR gain ``G = (R + theta'P theta)^-1 (theta'P phi + N')`` of a sampled model."""
     from scipy.linalg import solve_discrete_are
 
     phi, theta, Q, R = _check_weights(phi, theta, Q, R)
+    N = _cross(N, *theta.shape)
     try:
-        P = solve_discrete_are(phi, theta, Q, R)
+        P = solve_discrete_are(phi, theta, Q, R, s=N)
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise SolverError(f"discrete Riccati equation: {exc}") from None
-    return np.linalg.solve(R + theta.T @ P @ theta, theta.T @ P @ phi), P
+    return np.linalg.solve(R + theta.T @ P @ theta, theta.T @ P @ phi + N.T), P
 
 
 def return_difference_minimum(A, B, G, omega=None):

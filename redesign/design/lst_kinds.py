@@ -6,7 +6,6 @@
 lives in :mod:`.lqr`, :mod:`.placement` and :mod:`redesign.analysis`.
 """
 
-import time
 
 import numpy as np
 
@@ -40,87 +39,6 @@ def _lqr_checks(A, B, G, Q, R):
     ]
 
 
-class LqrKind(KindBase):
-    """``lqr``: one LQR design, continuous (default) or of the ZOH-sampled model.
-
-    ``[design]``: ``q`` = [q1, q2, q3, q4] (default [1e8, 1e4, 1, 1]),
-    ``r`` = 1, optional ``T`` (s) for the discrete design.
-    """
-
-    KIND = "lqr"
-
-    @staticmethod
-    def validate_design(design, model, params, path):
-        fields.no_unknown(design, {"q", "r", "T"}, "design", path)
-        W, Tmax = fields.LIMITS["weight"], fields.LIMITS["time"]
-        out = {"q": fields.number_list(design.get("q", [1e8, 1e4, 1.0, 1.0]), "design.q",
-                                       path, 4, 0.0, maximum=W),
-               "r": fields.number(design.get("r", 1.0), "design.r", path, 0.0, exclusive=True,
-                                  maximum=W),
-               "T": None}
-        if "T" in design:
-            out["T"] = fields.number(design["T"], "design.T", path, 0.0, exclusive=True,
-                                     maximum=Tmax)
-        return out
-
-    @staticmethod
-    def solve(problem):
-        from ..analysis.response import step_metrics
-        from ..analysis.sampling import zoh
-        from .lqr import dlqr_gain, lqr_gain
-
-        A, B = plant(problem)
-        d = problem.design
-        Q, R = np.diag(d["q"]), np.array([[d["r"]]])
-        t0 = time.perf_counter()
-        base = result_base(problem, LqrKind.KIND)
-        try:
-            if d["T"] is None:
-                G, P = lqr_gain(A, B, Q, R)
-                poles = np.linalg.eigvals(A - B @ G)
-                checks = _lqr_checks(A, B, G, Q, R)
-                residual = A.T @ P + P @ A - P @ B @ np.linalg.solve(R, B.T @ P) + Q
-                domain = "s"
-                metrics = step_metrics(A, B, G, STEP * G[0, 0])
-                tables = {"step": table(list(metrics), [list(metrics.values())])}
-            else:
-                import control
-
-                phi, theta = zoh(A, B, d["T"])
-                G, P = dlqr_gain(phi, theta, Q, R)
-                poles = np.linalg.eigvals(phi - theta @ G)
-                Gc, _, _ = control.dlqr(phi, theta, Q, R)
-                rel = float(np.linalg.norm(Gc - G) / np.linalg.norm(G))
-                K = R + theta.T @ P @ theta
-                residual = (phi.T @ P @ phi - P - phi.T @ P @ theta @ np.linalg.solve(
-                    K, theta.T @ P @ phi) + Q)
-                checks = [check("python-control dlqr gives the same gain", rel <= 1e-8, rel,
-                                 f"relative difference {rel:.1e}"),
-                          check("closed loop Schur stable (|eig| < 1)",
-                                 np.abs(poles).max() < 1, float(np.abs(poles).max()))]
-                domain = "z"
-                tables = {}
-        except (SolverError, ParameterError) as exc:
-            return Result(status="failed", message=str(exc), **base)
-        rel_res = float(np.abs(residual).max() / max(np.abs(Q).max(), np.abs(P).max()))
-        checks.append(check("Riccati residual", rel_res <= 1e-8, rel_res,
-                             f"max |residual| / scale = {rel_res:.1e}"))
-        ok = all(c["passed"] for c in checks)
-        return Result(
-            status="optimal" if ok else "failed",
-            message="" if ok else "verification failed",
-            gains={"G": G.ravel().tolist()},
-            objective=None,
-            closed_loop={"domain": domain, "poles": poles_sorted(poles).tolist(),
-                         "T": d["T"]},
-            tables=tables,
-            solver={"name": "scipy.linalg.solve_%s_are" % ("continuous" if d["T"] is None
-                                                          else "discrete"),
-                    "time_s": time.perf_counter() - t0},
-            verification=checks, **base)
-
-
-
 class LqrSweepKind(KindBase):
     """``lqr-sweep``: the rows of Table 2-1 (Q = diag(q1, q2, q3, q4), R = r).
 
@@ -128,6 +46,8 @@ class LqrSweepKind(KindBase):
     """
 
     KIND = "lqr-sweep"
+    #: Written for the LST: its tables and laws name the LST states (to be generalised).
+    MODELS = ("lst",)
 
     @staticmethod
     def validate_design(design, model, params, path):
@@ -267,6 +187,8 @@ class InverseLqrKind(KindBase):
     """
 
     KIND = "inverse-lqr"
+    #: Written for the LST: its tables and laws name the LST states (to be generalised).
+    MODELS = ("lst",)
     VERIFIED_STATUSES = ("feasible", "infeasible")
 
     @staticmethod
@@ -383,6 +305,8 @@ class PolePlacementKind(KindBase):
     """
 
     KIND = "pole-placement"
+    #: Written for the LST: its tables and laws name the LST states (to be generalised).
+    MODELS = ("lst",)
     DEFAULT = [[-500.0, 0.0], [-10.0, 0.0], [-4.0, 4.0], [-4.0, -4.0]]
 
     @staticmethod
@@ -483,6 +407,8 @@ class RegionPlacementKind(KindBase):
     """
 
     KIND = "region-placement"
+    #: Written for the LST: its tables and laws name the LST states (to be generalised).
+    MODELS = ("lst",)
     VERIFIED_STATUSES = ("feasible", "infeasible")
 
     @staticmethod

@@ -50,6 +50,7 @@ class RobustSpectralKind(KindBase):
     """The kind's registry entry (see the module notes)."""
 
     KIND = KIND
+    MODEL_NEEDS = ("characteristic_coefficients", "closed_loop_matrices")
 
     @staticmethod
     def validate_design(design, model, params, path):
@@ -191,6 +192,8 @@ class RobustWeightingKind(KindBase):
     """
 
     KIND = "robust-weighting"
+    #: Written for the LST: its tables and laws name the LST states (to be generalised).
+    MODELS = ("lst",)
 
     @staticmethod
     def validate_design(design, model, params, path):

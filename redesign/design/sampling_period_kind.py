@@ -31,6 +31,8 @@ class SamplingPeriodKind(KindBase):
     """
 
     KIND = "sampling-period"
+    #: The CMG friction loop exists in the LST model only.
+    MODELS = ("lst",)
     VERIFIED_STATUSES = ("optimal", "infeasible")
 
     @staticmethod

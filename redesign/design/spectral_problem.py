@@ -26,6 +26,8 @@ from .common import result_base, verdict
 from . import spectral
 
 KIND = "min-spectral-radius"
+#: The spectral-radius kinds tune parameters of a model with a closed-loop matrix F(x).
+MODEL_NEEDS = ("characteristic_coefficients", "closed_loop_matrices")
 KEYS = {"variables", "bounds", "starts_per_axis", "grid", "random_starts"}
 DEFAULT_GRID = {1: 20001, 2: 301, 3: 41}
 

@@ -51,6 +51,11 @@ PARAMETERS = {
 ORDER = 4
 STATE_NAMES = ("theta_v", "omega_v", "x3", "x4")
 OUTPUTS = STATE_NAMES
+STATES = STATE_NAMES
+INPUTS = 1
+INPUT_NAMES = ("u",)
+#: Step of theta_V in the chapter 3 responses, rad (Kuo & Singh 1974, ch. 3: 5e-8 rad).
+STEP_OUTPUT = 5e-8
 
 #: Continuous-data control laws of chapter 4: (G(0), E(0), source).
 CONTROL_LAWS = {

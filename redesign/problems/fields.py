@@ -106,6 +106,17 @@ def number_list(value, key, path, length=None, minimum=None, maximum=None):
             for i, v in enumerate(value)]
 
 
+def matrix(value, key, path, shape, maximum=None):
+    """A finite matrix (nested lists) of the given ``shape``, as nested float lists."""
+    rows, cols = shape
+    if not isinstance(value, list) or len(value) != rows or not all(
+            isinstance(r, list) and len(r) == cols for r in value):
+        raise ProblemFileError(f"must be a {rows} x {cols} matrix (a list of {rows} rows of "
+                               f"{cols} numbers); got {short(value)}", path, key)
+    return [number_list(r, f"{key}[{i}]", path, cols, maximum=maximum)
+            for i, r in enumerate(value)]
+
+
 def complex_list(value, key, path):
     """A list of ``[re, im]`` pairs (or plain numbers) as complex numbers."""
     if not isinstance(value, list) or not value:

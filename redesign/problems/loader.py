@@ -14,7 +14,7 @@ import tomllib
 
 from ..errors import ParameterError, ProblemFileError, UnknownProblemError
 from . import fields
-from .registry import kind_module, kind_names
+from .registry import check_applies, kind_module, kind_names
 
 TOP_KEYS = {"name", "title", "kind", "description", "model", "design", "reference"}
 REFERENCE_KEYS = {"source", "label", "quantity", "value", "tol", "at", "row", "corrected",
@@ -76,10 +76,12 @@ class Problem:
     def model(self):
         from ..models import get_model
 
-        return get_model(self.model_name)
+        return get_model(self.model_name, self.model_params)
 
     @property
     def display_path(self):
+        if self.path is None:
+            return "<python>"
         try:
             return str(self.path.resolve().relative_to(problems_dir().resolve().parent))
         except ValueError:
@@ -157,6 +159,42 @@ def load_problem(name_or_path, overrides=()):
         data = tomllib.loads(raw.decode("utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ProblemFileError(f"not valid TOML ({exc})", shown) from None
+    return _validated(data, path, shown, hashlib.sha256(raw).hexdigest(), overrides)
+
+
+def problem_from_dict(data, overrides=(), origin="<python>"):
+    """Validate a problem given as a dict (the layout of a problem file) instead of a file.
+
+    Parameters
+    ----------
+    data : dict
+        ``{"name", "title", "kind", "model": {...}, "design": {...}}``, as the
+        TOML file would give (``"reference"`` optional).
+    overrides : sequence of str
+        ``PATH=VALUE`` strings, as given to ``--set``.
+    origin : str
+        Shown in messages in place of a file name.
+
+    Returns
+    -------
+    Problem
+        With ``path = None``; ``sha256`` is the hash of the canonical JSON of ``data``.
+    """
+    import copy
+    import json
+
+    if not isinstance(data, dict):
+        raise ProblemFileError(f"a problem is a dict; got {type(data).__name__}", origin)
+    data = copy.deepcopy(data)
+    try:
+        text = json.dumps(data, sort_keys=True, default=str)
+    except (TypeError, ValueError) as exc:
+        raise ProblemFileError(f"not plain data ({exc})", origin) from None
+    return _validated(data, None, origin, hashlib.sha256(text.encode()).hexdigest(), overrides)
+
+
+def _validated(data, path, shown, sha256, overrides):
+    """The checks of :func:`load_problem` on parsed ``data`` (``path`` None: not a file)."""
     for text in overrides:
         parts, value = parse_override(text)
         apply_override(data, parts, value, shown)
@@ -168,7 +206,7 @@ def load_problem(name_or_path, overrides=()):
         if key not in data:
             raise ProblemFileError("missing required key", shown, key)
     name = fields.string(data["name"], "name", shown)
-    if name != path.stem:  # one rule, by name or by path: results are named after the file
+    if path is not None and name != path.stem:  # one rule, by name or by path
         raise ProblemFileError(f"must equal the file name {path.stem!r}; got {name!r}",
                                shown, "name")
     title = fields.string(data["title"], "title", shown)
@@ -191,7 +229,9 @@ def load_problem(name_or_path, overrides=()):
     except ParameterError as exc:
         key = f"model.{exc.args[1]}" if len(exc.args) > 1 else "model"
         raise ProblemFileError(exc.args[0], shown, key) from None
+    model = get_model(model_name, params)
 
+    check_applies(kind, model_name, model, shown)
     module = kind_module(kind)
     design = module.validate_design(fields.table(data.get("design", {}), "design", shown),
                                     model, params, shown)
@@ -202,8 +242,8 @@ def load_problem(name_or_path, overrides=()):
                   for i, ref in enumerate(refs)]
     return Problem(name=name, title=title, kind=kind, description=description,
                    model_name=model_name, model_params=params, design=design,
-                   references=references, path=path,
-                   sha256=hashlib.sha256(raw).hexdigest(), overrides=tuple(overrides))
+                   references=references, path=path, sha256=sha256,
+                   overrides=tuple(overrides))
 
 
 def _validate_reference(ref, index, path, model, params, module, design):

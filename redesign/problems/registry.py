@@ -12,7 +12,7 @@ import importlib
 _KINDS = {
     "min-spectral-radius": "redesign.design.spectral_problem",
     "lag-sweep": "redesign.design.lag_sweep",
-    "lqr": "redesign.design.lst_kinds:LqrKind",
+    "lqr": "redesign.design.lqr_kind:LqrKind",
     "lqr-sweep": "redesign.design.lst_kinds:LqrSweepKind",
     "inverse-lqr": "redesign.design.lst_kinds:InverseLqrKind",
     "pole-placement": "redesign.design.lst_kinds:PolePlacementKind",
@@ -38,6 +38,28 @@ def verified_statuses(kind):
     Decision problems (inverse LQR, region placement) have two verified answers.
     """
     return getattr(kind_module(kind), "VERIFIED_STATUSES", ("optimal",))
+
+
+def check_applies(kind, model_name, model, path):
+    """Raise ProblemFileError (exit 2) when ``kind`` cannot work on the model.
+
+    A kind declares ``MODELS`` (the model names it is written for; absent:
+    any) and ``MODEL_NEEDS`` (attributes the model must provide, e.g.
+    ``characteristic_coefficients`` for the spectral-radius kinds).
+    """
+    from ..errors import ProblemFileError
+
+    target = kind_module(kind)
+    models = getattr(target, "MODELS", None)
+    if models is not None and model_name not in models:
+        raise ProblemFileError(f"kind {kind} works on the model(s) {', '.join(models)}, not "
+                               f"{model_name} (the kinds for each model: "
+                               "docs/problem-files.md)", path, "model.name")
+    missing = [a for a in getattr(target, "MODEL_NEEDS", ()) if not hasattr(model, a)]
+    if missing:
+        raise ProblemFileError(f"kind {kind} needs a model with {', '.join(missing)}; "
+                               f"{model_name} has none (the kinds for each model: "
+                               "docs/problem-files.md)", path, "model.name")
 
 
 def kind_names():

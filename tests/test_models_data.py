@@ -1,0 +1,196 @@
+"""Plants given as data (state-space, transfer-function) and the LQR kind on any plant."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from redesign.problems import load_problem
+from redesign.problems.registry import solve_problem
+
+SERVO = """
+name = "servo"
+title = "DC-motor position servo"
+kind = "lqr"
+[model]
+name = "state-space"
+A = [[0, 1, 0], [0, -0.5, 2.0], [0, -4.0, -20.0]]
+B = [[0], [0], [10.0]]
+states = ["position", "speed", "current"]
+inputs = ["voltage"]
+[design]
+q = [100, 1, 1]
+"""
+
+
+def problem_file(tmp_path, text, name="servo"):
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
+    return str(path)
+
+
+def solve_text(tmp_path, text, overrides=(), name="servo"):
+    return solve_problem(load_problem(problem_file(tmp_path, text, name), list(overrides)))
+
+
+BAD_MODELS = [
+    ("model.A=[[0, 1], [0, 0], [1, 1]]", "model.A: must be square"),
+    ("model.A=[[0, 1], [0]]", "model.A: rows must be non-empty and of equal length"),
+    ("model.A=[[0, 1, 0], [0, 'x', 2], [0, 0, 1]]", "model.A: entry [1][1] must be a finite"),
+    ("model.B=[[0], [1]]", "model.B: must have 3 rows; got 2"),
+    ("model.C=[[1, 0]]", "model.C: must have 3 columns; got 2"),
+    ("model.D=[[0], [0]]", "model.D: must have 3 rows; got 2"),  # C = I: three outputs
+    ("model.states=['a', 'a', 'b']", "model.states: names must be unique"),
+    ("model.inputs=['u', 'v']", "model.inputs: must be a list of 1 non-empty names"),
+    ("model.units={torque = 'N m'}", "model.units.torque: names no state"),
+    ("model.dt=0", "model.dt: must be a sampling period > 0 s"),
+    ("model.E=[[1]]", "model.E: unknown key"),
+    ("design.q=[1, 1]", "design.q: must be a list of 3 numbers"),
+    ("design.r=[1, 1]", "design.r: must be a list of 1 numbers"),
+    ("design.R=[[-1]]", "design.R: must be symmetric positive definite"),
+    ("design.N=[[0], [0], [100]]", "design.N: makes the cost indefinite"),
+]
+
+
+@pytest.mark.parametrize("override, message", BAD_MODELS, ids=[m for _, m in BAD_MODELS])
+def test_bad_state_space_is_one_line_naming_the_field(run_cli, tmp_path, override, message):
+    code, _, err = run_cli("solve", problem_file(tmp_path, SERVO), "--set", override)
+    assert code == 2 and message in err and len(err.splitlines()) == 1
+
+
+def test_full_q_must_be_symmetric(run_cli, tmp_path):
+    text = SERVO.replace("q = [100, 1, 1]", "Q = [[1, 2, 0], [0, 1, 0], [0, 0, 1]]")
+    code, _, err = run_cli("solve", problem_file(tmp_path, text))
+    assert code == 2 and "design.Q: must be symmetric positive semidefinite" in err
+
+
+def test_servo_lqr_matches_python_control_with_names(tmp_path):
+    import control
+
+    result = solve_text(tmp_path, SERVO)
+    assert result.status == "optimal"
+    A = np.array([[0, 1, 0], [0, -0.5, 2.0], [0, -4.0, -20.0]])
+    B = np.array([[0], [0], [10.0]])
+    G = control.lqr(A, B, np.diag([100, 1, 1]), 1)[0]
+    # 1e-10 relative: both solve the same Riccati equation to rounding
+    np.testing.assert_allclose(result.gains["G"], np.ravel(G), rtol=1e-10)
+    assert result.closed_loop["gain_columns"] == ["position", "speed", "current"]
+    assert result.closed_loop["gain_rows"] == ["voltage"]
+    step = dict(zip(result.tables["step"]["columns"], result.tables["step"]["rows"][0]))
+    assert step["output"] == "y1" and step["final"] == pytest.approx(1.0, rel=1e-9)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.floats(0.01, 1e4), st.floats(0.0, 1e3), st.floats(0.1, 10.0))
+def test_double_integrator_lqr_in_closed_form(q1, q2, r):
+    """x'' = u with Q = diag(q1, q2), R = r: G = [sqrt(q1/r), sqrt((q2 + 2 sqrt(q1 r))/r)].
+
+    Hand derivation from the three scalar Riccati equations; tolerance 1e-8
+    relative (the Riccati solver's rounding on weights spanning 1e-2 ... 1e4).
+    """
+    from redesign.problems import loader
+
+    data = {"name": "di", "title": "t", "kind": "lqr",
+            "model": {"name": "state-space", "A": [[0, 1], [0, 0]], "B": [[0], [1]]},
+            "design": {"q": [q1, q2], "r": r}}
+    result = solve_problem(loader.problem_from_dict(data))
+    expected = [np.sqrt(q1 / r), np.sqrt((q2 + 2 * np.sqrt(q1 * r)) / r)]
+    np.testing.assert_allclose(result.gains["G"], expected, rtol=1e-8)
+
+
+def test_two_input_lqr_with_cross_term(tmp_path):
+    import control
+
+    text = SERVO.replace("B = [[0], [0], [10.0]]", "B = [[0, 0], [0, 1], [10.0, 0]]").replace(
+        'inputs = ["voltage"]', 'inputs = ["voltage", "torque"]') + \
+        "R = [[1, 0.1], [0.1, 2]]\nN = [[0.5, 0], [0, 0.2], [0, 0]]\n"
+    result = solve_text(tmp_path, text)
+    A = np.array([[0, 1, 0], [0, -0.5, 2.0], [0, -4.0, -20.0]])
+    B = np.array([[0, 0], [0, 1], [10.0, 0]])
+    N = np.array([[0.5, 0], [0, 0.2], [0, 0]])
+    G = control.lqr(A, B, np.diag([100, 1, 1]), [[1, 0.1], [0.1, 2]], N)[0]
+    assert result.status == "optimal"
+    assert np.shape(result.gains["G"]) == (2, 3)
+    np.testing.assert_allclose(result.gains["G"], G, rtol=1e-10)
+
+
+def test_lst_as_state_space_gives_the_builtin_lqr(tmp_path):
+    from redesign.models import get_model
+
+    lst = get_model("lst")
+    A, B = lst.state_space(lst.validate({}))
+    text = f"""
+name = "lst-data"
+title = "the LST as data"
+kind = "lqr"
+[model]
+name = "state-space"
+A = {A.tolist()}
+B = {B.tolist()}
+[design]
+q = [1e8, 1e4, 1, 1]
+"""
+    ours = solve_text(tmp_path, text, name="lst-data")
+    builtin = solve_problem(load_problem("lst-lqr"))
+    # 1e-12 relative: the same matrices through the same solver
+    np.testing.assert_allclose(ours.gains["G"], builtin.gains["G"], rtol=1e-12)
+
+
+def test_transfer_function_is_realised_with_its_poles_and_gain(tmp_path):
+    text = """
+name = "tf"
+title = "10 / (s (s + 1) (s + 2))"
+kind = "lqr"
+[model]
+name = "transfer-function"
+num = [10.0]
+den = [1.0, 3.0, 2.0, 0.0]
+[design]
+q = [1, 1, 1]
+"""
+    problem = load_problem(problem_file(tmp_path, text, "tf"))
+    A, B = problem.model.state_space()
+    C, D = problem.model.output_matrix()
+    np.testing.assert_allclose(np.sort(np.linalg.eigvals(A).real), [-2, -1, 0], atol=1e-12)
+    s = 0.7j
+    value = (C @ np.linalg.solve(s * np.eye(3) - A, B) + D).item()
+    assert value == pytest.approx(10 / (s * (s + 1) * (s + 2)), rel=1e-12)
+    assert solve_problem(problem).status == "optimal"
+
+
+@pytest.mark.parametrize("text, message", [
+    ('num = [1, 2, 3]\nden = [1, 1]', "model.num: [0][0] is improper"),
+    ('num = [1]\nden = [0, 0]', "model.den: denominator [0][0] is zero"),
+    ('num = [[[1]], [[1]]]\nden = [[[1, 1]]]', "model.den: must have the shape of num"),
+    ('num = [1]\nden = [2]', "model.den: is a static gain"),
+])
+def test_bad_transfer_function(run_cli, tmp_path, text, message):
+    body = f'name = "tf"\ntitle = "t"\nkind = "lqr"\n[model]\nname = "transfer-function"\n{text}\n'
+    code, _, err = run_cli("solve", problem_file(tmp_path, body, "tf"))
+    assert code == 2 and message in err
+
+
+@pytest.mark.parametrize("kind, message", [
+    ("min-spectral-radius", "needs a model with characteristic_coefficients"),
+    ("digital-redesign", "works on the model(s) lst, double-integrator, not state-space"),
+    ("limit-cycle", "works on the model(s) lst, not state-space"),
+])
+def test_kinds_that_do_not_apply_say_so(run_cli, tmp_path, kind, message):
+    text = SERVO.replace('kind = "lqr"', f'kind = "{kind}"').replace("q = [100, 1, 1]", "")
+    code, _, err = run_cli("solve", problem_file(tmp_path, text))
+    assert code == 2 and message in err and "internal error" not in err
+
+
+def test_output_feedback_on_a_state_space_plant(tmp_path):
+    text = SERVO.replace('kind = "lqr"', 'kind = "dynamic-controller"').replace(
+        'inputs = ["voltage"]', 'inputs = ["voltage"]\nC = [[1, 0, 0]]\noutputs = ["position"]'
+    ).replace("q = [100, 1, 1]", 'poles = [[-4, 0], [-3, 2], [-3, -2]]\noutputs = ["position"]\n'
+              "beta = [0.15, 0.005]")
+    result = solve_text(tmp_path, text)
+    assert result.status == "optimal", result.message
+    assert all(c["passed"] for c in result.verification)
+
+
+def test_discrete_plant_takes_no_T(run_cli, tmp_path):
+    text = SERVO.replace('inputs = ["voltage"]', 'inputs = ["voltage"]\ndt = 0.1')
+    code, _, err = run_cli("solve", problem_file(tmp_path, text), "--set", "design.T=0.1")
+    assert code == 2 and "design.T: the plant is already discrete" in err
