@@ -2,6 +2,37 @@
 
 Importing the package costs numpy and the standard library only; solvers,
 python-control and matplotlib are imported by the functions that use them.
+The public API (``docs/api.md``) is listed in ``__all__`` and loaded on first use:
+
+- problems: :func:`load`, :func:`solve`, :func:`problem` (from a python-control
+  plant), :class:`Problem`, :class:`Result`, :func:`gain`, :func:`closed_loop`,
+  :func:`export_text`;
+- methods on arrays: :func:`lqr_gain`, :func:`dlqr_gain`, :func:`place_poles`,
+  :func:`region_placement`, :func:`zoh`.
 """
 
 __version__ = "0.1.0"
+
+_PUBLIC = {
+    "load": "redesign.api", "solve": "redesign.api", "problem": "redesign.api",
+    "gain": "redesign.api", "closed_loop": "redesign.api", "export_text": "redesign.api",
+    "model_table": "redesign.api",
+    "Problem": "redesign.problems.loader", "Result": "redesign.problems.result",
+    "lqr_gain": "redesign.design.lqr", "dlqr_gain": "redesign.design.lqr",
+    "place_poles": "redesign.design.placement", "region_placement": "redesign.design.placement",
+    "zoh": "redesign.analysis.sampling",
+}
+
+__all__ = sorted(_PUBLIC)
+
+
+def __getattr__(name):
+    if name in _PUBLIC:
+        import importlib
+
+        return getattr(importlib.import_module(_PUBLIC[name]), name)
+    raise AttributeError(f"module 'redesign' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted([*globals(), *_PUBLIC])

@@ -1,0 +1,217 @@
+"""The Python API: load a problem, build one from python-control objects, solve and export.
+
+The command line is a thin layer over these functions: ``redesign solve``
+calls :func:`load` and :func:`solve`, and both check what the CLI checks (the
+same validation messages, the same independent verification, the same
+statuses).
+
+Examples
+--------
+>>> import redesign
+>>> result = redesign.solve("dc-motor-lqr")
+>>> result.status
+'optimal'
+>>> redesign.gain(result, "G").shape
+(1, 3)
+"""
+
+import numpy as np
+
+from .errors import ProblemFileError
+
+
+def _override_strings(overrides):
+    """``{"model.tau_e": 0.1}`` or ``["model.tau_e=0.1"]`` as ``PATH=VALUE`` strings."""
+    if overrides is None:
+        return []
+    if isinstance(overrides, dict):
+        import tomli_w
+
+        out = []
+        for path, value in overrides.items():
+            text = tomli_w.dumps({"v": _plain(value)})
+            out.append(f"{path}={text.split('=', 1)[1].strip()}")
+        return out
+    if isinstance(overrides, str):
+        return [overrides]
+    return list(overrides)
+
+
+def _plain(value):
+    """numpy arrays and scalars as lists and floats (what TOML and JSON hold)."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    return value
+
+
+def load(problem, overrides=None):
+    """Load and validate a problem.
+
+    Parameters
+    ----------
+    problem : str, os.PathLike, dict or Problem
+        A named problem (``"p66-best-lag"``), the path of a ``.toml`` file,
+        a dict in the layout of a problem file, or a :class:`Problem`
+        (returned as it is when there are no overrides).
+    overrides : dict or list of str, optional
+        ``{"model.tau_e": 0.1, "design.q": [1, 1, 1]}`` or ``--set``-style
+        ``["model.tau_e=0.1"]``.
+
+    Returns
+    -------
+    Problem
+
+    Raises
+    ------
+    ProblemFileError, UnknownProblemError
+        With the message the CLI prints (file or origin, dotted field, cause).
+    """
+    from .problems.loader import Problem, load_problem, problem_from_dict
+
+    texts = _override_strings(overrides)
+    if isinstance(problem, Problem):
+        if not texts:
+            return problem
+        if problem.path is None:
+            raise ProblemFileError("overrides of a problem built in Python: build it again "
+                                   "with the new values", "<python>")
+        problem = str(problem.path)
+    if isinstance(problem, dict):
+        return problem_from_dict(_plain(problem), texts)
+    return load_problem(str(problem), texts)
+
+
+def solve(problem, overrides=None):
+    """Solve a problem and verify the answer, exactly as ``redesign solve`` does.
+
+    Parameters
+    ----------
+    problem, overrides
+        As for :func:`load`.
+
+    Returns
+    -------
+    Result
+        ``status`` is ``optimal`` (or the kind's other verified statuses)
+        only when every check in ``verification`` passed.
+    """
+    from .problems.registry import solve_problem
+
+    return solve_problem(load(problem, overrides))
+
+
+def model_table(plant):
+    """The ``[model]`` table of a plant given as a python-control object or matrices.
+
+    Parameters
+    ----------
+    plant : control.StateSpace, control.TransferFunction, or tuple
+        ``(A, B)``, ``(A, B, C)`` or ``(A, B, C, D)`` arrays also work.
+        A discrete system (``dt > 0``) keeps its sampling period; a
+        ``TransferFunction`` is realised in state space by python-control.
+        Signal names of a python-control system become the state, input
+        and output names.
+
+    Returns
+    -------
+    dict
+        ``{"name": "state-space", "A": ..., "B": ..., "C": ..., "D": ..., ...}``.
+    """
+    if isinstance(plant, tuple):
+        names = ("A", "B", "C", "D")
+        return {"name": "state-space", **{k: _plain(np.atleast_2d(np.asarray(v, float)))
+                                          for k, v in zip(names, plant)}}
+    import control
+
+    if isinstance(plant, control.TransferFunction):
+        plant = control.tf2ss(plant)
+    if not isinstance(plant, control.StateSpace):
+        raise ProblemFileError("plant must be a control.StateSpace, control.TransferFunction "
+                               f"or (A, B[, C, D]); got {type(plant).__name__}", "<python>",
+                               "plant")
+    table = {"name": "state-space"}
+    for key in ("A", "B", "C", "D"):
+        table[key] = _plain(np.atleast_2d(np.asarray(getattr(plant, key), float)))
+    if plant.dt not in (None, 0, True):
+        table["dt"] = float(plant.dt)
+    for key, attr in (("states", "state_labels"), ("inputs", "input_labels"),
+                      ("outputs", "output_labels")):
+        labels = list(getattr(plant, attr, []) or [])
+        if labels:
+            table[key] = labels
+    return table
+
+
+def problem(kind, plant, design=None, name="user-problem", title=None):
+    """A validated :class:`Problem` for a user's plant, without writing a file.
+
+    Parameters
+    ----------
+    kind : str
+        A design kind that works on a general plant (``lqr``,
+        ``dynamic-controller``, ``output-feedback``; see the kind x model
+        table in ``docs/problem-files.md``).
+    plant : control.StateSpace, control.TransferFunction or tuple
+        See :func:`model_table`.
+    design : dict, optional
+        The ``[design]`` table, e.g. ``{"q": [100, 1, 1], "r": 1}``.
+    name, title : str
+        Shown in results and used for output file names.
+
+    Returns
+    -------
+    Problem
+    """
+    return load({"name": name, "title": title or f"{kind} of a user's plant", "kind": kind,
+                 "model": model_table(plant), "design": _plain(design or {})})
+
+
+def gain(result, name="G"):
+    """A gain of a result as a 2-D array of shape (inputs, states).
+
+    Raises
+    ------
+    KeyError
+        The result has no gain of that name.
+    """
+    value = result.gains[name]
+    return np.atleast_2d(np.asarray(value, float))
+
+
+def closed_loop(problem, result, name="G"):
+    """The state-feedback closed loop ``x' = (A - B G) x + B v`` as a ``control.StateSpace``.
+
+    Discrete for a discrete plant or a design with ``T`` (the ZOH-sampled
+    plant); outputs are the plant's (C - D G).
+    """
+    import control
+
+    from .analysis.sampling import zoh
+
+    model, params = problem.model, problem.model_params
+    A, B = model.state_space(params)
+    outputs = getattr(model, "OUTPUTS", None)
+    if outputs and hasattr(model, "output_matrix"):
+        C, D = model.output_matrix(params, list(outputs))
+    else:
+        C, D = np.eye(A.shape[0]), np.zeros((A.shape[0], B.shape[1]))
+    G = gain(result, name)
+    T = problem.design.get("T") if isinstance(problem.design.get("T"), float) else None
+    dt = model.sampling_period(params) if hasattr(model, "sampling_period") else None
+    if T is not None:
+        A, B = zoh(A, B, T)
+        dt = T
+    return control.ss(A - B @ G, B, C - D @ G, D, dt if dt else 0)
+
+
+def export_text(result, fmt="json"):
+    """The text of a result in ``fmt`` (``json``, ``toml`` or ``csv``), as ``redesign export``."""
+    from .export import render
+
+    return render(result.to_dict(), fmt)

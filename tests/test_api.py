@@ -1,0 +1,56 @@
+"""The Python API: every code block of docs/api.md runs, and the API agrees with the CLI."""
+
+from pathlib import Path
+import re
+
+import numpy as np
+import pytest
+
+import redesign
+
+DOC = Path(__file__).resolve().parents[1] / "docs" / "api.md"
+BLOCKS = re.findall(r"```python\n(.*?)```", DOC.read_text(), re.S)
+
+
+def test_the_api_page_has_examples():
+    assert len(BLOCKS) >= 5
+
+
+@pytest.mark.parametrize("index", range(len(BLOCKS)))
+def test_api_examples_run(index, capsys):
+    exec(compile(BLOCKS[index], f"{DOC.name} block {index + 1}", "exec"), {})
+
+
+def test_public_names_are_listed_and_lazy():
+    import subprocess
+    import sys
+
+    assert set(redesign.__all__) <= set(dir(redesign))
+    code = "import redesign, sys; print('control' in sys.modules, 'casadi' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout
+    assert out.split() == ["False", "False"]
+
+
+def test_api_and_cli_give_the_same_result(run_cli):
+    import json
+
+    code, out, _ = run_cli("solve", "dc-motor-lqr", "--json")
+    assert code == 0
+    assert json.loads(out)["gains"] == redesign.solve("dc-motor-lqr").gains
+
+
+def test_plant_tuple_and_statespace_agree():
+    import control
+
+    A, B = [[0, 1], [-2, -3]], [[0], [1]]
+    by_tuple = redesign.solve(redesign.problem("lqr", (A, B), {"q": [1, 2]}))
+    by_ss = redesign.solve(redesign.problem("lqr", control.ss(A, B, np.eye(2), 0),
+                                            {"q": [1, 2]}))
+    np.testing.assert_allclose(by_tuple.gains["G"], by_ss.gains["G"], rtol=1e-12)
+
+
+def test_bad_plant_is_a_clear_error():
+    with pytest.raises(ValueError, match="plant must be a control.StateSpace"):
+        redesign.problem("lqr", "not a plant")
+    with pytest.raises(ValueError, match="model.B: must have 2 rows"):
+        redesign.problem("lqr", ([[0, 1], [0, 0]], [[1]]))
