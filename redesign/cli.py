@@ -81,12 +81,12 @@ def _print_result(result):
 def cmd_list(args):
     import tomllib
 
-    from .problems import problem_names, problems_dir
+    from .problems import problem_names, problem_path
 
     rows = []
     for name in problem_names():
         try:
-            data = tomllib.loads((problems_dir() / f"{name}.toml").read_text("utf-8"))
+            data = tomllib.loads(problem_path(name).read_text("utf-8"))
             rows.append([name, str(data.get("kind", "?")), str(data.get("title", ""))])
         except (tomllib.TOMLDecodeError, UnicodeDecodeError):
             rows.append([name, "?", "(not valid TOML)"])

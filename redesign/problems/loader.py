@@ -22,16 +22,38 @@ REFERENCE_KEYS = {"source", "label", "quantity", "value", "tol", "at", "row", "c
 REFERENCE_LABELS = ("seed", "cross-check", "snapshot")
 
 
+#: Environment variable: folders of a user's own problem files (``os.pathsep``-separated),
+#: searched before the named problems that ship with the package.
+PATH_ENV = "REDESIGN_PROBLEMS"
+
+
 def problems_dir():
-    """Folder of the named problems (``$REDESIGN_PROBLEMS`` or ``<repo>/problems``)."""
-    env = os.environ.get("REDESIGN_PROBLEMS")
-    return Path(env) if env else Path(__file__).resolve().parents[2] / "problems"
+    """Folder of the named problems that ship inside the package (package data)."""
+    return Path(__file__).resolve().parent / "named"
+
+
+def problem_folders():
+    """Folders searched for problem names: ``$REDESIGN_PROBLEMS`` first, then :func:`problems_dir`."""
+    extra = [Path(p) for p in os.environ.get(PATH_ENV, "").split(os.pathsep) if p]
+    return [*extra, problems_dir()]
+
+
+def problem_path(name):
+    """The file of the problem ``name`` in the first folder that has it, or None."""
+    for folder in problem_folders():
+        path = folder / f"{name}.toml"
+        if path.is_file():
+            return path
+    return None
 
 
 def problem_names():
-    """Names of every problem file in :func:`problems_dir`, sorted."""
-    folder = problems_dir()
-    return sorted(p.stem for p in folder.glob("*.toml")) if folder.is_dir() else []
+    """Names of every problem file in :func:`problem_folders`, sorted."""
+    names = set()
+    for folder in problem_folders():
+        if folder.is_dir():
+            names.update(p.stem for p in folder.glob("*.toml"))
+    return sorted(names)
 
 
 def resolve(name_or_path):
@@ -47,8 +69,8 @@ def resolve(name_or_path):
         if not candidate.is_file():
             raise UnknownProblemError(f"{name_or_path}: no such problem file")
         return candidate
-    path = problems_dir() / f"{name_or_path}.toml"
-    if path.is_file():
+    path = problem_path(str(name_or_path))
+    if path is not None:
         return path
     close = difflib.get_close_matches(str(name_or_path), problem_names(), n=3, cutoff=0.4)
     hint = f"; did you mean {', '.join(close)}?" if close else ""
@@ -82,8 +104,9 @@ class Problem:
     def display_path(self):
         if self.path is None:
             return "<python>"
-        try:
-            return str(self.path.resolve().relative_to(problems_dir().resolve().parent))
+        try:  # a named problem of the package: the same text wherever it is installed
+            package_root = problems_dir().resolve().parents[2]
+            return str(self.path.resolve().relative_to(package_root))
         except ValueError:
             return str(self.path)
 
