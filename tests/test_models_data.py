@@ -194,3 +194,37 @@ def test_discrete_plant_takes_no_T(run_cli, tmp_path):
     text = SERVO.replace('inputs = ["voltage"]', 'inputs = ["voltage"]\ndt = 0.1')
     code, _, err = run_cli("solve", problem_file(tmp_path, text), "--set", "design.T=0.1")
     assert code == 2 and "design.T: the plant is already discrete" in err
+
+
+PLACE = SERVO.replace('kind = "lqr"', 'kind = "pole-placement"').replace(
+    "q = [100, 1, 1]", "poles = [[-4, 0], [-3, 2], [-3, -2]]")
+
+
+def test_pole_placement_on_a_state_space_plant(tmp_path):
+    import control
+
+    result = solve_text(tmp_path, PLACE)
+    assert result.status == "optimal"
+    A = np.array([[0, 1, 0], [0, -0.5, 2.0], [0, -4.0, -20.0]])
+    B = np.array([[0], [0], [10.0]])
+    G = np.atleast_2d(result.gains["G"])
+    # (s + 4)((s + 3)^2 + 4) = s^3 + 10 s^2 + 37 s + 52, to rounding
+    np.testing.assert_allclose(np.poly(A - B @ G), [1, 10, 37, 52], rtol=1e-12)
+    np.testing.assert_allclose(G, np.atleast_2d(control.acker(A, B, [-4, -3 + 2j, -3 - 2j])),
+                               rtol=1e-10)
+
+
+def test_pole_placement_with_two_inputs(tmp_path):
+    text = PLACE.replace("B = [[0], [0], [10.0]]", "B = [[0, 1], [0, 0], [10.0, 0]]").replace(
+        'inputs = ["voltage"]', 'inputs = ["voltage", "torque"]')
+    result = solve_text(tmp_path, text)
+    G = np.array(result.gains["G"])
+    A = np.array([[0, 1, 0], [0, -0.5, 2.0], [0, -4.0, -20.0]])
+    B = np.array([[0, 1], [0, 0], [10.0, 0]])
+    assert result.status == "optimal" and G.shape == (2, 3) and "H" not in result.gains
+    np.testing.assert_allclose(np.poly(A - B @ G), [1, 10, 37, 52], rtol=1e-10)
+
+
+def test_uncontrollable_plant_cannot_be_placed(run_cli, tmp_path):
+    code, _, err = run_cli("solve", problem_file(tmp_path, PLACE), "--set", "model.B=[[1],[0],[0]]")
+    assert code == 2 and "(A, B) is not controllable" in err

@@ -298,29 +298,43 @@ class InverseLqrKind(KindBase):
 
 
 class PolePlacementKind(KindBase):
-    """``pole-placement``: exact single-input placement (eq. 2-35 ... 2-37).
+    """``pole-placement``: state feedback with given closed-loop poles, on any plant.
 
-    ``[design]``: ``poles`` = [[re, im], ...] (default -500, -10, -4 +/- j4),
-    ``cases`` = array of tables ``{label, poles}`` tabulated like Table 2-2.
+    ``[design]``: ``poles`` = [[re, im], ...] (n of them; default for the LST
+    -500, -10, -4 +/- j4, Table 2-2), ``cases`` = array of tables
+    ``{label, poles}`` tabulated like Table 2-2. One input: exact placement
+    through the phase-variable form (eq. 2-35 ... 2-37, repeated poles
+    included), cross-checked with ``control.acker`` and ``control.place``.
+    Several inputs: ``control.place`` (the gain is not unique; no H).
     """
 
     KIND = "pole-placement"
-    #: Written for the LST: its tables and laws name the LST states (to be generalised).
-    MODELS = ("lst",)
-    DEFAULT = [[-500.0, 0.0], [-10.0, 0.0], [-4.0, 4.0], [-4.0, -4.0]]
 
     @staticmethod
     def validate_design(design, model, params, path):
-        from .placement import check_pole_set
+        from .lqr_kind import require_state_space
+        from .placement import check_pole_set, largest_multiplicity
 
+        require_state_space(model, PolePlacementKind.KIND, path)
         fields.no_unknown(design, {"poles", "cases"}, "design", path)
+        A, B = model.state_space(params)
+        rank = _controllable_rank(A, B)
+        if rank < A.shape[0]:
+            raise ProblemFileError(f"(A, B) is not controllable: the controllability matrix has "
+                                   f"rank {rank} < {A.shape[0]}, so not every pole can be placed",
+                                   path, "model")
 
         def poles_of(value, key):
             poles = fields.complex_list(value, key, path)
             try:
-                return list(check_pole_set(poles, model.ORDER))
+                poles = list(check_pole_set(poles, model.ORDER))
             except RedesignError as exc:
                 raise ProblemFileError(str(exc), path, key) from None
+            if B.shape[1] > 1 and largest_multiplicity(poles) > np.linalg.matrix_rank(B):
+                raise ProblemFileError("a pole repeated more than rank(B) times cannot be "
+                                       "placed with several inputs; separate them slightly",
+                                       path, key)
+            return poles
 
         cases = []
         for i, case in enumerate(fields.table_list(design.get("cases", []), "design.cases",
@@ -330,17 +344,21 @@ class PolePlacementKind(KindBase):
             fields.no_unknown(case, {"label", "poles"}, key, path)
             cases.append({"label": fields.string(case.get("label"), f"{key}.label", path),
                           "poles": poles_of(case.get("poles"), f"{key}.poles")})
-        return {"poles": poles_of(design.get("poles", PolePlacementKind.DEFAULT),
-                                  "design.poles"), "cases": cases}
+        default = getattr(model, "DEFAULT_POLES", None)
+        if "poles" not in design and default is None:
+            raise ProblemFileError(f"missing: the {model.ORDER} closed-loop poles", path,
+                                   "design.poles")
+        return {"poles": poles_of(design.get("poles", default), "design.poles"),
+                "cases": cases}
 
     @staticmethod
     def _place(A, B, poles):
         import control
 
-        from .placement import (largest_multiplicity, place_phase_variable, pole_set_distance,
+        from .placement import (largest_multiplicity, place_poles, pole_set_distance,
                                 pole_tolerance)
 
-        G, H, T = place_phase_variable(A, B, poles)
+        G, H = place_poles(A, B, poles)
         achieved = np.linalg.eigvals(A - B @ G)
         # Coefficients of |sI - A + BG| from its eigenvalues (np.poly): symmetric
         # functions of the roots, well conditioned even where roots repeat; 1e-6
@@ -355,44 +373,67 @@ class PolePlacementKind(KindBase):
                         coeff <= 1e-6, coeff, f"largest relative coefficient error {coeff:.1e}"),
                   check("eigenvalues of A - BG are the target poles", err <= tol, err,
                         f"largest relative pole error {err:.1e} (tolerance {tol:.0e})")]
-        Ga = np.atleast_2d(control.acker(A, B, poles))
-        rel_a = float(np.linalg.norm(Ga - G) / np.linalg.norm(G))
-        if largest_multiplicity(poles) == 1:  # control.place refuses repeated poles
-            Gp = np.atleast_2d(control.place(A, B, poles))
-            rel_p = float(np.linalg.norm(Gp - G) / np.linalg.norm(G))
-            checks.append(check("control.place gives the same gain", rel_p <= 1e-6, rel_p))
-        checks.append(check("control.acker gives the same gain", rel_a <= 1e-6, rel_a))
+        if B.shape[1] == 1:
+            Ga = np.atleast_2d(control.acker(A, B, poles))
+            rel_a = float(np.linalg.norm(Ga - G) / np.linalg.norm(G))
+            if largest_multiplicity(poles) == 1:  # control.place refuses repeated poles
+                Gp = np.atleast_2d(control.place(A, B, poles))
+                rel_p = float(np.linalg.norm(Gp - G) / np.linalg.norm(G))
+                checks.append(check("control.place gives the same gain", rel_p <= 1e-6, rel_p))
+            checks.append(check("control.acker gives the same gain", rel_a <= 1e-6, rel_a))
         return G, H, achieved, checks
 
     @staticmethod
     def solve(problem):
+        from .lqr_kind import gain_value
+
         A, B = plant(problem)
+        n, m = B.shape
         d = problem.design
         base = result_base(problem, PolePlacementKind.KIND)
         try:
             G, H, achieved, checks = PolePlacementKind._place(A, B, d["poles"])
         except RedesignError as exc:
             return Result(status="failed", message=str(exc), **base)
-        checks.append(check("every element of H positive (negative feedback, ch. 2)",
-                             bool(np.all(H > 0)), H.ravel().tolist()))
         rows = []
         for case in d["cases"]:
             Gc, Hc, _, case_checks = PolePlacementKind._place(A, B, case["poles"])
             checks += [{**c, "name": f"{case['label']}: {c['name']}"} for c in case_checks]
             rows.append([case["label"], ", ".join(_pole_text(p) for p in case["poles"]),
-                         *Hc.ravel().tolist(), *Gc.ravel().tolist(), bool(np.all(Hc > 0))])
+                         *([] if Hc is None else Hc.ravel().tolist()), *Gc.ravel().tolist(),
+                         *([] if Hc is None else [bool(np.all(Hc > 0))])])
         tables = {}
         if rows:
-            tables["cases"] = table(["label", "poles", "H0", "H1", "H2", "H3", "K0", "K1",
-                                     "K2", "K3", "H_positive"], rows)
-        placed = all(c["passed"] for c in checks if "H positive" not in c["name"])
+            if m == 1:
+                columns = [*(f"H{j}" for j in range(n)), *(f"K{j}" for j in range(n)),
+                           "H_positive"]
+            else:
+                columns = [f"G{i}{j}" for i in range(m) for j in range(n)]
+            tables["cases"] = table(["label", "poles", *columns], rows)
+        placed = all(c["passed"] for c in checks)
+        gains = {"G": gain_value(G)}
+        if H is not None:
+            gains["H"] = H.ravel().tolist()
         return Result(status="optimal" if placed else "failed",
                       message="" if placed else "verification failed",
-                      gains={"G": G.ravel().tolist(), "H": H.ravel().tolist()},
+                      gains=gains,
                       closed_loop={"domain": "s", "poles": poles_sorted(achieved).tolist()},
-                      tables=tables, solver={"name": "phase-variable placement (eq. 2-37)"},
+                      # ch. 2: every H_i > 0 means negative feedback on each phase variable;
+                      # a property of the design, not a check of the placement
+                      certificate=None if H is None else {"H_positive": bool(np.all(H > 0))},
+                      tables=tables,
+                      solver={"name": "phase-variable placement (eq. 2-37)" if m == 1
+                              else "control.place (Kautsky-Nichols / Tits-Yang)"},
                       verification=checks, **base)
 
+
+def _controllable_rank(A, B):
+    """Rank of the controllability matrix [B, AB, ..., A^(n-1) B] of the balanced pair."""
+    from ..analysis.canonical import controllability_matrix
+
+    M = controllability_matrix(A, B)
+    scale = np.linalg.norm(M, axis=0)
+    return int(np.linalg.matrix_rank(M / np.where(scale > 0, scale, 1.0), tol=1e-10))
 
 
 def _pole_text(p):

@@ -54,6 +54,8 @@ OUTPUTS = STATE_NAMES
 STATES = STATE_NAMES
 INPUTS = 1
 INPUT_NAMES = ("u",)
+#: Closed-loop poles of the chapter 2 placement design (Kuo & Singh 1974, Table 2-2).
+DEFAULT_POLES = [[-500.0, 0.0], [-10.0, 0.0], [-4.0, 4.0], [-4.0, -4.0]]
 #: Step of theta_V in the chapter 3 responses, rad (Kuo & Singh 1974, ch. 3: 5e-8 rad).
 STEP_OUTPUT = 5e-8
 
