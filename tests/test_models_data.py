@@ -171,7 +171,7 @@ def test_bad_transfer_function(run_cli, tmp_path, text, message):
 
 @pytest.mark.parametrize("kind, message", [
     ("min-spectral-radius", "needs a model with characteristic_coefficients"),
-    ("digital-redesign", "works on the model(s) lst, double-integrator, not state-space"),
+    ("optimal-h", "works on the model(s) lst, not state-space"),
     ("limit-cycle", "works on the model(s) lst, not state-space"),
 ])
 def test_kinds_that_do_not_apply_say_so(run_cli, tmp_path, kind, message):
@@ -228,3 +228,55 @@ def test_pole_placement_with_two_inputs(tmp_path):
 def test_uncontrollable_plant_cannot_be_placed(run_cli, tmp_path):
     code, _, err = run_cli("solve", problem_file(tmp_path, PLACE), "--set", "model.B=[[1],[0],[0]]")
     assert code == 2 and "(A, B) is not controllable" in err
+
+
+def test_digital_redesign_tables_are_sized_by_the_plant(tmp_path):
+    """Triple lag (3 states): G_W1..G_W3 then E_W, and the matching condition holds."""
+    from redesign.design.digital import digital_closed_loop, redesign_matrices
+    from redesign.models import get_model
+
+    text = """
+name = "tl"
+title = "triple lag"
+kind = "digital-redesign"
+[model]
+name = "triple-lag"
+[design]
+G0 = [20, 22, 11]
+H = [1, 0, 0]
+T = [0.05, 0.1]
+"""
+    result = solve_text(tmp_path, text, name="tl")
+    assert result.status == "optimal"
+    tab = result.tables["redesign"]
+    assert tab["columns"][5:9] == ["G_W1", "G_W2", "G_W3", "E_W"]
+    model = get_model("triple-lag")
+    A, B = model.state_space(model.validate({}))
+    for row in tab["rows"]:
+        rec = dict(zip(tab["columns"], row))
+        mats = redesign_matrices(A, B, np.array([[20.0, 22.0, 11.0]]), rec["T"])
+        G_W = np.array([[rec["G_W1"], rec["G_W2"], rec["G_W3"]]])
+        M, _ = digital_closed_loop(mats, G_W)
+        # H (phi - theta G_W) = H e^{(A - B G0) T}: the first state matches at t = T
+        np.testing.assert_allclose(M[0], mats["phi_c"][0], rtol=1e-9, atol=1e-12)
+
+
+def test_digital_redesign_of_a_state_space_plant(tmp_path):
+    text = SERVO.replace('kind = "lqr"', 'kind = "digital-redesign"').replace(
+        "q = [100, 1, 1]", "G0 = [10, 4.27, 0.59]\nH = [1, 0, 0]\nT = 0.05")
+    result = solve_text(tmp_path, text)
+    assert result.status == "optimal" and len(result.gains["G_W"]) == 3
+
+
+@pytest.mark.parametrize("override, message", [
+    ("model.B=[[0, 1], [0, 0], [10, 0]]", "implemented for one input"),
+    ("model.dt=0.1", "starts from a continuous plant"),
+])
+def test_digital_redesign_limits_are_stated(run_cli, tmp_path, override, message):
+    text = SERVO.replace('kind = "lqr"', 'kind = "digital-redesign"').replace(
+        "q = [100, 1, 1]", "G0 = [10, 4.27, 0.59]")
+    argv = ["solve", problem_file(tmp_path, text), "--set", override]
+    if "B=" in override:
+        argv += ["--set", "model.inputs=['a', 'b']"]
+    code, _, err = run_cli(*argv)
+    assert code == 2 and message in err

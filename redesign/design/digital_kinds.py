@@ -35,25 +35,35 @@ def _law(design, path, model, n):
         return G0, E0, "user"
     if "E0" in design:
         raise ProblemFileError("design.E0 goes with design.G0", path, "design.E0")
+    if not model.CONTROL_LAWS:
+        raise ProblemFileError(f"missing: the continuous law G0 ({n} gains; this model has no "
+                               "named laws)", path, "design.G0")
     name = fields.string(design.get("law", "A"), "design.law", path, sorted(model.CONTROL_LAWS))
     G0, E0, _ = model.CONTROL_LAWS[name]
     return list(G0), float(E0), name
 
 
-def redesign_row(A, B, G0, E0, H, T):
-    """One row of a redesign table: gains, roots and both stability verdicts."""
+def redesign_row(A, B, G0, E0, H, T, fed_back=None):
+    """One row of a redesign table: gains, roots and the stability verdicts.
+
+    ``fed_back``: when given, the number of leading states the loop is also
+    judged with (the LST's simulations feed back theta_V and omega_V only, 2).
+    """
     from .digital import digital_closed_loop, redesign_matrices, weighted_gains
 
     mats = redesign_matrices(A, B, G0, T)
     G_W, E_W = weighted_gains(mats, H, E0)
     _, roots = digital_closed_loop(mats, G_W)
-    two = G_W.copy()
-    two[:, 2:] = 0.0  # the seed's simulations feed back theta_V and omega_V only
-    _, roots_two = digital_closed_loop(mats, two)
-    rho, rho_two = float(np.abs(roots).max()), float(np.abs(roots_two).max())
-    return {"G_W": G_W.ravel().tolist(), "E_W": float(E_W[0, 0]), "roots": roots,
-            "rho": rho, "stable": rho < 1.0, "rho_two_gains": rho_two,
-            "stable_two_gains": rho_two < 1.0}
+    rho = float(np.abs(roots).max())
+    row = {"G_W": G_W.ravel().tolist(), "E_W": float(E_W[0, 0]), "roots": roots,
+           "rho": rho, "stable": rho < 1.0, "rho_two_gains": None, "stable_two_gains": None}
+    if fed_back is not None:
+        two = G_W.copy()
+        two[:, fed_back:] = 0.0
+        _, roots_two = digital_closed_loop(mats, two)
+        rho_two = float(np.abs(roots_two).max())
+        row.update(rho_two_gains=rho_two, stable_two_gains=rho_two < 1.0)
+    return row
 
 
 def _roots_text(roots):
@@ -81,18 +91,26 @@ class DigitalRedesignKind(KindBase):
     """
 
     KIND = "digital-redesign"
-    #: Tables sized for the LST and the two-state example (to be generalised).
-    MODELS = ("lst", "double-integrator")
 
     @staticmethod
     def validate_design(design, model, params, path):
-        n = model.ORDER
+        from .lqr_kind import plant_shape, require_state_space
+
+        require_state_space(model, DigitalRedesignKind.KIND, path)
+        n, m = plant_shape(model)
+        if m != 1:
+            raise ProblemFileError(f"digital redesign is implemented for one input; the plant "
+                                   f"has {m}", path, "model.B")
+        if hasattr(model, "sampling_period") and model.sampling_period(params):
+            raise ProblemFileError("digital redesign starts from a continuous plant; this one "
+                                   "is discrete (model.dt)", path, "model.dt")
+        default_H = [1.0] if n == 1 else [1.0, 1.0] + [0.0] * (n - 2)
 
         def one(d, prefix, label):
             fields.no_unknown(d, {"law", "G0", "E0", "H", "T", "label"}, prefix.rstrip("."),
                               path)
             G0, E0, law = _law(d, path, model, n)
-            H = fields.number_list(d.get("H", [1.0, 1.0] + [0.0] * (n - 2)), f"{prefix}H", path, n)
+            H = fields.number_list(d.get("H", default_H), f"{prefix}H", path, n)
             if not any(H):
                 raise ProblemFileError("must not be all zero", path, f"{prefix}H")
             return {"label": label, "law": law, "G0": G0, "E0": E0, "H": H,
@@ -118,7 +136,9 @@ class DigitalRedesignKind(KindBase):
         A, B = plant(problem)
         base = result_base(problem, DigitalRedesignKind.KIND)
         d = problem.design
-        columns = ["case", "law", "H", "T", "status", "G_W1", "G_W2", "G_W3", "G_W4", "E_W",
+        fed_back = getattr(problem.model, "SIMULATED_FEEDBACK", None)
+        columns = ["case", "law", "H", "T", "status",
+                   *(f"G_W{j + 1}" for j in range(A.shape[0])), "E_W",
                    "E_W_minus_G_W1", "rho", "stable", "roots", "rho_two_gains",
                    "stable_two_gains"]
         rows, limits, checks = [], [], []
@@ -128,7 +148,7 @@ class DigitalRedesignKind(KindBase):
             H = np.array([case["H"]])
             for T in case["T"]:
                 try:
-                    r = redesign_row(A, B, G0, case["E0"], H, T)
+                    r = redesign_row(A, B, G0, case["E0"], H, T, fed_back)
                 except (ParameterError, DimensionError) as exc:
                     rows.append([case["label"], case["law"], case["H"], T, str(exc)]
                                 + [None] * (len(columns) - 5))
@@ -173,7 +193,8 @@ class DigitalRedesignKind(KindBase):
             return [check("main case solvable", False, None, str(exc))]
         # 1. phi, theta against a numerical integration of the plant under a held input
         Acl = A - B @ G0
-        x0 = np.array([1e-8, 0.0, 0.0, 0.0])[: A.shape[0]]
+        x0 = np.zeros(A.shape[0])
+        x0[0] = 1e-8
         # DOP853 (explicit, accurate) while its step count T |lambda_max| stays small;
         # beyond, the stiff-switching LSODA (the state has long decayed by then)
         stiff = T * float(np.abs(np.linalg.eigvals(Acl)).max()) > 1e4

@@ -56,6 +56,8 @@ INPUTS = 1
 INPUT_NAMES = ("u",)
 #: Closed-loop poles of the chapter 2 placement design (Kuo & Singh 1974, Table 2-2).
 DEFAULT_POLES = [[-500.0, 0.0], [-10.0, 0.0], [-4.0, 4.0], [-4.0, -4.0]]
+#: States the seed's sampled-loop simulations feed back (theta_V, omega_V: ch. 4).
+SIMULATED_FEEDBACK = 2
 #: Step of theta_V in the chapter 3 responses, rad (Kuo & Singh 1974, ch. 3: 5e-8 rad).
 STEP_OUTPUT = 5e-8
 
