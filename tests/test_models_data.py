@@ -1,5 +1,7 @@
 """Plants given as data (state-space, transfer-function) and the LQR kind on any plant."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
@@ -35,7 +37,8 @@ def solve_text(tmp_path, text, overrides=(), name="servo"):
 BAD_MODELS = [
     ("model.A=[[0, 1], [0, 0], [1, 1]]", "model.A: must be square"),
     ("model.A=[[0, 1], [0]]", "model.A: rows must be non-empty and of equal length"),
-    ("model.A=[[0, 1, 0], [0, 'x', 2], [0, 0, 1]]", "model.A: entry [1][1] must be a finite"),
+    ("model.A=[[0, 1, 0], [0, 'x', 2], [0, 0, 1]]", "model.A: entry [1][1] is an expression, but"),
+    ("model.A=[[0, 1, 0], [0, true, 2], [0, 0, 1]]", "model.A: entry [1][1] must be a finite"),
     ("model.B=[[0], [1]]", "model.B: must have 3 rows; got 2"),
     ("model.C=[[1, 0]]", "model.C: must have 3 columns; got 2"),
     ("model.D=[[0], [0]]", "model.D: must have 3 rows; got 2"),  # C = I: three outputs
@@ -280,3 +283,69 @@ def test_digital_redesign_limits_are_stated(run_cli, tmp_path, override, message
         argv += ["--set", "model.inputs=['a', 'b']"]
     code, _, err = run_cli(*argv)
     assert code == 2 and message in err
+
+
+P66_PARAM = Path(__file__).resolve().parent / "data" / "p66-param.toml"
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(-1.5, 1.5), st.floats(0.0, 1.0), st.floats(0.02, 0.5), st.floats(0.0, 0.9))
+def test_parametric_p66_is_the_builtin_loop(k2, tau_th, tau_e, delta_d):
+    """Appendix B written as expressions equals the built-in model: F and |zI - F|.
+
+    Tolerances: 1e-12 on F (the same arithmetic in another order); 1e-11 on the
+    coefficients (Faddeev-LeVerrier sums products of entries of order 1).
+    """
+    from redesign.models import get_model
+
+    data = load_problem(str(P66_PARAM)).model
+    p66 = get_model("p66")
+    builtin = p66.validate({"tau_e": tau_e, "delta_d": delta_d, "tau_th": tau_th,
+                            "lag_over_taurod": k2})
+    ours = {**load_problem(str(P66_PARAM)).model_params, "k2": k2, "tau_th": tau_th,
+            "tau_e": tau_e, "delta_d": delta_d}
+    np.testing.assert_allclose(data.closed_loop_matrices(ours)[0],
+                               p66.closed_loop_matrices(builtin)[0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(data.characteristic_polynomial(ours),
+                               p66.characteristic_polynomial(builtin), rtol=0, atol=1e-11)
+
+
+def test_parametric_p66_reaches_the_builtin_optimum():
+    """min-spectral-radius on the parametric file: the optimum of p66-min-spectral-radius.
+
+    The objective to 1e-7 (IPOPT's tolerance on the epigraph radius); the gains
+    to 1e-4: at a triple root they are ill-determined (issue of the polish, not
+    of the model).
+    """
+    ours = solve_problem(load_problem(str(P66_PARAM)))
+    builtin = solve_problem(load_problem("p66-min-spectral-radius"))
+    assert ours.objective["value"] == pytest.approx(builtin.objective["value"], abs=1e-7)
+    assert ours.gains["k2"] == pytest.approx(builtin.gains["lag_over_taurod"], abs=1e-4)
+    assert ours.gains["tau_th"] == pytest.approx(builtin.gains["tau_th"], abs=1e-4)
+    # the dense grid and the multistart find nothing better on either route
+    grid = {c["name"]: c["passed"] for c in ours.verification}
+    assert grid["dense grid (301x301 points) finds nothing better"]
+
+
+@pytest.mark.parametrize("override, message", [
+    ("model.A=[[1, 0, 1, 0], [-1, 1, 'c1 +', 0], [0, 0, 0, 1], [0, 0, 0, 0]]",
+     "model.A[1][2]: not an expression"),
+    ("model.A=[[1, 0, 1, 0], [-1, 1, 'zz', 0], [0, 0, 0, 1], [0, 0, 0, 0]]",
+     "model.A[1][2]: unknown name 'zz'"),
+    ("model.A=[[1, 0, 1, 0], [-1, 1, '__import__(\"os\")', 0], [0, 0, 0, 1], [0, 0, 0, 0]]",
+     "model.A[1][2]: not allowed in an expression"),
+    ("model.k2=5", "model.k2: must be <= 2"),
+    ("model.parameters.k2={default = 0.1, range = [1, 0]}",
+     "model.parameters.k2.range: must be [low, high]"),
+    ("model.expressions.c1='c1 + 1'", "model.expressions.c1: unknown name 'c1'"),
+])
+def test_bad_parametric_model(run_cli, override, message):
+    code, _, err = run_cli("show", str(P66_PARAM), "--set", override)
+    assert code == 2 and message in err and len(err.splitlines()) == 1
+
+
+def test_parameter_override_and_bound_checks(run_cli):
+    code, out, _ = run_cli("show", str(P66_PARAM), "--set", "model.tau_e=0.3")
+    assert code == 0 and "tau_e = 0.3" in out
+    code, _, err = run_cli("show", str(P66_PARAM), "--set", "design.bounds.k2=[-3, 1]")
+    assert code == 2 and "design.bounds.k2: bound -3 is invalid: must be >= -2" in err

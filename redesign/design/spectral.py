@@ -280,7 +280,8 @@ def verify_optimum(model, params, variables, bounds, x_opt, radius, grid_counts,
     p = dict(params)
     p.update(zip(variables, x_opt))
     coeffs = np.stack(np.broadcast_arrays(*model.characteristic_coefficients(
-        {k: np.asarray(v, float) for k, v in p.items()})), -1)
+        {k: np.asarray(v, float) if isinstance(v, (int, float, np.ndarray)) else v
+         for k, v in p.items()})), -1)
     F, _ = model.closed_loop_matrices(p)
     rho_max = float(np.abs(np.linalg.eigvals(F)).max())
     n = coeffs.size - 1

@@ -36,7 +36,8 @@ import numpy as np
 
 from ..errors import ParameterError
 
-STATE_SPACE_KEYS = {"A", "B", "C", "D", "dt", "states", "inputs", "outputs", "units"}
+STATE_SPACE_KEYS = {"A", "B", "C", "D", "dt", "states", "inputs", "outputs", "units",
+                    "parameters", "expressions"}
 TRANSFER_KEYS = {"num", "den", "dt", "inputs", "outputs", "units"}
 #: Largest state dimension accepted (a dense eigenvalue problem of this size is instant).
 MAX_ORDER = 200
@@ -46,18 +47,30 @@ def _fail(message, key):
     raise ParameterError(message, key)
 
 
-def _matrix(value, key, rows=None, cols=None):
-    """A finite 2-D float matrix from nested lists, of the given shape if given."""
+def _matrix(value, key, rows=None, cols=None, evaluate=None):
+    """A finite 2-D float matrix from nested lists, of the given shape if given.
+
+    With ``evaluate`` (a parametric model), entries may be expressions (strings):
+    ``evaluate(text, key)`` gives their value at the current parameters.
+    """
     if not isinstance(value, list) or not value or not all(isinstance(r, list) for r in value):
         _fail("must be a matrix: a non-empty list of rows, e.g. [[0, 1], [-2, -3]]", key)
     width = len(value[0])
     if width == 0 or any(len(r) != width for r in value):
         _fail("rows must be non-empty and of equal length", key)
+    numbers = []
     for i, row in enumerate(value):
+        numbers.append([])
         for j, x in enumerate(row):
+            if isinstance(x, str) and evaluate is not None:
+                x = evaluate(x, f"{key}[{i}][{j}]")
+            elif isinstance(x, str):
+                _fail(f"entry [{i}][{j}] is an expression, but no [model.parameters] are "
+                      "declared", key)
             if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
                 _fail(f"entry [{i}][{j}] must be a finite number; got {x!r}", key)
-    M = np.array(value, dtype=float)
+            numbers[-1].append(float(x))
+    M = np.array(numbers, dtype=float)
     if rows is not None and M.shape[0] != rows:
         _fail(f"must have {rows} rows; got {M.shape[0]}", key)
     if cols is not None and M.shape[1] != cols:
@@ -104,30 +117,131 @@ def _unknown(values, allowed):
             _fail(f"unknown key (allowed: {', '.join(sorted(allowed))})", key)
 
 
+def _declarations(table):
+    """``[model.parameters]`` as {name: Parameter}; a bare number is a value with no range."""
+    from .parameters import Parameter
+
+    if not isinstance(table, dict):
+        _fail("must be a table {name = {default, range, unit}}", "parameters")
+    out = {}
+    for name, spec in table.items():
+        key = f"parameters.{name}"
+        if not name.isidentifier() or name in STATE_SPACE_KEYS or name in FUNCTION_NAMES:
+            _fail("must be a name (letters, digits, _) other than the model's keys and "
+                  "functions", key)
+        if isinstance(spec, (int, float)) and not isinstance(spec, bool):
+            spec = {"default": spec}
+        if not isinstance(spec, dict):
+            _fail("must be {default = ..., range = [low, high], unit = \"...\"} or a number", key)
+        _unknown({k: None for k in spec}, {"default", "range", "unit", "description"})
+        if "default" not in spec:
+            _fail("missing required key", f"{key}.default")
+        low = high = None
+        if "range" in spec:
+            rng = spec["range"]
+            if not (isinstance(rng, list) and len(rng) == 2 and all(
+                    isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                    for v in rng) and rng[0] < rng[1]):
+                _fail("must be [low, high] with low < high", f"{key}.range")
+            low, high = float(rng[0]), float(rng[1])
+        unit = spec.get("unit", "-")
+        if not isinstance(unit, str):
+            _fail("must be a string", f"{key}.unit")
+        parameter = Parameter(name, spec["default"], unit, str(spec.get("description", "")),
+                              low, high)
+        try:
+            parameter.check(spec["default"])
+        except ParameterError as exc:
+            _fail(exc.args[0], f"{key}.default")
+        out[name] = parameter
+    return out
+
+
+FUNCTION_NAMES = ("exp", "log", "sqrt", "sin", "cos")
+
+
+def _parametric(values):
+    """Parameter values, compiled expressions and an evaluator of entries, or None if plain."""
+    from . import expressions as ex
+
+    if "parameters" not in values and "expressions" not in values:
+        return None
+    declared = _declarations(values.get("parameters", {}))
+    current = {}
+    for name, parameter in declared.items():
+        raw = values.get(name, parameter.default)
+        try:
+            current[name] = parameter.check(raw)
+        except ParameterError as exc:
+            _fail(exc.args[0], name)
+    table = values.get("expressions", {})
+    if not isinstance(table, dict):
+        _fail("must be a table {name = \"expression\"}, in order of use", "expressions")
+    compiled = {}
+    numeric = ex.numpy_functions()
+    for name, text in table.items():
+        key = f"expressions.{name}"
+        if not name.isidentifier() or name in declared or name in FUNCTION_NAMES:
+            _fail("must be a new name (not a parameter or function)", key)
+        if not isinstance(text, str):
+            _fail("must be a string expression", key)
+        compiled[name] = ex.parse(text, [*declared, *compiled], key)
+        current[name] = float(compiled[name](current, numeric))
+    names = [*declared, *compiled]
+
+    def evaluate(text, key):
+        with np.errstate(all="ignore"):
+            return float(ex.parse(text, names, key)(current, numeric))
+
+    return {"declared": declared, "current": current, "evaluate": evaluate}
+
+
 def validate_state_space(values):
     """Validated plain data of a ``state-space`` table (lists, so it serialises to JSON).
+
+    Entries of A, B, C, D may be expressions in the ``[model.parameters]``
+    and ``[model.expressions]`` (:mod:`redesign.models.expressions`); the
+    result then keeps the entries as given, the declarations, and the
+    current value of every parameter at the top level (so ``--set
+    model.k2=0.5`` and design variables address them as they address the
+    parameters of a built-in model).
 
     Raises
     ------
     ParameterError
         ``args = (message, key)``, the key relative to ``[model]``.
     """
-    _unknown(values, STATE_SPACE_KEYS)
+    param = _parametric(values)
+    declared = param["declared"] if param else {}
+    _unknown(values, STATE_SPACE_KEYS | set(declared))
     for key in ("A", "B"):
         if key not in values:
             _fail("missing required key", key)
-    A = _matrix(values["A"], "A")
+    evaluate = param["evaluate"] if param else None
+    A = _matrix(values["A"], "A", evaluate=evaluate)
     n = A.shape[0]
     if A.shape[1] != n:
         _fail(f"must be square; got {A.shape[0]} x {A.shape[1]}", "A")
     if n > MAX_ORDER:
         _fail(f"at most {MAX_ORDER} states; got {n}", "A")
-    B = _matrix(values["B"], "B", rows=n)
+    B = _matrix(values["B"], "B", rows=n, evaluate=evaluate)
     m = B.shape[1]
-    C = _matrix(values["C"], "C", cols=n) if "C" in values else np.eye(n)
+    C = _matrix(values["C"], "C", cols=n, evaluate=evaluate) if "C" in values else np.eye(n)
     p = C.shape[0]
-    D = _matrix(values["D"], "D", rows=p, cols=m) if "D" in values else np.zeros((p, m))
-    return _plain(A, B, C, D, _dt(values.get("dt")), values)
+    D = (_matrix(values["D"], "D", rows=p, cols=m, evaluate=evaluate) if "D" in values
+         else np.zeros((p, m)))
+    out = _plain(A, B, C, D, _dt(values.get("dt")), values)
+    if param:
+        for key in ("A", "B", "C", "D"):  # the entries as given: expressions stay expressions
+            if key in values:
+                out[key] = values[key]
+        out["parameters"] = {name: {"default": p_.default, "unit": p_.unit,
+                                    **({"range": [p_.minimum, p_.maximum]}
+                                       if p_.minimum is not None else {})}
+                             for name, p_ in declared.items()}
+        out["expressions"] = dict(values.get("expressions", {}))
+        out.update({name: param["current"][name] for name in declared})
+    return out
 
 
 def validate_transfer_function(values):
@@ -192,9 +306,17 @@ class DataModel:
     params : dict
         The validated table (:func:`validate_state_space` or
         :func:`validate_transfer_function`).
+
+    Notes
+    -----
+    A parametric plant given in discrete time (``dt``) is a closed loop
+    ``x(k+1) = A(p) x(k)`` whose parameters the spectral-radius kinds can
+    tune: it then also provides ``closed_loop_matrices`` (stacked over
+    parameter arrays, numpy) and ``characteristic_coefficients`` (numpy or
+    CasADi symbols, by the Faddeev-LeVerrier recurrence, which needs only
+    products and traces, so IPOPT gets exact derivatives).
     """
 
-    PARAMETERS = {}
     CONTROL_LAWS = {}
 
     def __init__(self, name, params):
@@ -207,19 +329,65 @@ class DataModel:
         self.OUTPUTS = tuple(params["outputs"])
         self.UNITS = dict(params["units"])
         self.TITLE = f"{name} plant, {self.ORDER} states, {self.INPUTS} input(s)"
+        self.PARAMETERS = {}
+        self._entries = None
+        if params.get("parameters") is not None:
+            from . import expressions as ex
+
+            self.PARAMETERS = _declarations(params["parameters"])
+            names = list(self.PARAMETERS)
+            self._expressions = []
+            for key, text in params.get("expressions", {}).items():
+                self._expressions.append((key, ex.parse(text, names, f"expressions.{key}")))
+                names.append(key)
+            self._entries = {key: [[ex.parse(x, names, f"{key}[{i}][{j}]") if isinstance(x, str)
+                                    else float(x) for j, x in enumerate(row)]
+                                   for i, row in enumerate(params[key])]
+                             for key in ("A", "B", "C", "D")}
+            if params["dt"] is not None:
+                self.closed_loop_matrices = self._closed_loop_matrices
+                self.characteristic_coefficients = self._characteristic_coefficients
+                self.characteristic_polynomial = self._characteristic_polynomial
 
     def validate(self, values):
-        return self.params
+        return VALIDATORS[self.NAME]({k: v for k, v in values.items()
+                                      if k != "name"})
+
+    # ---- evaluation --------------------------------------------------------------------
+
+    def _values(self, params, functions):
+        values = {name: params[name] for name in self.PARAMETERS}
+        for key, f in self._expressions:
+            values[key] = f(values, functions)
+        return values
+
+    def _symbolic(self, key, params, functions):
+        """Entries of matrix ``key`` as nested lists of terms (floats, arrays or symbols)."""
+        values = self._values(params, functions)
+        return [[f(values, functions) if callable(f) else f for f in row]
+                for row in self._entries[key]]
+
+    def _numeric(self, key, params):
+        if self._entries is None:
+            return np.array(params[key], float)
+        from . import expressions as ex
+
+        p = {k: np.asarray(v, float) if k in self.PARAMETERS else v for k, v in params.items()}
+        with np.errstate(all="ignore"):
+            rows = self._symbolic(key, p, ex.numpy_functions())
+        shape = np.broadcast_shapes(*(np.shape(x) for row in rows for x in row))
+        return np.stack([np.stack([np.broadcast_to(np.asarray(x, float), shape) for x in row],
+                                  -1) for row in rows], -2)
 
     def state_space(self, params=None):
-        """``(A, B)`` as float arrays."""
+        """``(A, B)`` as float arrays (stacked where parameters are arrays)."""
         p = self.params if params is None else params
-        return np.array(p["A"], float), np.array(p["B"], float)
+        return self._numeric("A", p), self._numeric("B", p)
 
     def output_matrix(self, params=None, names=None):
         """``(C, D)`` of the outputs ``names`` (all outputs by default)."""
         p = self.params if params is None else params
-        C, D = np.array(p["C"], float), np.array(p["D"], float)
+        C, D = self._numeric("C", p), self._numeric("D", p)
         if names is None:
             return C, D
         index = []
@@ -228,11 +396,42 @@ class DataModel:
                 raise ParameterError(f"unknown output {name!r} (outputs: "
                                      f"{', '.join(p['outputs'])})", "outputs")
             index.append(p["outputs"].index(name))
-        return C[index], D[index]
+        return C[..., index, :], D[..., index, :]
 
     def sampling_period(self, params=None):
         """``dt`` in s for a discrete plant, None for a continuous one."""
         return (self.params if params is None else params)["dt"]
+
+    def _closed_loop_matrices(self, params):
+        """``(A, B)`` of the discrete loop, stacked over parameter arrays."""
+        return self.state_space(params)
+
+    def _characteristic_coefficients(self, params, exp=np.exp):
+        """Coefficients of ``|zI - A(p)|``, highest power first (Faddeev-LeVerrier).
+
+        ``exp`` is ``numpy.exp`` (values, arrays) or ``casadi.exp`` (symbols):
+        it selects the function namespace of the expressions.
+        """
+        from . import expressions as ex
+
+        functions = ex.numpy_functions() if exp is np.exp else ex.casadi_functions()
+        A = self._symbolic("A", params, functions)
+        n = len(A)
+        coeffs = [1.0]
+        M = [[0.0] * n for _ in range(n)]
+        for k in range(1, n + 1):
+            # M_k = A M_{k-1} + c_{k-1} I;  c_k = -trace(A M_k) / k
+            M = [[sum(A[i][l] * M[l][j] for l in range(n)) + (coeffs[-1] if i == j else 0.0)
+                  for j in range(n)] for i in range(n)]
+            trace = sum(sum(A[i][l] * M[l][i] for l in range(n)) for i in range(n))
+            coeffs.append(-trace / k)
+        return coeffs
+
+    def _characteristic_polynomial(self, params):
+        """Stacked numpy coefficients of ``|zI - A(p)|``, shape ``(..., n+1)``."""
+        p = {k: np.asarray(v, float) if k in self.PARAMETERS else v for k, v in params.items()}
+        coeffs = self._characteristic_coefficients(p)
+        return np.stack(np.broadcast_arrays(*[np.asarray(c, float) for c in coeffs]), axis=-1)
 
 
 VALIDATORS = {"state-space": validate_state_space, "transfer-function": validate_transfer_function}
