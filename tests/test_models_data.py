@@ -317,14 +317,18 @@ def test_parametric_p66_reaches_the_builtin_optimum():
     to 1e-4: at a triple root they are ill-determined (issue of the polish, not
     of the model).
     """
-    ours = solve_problem(load_problem(str(P66_PARAM)))
-    builtin = solve_problem(load_problem("p66-min-spectral-radius"))
+    from conftest import solved
+
+    # a coarser verification grid than the named problem's (speed); IPOPT is the same
+    ours = solve_problem(load_problem(str(P66_PARAM), ["design.grid=[101, 101]",
+                                                      "design.random_starts=2"]))
+    _, builtin = solved("p66-min-spectral-radius")
     assert ours.objective["value"] == pytest.approx(builtin.objective["value"], abs=1e-7)
     assert ours.gains["k2"] == pytest.approx(builtin.gains["lag_over_taurod"], abs=1e-4)
     assert ours.gains["tau_th"] == pytest.approx(builtin.gains["tau_th"], abs=1e-4)
     # the dense grid and the multistart find nothing better on either route
     grid = {c["name"]: c["passed"] for c in ours.verification}
-    assert grid["dense grid (301x301 points) finds nothing better"]
+    assert grid["dense grid (101x101 points) finds nothing better"]
 
 
 @pytest.mark.parametrize("override, message", [
@@ -349,3 +353,22 @@ def test_parameter_override_and_bound_checks(run_cli):
     assert code == 0 and "tau_e = 0.3" in out
     code, _, err = run_cli("show", str(P66_PARAM), "--set", "design.bounds.k2=[-3, 1]")
     assert code == 2 and "design.bounds.k2: bound -3 is invalid: must be >= -2" in err
+
+
+def test_region_placement_on_a_two_input_plant(tmp_path):
+    """Every pole of A - BG in the region, checked by eigenvalues here (not by the kind)."""
+    from redesign.design.placement import in_region
+
+    text = SERVO.replace('kind = "lqr"', 'kind = "region-placement"').replace(
+        "B = [[0], [0], [10.0]]", "B = [[0, 1], [0, 0], [10.0, 0]]").replace(
+        'inputs = ["voltage"]', 'inputs = ["voltage", "torque"]').replace(
+        "q = [100, 1, 1]", "region = {alpha = 1.0, zeta = 0.7, radius = 50.0}")
+    result = solve_text(tmp_path, text)
+    assert result.status == "feasible", result.message
+    A = np.array([[0, 1, 0], [0, -0.5, 2.0], [0, -4.0, -20.0]])
+    B = np.array([[0, 1], [0, 0], [10.0, 0]])
+    G = np.array(result.gains["G"])
+    assert G.shape == (2, 3)
+    assert in_region(np.linalg.eigvals(A - B @ G), 1.0, 0.7, 50.0).all()
+    assert result.tables["comparison"]["columns"][1:7] == ["G00", "G01", "G02", "G10", "G11",
+                                                          "G12"]

@@ -103,6 +103,37 @@ def first_output(model, params, n):
     return row, "x1"
 
 
+def output_step(model, params, A, B, G):
+    """Step metrics of the first output under ``u = chi - G x`` (command on the first input).
+
+    The command is scaled so that the output settles at the model's
+    ``STEP_OUTPUT`` (1 by default; the LST's chapter 3 step is 5e-8 rad).
+
+    Returns
+    -------
+    (str, dict) or None
+        The output's name and :func:`redesign.analysis.response.step_metrics`;
+        None when the loop is not stable or the output does not see the command.
+    """
+    from ..analysis.response import step_metrics
+
+    n = A.shape[0]
+    Acl = A - B @ np.atleast_2d(G)
+    if not np.all(np.isfinite(Acl)) or np.linalg.eigvals(Acl).real.max() >= 0:
+        return None
+    row, name = first_output(model, params, n)
+    dc = float(row @ -np.linalg.solve(Acl, B[:, 0]))
+    if not dc:
+        return None
+    return name, step_metrics(A, B, G, getattr(model, "STEP_OUTPUT", 1.0) / dc, row)
+
+
+def gain_columns(n, m):
+    """Column names of a gain's entries in tables: K0 .. for one input, Gij for several."""
+    return [f"K{j}" for j in range(n)] if m == 1 else [f"G{i}{j}" for i in range(m)
+                                                       for j in range(n)]
+
+
 class LqrKind(KindBase):
     """``lqr``: one LQR design of any linear plant (see the module notes)."""
 
@@ -128,7 +159,6 @@ class LqrKind(KindBase):
     def solve(problem):
         import control
 
-        from ..analysis.response import step_metrics
         from ..analysis.sampling import zoh
         from .lqr import dlqr_gain, lqr_gain, return_difference_minimum
 
@@ -156,12 +186,9 @@ class LqrKind(KindBase):
                     checks.append(check("Kalman return difference |1 + G(jwI - A)^-1 B| >= 1",
                                         rd >= 1 - 1e-6, rd,
                                         f"minimum {rd:.7f} at {omega:.3g} rad/s"))
-                row, output = first_output(model, params, n)
-                target = getattr(model, "STEP_OUTPUT", 1.0)
-                dc = float(row @ -np.linalg.solve(A - B @ G, B[:, 0])) \
-                    if poles.real.max() < 0 else 0.0
-                if dc:
-                    metrics = step_metrics(A, B, G, target / dc, row)
+                step = output_step(model, params, A, B, G)
+                if step is not None:
+                    output, metrics = step
                     tables["step"] = table(["output", *metrics],
                                            [[output, *metrics.values()]])
                 domain = "s"

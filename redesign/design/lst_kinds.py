@@ -448,12 +448,13 @@ class RegionPlacementKind(KindBase):
     """
 
     KIND = "region-placement"
-    #: Written for the LST: its tables and laws name the LST states (to be generalised).
-    MODELS = ("lst",)
     VERIFIED_STATUSES = ("feasible", "infeasible")
 
     @staticmethod
     def validate_design(design, model, params, path):
+        from .lqr_kind import require_state_space
+
+        require_state_space(model, RegionPlacementKind.KIND, path)
         fields.no_unknown(design, {"region"}, "design", path)
         region = fields.table(design.get("region", {}), "design.region", path)
         fields.no_unknown(region, {"alpha", "zeta", "radius"}, "design.region", path)
@@ -471,11 +472,12 @@ class RegionPlacementKind(KindBase):
 
     @staticmethod
     def solve(problem):
-        from ..analysis.response import step_metrics
         from ..analysis.stability import region_conditions
+        from .lqr_kind import gain_columns, gain_value, output_step
         from .placement import in_region, region_placement
 
         A, B = plant(problem)
+        n, m = B.shape
         reg = problem.design["region"]
         base = result_base(problem, RegionPlacementKind.KIND)
         try:
@@ -492,21 +494,22 @@ class RegionPlacementKind(KindBase):
                          int(inside.sum())),
                   check("region conditions (Lienard-Chipart) on |sI - A + BG| hold",
                          all(v > 0 for v in values), float(min(values)))]
-        columns = ["design", "K0", "K1", "K2", "K3", "norm_G", "poles_in_region",
+        columns = ["design", *gain_columns(n, m), "norm_G", "poles_in_region",
                    "slowest_decay", "min_damping", "overshoot_pct", "settling_time_s"]
         rows = []
         for name, Gc in [("LMI region design", G)] + [
                 (f"law {k}", np.array([v[0]])) for k, v in problem.model.CONTROL_LAWS.items()]:
             pc = np.linalg.eigvals(A - B @ Gc)
-            m = step_metrics(A, B, Gc, STEP * Gc[0, 0])
+            step = output_step(problem.model, problem.model_params, A, B, Gc)
+            metrics = step[1] if step else {"overshoot_pct": None, "settling_time_s": None}
             rows.append([name, *Gc.ravel().tolist(), float(np.linalg.norm(Gc)),
                          bool(in_region(pc, reg["alpha"], reg["zeta"], reg["radius"]).all()),
                          float(-pc.real.max()), float((-pc.real / np.abs(pc)).min()),
-                         m["overshoot_pct"], m["settling_time_s"]])
+                         metrics["overshoot_pct"], metrics["settling_time_s"]])
         ok = all(c["passed"] for c in checks)
         return Result(status="feasible" if ok else "failed",
                       message="" if ok else "verification failed",
-                      gains={"G": G.ravel().tolist()},
+                      gains={"G": gain_value(G)},
                       objective={"name": "gain_norm_2", "value": float(np.linalg.norm(G))},
                       closed_loop={"domain": "s", "poles": poles_sorted(poles).tolist()},
                       tables={"comparison": table(columns, rows)},
