@@ -53,6 +53,9 @@ def gain_from_design(design, path, key="G", default_law="A", model=None):
     if key in design:
         return fields.number_list(design[key], f"design.{key}", path, model.ORDER,
                                   maximum=fields.LIMITS["gain"]), None
+    if not model.CONTROL_LAWS:
+        raise ProblemFileError(f"missing: the gain ({model.ORDER} numbers; this model has no "
+                               "named laws)", path, f"design.{key}")
     law = fields.string(design.get("law", default_law), "design.law", path,
                         sorted(model.CONTROL_LAWS))
     return list(model.CONTROL_LAWS[law][0]), law

@@ -187,18 +187,27 @@ class InverseLqrKind(KindBase):
     """
 
     KIND = "inverse-lqr"
-    #: Written for the LST: its tables and laws name the LST states (to be generalised).
-    MODELS = ("lst",)
     VERIFIED_STATUSES = ("feasible", "infeasible")
 
     @staticmethod
     def validate_design(design, model, params, path):
+        from .lqr_kind import plant_shape, require_state_space
+
+        require_state_space(model, InverseLqrKind.KIND, path)
         fields.no_unknown(design, {"G", "law", "r", "table_rows", "scan"}, "design", path)
+        if plant_shape(model)[1] != 1:
+            raise ProblemFileError("inverse LQR is implemented for one input (Kalman's "
+                                   "frequency test is its independent check)", path, "model.B")
+        lst = model.NAME == "lst"
+        for key in ("table_rows", "scan"):
+            if key in design and not lst:
+                raise ProblemFileError("is about the LST's Table 2-1 and condition 2-34; "
+                                       "other plants test design.G", path, f"design.{key}")
         G, law = gain_from_design(design, path, model=model)
         rows = design.get("table_rows", [])
         if not isinstance(rows, list):
             raise ProblemFileError("must be a list of [q1, q2]", path, "design.table_rows")
-        scan = design.get("scan", [6, 6])
+        scan = design.get("scan", [6, 6] if lst else [0, 0])
         if not isinstance(scan, list) or len(scan) != 2:
             raise ProblemFileError(f"must be [n0, n1]; got {scan!r}", path, "design.scan")
         return {"G": G, "law": law,
@@ -228,8 +237,12 @@ class InverseLqrKind(KindBase):
         for q1, q2 in d["table_rows"]:
             cases.append((f"Table 2-1 q=({q1:g},{q2:g})",
                           lqr_gain(A, B, np.diag([q1, q2, 1.0, 1.0]), R)[0]))
-        columns = ["case", "K0", "K1", "K2", "K3", "stable", "sdp", "margin", "kalman_min",
-                   "omega_rad_s", "agree", "recovery_error", "K0_ge_102.86K1"]
+        from .lqr_kind import gain_columns
+
+        lst = problem.model.NAME == "lst"
+        columns = ["case", *gain_columns(*B.shape), "stable", "sdp", "margin",
+                   "kalman_min", "omega_rad_s", "agree", "recovery_error",
+                   *(["K0_ge_102.86K1"] if lst else [])]
         rows, checks = [], []
         for name, Gc in cases:
             try:
@@ -239,12 +252,12 @@ class InverseLqrKind(KindBase):
                 continue
             rows.append([name, *Gc.ravel().tolist(), v["stable"], v["sdp"], v["margin"],
                          v["kalman_min"], v["omega"], v["agree"], v["recovery_error"],
-                         bool(Gc[0, 0] >= 102.86 * Gc[0, 1])
-                         if not Gc[0, 2:].any() else None])
+                         *([bool(Gc[0, 0] >= 102.86 * Gc[0, 1]) if not Gc[0, 2:].any()
+                            else None] if lst else [])])
             checks.append(check(f"{name}: SDP verdict agrees with Kalman's frequency test",
                                  v["agree"], v["kalman_min"]))
             checks += _certificate_checks(v, f"{name}: ")
-        tables = {"cases": table(columns, rows)}
+        tables = {"cases": table(columns, rows)} if rows else {}
         scan_rows = InverseLqrKind._scan(A, B, R, d["scan"], checks)
         if scan_rows is not None:
             tables["condition_2_34_scan"] = scan_rows
