@@ -399,7 +399,10 @@ def test_workers_do_not_outlive_a_killed_sweep(tmp_path):
     assert not any(_alive(pid) for pid in workers)
 
 
-def test_simulation_cut_by_its_budget_fails_the_result(run_cli):
+def test_simulation_cut_by_its_budget_fails_the_result(run_cli, monkeypatch):
+    from redesign.limits import BUDGETS
+
+    monkeypatch.setitem(BUDGETS, "simulation_evaluations", 5000)  # the default takes seconds
     code, out, _ = run_cli("solve", "lst-simulate", "--set",
                            "design.cases=[{label = 'a', G = [5758.35, 1371.02, 0, 0], "
                            "samplers = 2, T = 0.25, theta_v0 = 5e-8, t_end = 1e4}]",

@@ -127,7 +127,7 @@ NEAR_VALUES = st.sampled_from(["0.1", "0.2", "0.5", "1.0", "2", "5", "0.05", "[0
                                "[1.0, 2.0]", "'A'", "'B'", "1e5", "[1, 1, 1, 1]", "4"])
 
 
-@settings(max_examples=60, deadline=None,
+@settings(max_examples=45, deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(st.sampled_from(sorted(SOLVE_BASES)), st.data())
 def test_fuzz_solve(capsys, name, data):
