@@ -6,7 +6,7 @@ The public API (``docs/api.md``) is listed in ``__all__`` and loaded on first us
 
 - problems: :func:`load`, :func:`solve`, :func:`problem` (from a python-control
   plant), :class:`Problem`, :class:`Result`, :func:`gain`, :func:`closed_loop`,
-  :func:`export_text`;
+  :func:`controller`, :func:`export_text`;
 - methods on arrays: :func:`lqr_gain`, :func:`dlqr_gain`, :func:`place_poles`,
   :func:`region_placement`, :func:`zoh`.
 """
@@ -16,7 +16,7 @@ __version__ = "0.1.0"
 _PUBLIC = {
     "load": "redesign.api", "solve": "redesign.api", "problem": "redesign.api",
     "gain": "redesign.api", "closed_loop": "redesign.api", "export_text": "redesign.api",
-    "model_table": "redesign.api",
+    "model_table": "redesign.api", "controller": "redesign.api",
     "Problem": "redesign.problems.loader", "Result": "redesign.problems.result",
     "lqr_gain": "redesign.design.lqr", "dlqr_gain": "redesign.design.lqr",
     "place_poles": "redesign.design.placement", "region_placement": "redesign.design.placement",

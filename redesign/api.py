@@ -210,6 +210,22 @@ def closed_loop(problem, result, name="G"):
     return control.ss(A - B @ G, B, C - D @ G, D, dt if dt else 0)
 
 
+def controller(result):
+    """A realised dynamic controller (``result.controller``) as a ``control.TransferFunction``.
+
+    Raises
+    ------
+    KeyError
+        The result holds no controller (only the dynamic-controller kinds realise one).
+    """
+    import control
+
+    if result.controller is None:
+        raise KeyError(f"{result.problem}: a {result.kind} result holds no controller")
+    c = result.controller
+    return control.tf(c["num"], c["den"], c.get("dt") or 0)
+
+
 def export_text(result, fmt="json"):
     """The text of a result in ``fmt`` (``json``, ``toml`` or ``csv``), as ``redesign export``."""
     from .export import render
