@@ -421,3 +421,17 @@ def test_interrupted_solve_is_one_line_exit_130(run_cli, monkeypatch):
     for argv in (["solve", "p66-best-lag"], ["export", "p66-best-lag"]):
         code, out, err = run_cli(*argv)
         assert code == 130 and err == "redesign: interrupted\n" and out == ""
+
+
+def test_solver_chatter_only_with_verbose():
+    """CasADi's NaN warnings (printed by C++ to stderr) appear only with REDESIGN_VERBOSE."""
+    code = ("import casadi\nfrom redesign.design.nlp import ipopt_solver\n"
+            "x = casadi.SX.sym('x')\n"
+            "s = ipopt_solver('t', {'x': x, 'f': casadi.log(x) ** 2 + x, 'g': casadi.sqrt(x)})\n"
+            "s(x0=-1.0, lbx=-2, ubx=2, lbg=0, ubg=10)\n")
+    env = {k: v for k, v in os.environ.items() if k != "REDESIGN_VERBOSE"}
+    quiet = subprocess.run([PYTHON, "-c", code], capture_output=True, text=True, env=env)
+    loud = subprocess.run([PYTHON, "-c", code], capture_output=True, text=True,
+                          env={**env, "REDESIGN_VERBOSE": "1"})
+    assert quiet.returncode == 0 and "NaN detected" not in quiet.stderr
+    assert "NaN detected" in loud.stderr
