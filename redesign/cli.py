@@ -70,6 +70,9 @@ def _print_result(result):
         for g in r["closed_loop"]["active_roots"]:
             print(f"  active: {g['kind']} (multiplicity {g['multiplicity']}), "
                   f"z = {g['root'][0]:.6g}{g['root'][1]:+.6g}j")
+    for key, value in (r["certificate"] or {}).items():
+        if value not in (None, [], {}) and key != "active_roots":  # roots are printed above
+            print(f"  certificate {key} = {one_line(_format_value(value), 300)}")
     for check in r["verification"]:
         mark = "ok  " if check["passed"] else "FAIL"
         print(f"  [{mark}] {check['name']}: {check.get('detail', '')}")
@@ -98,27 +101,17 @@ def cmd_list(args):
 
 
 def cmd_show(args):
+    import tomli_w
+
     from .problems import load_problem
 
     problem = load_problem(args.name, args.set)
-    print(f"{problem.name}  [{problem.kind}]  {problem.display_path}")
-    print(problem.title)
-    if problem.description:
-        print(problem.description.strip())
-    print(f"\nmodel {problem.model_name}:")
-    for key, value in problem.model_params.items():
-        spec = problem.model.PARAMETERS.get(key)
-        if spec is None:  # a model given as data: matrices, names, units
-            print(f"  {key} = {value}")
-        else:
-            print(f"  {key} = {value:g} {spec.unit}   # {spec.description}")
-    print("\ndesign:")
-    for key, value in problem.design.items():
-        if key != "configurations":
-            print(f"  {key} = {value}")
-    for config in problem.design.get("configurations", []):
-        print(f"  configuration {config['label']}: {config['overrides']}  ({config['source']})")
-    print(f"\n{len(problem.references)} reference value(s)")
+    print(f"# {problem.name} [{problem.kind}] from {problem.display_path}"
+          + (f", with {' '.join('--set ' + o for o in problem.overrides)}"
+             if problem.overrides else ""))
+    print(f"# validated: {len(problem.references)} reference value(s); save this as "
+          f"{problem.name}.toml to edit it")
+    sys.stdout.write(tomli_w.dumps(problem.source, multiline_strings=True))
     return EXIT_OK
 
 
@@ -201,9 +194,9 @@ def _references(problem, result):
     return check_references(problem, result)
 
 
-def _verify_one(name):
+def _verify_one(name, overrides=()):
     """Solve ``name`` and check its references (one task of ``verify``; picklable result)."""
-    problem, result = _solve(name)
+    problem, result = _solve(name, overrides)
     refs = _references(problem, result)
     ok = _verified(result) and all(r["passed"] for r in refs)
     return {"problem": name, "status": result.status, "passed": ok, "references": refs}
@@ -213,19 +206,22 @@ def cmd_verify(args):
     from .problems import problem_names
 
     names = problem_names() if args.all or not args.names else args.names
+    if args.set and len(names) != 1:
+        raise RedesignError("--set applies to one problem: name it")
     jobs = min(args.jobs or os.cpu_count() or 1, len(names))
     if jobs > 1:
         from .parallel import pool_map
 
         report = []
-        for i, entry in enumerate(pool_map(_verify_one, [(name,) for name in names], jobs)):
+        tasks = [(name, tuple(args.set)) for name in names]
+        for i, entry in enumerate(pool_map(_verify_one, tasks, jobs)):
             _progress(i, len(names), names[i])
             report.append(entry)
     else:
         report = []
         for i, name in enumerate(names):
             _progress(i, len(names), name)
-            report.append(_verify_one(name))
+            report.append(_verify_one(name, tuple(args.set)))
     _progress(len(names), len(names), "done")
     code = EXIT_OK if all(entry["passed"] for entry in report) else EXIT_MISMATCH
     if args.json:
@@ -310,7 +306,7 @@ def build_parser():
                        help="override a problem field, e.g. model.tau_e=0.15 (TOML value)")
 
     p = sub.add_parser("list", help="list the named problems")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="print name, kind and title as JSON")
     p.set_defaults(func=cmd_list)
 
     p = sub.add_parser("show", help="show a problem after validation")
@@ -328,8 +324,9 @@ def build_parser():
 
     p = sub.add_parser("verify", help="solve and check every [[reference]]")
     p.add_argument("names", nargs="*", metavar="NAME")
-    p.add_argument("--all", action="store_true")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--all", action="store_true", help="every named problem (the default)")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    with_set(p)
     p.add_argument("--jobs", type=int, metavar="N",
                    help="problems solved in parallel (default: all cores)")
     p.set_defaults(func=cmd_verify)
@@ -360,8 +357,9 @@ def build_parser():
     with_set(p)
     p.set_defaults(func=cmd_sweep)
 
-    p = sub.add_parser("report", help="write the reproduction report")
-    p.add_argument("-o", "--output", default="docs/reproduction.md")
+    p = sub.add_parser("report", help="write the reproduction report (Markdown)")
+    p.add_argument("-o", "--output", required=True, metavar="FILE|-",
+                   help="where to write it, e.g. docs/reproduction.md, or - for stdout")
     p.set_defaults(func=cmd_report)
     return parser
 

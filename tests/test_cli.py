@@ -300,3 +300,32 @@ def test_extreme_but_valid_values_end_cleanly(run_cli, argv):
     assert code in (0, 1)
     assert "Traceback" not in err and "internal error" not in err
     assert len(err.strip().splitlines()) <= 1
+
+
+def test_show_prints_a_problem_file_that_loads_again(run_cli, tmp_path):
+    code, out, _ = run_cli("show", "p66-best-lag", "--set", "model.tau_e=0.1")
+    assert code == 0
+    path = tmp_path / "p66-best-lag.toml"
+    path.write_text(out)
+    from redesign.problems import load_problem
+
+    again = load_problem(str(path))
+    assert again.model_params["tau_e"] == 0.1 and len(again.references) == 2
+
+
+def test_verify_takes_overrides_for_one_problem(run_cli):
+    code, out, _ = run_cli("verify", "p66-best-lag", "--set", "model.tau_e=0.1", "--jobs", "1")
+    assert code == 0 and "p66-best-lag: status optimal" in out
+    code, _, err = run_cli("verify", "--set", "model.tau_e=0.1")
+    assert code == 2 and "--set applies to one problem" in err
+
+
+def test_summary_shows_the_certificate(run_cli):
+    code, out, _ = run_cli("solve", "lst-inverse-lqr", "--set", 'design.law="C"',
+                           "--set", "design.table_rows=[]", "--set", "design.scan=[0, 0]")
+    assert code == 0 and "certificate Q = [[" in out
+
+
+def test_report_needs_an_output(run_cli, tmp_path):
+    code, _, _ = run_cli("report")
+    assert code == 2

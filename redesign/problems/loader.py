@@ -93,6 +93,8 @@ class Problem:
     path: Path
     sha256: str
     overrides: tuple = field(default=())
+    #: The problem as a problem file would give it, overrides applied (what ``show`` prints).
+    source: dict = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def model(self):
@@ -218,9 +220,12 @@ def problem_from_dict(data, overrides=(), origin="<python>"):
 
 def _validated(data, path, shown, sha256, overrides):
     """The checks of :func:`load_problem` on parsed ``data`` (``path`` None: not a file)."""
+    import copy
+
     for text in overrides:
         parts, value = parse_override(text)
         apply_override(data, parts, value, shown)
+    source = copy.deepcopy(data)
 
     fields.no_unknown(data, TOP_KEYS, "", shown)
     for section in ("model", "design"):
@@ -266,7 +271,7 @@ def _validated(data, path, shown, sha256, overrides):
     return Problem(name=name, title=title, kind=kind, description=description,
                    model_name=model_name, model_params=params, design=design,
                    references=references, path=path, sha256=sha256,
-                   overrides=tuple(overrides))
+                   overrides=tuple(overrides), source=source)
 
 
 def _validate_reference(ref, index, path, model, params, module, design):
