@@ -1,4 +1,4 @@
-"""Command-line interface (contract in DESIGN.md).
+"""Command-line interface (commands and exit codes: README.md, docs/problem-files.md).
 
 Exit codes
 ----------

@@ -313,9 +313,8 @@ def test_parametric_p66_is_the_builtin_loop(k2, tau_th, tau_e, delta_d):
 def test_parametric_p66_reaches_the_builtin_optimum():
     """min-spectral-radius on the parametric file: the optimum of p66-min-spectral-radius.
 
-    The objective to 1e-7 (IPOPT's tolerance on the epigraph radius); the gains
-    to 1e-4: at a triple root they are ill-determined (issue of the polish, not
-    of the model).
+    The coalescence value to 1e-12; the gains to 1e-4 (both routes polish onto
+    the same triple root, but its float64 neighbourhood is wide).
     """
     from conftest import solved
 
@@ -323,7 +322,8 @@ def test_parametric_p66_reaches_the_builtin_optimum():
     ours = solve_problem(load_problem(str(P66_PARAM), ["design.grid=[101, 101]",
                                                       "design.random_starts=2"]))
     _, builtin = solved("p66-min-spectral-radius")
-    assert ours.objective["value"] == pytest.approx(builtin.objective["value"], abs=1e-7)
+    # the coalescence values (Newton in 50 digits on two routes to the same polynomial)
+    assert ours.objective["limit"] == pytest.approx(builtin.objective["limit"], abs=1e-12)
     assert ours.gains["k2"] == pytest.approx(builtin.gains["lag_over_taurod"], abs=1e-4)
     assert ours.gains["tau_th"] == pytest.approx(builtin.gains["tau_th"], abs=1e-4)
     # the dense grid and the multistart find nothing better on either route

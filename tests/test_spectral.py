@@ -24,8 +24,12 @@ def test_two_gain_optimum_is_the_triple_root_point():
     k, t, r, s = fsolve(residual, [0.2, 0.07, 0.13, 0.0], xtol=1e-14)
     assert np.abs(residual([k, t, r, s])).max() < 1e-14
     assert result.status == "optimal"
-    # objective: IPOPT tolerance 1e-12 on conditions, well-conditioned in r -> 1e-8
-    assert result.objective["value"] == pytest.approx(r, abs=1e-8)
+    # the coalescence value: Newton in 50 digits vs fsolve in float64 -> 1e-12
+    assert result.objective["limit"] == pytest.approx(r, abs=1e-12)
+    # the radius of the exported float64 gains, from their 40-digit roots, lies within the
+    # float64 resolution of a triple root above it (10 (2.2e-16)^(1/3) = 6e-5, times 3)
+    assert r <= result.objective["value"] <= r * (1 + 1.8e-4)
+    assert result.closed_loop["spectral_radius"] == result.objective["value"]
     # gains: cube-root sensitivity at a triple root -> 1e-6
     assert result.gains["lag_over_taurod"] == pytest.approx(k, abs=1e-6)
     assert result.gains["tau_th"] == pytest.approx(t, abs=1e-6)
@@ -71,3 +75,34 @@ def test_root_groups_merge_a_perturbed_triple_root():
     # first order in the perturbation, ~1e-9
     assert np.abs(roots - 0.3).max() > 1e-4
     assert group["modulus"] == pytest.approx(0.3, abs=1e-8)
+
+
+@pytest.mark.parametrize("name", ["p66-min-spectral-radius", "p66-best-lag"])
+def test_exported_gains_reproduce_the_objective_in_40_digits(name):
+    """Rebuild F from the exported JSON alone, eigenvalues in 40-digit arithmetic.
+
+    mpmath.eig of the 4 x 4 matrix (another algorithm than the polynomial
+    roots the kind uses) must give objective.value to 1e-6 relative (the
+    acceptance of the exported numbers), and closed_loop.spectral_radius must
+    be the same number.
+    """
+    import json
+
+    import mpmath
+
+    from redesign.export import render
+
+    problem, result = solved(name)
+    data = json.loads(render(result.to_dict(), "json"))
+    params = {**data["model"]["parameters"], **data["gains"]}
+    with mpmath.workdps(40):
+        mp_params = {k: mpmath.mpf(v) for k, v in params.items()}
+        t = p66.loop_terms(mp_params, exp=mpmath.exp)
+        h = mp_params["dt"]
+        F = mpmath.matrix([[1, 0, 1, 0],
+                           [-h, 1, -h * t["C1"], -h * t["C2"]],
+                           [0, 0, 0, 1],
+                           [-t["d"], t["K3"], -t["C1"] * t["d"], -t["e"]]])
+        rho = max(abs(z) for z in mpmath.eig(F, left=False, right=False))
+    assert float(rho) == pytest.approx(data["objective"]["value"], rel=1e-6)
+    assert data["closed_loop"]["spectral_radius"] == data["objective"]["value"]

@@ -235,7 +235,7 @@ def minimise_spectral_radius(model, params, variables, bounds, starts_per_axis=4
 
 
 def verify_optimum(model, params, variables, bounds, x_opt, radius, grid_counts,
-                   random_starts=6, seed=0, tol=1e-7):
+                   random_starts=6, seed=0, tol=1e-7, resolution=0.0):
     """Independent checks of a spectral-radius optimum.
 
     Parameters
@@ -256,6 +256,12 @@ def verify_optimum(model, params, variables, bounds, x_opt, radius, grid_counts,
         How much lower than ``radius`` a competitor must be to refute it. The
         grid and Nelder-Mead evaluate ``rho`` by eigenvalues to ~1e-13, so
         1e-7 is far above noise yet far below any meaningful improvement.
+    resolution : float
+        Relative resolution of the radius in float64 at this optimum: an
+        m-fold root of a polynomial whose coefficients are rounded to double
+        precision splits by about ``(2.2e-16)**(1/m)`` of r, so float64
+        parameters near the coalescence have radii spread over that much
+        (6e-6 for a triple root). It widens ``tol`` and the Jury margin.
 
     Returns
     -------
@@ -273,7 +279,8 @@ def verify_optimum(model, params, variables, bounds, x_opt, radius, grid_counts,
     rho, groups = leading_radius(model, params, variables, x_opt)
     checks.append({"name": "eigenvalues of F: leading root cluster has modulus r*",
                    "value": rho,
-                   "passed": abs(rho - radius) <= RADIUS_TOL * max(1.0, radius),
+                   "passed": abs(rho - radius) <= max(RADIUS_TOL * max(1.0, radius),
+                                                      resolution * radius),
                    "detail": f"|cluster modulus - r*| = {abs(rho - radius):.2e}; "
                              + "; ".join(f"{g['kind']} x{g['multiplicity']}" for g in groups)})
 
@@ -285,13 +292,14 @@ def verify_optimum(model, params, variables, bounds, x_opt, radius, grid_counts,
     F, _ = model.closed_loop_matrices(p)
     rho_max = float(np.abs(np.linalg.eigvals(F)).max())
     n = coeffs.size - 1
-    eps = 1e-6
+    eps = max(1e-6, 2.0 * resolution)
     scaled = [coeffs / (rho_max * s) ** np.arange(n + 1) for s in (1 + eps, 1 - eps)]
     outer, inner = is_schur_stable(np.stack(scaled))
-    checks.append({"name": "Jury test on |zI - F| agrees with eig(F): stable in "
-                   "|z| < rho(1+1e-6), not in |z| < rho(1-1e-6)",
+    checks.append({"name": f"Jury test on |zI - F| agrees with eig(F): stable in "
+                   f"|z| < rho(1+{eps:.0e}), not in |z| < rho(1-{eps:.0e})",
                    "value": rho_max, "passed": bool(outer and not inner),
                    "detail": f"rho = {rho_max:.8f}"})
+    tol = max(tol, resolution * radius)
 
     _, points = _grid(bounds, grid_counts)
     rho_grid = spectral_radius_at(model, params, variables, points)

@@ -128,6 +128,69 @@ def _interval_table(model, params, variable, bounds, x_opt):
     return table(["lower", "upper", "crossing_at_lower", "crossing_at_upper"], rows), inside
 
 
+def polished_optimum(model, fixed, variables, bounds, x, radius):
+    """The optimum polished onto its root coalescence, and the radius of its float64 numbers.
+
+    Returns a dict: ``x`` (float64 gains, polished where the active-root
+    structure gives a square system, else the solver's), ``radius`` (the
+    spectral radius of exactly those numbers, from their characteristic
+    polynomial in 40-digit arithmetic), ``limit`` (the radius at the exact
+    coalescence, None without a polish), ``structure``, ``groups``,
+    ``resolution`` (relative float64 resolution of the leading root) and a
+    ``check`` that the exported numbers reach the limit.
+    """
+    import mpmath
+
+    from .polish import extended_radius, polish
+
+    def coefficients(point):
+        p = {k: (mpmath.mpf(v) if isinstance(v, float) else v) for k, v in fixed.items()}
+        p.update(zip(variables, point))
+        return [mpmath.mpf(c) if not isinstance(c, mpmath.mpf) else c
+                for c in model.characteristic_coefficients(p, exp=mpmath.exp)]
+
+    groups = spectral.leading_root_groups(_closed_loop(model, {**fixed, **dict(zip(
+        variables, x.tolist()))}))
+    free = [name not in {n for n, _, _ in active_bounds(variables, bounds, x)}
+            for name in variables]
+    structure = "; ".join(f"{g['kind']} x{g['multiplicity']}" for g in groups)
+    from .polish import coalescence_system
+
+    result = polish(coefficients, x.tolist(), free, radius, groups)
+    conditions, unknowns = coalescence_system(groups, sum(free))
+    limit, x_out = None, x
+    note = (f"not polished: {conditions} coalescence conditions for {unknowns} unknowns"
+            if conditions != unknowns else "not polished: Newton did not converge")
+    if result is not None:
+        candidate = np.array([float(v) for v in result["x"]])
+        inside = all(lo <= v <= hi for v, (lo, hi) in zip(candidate, bounds))
+        if inside and float(result["radius"]) <= radius * (1 + 1e-6) + 1e-12:
+            x_out, limit = candidate, float(result["radius"])
+            note = (f"Newton on the coalescence conditions in {50} digits, residual "
+                    f"{float(result['residual']):.1e}")
+        else:
+            note = "polish rejected: it left the box or raised the radius"
+    with mpmath.workdps(40):  # the coefficients too: 15-digit ones would split the root
+        rho = float(extended_radius(coefficients([mpmath.mpf(v) for v in x_out])))
+    m = max((g["multiplicity"] for g in groups), default=1)
+    # float64 gains cannot sit exactly on an m-fold root: the rounding of the
+    # coefficients splits it by about (2.2e-16)**(1/m) (times a constant of order
+    # 10 here); that is the resolution of the radius of any float64 numbers
+    resolution = 10.0 * 2.2e-16 ** (1.0 / m) if m > 1 else 0.0
+    if limit is None:
+        check = {"name": "40-digit radius of the exported gains agrees with the solver's",
+                 "value": rho, "passed": abs(rho - radius) <= max(1e-6, 3 * resolution) * radius,
+                 "detail": f"{rho:.10g} vs {radius:.10g}; {note}"}
+    else:
+        check = {"name": "40-digit radius of the exported gains is the coalescence limit to "
+                         "float64 resolution",
+                 "value": rho, "passed": limit <= rho <= limit * (1 + max(1e-9, 3 * resolution)),
+                 "detail": f"{rho:.10g} vs limit {limit:.10g} ({structure}; resolution "
+                           f"{resolution:.0e})"}
+    return {"x": x_out, "radius": rho, "limit": limit, "structure": structure,
+            "groups": groups, "resolution": resolution, "check": check, "note": note}
+
+
 def active_bounds(variables, bounds, x, rel=1e-8):
     """(name, value, "lower" | "upper") of every variable at a bound of the box."""
     out = []
@@ -155,13 +218,19 @@ def solve(problem):
         except SolverError as exc:
             return Result(status="failed", message=str(exc), **base)
         x = np.array([opt.x[v] for v in variables])
+        polished = polished_optimum(model, fixed, variables, bounds, x, opt.radius)
+        x = polished["x"]
+        # the competitors (grid, Nelder-Mead, eigenvalues) are judged against the exact
+        # coalescence value where there is one: they evaluate float64 points by eig
         checks, better = spectral.verify_optimum(
-            model, fixed, variables, bounds, x, opt.radius, design["grid"],
-            design["random_starts"])
+            model, fixed, variables, bounds, x, polished["limit"] or polished["radius"],
+            design["grid"], design["random_starts"], resolution=polished["resolution"])
+        checks.append(polished["check"])
         if all(c["passed"] for c in checks) or attempt == 1:
             break
         extra = [better]  # the verification found a better point: restart IPOPT there
-    full = {**params, **opt.x}
+    gains = dict(zip(variables, x.tolist()))
+    full = {**params, **gains}
     poles = _closed_loop(model, full)
     groups = spectral.leading_root_groups(poles)
     tables = {}
@@ -183,13 +252,16 @@ def solve(problem):
         notes.append(f"no point of the box is stable: the smallest spectral radius is "
                      f"{opt.radius:.6g} >= 1, the loop is unstable for every choice")
     outcome["message"] = "; ".join(filter(None, [outcome["message"], *notes]))
+    radius = polished["radius"]
     return Result(
         **outcome,
-        gains=opt.x,
-        objective={"name": "spectral_radius", "value": opt.radius},
-        closed_loop={"domain": "z", "poles": poles.tolist(), "spectral_radius": opt.radius,
-                     "active_roots": groups},
-        certificate={"active_constraints": opt.active_constraints, "active_roots": groups,
+        gains=gains,
+        objective={"name": "spectral_radius", "value": radius, "limit": polished["limit"],
+                   "structure": polished["structure"]},
+        closed_loop={"domain": "z", "poles": poles.tolist(), "spectral_radius": radius,
+                     "active_roots": polished["groups"]},
+        certificate={"active_constraints": opt.active_constraints,
+                     "active_roots": polished["groups"], "polish": polished["note"],
                      "active_bounds": [{"variable": name, "bound": side, "value": value}
                                        for name, value, side in active_bounds(variables, bounds,
                                                                               x)],

@@ -409,12 +409,22 @@ class DataModel:
     def _characteristic_coefficients(self, params, exp=np.exp):
         """Coefficients of ``|zI - A(p)|``, highest power first (Faddeev-LeVerrier).
 
-        ``exp`` is ``numpy.exp`` (values, arrays) or ``casadi.exp`` (symbols):
-        it selects the function namespace of the expressions.
+        ``exp`` is ``numpy.exp`` (values, arrays), ``casadi.exp`` (symbols) or
+        ``mpmath.exp`` (extended precision): it selects the function namespace
+        of the expressions.
         """
         from . import expressions as ex
 
         functions = ex.numpy_functions() if exp is np.exp else ex.casadi_functions()
+        try:
+            import mpmath
+
+            if exp is mpmath.exp:  # extended precision (the polish of redesign.design.polish)
+                from ..design.polish import mp_functions
+
+                functions = mp_functions()
+        except ImportError:
+            pass
         A = self._symbolic("A", params, functions)
         n = len(A)
         coeffs = [1.0]

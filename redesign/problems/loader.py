@@ -1,6 +1,6 @@
-"""Load, override and validate named problem files (``problems/*.toml``).
+"""Load, override and validate problem files (the named ones in ``redesign/problems/named``).
 
-A problem file is data only (DESIGN.md, "Problem files"). Loading checks every
+A problem file is data only (docs/problem-files.md). Loading checks every
 key: unknown keys, wrong types and invalid values raise
 :class:`~redesign.errors.ProblemFileError` naming the file and the dotted key.
 """

@@ -1,4 +1,4 @@
-"""The ``Result`` of a solve, as printed by ``solve --json`` (DESIGN.md)."""
+"""The ``Result`` of a solve, as printed by ``solve --json``."""
 
 from dataclasses import dataclass, field
 import datetime
@@ -60,7 +60,7 @@ class Result:
             raise ValueError(f"status must be one of {STATUSES}; got {self.status!r}")
 
     def to_dict(self):
-        """Plain-JSON dictionary in the layout of DESIGN.md."""
+        """Plain-JSON dictionary: what ``solve --json`` prints and ``export`` writes."""
         extra = {"controller": self.controller} if self.controller is not None else {}
         return _plain({
             "problem": self.problem, "title": self.title, "kind": self.kind,
