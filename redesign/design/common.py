@@ -66,3 +66,16 @@ def verdict(checks):
     failed = [c["name"] for c in checks if not c["passed"]]
     return {"status": "failed" if failed else "optimal",
             "message": "verification failed: " + "; ".join(failed) if failed else ""}
+
+
+def earned(status, checks, message=""):
+    """``status`` and ``message`` when every check passed, else ``failed`` naming the checks.
+
+    For verdicts other than ``optimal`` (``infeasible``, ``feasible``): the
+    status is earned by checks that can fail, never set without them.
+    """
+    if checks and all(c["passed"] for c in checks):
+        return {"status": status, "message": message}
+    if not checks:
+        return {"status": "failed", "message": "no check confirms the verdict " + repr(status)}
+    return verdict(checks)

@@ -22,7 +22,7 @@ import numpy as np
 from ..errors import ProblemFileError
 from ..problems import fields
 from ..problems.result import Result, table
-from .common import KindBase, check, gain_from_design, result_base, verdict
+from .common import KindBase, check, earned, gain_from_design, result_base, verdict
 from . import limit_cycle as lc
 
 #: Agreement of two solvers (or a solver and a scan) on one solution, relative.
@@ -549,15 +549,34 @@ def _order_two(problem, loop, base, t_start):
     rows = [[t, "onset" if margin[i + 1] > 0 else "end"] for t, i in zip(crossings, edges)]
     tables = {"intervals": table(["T", "edge"], rows)}
     onsets = [t for t, kind in rows if kind == "onset"] + ([lo] if margin[0] > 0 else [])
+    solver = {"name": "grid + brentq", "time_s": time.perf_counter() - t_start}
     if not onsets:
-        return Result(status="infeasible", tables=tables,
-                      message="n = 2: no T in the box where -1/G(T, -1) is in the range of N",
-                      solver={"name": "grid + brentq", "time_s": time.perf_counter() - t_start},
-                      **base)
-    return Result(status="optimal", gains={"T": min(onsets), "amplitude": 0.0,
-                                           "frequency": math.pi / min(onsets)},
-                  message="n = 2: the solutions form curves; T is the onset (A -> 0)",
-                  tables=tables, solver={"name": "grid + brentq",
-                                         "time_s": time.perf_counter() - t_start},
-                  verification=[check("the onset is where the small-amplitude loop has a root "
-                                      "at z = -1", True, min(onsets))], **base)
+        # the grid said never; a 4 times denser grid, offset from it, must agree
+        dense = np.geomspace(lo, hi, d["grid"] * 16 + 1)
+        worst = float(np.max(-k * response(dense).real - 1.0))
+        checks = [check("a denser T grid finds no T where -1/G(T, -1) is in the range of N",
+                        worst <= 0.0, worst, f"largest margin {worst:.3g}")]
+        return Result(**earned("infeasible", checks, "n = 2: no T in the box where "
+                                "-1/G(T, -1) is in the range of N"),
+                      tables=tables, verification=checks, solver=solver, **base)
+    onset = min(onsets)
+    if onset == lo and margin[0] > 0:
+        # solutions from the lower end of the box on: confirm the margin there directly
+        at_lo = float(-k * response([lo])[0].real - 1.0)
+        checks = [check("solutions exist at the lower end of the box: -1/G(T, -1) is in the "
+                        "range of N", at_lo > 0, at_lo, f"margin {at_lo:.3g} at T = {lo:g} s")]
+    else:
+        # independent route: eigenvalues of the two-sampler loop with the small-amplitude
+        # spring k = gamma T0^2 (conserved mode removed) have a root at z = -1
+        from ..models import lst
+
+        F = lst.spring_loop(params, d["G"], k, 2, [onset])[0]
+        Q = lc.momentum_free_basis(params)
+        distance = float(np.min(np.abs(np.linalg.eigvals(Q.T @ F @ Q) + 1.0)))
+        checks = [check("the onset is where the small-amplitude loop has a root at z = -1 "
+                        "(eigenvalues)", distance <= 1e-6, distance,
+                        f"min |z + 1| = {distance:.1e} at T = {onset:.6g} s")]
+    return Result(**earned("optimal", checks, "n = 2: the solutions form curves; T is the "
+                            "onset (A -> 0)"),
+                  gains={"T": onset, "amplitude": 0.0, "frequency": math.pi / onset},
+                  tables=tables, solver=solver, verification=checks, **base)

@@ -16,7 +16,7 @@ from ..errors import ProblemFileError
 from ..problems import fields
 from ..problems.result import Result, table
 from . import limit_cycle as lc
-from .common import KindBase, check, gain_from_design, result_base, verdict
+from .common import KindBase, check, earned, gain_from_design, result_base, verdict
 from .limit_cycle_kinds import positive_interval, validate_gamma
 
 
@@ -79,7 +79,7 @@ class SamplingPeriodKind(KindBase):
         unsafe = _unsafe_at_lower_end(params, d)
         if unsafe is not None:
             checks, message = unsafe
-            return Result(**_earned("infeasible", checks, message),
+            return Result(**earned("infeasible", checks, message),
                           closed_loop={"domain": "z", "samplers": d["samplers"]},
                           verification=checks,
                           solver={"name": "linearised loop at the lower end of T_range",
@@ -118,7 +118,7 @@ class SamplingPeriodKind(KindBase):
                         incomplete, f"{incomplete} incomplete scans")]
         if not candidates:
             tables["summary"] = table(["prediction", "T_s"], summary)
-            return Result(**_earned("infeasible", checks,
+            return Result(**earned("infeasible", checks,
                                     f"no oscillation predicted for T in [{lo:g}, {hi:g}] s"),
                           tables=tables, verification=checks,
                           solver={"name": "linearised loop + discrete DF scans",
@@ -139,13 +139,6 @@ class SamplingPeriodKind(KindBase):
             tables=tables, verification=checks,
             solver={"name": "linearised loop (brentq) + discrete DF scans",
                     "time_s": time.perf_counter() - t_start}, **base)
-
-
-def _earned(status, checks, message):
-    """``status`` with ``message`` when every check passed, else ``failed`` naming the checks."""
-    if all(c["passed"] for c in checks):
-        return {"status": status, "message": message}
-    return verdict(checks)
 
 
 def _unsafe_at_lower_end(params, d):

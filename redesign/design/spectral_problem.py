@@ -232,7 +232,6 @@ def solve(problem):
     gains = dict(zip(variables, x.tolist()))
     full = {**params, **gains}
     poles = _closed_loop(model, full)
-    groups = spectral.leading_root_groups(poles)
     tables = {}
     if len(variables) == 1:
         tab, inside = _interval_table(model, fixed, variables[0], bounds[0], x[0])

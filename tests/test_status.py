@@ -1,0 +1,59 @@
+"""Every status is earned by checks that can fail: break the check, and the status and exit code change."""
+
+import numpy as np
+
+N2 = ["lst-limit-cycle-discrete", "--set", "design.n=2", "--set", "design.continuation=[]",
+      "--set", "design.curves={n_phi=[3, 4], phi_points=2, n_zero=[10, 11]}"]
+
+
+def test_limit_cycle_n2_onset_is_checked_by_eigenvalues(run_cli, monkeypatch):
+    code, out, _ = run_cli("solve", *N2)
+    assert code == 0 and out.startswith("lst-limit-cycle-discrete: optimal")
+    from redesign.models import lst
+
+    real = lst.spring_loop
+    # a loop matrix without the root at z = -1: the onset check must fail
+    monkeypatch.setattr(lst, "spring_loop", lambda *a, **k: 0.5 * np.asarray(real(*a, **k)))
+    code, out, _ = run_cli("solve", *N2)
+    assert code == 1 and out.startswith("lst-limit-cycle-discrete: failed")
+
+
+def test_limit_cycle_n2_no_solution_is_checked_on_a_denser_grid(run_cli, monkeypatch):
+    argv = [*N2, "--set", "design.box={T=[0.005, 0.01], amplitude=[1e-10, 1e-3]}"]
+    code, out, _ = run_cli("solve", *argv)
+    assert code == 0 and out.startswith("lst-limit-cycle-discrete: infeasible")
+    from redesign.design import limit_cycle as lc
+
+    real = lc.SampledLoop.response
+
+    def response(self, n):
+        f = real(self, n)
+
+        def g(T):  # the scan's grid (640 points) as it is; the denser check's, far off
+            value = f(T)
+            return value if np.size(T) <= 640 else value * 0 - 1e12  # margin k 1e12 - 1 > 0
+        return g
+
+    monkeypatch.setattr(lc.SampledLoop, "response", response)
+    code, out, _ = run_cli("solve", *argv)
+    assert code == 1 and "failed" in out.splitlines()[0]
+
+
+def test_sampling_period_no_safe_T_is_checked_by_jury(run_cli, monkeypatch):
+    argv = ["lst-sampling-period", "--set", "design.T_range=[0.5, 1.0]",
+            "--set", "design.simulate=false"]
+    code, out, _ = run_cli("solve", *argv)
+    assert code == 0 and "infeasible (no safe T" in out
+    import redesign.analysis.stability as stability
+
+    monkeypatch.setattr(stability, "is_schur_stable", lambda c: np.array(True))
+    code, out, _ = run_cli("solve", *argv)
+    assert code == 1 and "failed" in out.splitlines()[0]
+
+
+def test_earned_needs_a_check():
+    from redesign.design.common import check, earned
+
+    assert earned("infeasible", [])["status"] == "failed"
+    assert earned("infeasible", [check("c", True)])["status"] == "infeasible"
+    assert earned("feasible", [check("c", False)])["status"] == "failed"
