@@ -57,3 +57,19 @@ def test_earned_needs_a_check():
     assert earned("infeasible", [])["status"] == "failed"
     assert earned("infeasible", [check("c", True)])["status"] == "infeasible"
     assert earned("feasible", [check("c", False)])["status"] == "failed"
+
+
+def test_every_digital_redesign_row_is_verified(run_cli, monkeypatch):
+    argv = ["lst-digital-redesign", "--set", "design.cases=[]", "--set", "design.T=[0.05, 0.1, 0.5]"]
+    code, out, _ = run_cli("solve", *argv, "--json")
+    import json
+
+    tab = json.loads(out)["tables"]["redesign"]
+    verified = [dict(zip(tab["columns"], row))["verified"] for row in tab["rows"]]
+    assert code == 0 and verified == [True, True, True]
+    import redesign.analysis.stability as stability
+
+    # a Jury test that disagrees with the eigenvalues on stable rows: those rows fail
+    monkeypatch.setattr(stability, "is_schur_stable", lambda c: np.array(False))
+    code, out, _ = run_cli("solve", *argv)
+    assert code == 1 and "every table row verified" in out and "[FAIL] every table row" in out

@@ -51,12 +51,22 @@ def redesign_row(A, B, G0, E0, H, T, fed_back=None):
     """
     from .digital import digital_closed_loop, redesign_matrices, weighted_gains
 
+    from ..analysis.stability import is_schur_stable
+
     mats = redesign_matrices(A, B, G0, T)
     G_W, E_W = weighted_gains(mats, H, E0)
-    _, roots = digital_closed_loop(mats, G_W)
+    M, roots = digital_closed_loop(mats, G_W)
     rho = float(np.abs(roots).max())
+    # this row's own checks: the matching condition H (phi - theta G_W) = H phi_c as a
+    # matrix identity (1e-8 relative: rounding of the closed form), and the Jury verdict
+    # on |zI - M| against the eigenvalues' (not decidable within 1e-9 of the circle)
+    target = np.atleast_2d(H) @ mats["phi_c"]
+    matching = float(np.abs(np.atleast_2d(H) @ M - target).max() / max(1.0, np.abs(target).max()))
+    jury = bool(is_schur_stable(np.real(np.poly(M))))
+    agree = abs(rho - 1.0) <= 1e-9 or jury == (rho < 1.0)
     row = {"G_W": G_W.ravel().tolist(), "E_W": float(E_W[0, 0]), "roots": roots,
-           "rho": rho, "stable": rho < 1.0, "rho_two_gains": None, "stable_two_gains": None}
+           "rho": rho, "stable": rho < 1.0, "rho_two_gains": None, "stable_two_gains": None,
+           "matching_residual": matching, "verified": bool(matching <= 1e-8 and agree)}
     if fed_back is not None:
         two = G_W.copy()
         two[:, fed_back:] = 0.0
@@ -140,9 +150,9 @@ class DigitalRedesignKind(KindBase):
         columns = ["case", "law", "H", "T", "status",
                    *(f"G_W{j + 1}" for j in range(A.shape[0])), "E_W",
                    "E_W_minus_G_W1", "rho", "stable", "roots", "rho_two_gains",
-                   "stable_two_gains"]
+                   "stable_two_gains", "matching_residual", "verified"]
         rows, limits, checks = [], [], []
-        main_row = None
+        main_row, unverified = None, 0
         for case in [d["main"]] + d["cases"]:
             G0 = np.array([case["G0"]])
             H = np.array([case["H"]])
@@ -155,13 +165,18 @@ class DigitalRedesignKind(KindBase):
                     continue
                 rows.append([case["label"], case["law"], case["H"], T, "ok", *r["G_W"], r["E_W"],
                              r["E_W"] - r["G_W"][0], r["rho"], r["stable"],
-                             _roots_text(r["roots"]), r["rho_two_gains"], r["stable_two_gains"]])
+                             _roots_text(r["roots"]), r["rho_two_gains"], r["stable_two_gains"],
+                             r["matching_residual"], r["verified"]])
+                unverified += not r["verified"]
                 if case is d["main"] and main_row is None:
                     main_row = r
             for k, lim in enumerate(stability_limits(A, B, G0, H, d["T_range"]), 1):
                 limits.append([case["label"], case["law"], case["H"], k, lim["T"],
                                lim["direction"]])
         checks += DigitalRedesignKind._checks(A, B, d)
+        checks.append(check("every table row verified (matching condition as a matrix "
+                            "identity, Jury verdict = eigenvalue verdict)", unverified == 0,
+                            unverified, f"{unverified} of {len(rows)} rows not verified"))
         ok = all(c["passed"] for c in checks)
         single = len(d["main"]["T"]) == 1 and main_row is not None
         return Result(
