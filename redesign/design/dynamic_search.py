@@ -83,9 +83,9 @@ def optimise_poles(series, low, high, samples, objective):
         value = f(np.zeros(0))
         if value >= UNSTABLE:
             return Search(None, evaluations=count[0])
-        return Search(_betas(series, layout, np.zeros(0))[0], [], value, [],
-                      [check("static output feedback: no controller poles to choose", True,
-                             value, f"mismatch {value:.3g}")], {}, count[0])
+        # static output feedback: nothing to search, so nothing for the search to
+        # check; the kind re-simulates the mismatch and checks the loop independently
+        return Search(_betas(series, layout, np.zeros(0))[0], [], value, [], [], {}, count[0])
     lo, hi = np.log(low), np.log(high)
     design = qmc.scale(qmc.Sobol(dim, scramble=True, seed=0).random(samples), lo, hi)
     values = np.array([f(v) for v in design])
