@@ -30,7 +30,12 @@ def test_solve_json_has_the_design_layout(run_cli):
         assert key in r
     assert r["status"] == "optimal"
     assert set(r["gains"]) == {"lag_over_taurod", "tau_th"}
+    # one number for one quantity (the contract), and an independent route to it: the
+    # largest modulus of the exported poles, to the float64 resolution of a triple root
     assert r["objective"]["value"] == r["closed_loop"]["spectral_radius"]
+    poles = max(abs(complex(*p)) for p in r["closed_loop"]["poles"])
+    assert poles == pytest.approx(r["objective"]["value"], rel=2e-4)
+    assert r["objective"]["limit"] <= r["objective"]["value"]
     assert all(len(p) == 2 for p in r["closed_loop"]["poles"])  # [re, im]
     assert r["model"]["parameters"]["tau_e"] == 0.075
     assert len(r["provenance"]["sha256"]) == 64
