@@ -170,6 +170,8 @@ def cmd_solve(args):
         gains = ", ".join(f"{k}={_format_value(v)}" for k, v in list(result.gains.items())[:3])
         if len(result.gains) > 3:
             gains += f", ... ({len(result.gains)} gains)"
+        if result.cases:
+            gains += (", " if gains else "") + f"{len(result.cases)} cases (in the exports)"
         passed = f"{sum(r['passed'] for r in refs)}/{len(refs)}" if refs is not None else "-"
         summary.append([name, result.status, objective, passed,
                         f"{time.perf_counter() - t0:.1f}", gains])

@@ -40,40 +40,114 @@ def _without_none(mapping):
             for k, v in mapping.items() if v is not None}
 
 
-def render(result, fmt):
-    """Text of ``result`` (a ``Result.to_dict()``) in format ``fmt``.
+#: Version of the TOML/CSV export layout (docs/exports.md); JSON carries it too.
+SCHEMA = "redesign-export/1"
+CSV_COLUMNS = ["problem", "status", "case", "T", "gain", "row", "column", "value", "unit",
+               "objective", "sha256"]
 
-    ``json`` is the whole result; ``toml`` and ``csv`` carry the recommended
-    gains (and a dynamic controller's coefficients, ``controller``; no
-    ``dt`` means continuous) with the status, objective and provenance
-    needed to trace them.
+
+def _names(result):
+    model = result["model"]
+    return model.get("states") or [], model.get("inputs") or [], model.get("units") or {}
+
+
+def _entries(value, states, inputs):
+    """(row, column, number) of a gain: scalars, vectors over the states, matrices inputs x states."""
+    if isinstance(value, bool) or isinstance(value, (int, float)):
+        yield "", "", value
+        return
+    if not isinstance(value, list):
+        return
+    if value and all(isinstance(v, list) for v in value):  # a matrix
+        for i, row in enumerate(value):
+            label = inputs[i] if len(value) == len(inputs) else str(i)
+            for r, c, v in _entries(row, states, inputs):
+                yield (label if not r else f"{label}.{r}"), c, v
+        return
+    for j, v in enumerate(value):
+        column = states[j] if len(value) == len(states) else str(j)
+        if isinstance(v, list):
+            for r, c, w in _entries(v, states, inputs):
+                yield str(j), c, w
+        elif v is not None and not isinstance(v, str):
+            yield "", column, v
+
+
+def _unit(units, inputs, row, column):
+    """Unit of a gain entry: (input unit)/(state unit) where both are declared."""
+    state_unit = units.get(column)
+    input_unit = units.get(row) or (units.get(inputs[0]) if len(inputs) == 1 and not row
+                                    else None)
+    if state_unit and input_unit:
+        wrap = (lambda u: f"({u})" if "/" in u or " " in u else u)
+        return f"{wrap(input_unit)}/{wrap(state_unit)}"
+    return ""
+
+
+def csv_rows(result):
+    """The tidy rows of :data:`CSV_COLUMNS`: one per gain entry, of the answer and of every case."""
+    states, inputs, units = _names(result)
+    objective = (result.get("objective") or {}).get("value")
+    sets = [("", None, result["gains"])] + [(c["case"], c.get("T"), c["gains"])
+                                          for c in result.get("cases", [])]
+    if result.get("controller"):
+        sets.append(("controller", None, {k: v for k, v in result["controller"].items()
+                                          if k in ("num", "den")}))
+    for case, T, gains in sets:
+        for name, value in gains.items():
+            for row, column, number in _entries(value, states, inputs):
+                yield [result["problem"], result["status"], case, "" if T is None else repr(T),
+                       name, row, column, repr(number) if isinstance(number, float) else number,
+                       _unit(units, inputs, row, column) if name.startswith(("G", "K", "F"))
+                       else "", "" if objective is None else repr(objective),
+                       result["provenance"].get("sha256", "")]
+
+
+def render(result, fmt):
+    """Text of ``result`` (a ``Result.to_dict()``) in format ``fmt`` (layout: docs/exports.md).
+
+    ``json`` is the whole result; ``toml`` carries the recommended gains as
+    structured data (arrays and nested tables, the cases of a multi-case
+    answer as ``[[cases]]``), the state and input names, units, objective,
+    model and provenance; ``csv`` is one tidy row per gain entry
+    (:data:`CSV_COLUMNS`), readable as is by pandas and spreadsheets.
     """
     if fmt == "json":
-        return json.dumps(result, indent=2) + "\n"
+        return json.dumps({"schema": SCHEMA, **result}, indent=2) + "\n"
     if fmt == "toml":
         import tomli_w
 
-        doc = {"problem": result["problem"], "status": result["status"],
-               "gains": dict(flat_gains(result["gains"]))}
+        states, inputs, units = _names(result)
+        doc = {"schema": SCHEMA, "problem": result["problem"], "status": result["status"],
+               "kind": result["kind"], "gains": _without_none(result["gains"])}
         if result.get("objective"):
-            doc["objective"] = {k: v for k, v in result["objective"].items() if v is not None}
+            doc["objective"] = _without_none(result["objective"])
+        if result.get("cases"):
+            doc["cases"] = [_without_none({"case": c["case"], "T": c.get("T"),
+                                           "gains": c["gains"]}) for c in result["cases"]]
         if result.get("controller"):
             doc["controller"] = _without_none(result["controller"])
+        if states or inputs:
+            doc["names"] = {"states": list(states), "inputs": list(inputs)}
+        if units:
+            doc["units"] = dict(units)
         doc["model"] = _without_none({"name": result["model"]["name"],
                                       **result["model"]["parameters"]})
         doc["provenance"] = {k: v for k, v in result["provenance"].items() if v is not None}
-        return tomli_w.dumps(doc)
+        return tomli_w.dumps(_toml_safe(doc))
     if fmt == "csv":
         buffer = io.StringIO()
         writer = csv.writer(buffer, lineterminator="\n")
-        writer.writerow(["problem", "status", "gain", "value", "objective", "sha256"])
-        objective = (result.get("objective") or {}).get("value")
-        rows = dict(flat_gains(result["gains"]))
-        if result.get("controller"):
-            rows.update(flat_gains({"controller": _without_none(result["controller"])}))
-        for name, value in rows.items():
-            writer.writerow([result["problem"], result["status"], name, repr(value),
-                             "" if objective is None else repr(objective),
-                             result["provenance"].get("sha256", "")])
+        writer.writerow(CSV_COLUMNS)
+        writer.writerows(csv_rows(result))
         return buffer.getvalue()
     raise ValueError(f"format must be one of {FORMATS}; got {fmt!r}")
+
+
+def _toml_safe(value):
+    """TOML has no null: drop None from tables, and write None inside arrays as nan."""
+    if isinstance(value, dict):
+        return {k: _toml_safe(v) for k, v in value.items() if v is not None}
+    if isinstance(value, list):
+        return [float("nan") if v is None else _toml_safe(v) for v in value]
+    return value

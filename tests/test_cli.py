@@ -66,8 +66,8 @@ def test_export_formats(run_cli, tmp_path, fmt):
         assert doc["provenance"]["problem_file"] == "redesign/problems/named/p66-best-lag.toml"
     else:
         header, row = text.strip().splitlines()
-        assert header.startswith("problem,status,gain,value")
-        assert row.startswith("p66-best-lag,optimal,lag_over_taurod,0.1299")
+        assert header.startswith("problem,status,case,T,gain,row,column,value,unit")
+        assert row.startswith("p66-best-lag,optimal,,,lag_over_taurod,,,0.1299")
     assert [p.name for p in tmp_path.iterdir()] == [target.name]  # no temporary left
 
 
@@ -87,7 +87,10 @@ def test_solve_all_writes_gains_and_summary(cached_cli, run_cli, tmp_path):
         result = json.loads((tmp_path / f"{name}.json").read_text())
         assert result["status"] in verified_statuses(result["kind"])
         assert name in out
-    assert "p66-min-spectral-radius,optimal,tau_th," in (tmp_path / "gains.csv").read_text()
+    table = (tmp_path / "gains.csv").read_text()
+    assert "p66-min-spectral-radius,optimal,,,tau_th,,,0.0734" in table
+    # a problem whose answer is a table of gains is in gains.csv too, case by case
+    assert 'lst-digital-redesign,optimal,"main, law A",0.01,G_W,,theta_v,5756.23' in table
 
 
 def test_verify_all_passes(cached_cli, run_cli):
@@ -334,3 +337,29 @@ def test_summary_shows_the_certificate(run_cli):
 def test_report_needs_an_output(run_cli, tmp_path):
     code, _, _ = run_cli("report")
     assert code == 2
+
+
+def test_exports_round_trip_as_structured_data(run_cli, tmp_path):
+    """TOML reloads to the same gains and cases; every CSV row is complete and numeric."""
+    import csv
+
+    from conftest import solved
+
+    _, result = solved("lst-digital-redesign")
+    from redesign.export import CSV_COLUMNS, render
+
+    data = result.to_dict()
+    doc = tomllib.loads(render(data, "toml"))
+    assert doc["schema"] == "redesign-export/1"
+    assert len(doc["cases"]) == len(data["cases"]) > 10
+    assert doc["cases"][0]["gains"]["G_W"] == data["cases"][0]["gains"]["G_W"]
+    assert doc["names"]["states"] == ["theta_v", "omega_v", "x3", "x4"]
+    rows = list(csv.DictReader(render(data, "csv").splitlines()))
+    assert rows and all(list(r) == CSV_COLUMNS for r in rows)
+    assert all(float(r["value"]) == float(r["value"]) for r in rows)  # numbers, no NaN
+    per_case = {(r["case"], r["T"]) for r in rows}
+    assert len(per_case) == len(data["cases"])
+    # units where the model declares both ends: the servo's voltage per rad
+    code, out, _ = run_cli("export", "dc-motor-lqr", "--format", "csv")
+    units = [line.split(",")[8] for line in out.splitlines()[1:]]
+    assert units == ["V/rad", "V/(rad/s)", "V/A"]

@@ -11,8 +11,14 @@ def result_base(problem, kind):
     """The Result fields every kind fills the same way (problem, model, provenance)."""
     from .. import __version__
 
+    model = problem.model
+    described = {key: list(getattr(model, attr)) for key, attr in
+                 (("states", "STATES"), ("inputs", "INPUT_NAMES")) if getattr(model, attr, None)}
+    if getattr(model, "UNITS", None):
+        described["units"] = dict(model.UNITS)
     return {"problem": problem.name, "title": problem.title, "kind": kind,
-            "model": {"name": problem.model_name, "parameters": problem.model_params},
+            "model": {"name": problem.model_name, "parameters": problem.model_params,
+                      **described},
             "provenance": provenance(problem, __version__)}
 
 

@@ -152,7 +152,7 @@ class DigitalRedesignKind(KindBase):
                    "E_W_minus_G_W1", "rho", "stable", "roots", "rho_two_gains",
                    "stable_two_gains", "matching_residual", "verified"]
         rows, limits, checks = [], [], []
-        main_row, unverified = None, 0
+        main_row, unverified, cases = None, 0, []
         for case in [d["main"]] + d["cases"]:
             G0 = np.array([case["G0"]])
             H = np.array([case["H"]])
@@ -168,6 +168,8 @@ class DigitalRedesignKind(KindBase):
                              _roots_text(r["roots"]), r["rho_two_gains"], r["stable_two_gains"],
                              r["matching_residual"], r["verified"]])
                 unverified += not r["verified"]
+                cases.append({"case": f"{case['label']}, law {case['law']}", "T": T,
+                              "gains": {"G_W": r["G_W"], "E_W": r["E_W"]}})
                 if case is d["main"] and main_row is None:
                     main_row = r
             for k, lim in enumerate(stability_limits(A, B, G0, H, d["T_range"]), 1):
@@ -183,6 +185,7 @@ class DigitalRedesignKind(KindBase):
             status="optimal" if ok else "failed",
             message="" if ok else "verification failed",
             gains={"G_W": main_row["G_W"], "E_W": main_row["E_W"]} if single else {},
+            cases=cases,
             closed_loop={"domain": "z", "T": d["main"]["T"][0],
                          "poles": poles_sorted(main_row["roots"]).tolist(),
                          "spectral_radius": main_row["rho"]} if single else None,
@@ -395,8 +398,9 @@ class OptimalHKind(KindBase):
             status="optimal" if ok else "failed",
             message="" if ok else "verification failed: " + "; ".join(
                 c["name"] for c in checks if not c["passed"]),
-            gains={"H": solved[0]["H"], "G_W": solved[0]["G_W"]} if single else
-            {f"G_W[{r[0]},T={r[1]:g}]": r[7:11] for r in ok_rows},
+            gains={"H": solved[0]["H"], "G_W": solved[0]["G_W"]} if single else {},
+            cases=[{"case": f"law {r[0]}", "T": r[1],
+                    "gains": {"H": r[3:7], "G_W": r[7:11]}} for r in ok_rows],
             objective={"name": d["objective"], "value": solved[0]["value"]} if single else None,
             closed_loop={"domain": "z", "T": d["T"][0], "spectral_radius": solved[0]["rho"]}
             if single else None,

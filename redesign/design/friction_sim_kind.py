@@ -145,7 +145,7 @@ class FrictionSimulationKind(KindBase):
         params, d = problem.model_params, problem.design
         base = result_base(problem, KIND)
         t0 = time.perf_counter()
-        rows, gains, cut = [], {}, []
+        rows, cases, cut = [], [], []
         for case in d["cases"]:
             sim, G, chi = run_case(case, params)
             if sim.stopped == "budget":
@@ -163,11 +163,12 @@ class FrictionSimulationKind(KindBase):
                          m["peak"], m["overshoot_pct"], m["settling_time_s"], ending,
                          osc_v["amplitude"], osc_g["amplitude"],
                          osc_g["omega"] if ending == "sustained" else None, sim.reversals])
-            gains[case["label"]] = G
+            cases.append({"case": case["label"], "T": case["T"], "gains": {"G": list(G)}})
         checks = [check("every simulation ran to its end within the work budget "
                         "(limits in docs/problem-files.md)", not cut, len(cut),
                         "; ".join(cut) or "all ran to t_end")] + _checks(d["cases"], params)
-        return Result(**verdict(checks), gains=gains, tables={"responses": table(COLUMNS, rows)},
+        return Result(**verdict(checks), gains={}, cases=cases,
+                      tables={"responses": table(COLUMNS, rows)},
                       solver={"name": "LSODA with gimbal-rate reversal events",
                               "time_s": time.perf_counter() - t0},
                       verification=checks, **base)

@@ -142,7 +142,7 @@ def solve(problem):
                 "stable_intervals", "grid_stable_lower", "grid_stable_upper", "best",
                 "best_rho", "grid_best", "best_active_roots"]
                + [probe_column(p) for p in design["probes"]])
-    rows, checks, gains, loci = [], [], {}, []
+    rows, checks, cases, loci = [], [], [], []
     for config in design["configurations"]:
         params = config["params"]
         try:
@@ -157,14 +157,14 @@ def solve(problem):
                    tau_th=params["tau_th"])
         rows.append([row[c] for c in columns])
         loci += [[config["label"], *point] for point in locus]
-        gains[f"{variable}[{config['label']}]"] = row["best"]
+        cases.append({"case": config["label"], "T": None, "gains": {variable: row["best"]}})
         checks += [{**c, "name": f"{config['label']}: {c['name']}"} for c in config_checks]
     ok = bool(rows) and all(c["passed"] for c in checks)
     return Result(
         status="optimal" if ok else "failed",
         message="" if ok else "verification failed: " + "; ".join(
             c["name"] for c in checks if not c["passed"]),
-        gains=gains,
+        gains={}, cases=cases,
         tables={"configurations": table(columns, rows),
                 "loci": table(["label", variable, "root", "re", "im", "modulus"], loci)},
         solver={"name": "ipopt", "configurations": len(rows)},

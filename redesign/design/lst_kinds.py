@@ -74,7 +74,7 @@ class LqrSweepKind(KindBase):
         columns = ["q1", "q2", "K0", "K1", "K2", "K3", "pole_fast", "pole_real",
                    "pole_pair_re", "pole_pair_im", "overshoot_pct", "rise_time_s",
                    "settling_time_s", "overshoot_two_gains_pct"]
-        rows, checks, gains = [], [], {}
+        rows, checks, cases = [], [], []
         base = result_base(problem, LqrSweepKind.KIND)
         for q1, q2 in d["rows"]:
             Q = np.diag([q1, q2, *d["q34"]])
@@ -97,12 +97,13 @@ class LqrSweepKind(KindBase):
             m2 = step_metrics(A, B, two, STEP * G[0, 0])
             rows.append([q1, q2, *G.ravel().tolist(), *pole_cols, m["overshoot_pct"],
                          m["rise_time_s"], m["settling_time_s"], m2["overshoot_pct"]])
-            gains[f"G[q1={q1:g},q2={q2:g}]"] = G.ravel().tolist()
+            cases.append({"case": f"q1={q1:g}, q2={q2:g}", "T": None,
+                          "gains": {"G": G.ravel().tolist()}})
             checks += [{**c, "name": f"q = ({q1:g}, {q2:g}): {c['name']}"}
                        for c in _lqr_checks(A, B, G, Q, R)]
         ok = bool(rows) and all(c["passed"] for c in checks)
         return Result(status="optimal" if ok else "failed",
-                      message="" if ok else "verification failed", gains=gains,
+                      message="" if ok else "verification failed", gains={}, cases=cases,
                       tables={"table2_1": table(columns, rows)},
                       solver={"name": "scipy.linalg.solve_continuous_are"},
                       verification=checks, **base)

@@ -54,6 +54,8 @@ OUTPUTS = STATE_NAMES
 STATES = STATE_NAMES
 INPUTS = 1
 INPUT_NAMES = ("u",)
+#: Units of the states (x3 = omega_G, x4 = J_G omega_G', eq. 2-4).
+UNITS = {"theta_v": "rad", "omega_v": "rad/s", "x3": "rad/s", "x4": "ft lb"}
 #: Closed-loop poles of the chapter 2 placement design (Kuo & Singh 1974, Table 2-2).
 DEFAULT_POLES = [[-500.0, 0.0], [-10.0, 0.0], [-4.0, 4.0], [-4.0, -4.0]]
 #: States the seed's sampled-loop simulations feed back (theta_V, omega_V: ch. 4).

@@ -54,6 +54,9 @@ class Result:
     message: str = ""
     provenance: dict = field(default_factory=dict)
     controller: dict | None = None
+    #: Gains of a multi-case answer (a table of designs): ``[{"case", "T", "gains"}]``,
+    #: ``T`` the sampling period (s) or None; exported like ``gains``, one entry per case.
+    cases: list = field(default_factory=list)
 
     def __post_init__(self):
         if self.status not in STATUSES:
@@ -69,7 +72,7 @@ class Result:
             "closed_loop": self.closed_loop, "certificate": self.certificate,
             "tables": self.tables, "solver": self.solver,
             "verification": self.verification, "provenance": self.provenance,
-            **extra,
+            "cases": self.cases, **extra,
         })
 
 
