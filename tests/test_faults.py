@@ -151,7 +151,7 @@ def test_failed_write_keeps_the_old_file_and_no_temporary(tmp_path):
 
 def test_dash_is_stdout(run_cli):
     code, out, _ = run_cli("export", "p66-best-lag", "--format", "toml", "-o", "-")
-    assert code == 0 and out.startswith('problem = "p66-best-lag"')
+    assert code == 0 and out.startswith('schema = "redesign-export/1"\nproblem = "p66-best-lag"')
 
 
 def test_sweep_output_must_be_a_regular_file(run_cli):
