@@ -24,16 +24,6 @@ from .export import format_value as _format_value
 EXIT_OK, EXIT_MISMATCH, EXIT_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
 
-def _progress(i, n, label):
-    if sys.stderr.isatty():
-        width = 24
-        done = int(width * i / max(n, 1))
-        sys.stderr.write(f"\r[{'#' * done}{'.' * (width - done)}] {i}/{n} {label[:40]:<40}")
-        sys.stderr.flush()
-        if i == n:
-            sys.stderr.write("\n")
-
-
 def _solve(name, overrides=()):
     from .problems import load_problem
     from .problems.registry import solve_problem
@@ -148,8 +138,10 @@ def cmd_solve(args):
     summary, code, csv_parts = [], EXIT_OK, []
     if args.out:
         _output_dir(args.out)
-    for i, name in enumerate(names):
-        _progress(i, len(names), name)
+    from .progress import progress
+
+    bar = progress(len(names), "solve")
+    for name in names:
         t0 = time.perf_counter()
         problem, result = _solve(name, args.set)
         refs = _references(problem, result) if args.all else None
@@ -175,7 +167,8 @@ def cmd_solve(args):
         passed = f"{sum(r['passed'] for r in refs)}/{len(refs)}" if refs is not None else "-"
         summary.append([name, result.status, objective, passed,
                         f"{time.perf_counter() - t0:.1f}", gains])
-    _progress(len(names), len(names), "done")
+        bar.step(f"{name}: {result.status}")
+    bar.close()
     if args.out and csv_parts:
         from .outputs import write_text
 
@@ -211,20 +204,22 @@ def cmd_verify(args):
     if args.set and len(names) != 1:
         raise RedesignError("--set applies to one problem: name it")
     jobs = min(args.jobs or os.cpu_count() or 1, len(names))
+    from .progress import progress
+
+    bar, report = progress(len(names), "verify"), []
     if jobs > 1:
         from .parallel import pool_map
 
-        report = []
         tasks = [(name, tuple(args.set)) for name in names]
-        for i, entry in enumerate(pool_map(_verify_one, tasks, jobs)):
-            _progress(i, len(names), names[i])
-            report.append(entry)
+        stream = pool_map(_verify_one, tasks, jobs, ordered=False)
     else:
-        report = []
-        for i, name in enumerate(names):
-            _progress(i, len(names), name)
-            report.append(_verify_one(name, tuple(args.set)))
-    _progress(len(names), len(names), "done")
+        stream = (_verify_one(name, tuple(args.set)) for name in names)
+    for entry in stream:
+        report.append(entry)
+        bar.step(f"{entry['problem']}: {'ok' if entry['passed'] else 'MISMATCH'}")
+    bar.close()
+    order = {name: i for i, name in enumerate(names)}
+    report.sort(key=lambda entry: order[entry["problem"]])
     code = EXIT_OK if all(entry["passed"] for entry in report) else EXIT_MISMATCH
     if args.json:
         print(json.dumps(report, indent=2, default=str))
@@ -290,7 +285,7 @@ def cmd_report(args):
     from .report import write_report
 
     output_target(args.output)
-    ok = write_report(args.output, progress=_progress)
+    ok = write_report(args.output)
     print(f"wrote {args.output}")
     return EXIT_OK if ok else EXIT_MISMATCH
 
@@ -301,6 +296,9 @@ def build_parser():
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
     parser.add_argument("--verbose", action="store_true",
                         help="let the solvers print their warnings (CasADi, IPOPT)")
+    parser.add_argument("--quiet", action="store_true",
+                        help="no progress display (it goes to stderr: a bar on a terminal, "
+                             "lines in a log)")
     sub = parser.add_subparsers(dest="command", required=True)
 
     def with_set(p):
@@ -391,10 +389,16 @@ def main(argv=None):
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse: usage errors are bad input
         return EXIT_INPUT if exc.code else EXIT_OK
-    if args.verbose:
-        from .design.nlp import VERBOSE_ENV
+    from .design.nlp import VERBOSE_ENV
+    from .progress import QUIET_ENV
 
-        os.environ[VERBOSE_ENV] = "1"  # read by the solver set-up, also in worker processes
+    # read by the progress display and the solver set-up, also in worker processes;
+    # restored afterwards (main may run many times in one process: the API, the tests)
+    saved = {name: os.environ.get(name) for name in (QUIET_ENV, VERBOSE_ENV)}
+    if args.quiet:
+        os.environ[QUIET_ENV] = "1"
+    if args.verbose:
+        os.environ[VERBOSE_ENV] = "1"
     previous = _terminate_as_interrupt()
     try:
         if args.func not in (cmd_list,):
@@ -424,6 +428,11 @@ def main(argv=None):
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
 
 
 def _terminate_as_interrupt():

@@ -65,7 +65,7 @@ def render_report(entries):
     return "\n".join(lines) + "\n"
 
 
-def write_report(path, progress=None):
+def write_report(path):
     """Solve every problem, check its references, write the report to ``path``.
 
     Returns
@@ -75,20 +75,20 @@ def write_report(path, progress=None):
     """
     from .problems import load_problem, problem_names
     from .problems.registry import solve_problem, verified_statuses
+    from .progress import progress
     from .verify import check_references
 
     entries, ok = [], True
     names = problem_names()
-    for i, name in enumerate(names):
-        if progress:
-            progress(i, len(names), name)
+    bar = progress(len(names), "report")
+    for name in names:
         problem = load_problem(name)
         result = solve_problem(problem)
         refs = check_references(problem, result)
         ok &= (result.status in verified_statuses(problem.kind)
                and all(r["passed"] for r in refs))
         entries.append((problem, result, refs))
-    if progress:
-        progress(len(names), len(names), "done")
+        bar.step(name)
+    bar.close()
     write_text(path, render_report(entries))
     return ok

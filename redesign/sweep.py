@@ -25,7 +25,6 @@ import itertools
 import json
 import math
 import os
-import sys
 import time
 from pathlib import Path
 
@@ -341,26 +340,25 @@ def run_sweep(name, grid_specs, output, executor="local", scheduler=None, jobs=N
 
 
 def progress_bar(stream=None):
-    """A one-line progress display: done/total, failures, rate and ETA (TTY only)."""
-    stream = stream or sys.stderr
-    state = {"t0": time.monotonic(), "start": None, "failed": 0}
+    """A ``progress(done, total, row)`` callback for :func:`run_sweep` (redesign.progress).
+
+    Counts the points that did not reach a verified status in its label.
+    """
+    from .progress import progress
+
+    state = {"bar": None, "done": 0, "failed": 0}
 
     def show(done, total, row):
-        if state["start"] is None:
-            state["start"] = done
+        if state["bar"] is None:
+            state["bar"] = progress(total - done, "sweep", stream)
+            state["done"] = done
+            return
         if row is not None and row.get("status") not in ("optimal", "feasible", "infeasible"):
             state["failed"] += 1
-        if not stream.isatty():
-            return
-        elapsed = time.monotonic() - state["t0"]
-        rate = (done - state["start"]) / elapsed if elapsed > 0 else 0.0
-        eta = (total - done) / rate if rate > 0 else float("nan")
-        width = 24
-        bar = "#" * int(width * done / max(total, 1))
-        stream.write(f"\r[{bar:<{width}}] {done}/{total}  {state['failed']} not optimal  "
-                     f"{rate:.2f} pts/s  ETA {eta:.0f} s   ")
+        state["bar"].step(f"{done}/{total} points, {state['failed']} not verified",
+                          done - state["done"])
+        state["done"] = done
         if done == total:
-            stream.write("\n")
-        stream.flush()
+            state["bar"].close()
 
     return show

@@ -363,3 +363,13 @@ def test_exports_round_trip_as_structured_data(run_cli, tmp_path):
     code, out, _ = run_cli("export", "dc-motor-lqr", "--format", "csv")
     units = [line.split(",")[8] for line in out.splitlines()[1:]]
     assert units == ["V/rad", "V/(rad/s)", "V/A"]
+
+
+def test_progress_is_line_based_in_a_log_and_quiet_on_request(cached_cli, run_cli):
+    code, _, err = run_cli("verify", "p66-best-lag", "lst-lqr", "--jobs", "1")
+    lines = err.strip().splitlines()
+    assert code == 0 and len(lines) == 2
+    assert lines[0].startswith("redesign: verify [1/2] p66-best-lag: ok (")
+    assert lines[1].startswith("redesign: verify [2/2] lst-lqr: ok (")
+    code, _, err = run_cli("--quiet", "verify", "p66-best-lag", "lst-lqr", "--jobs", "1")
+    assert code == 0 and err == ""

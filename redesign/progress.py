@@ -1,0 +1,77 @@
+"""Progress of long commands on stderr: a tqdm bar in a terminal, dated lines in a log.
+
+Every command that can take more than a few seconds (``solve --all``,
+``verify``, ``report``, ``sweep``) reports through :func:`progress`. On a
+terminal it is a tqdm bar (rate and remaining time once there is a rate);
+when stderr is a pipe or a file it is one flushed line per step, so a log
+shows the work as it happens; with ``--quiet`` (``REDESIGN_QUIET``) it is
+silent.
+"""
+
+import os
+import sys
+import time
+
+#: Environment variable set by ``redesign --quiet``.
+QUIET_ENV = "REDESIGN_QUIET"
+
+
+class _Lines:
+    """Line-based progress for logs: ``redesign: [i/n] label (elapsed)``."""
+
+    def __init__(self, total, desc, stream):
+        self.total, self.desc, self.stream = total, desc, stream
+        self.done, self.t0 = 0, time.monotonic()
+
+    def step(self, label="", advance=1):
+        self.done += advance
+        elapsed = time.monotonic() - self.t0
+        self.stream.write(f"redesign: {self.desc} [{self.done}/{self.total}] {label} "
+                          f"({elapsed:.1f} s)\n")
+        self.stream.flush()
+
+    def close(self):
+        pass
+
+
+class _Bar:
+    """A tqdm bar; no ETA before the first step gives a rate."""
+
+    def __init__(self, total, desc, stream):
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=total, desc=desc, file=stream, leave=False, dynamic_ncols=True,
+                        bar_format="{desc} {bar} {n_fmt}/{total_fmt} [{elapsed}<{remaining}] "
+                                   "{postfix}")
+
+    def step(self, label="", advance=1):
+        self.bar.set_postfix_str(str(label)[:40], refresh=False)
+        self.bar.update(advance)
+
+    def close(self):
+        self.bar.close()
+
+
+class _Silent:
+    def step(self, label="", advance=1):
+        pass
+
+    def close(self):
+        pass
+
+
+def progress(total, desc, stream=None):
+    """A progress reporter with ``step(label)`` and ``close()`` (see the module notes)."""
+    stream = stream or sys.stderr
+    if os.environ.get(QUIET_ENV) or total <= 1:  # one item: its own output is the progress
+        return _Silent()
+    try:
+        interactive = stream.isatty()
+    except (AttributeError, ValueError):
+        interactive = False
+    if interactive:
+        try:
+            return _Bar(total, desc, stream)
+        except ImportError:  # tqdm missing: lines are still progress
+            pass
+    return _Lines(total, desc, stream)
