@@ -17,15 +17,26 @@ QUIET_ENV = "REDESIGN_QUIET"
 
 
 class _Lines:
-    """Line-based progress for logs: ``redesign: [i/n] label (elapsed)``."""
+    """Line-based progress for logs: ``redesign: desc [i/n] label (elapsed)``.
+
+    The first and the last step always print; in between at most one line per
+    :data:`LINE_EVERY` seconds, so a sweep of 1e5 points stays a short log.
+    """
+
+    LINE_EVERY = 1.0
 
     def __init__(self, total, desc, stream):
         self.total, self.desc, self.stream = total, desc, stream
-        self.done, self.t0 = 0, time.monotonic()
+        self.done, self.t0, self.last = 0, time.monotonic(), None
 
     def step(self, label="", advance=1):
         self.done += advance
-        elapsed = time.monotonic() - self.t0
+        now = time.monotonic()
+        if (self.last is not None and self.done < self.total
+                and now - self.last < self.LINE_EVERY):
+            return
+        self.last = now
+        elapsed = now - self.t0
         self.stream.write(f"redesign: {self.desc} [{self.done}/{self.total}] {label} "
                           f"({elapsed:.1f} s)\n")
         self.stream.flush()

@@ -380,7 +380,9 @@ def test_ctrl_c_stops_a_sweep_at_once_and_keeps_its_rows(tmp_path):
     t0 = time.monotonic()
     _, err = process.communicate(timeout=30)
     assert time.monotonic() - t0 < 5
-    assert process.returncode == 130 and err.strip() == "redesign: interrupted"
+    # progress lines of the log may come first; the interrupt is one line, no traceback
+    assert process.returncode == 130 and err.strip().splitlines()[-1] == "redesign: interrupted"
+    assert "Traceback" not in err
     rows = journal.read_text().splitlines() + (
         output.read_text().splitlines()[1:] if output.exists() else [])
     assert rows
