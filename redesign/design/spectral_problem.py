@@ -141,7 +141,7 @@ def polished_optimum(model, fixed, variables, bounds, x, radius):
     """
     import mpmath
 
-    from .polish import extended_radius, polish
+    from .polish import coalescence_system, extended_radius, polish
 
     def coefficients(point):
         p = {k: (mpmath.mpf(v) if isinstance(v, float) else v) for k, v in fixed.items()}
@@ -154,8 +154,6 @@ def polished_optimum(model, fixed, variables, bounds, x, radius):
     free = [name not in {n for n, _, _ in active_bounds(variables, bounds, x)}
             for name in variables]
     structure = "; ".join(f"{g['kind']} x{g['multiplicity']}" for g in groups)
-    from .polish import coalescence_system
-
     result = polish(coefficients, x.tolist(), free, radius, groups)
     conditions, unknowns = coalescence_system(groups, sum(free))
     limit, x_out = None, x
