@@ -106,3 +106,21 @@ def test_exported_gains_reproduce_the_objective_in_40_digits(name):
         rho = max(abs(z) for z in mpmath.eig(F, left=False, right=False))
     assert float(rho) == pytest.approx(data["objective"]["value"], rel=1e-6)
     assert data["closed_loop"]["spectral_radius"] == data["objective"]["value"]
+
+
+def test_sensitivity_table_and_recommended_rounding():
+    """Rounded gains: radii recomputed here; the recommendation is the shortest within 1 %."""
+    problem, result = solved("p66-min-spectral-radius")
+    base = problem.model_params
+    rows = result.tables["sensitivity"]["rows"]
+    for change, gains, rho in rows:
+        F, _ = p66.closed_loop_matrices({**base, "lag_over_taurod": gains[0], "tau_th": gains[1]})
+        # float64 eigenvalues both ways: the same numbers to rounding
+        assert max(abs(np.linalg.eigvals(F))) == pytest.approx(rho, rel=1e-9)
+    rounded = [(int(c.split()[2]), r) for c, _, r in rows if c.startswith("rounded")]
+    best = result.objective["value"]
+    rec = result.objective["recommended"]
+    assert rec["spectral_radius"] <= 1.01 * best
+    assert all(r > 1.01 * best for d, r in rounded if d < rec["digits"])
+    # knife-edge: three significant digits lose more than 10 % of the radius
+    assert rounded[0][1] > 1.1 * best
