@@ -23,13 +23,19 @@ def _solve_named(name):
     return name, (problem, solve_problem(problem))
 
 
+#: Set in the workers of pytest-xdist: there the cores are the workers'.
+XDIST = bool(os.environ.get("PYTEST_XDIST_WORKER"))
+
+
 def solved(name):
     """(problem, result) of a named problem, solved once per test session.
 
-    The first call solves every named problem at once on all cores (the same
-    ``solve_problem`` the CLI calls), so that the suite pays for each solve once.
+    Alone, the first call solves every named problem at once on all cores
+    (the same ``solve_problem`` the CLI calls). Under pytest-xdist the tests
+    that read solved problems share one worker (group ``solved``, see below)
+    and solve there on demand, while the other worker runs the rest.
     """
-    if not _SOLVED:
+    if not _SOLVED and not XDIST:
         from redesign.parallel import pool_map
 
         names = sorted(problem_names(), key=lambda n: (n not in SLOW_FIRST,
@@ -40,6 +46,26 @@ def solved(name):
     if name not in _SOLVED:
         _SOLVED[name] = _solve_named(name)[1]
     return _SOLVED[name]
+
+
+def _reads_solved(item):
+    import inspect
+
+    if "cached_cli" in getattr(item, "fixturenames", ()):
+        return True
+    try:
+        return "solved(" in inspect.getsource(item.function)
+    except (OSError, TypeError, AttributeError):
+        return False
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(session, config, items):
+    """Under pytest-xdist (``--dist loadgroup``): the tests that read solved named
+    problems share one worker, so that each problem is solved once."""
+    for item in items:
+        if _reads_solved(item):
+            item.add_marker(pytest.mark.xdist_group(name="solved"))
 
 
 @pytest.fixture

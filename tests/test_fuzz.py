@@ -127,6 +127,7 @@ NEAR_VALUES = st.sampled_from(["0.1", "0.2", "0.5", "1.0", "2", "5", "0.05", "[0
                                "[1.0, 2.0]", "'A'", "'B'", "1e5", "[1, 1, 1, 1]", "4"])
 
 
+@pytest.mark.xdist_group(name="fuzz-solve")  # with the test below, in one process
 @settings(max_examples=45, deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(st.sampled_from(sorted(SOLVE_BASES)), st.data())
@@ -174,6 +175,7 @@ def test_solve_bases_are_valid_and_cover_every_kind(name):
     assert kinds == set(kind_names())
 
 
+@pytest.mark.xdist_group(name="fuzz-solve")
 def test_fuzz_solve_reaches_real_solves():
     """The fuzz above is no exercise in rejection: some cases must solve (exit 0 or 1)."""
     assert CODES, "run with test_fuzz_solve"
