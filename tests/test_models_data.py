@@ -372,3 +372,25 @@ def test_region_placement_on_a_two_input_plant(tmp_path):
     assert in_region(np.linalg.eigvals(A - B @ G), 1.0, 0.7, 50.0).all()
     assert result.tables["comparison"]["columns"][1:7] == ["G00", "G01", "G02", "G10", "G11",
                                                           "G12"]
+
+
+def test_parametric_p66_robust_design_is_the_builtin_one():
+    """robust-spectral-radius over (tau_e, delta_d) on the parametric file: p66-robust-redesign.
+
+    Worst-case radius to 1e-7 and gains to 1e-5 (the robust optimum is a
+    simple crossing of two scenarios' roots, not a multiple root).
+    """
+    import tomllib
+
+    from conftest import solved
+    from redesign.problems.loader import problem_from_dict
+
+    data = tomllib.loads(P66_PARAM.read_text())
+    data.update(name="p66-param-robust", kind="robust-spectral-radius")
+    data["design"]["uncertainty"] = {"tau_e": [0.05, 0.3], "delta_d": [0.0, 0.3]}
+    ours = solve_problem(problem_from_dict(data))
+    _, builtin = solved("p66-robust-redesign")
+    assert ours.status == "optimal"
+    assert ours.objective["value"] == pytest.approx(builtin.objective["value"], abs=1e-7)
+    assert ours.gains["k2"] == pytest.approx(builtin.gains["lag_over_taurod"], abs=1e-5)
+    assert ours.gains["tau_th"] == pytest.approx(builtin.gains["tau_th"], abs=1e-5)
