@@ -96,9 +96,10 @@ def _gains_to_plot(problem, result):
     """(label, G) pairs shown in the step-response and pole panels."""
     laws = [(f"law {k}", np.array([v[0]])) for k, v in problem.model.CONTROL_LAWS.items()]
     if problem.kind == "lqr-sweep":
-        return [(name[2:-1].replace(",", ", "), np.array([g])) for name, g in result.gains.items()]
+        return [(c["case"], np.atleast_2d(np.array(c["gains"]["G"], float)))
+                for c in result.cases]
     if "G" in result.gains:
-        G = np.array([result.gains["G"]])
+        G = np.atleast_2d(np.array(result.gains["G"], float))
         same = [name for name, L in laws if np.array_equal(L, G)]
         label = f"this design (= {same[0]})" if same else "this design"
         return [(label, G)] + [(n, L) for n, L in laws if n not in same]
@@ -114,7 +115,8 @@ def _plot_lst(problem, result, plt):
     if problem.kind == "inverse-lqr":
         w = np.logspace(-2, 6, 2000)
         for i, (label, G) in enumerate(pairs):
-            L = np.array([(G @ np.linalg.solve(1j * x * np.eye(4) - A, B))[0, 0] for x in w])
+            L = np.array([(G @ np.linalg.solve(1j * x * np.eye(A.shape[0]) - A, B))[0, 0]
+                          for x in w])
             ax_s.semilogx(w, np.abs(1 + L), f"C{i}-", label=label)
         ax_s.axhline(1.0, color="k", lw=0.8)
         ax_s.set_xlabel("omega, rad/s")
@@ -146,11 +148,20 @@ def _plot_lst(problem, result, plt):
     if result.closed_loop and result.closed_loop.get("domain") == "z":
         ax_t.text(0.5, 0.5, "discrete design: see the JSON result", ha="center")
     else:
+        from .design.lqr_kind import first_output
+
+        row, output = first_output(problem.model, problem.model_params, A.shape[0])
         for i, (label, G) in enumerate(pairs):
-            t, y = step_response(A, B, G, 5e-8 * G[0, 0], t_final=12.0)
-            ax_t.plot(t, y * 1e8, f"C{i % 10}-", label=label)
+            Acl = A - B @ G
+            if np.linalg.eigvals(Acl).real.max() >= 0:
+                continue  # an unstable loop has no final value to scale by
+            dc = float(row @ -np.linalg.solve(Acl, B[:, 0]))
+            if not dc:
+                continue
+            t, y = step_response(A, B, G, 1.0 / dc, row, t_final=12.0)
+            ax_t.plot(t, y, f"C{i % 10}-", label=label)
         ax_t.set_xlabel("time, s")
-        ax_t.set_ylabel("theta_V, 1e-8 rad (chi = 5e-8 K0)")
+        ax_t.set_ylabel(f"{output} / its final value (step on the first input)")
         ax_t.set_title("linear closed-loop step response", fontsize=9)
         ax_t.legend(fontsize=7)
     fig.suptitle(f"{problem.name}: {result.status}", fontsize=10)
