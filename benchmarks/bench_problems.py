@@ -1,0 +1,86 @@
+"""Time of every named problem's solve (with its verification), one BLAS thread, one core.
+
+The baseline is the same solve with the BLAS's default thread count, so the
+ratio says what limiting the threads buys on this machine. Prints a table and
+with ``--write`` replaces the section "Named problems" of docs/performance.md
+(machine, versions, date), so that the figures there come from this script.
+
+Run: ``python benchmarks/bench_problems.py [--write] [--baseline]``
+"""
+
+import argparse
+import datetime
+import os
+from pathlib import Path
+import platform
+import time
+
+DOC = Path(__file__).resolve().parents[1] / "docs" / "performance.md"
+BEGIN, END = "<!-- bench_problems: begin -->", "<!-- bench_problems: end -->"
+
+
+def timed_solves(names):
+    from redesign.problems import load_problem
+    from redesign.problems.registry import solve_problem
+
+    out = {}
+    for name in names:
+        t0 = time.perf_counter()
+        result = solve_problem(load_problem(name))
+        out[name] = (time.perf_counter() - t0, result.status)
+    return out
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--write", action="store_true", help="update docs/performance.md")
+    parser.add_argument("--baseline", action="store_true",
+                        help="also time every solve with the default BLAS threads")
+    args = parser.parse_args()
+    import numpy as np
+    import scipy
+    from threadpoolctl import threadpool_limits
+
+    from redesign.problems import problem_names
+
+    names = problem_names()
+    timed_solves(names[:1])  # first imports outside the figures
+    base = None
+    if args.baseline:
+        base = timed_solves(names)
+    with threadpool_limits(limits=1):
+        one = timed_solves(names)
+    lines = [f"Measured {datetime.date.today().isoformat()} by `python benchmarks/bench_problems.py"
+             f"{' --baseline' if base else ''} --write` on {platform.machine()} with "
+             f"{os.cpu_count()} cores, Python {platform.python_version()}, numpy "
+             f"{np.__version__}, scipy {scipy.__version__}: wall time of one solve with its "
+             "verification, serial.", ""]
+    head = "| problem | status | one BLAS thread, s |"
+    if base:
+        head += " default threads, s (baseline) | ratio |"
+    lines += [head, "|---|---|---:|" + ("---:|---:|" if base else "")]
+    for name in names:
+        t, status = one[name]
+        row = f"| `{name}` | {status} | {t:.2f} |"
+        if base:
+            row += f" {base[name][0]:.2f} | {base[name][0] / t:.1f}x |"
+        lines.append(row)
+    total = sum(t for t, _ in one.values())
+    lines += ["", f"All {len(names)} named problems: {total:.1f} s serial "
+              f"(`redesign solve --all` adds the exports)."]
+    section = "\n".join(lines)
+    print(section)
+    if args.write:
+        text = DOC.read_text()
+        block = f"{BEGIN}\n{section}\n{END}"
+        if BEGIN in text:
+            head_, rest = text.split(BEGIN, 1)
+            text = head_ + block + rest.split(END, 1)[1]
+        else:
+            text = text.rstrip() + "\n\n## Named problems\n\n" + block + "\n"
+        DOC.write_text(text)
+        print(f"\nwrote {DOC}")
+
+
+if __name__ == "__main__":
+    main()
