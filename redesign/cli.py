@@ -409,7 +409,10 @@ def main(argv=None):
     except KeyboardInterrupt:
         return _fail("interrupted", EXIT_INTERRUPTED)
     except BrokenPipeError:  # e.g. `redesign list | head`: the reader left, nothing to say
-        sys.stderr.close()
+        try:  # point stdout at /dev/null so that the final flush cannot fail again
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
         return EXIT_OK
     except Exception as exc:
         if args.debug:
