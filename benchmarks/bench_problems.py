@@ -11,12 +11,9 @@ Run: ``python benchmarks/bench_problems.py [--write] [--baseline]``
 import argparse
 import datetime
 import os
-from pathlib import Path
 import platform
 import time
 
-DOC = Path(__file__).resolve().parents[1] / "docs" / "performance.md"
-BEGIN, END = "<!-- bench_problems: begin -->", "<!-- bench_problems: end -->"
 
 
 def timed_solves(names):
@@ -71,15 +68,9 @@ def main():
     section = "\n".join(lines)
     print(section)
     if args.write:
-        text = DOC.read_text()
-        block = f"{BEGIN}\n{section}\n{END}"
-        if BEGIN in text:
-            head_, rest = text.split(BEGIN, 1)
-            text = head_ + block + rest.split(END, 1)[1]
-        else:
-            text = text.rstrip() + "\n\n## Named problems\n\n" + block + "\n"
-        DOC.write_text(text)
-        print(f"\nwrote {DOC}")
+        from perfdoc import write_section
+
+        print(f"\nwrote {write_section('bench_problems', 'Named problems', section)}")
 
 
 if __name__ == "__main__":

@@ -17,14 +17,11 @@ import argparse
 import datetime
 import multiprocessing
 import os
-from pathlib import Path
 import platform
 import time
 
 import numpy as np
 
-DOC = Path(__file__).resolve().parents[1] / "docs" / "performance.md"
-BEGIN, END = "<!-- bench_threads: begin -->", "<!-- bench_threads: end -->"
 
 
 def _busy(stop):
@@ -89,17 +86,6 @@ def report(default_threads, out, calls):
     return "\n".join(lines)
 
 
-def write(section):
-    text = DOC.read_text()
-    block = f"{BEGIN}\n{section}\n{END}"
-    if BEGIN in text:
-        head, rest = text.split(BEGIN, 1)
-        text = head + block + rest.split(END, 1)[1]
-    else:
-        text = text.rstrip() + "\n\n## BLAS threads\n\n" + block + "\n"
-    DOC.write_text(text)
-
-
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--calls", type=int, default=2000)
@@ -109,8 +95,9 @@ def main():
     section = report(threads, out, args.calls)
     print(section)
     if args.write:
-        write(section)
-        print(f"\nwrote {DOC}")
+        from perfdoc import write_section
+
+        print(f"\nwrote {write_section('bench_threads', 'BLAS threads', section)}")
 
 
 if __name__ == "__main__":
