@@ -134,6 +134,34 @@ def gain_columns(n, m):
                                                        for j in range(n)]
 
 
+def _same_gain(which, Gc, G):
+    rel = float(np.linalg.norm(Gc - G) / max(np.linalg.norm(G), 1e-300))
+    return check(f"python-control {which} gives the same gain", rel <= 1e-8, rel,
+                 f"relative difference {rel:.1e}")
+
+
+def continuous_lqr_checks(A, B, G, Q, R, N=None):
+    """Independent checks of a continuous LQR gain: python-control's gain, stability, Kalman.
+
+    Kalman's return-difference inequality is checked for one input and no cross weight.
+    """
+    import control
+
+    from .lqr import return_difference_minimum
+
+    n, m = np.shape(B)
+    Gc = np.atleast_2d(control.lqr(A, B, Q, R, np.zeros((n, m)) if N is None else N)[0])
+    poles = np.linalg.eigvals(A - B @ G)
+    checks = [_same_gain("lqr", Gc, G),
+              check("closed loop stable (eigenvalues of A - BG)", poles.real.max() < 0,
+                    float(poles.real.max()))]
+    if m == 1 and N is None:
+        rd, omega = return_difference_minimum(A, B, G)
+        checks.append(check("Kalman return difference |1 + G(jwI - A)^-1 B| >= 1",
+                            rd >= 1 - 1e-6, rd, f"minimum {rd:.7f} at {omega:.3g} rad/s"))
+    return checks
+
+
 class LqrKind(KindBase):
     """``lqr``: one LQR design of any linear plant (see the module notes)."""
 
@@ -160,7 +188,7 @@ class LqrKind(KindBase):
         import control
 
         from ..analysis.sampling import zoh
-        from .lqr import dlqr_gain, lqr_gain, return_difference_minimum
+        from .lqr import dlqr_gain, lqr_gain
 
         model, params, d = problem.model, problem.model_params, problem.design
         A, B = plant(problem)
@@ -176,16 +204,9 @@ class LqrKind(KindBase):
         try:
             if period is None:
                 G, P = lqr_gain(A, B, Q, R, N)
-                Gc = np.atleast_2d(control.lqr(A, B, Q, R, Nz)[0])
                 poles = np.linalg.eigvals(A - B @ G)
                 residual = A.T @ P + P @ A - (P @ B + Nz) @ np.linalg.solve(R, B.T @ P + Nz.T) + Q
-                checks = [check("closed loop stable (eigenvalues of A - BG)",
-                                poles.real.max() < 0, float(poles.real.max()))]
-                if m == 1 and N is None:
-                    rd, omega = return_difference_minimum(A, B, G)
-                    checks.append(check("Kalman return difference |1 + G(jwI - A)^-1 B| >= 1",
-                                        rd >= 1 - 1e-6, rd,
-                                        f"minimum {rd:.7f} at {omega:.3g} rad/s"))
+                checks = continuous_lqr_checks(A, B, G, Q, R, N)
                 step = output_step(model, params, A, B, G)
                 if step is not None:
                     output, metrics = step
@@ -200,15 +221,12 @@ class LqrKind(KindBase):
                 K = R + theta.T @ P @ theta
                 cross = phi.T @ P @ theta + Nz
                 residual = phi.T @ P @ phi - P - cross @ np.linalg.solve(K, cross.T) + Q
-                checks = [check("closed loop Schur stable (|eig| < 1)",
+                checks = [_same_gain("dlqr", Gc, G),
+                          check("closed loop Schur stable (|eig| < 1)",
                                 np.abs(poles).max() < 1, float(np.abs(poles).max()))]
                 domain = "z"
         except (SolverError, ParameterError, np.linalg.LinAlgError) as exc:
             return Result(status="failed", message=str(exc), **base)
-        rel = float(np.linalg.norm(Gc - G) / max(np.linalg.norm(G), 1e-300))
-        which = "lqr" if period is None else "dlqr"
-        checks.insert(0, check(f"python-control {which} gives the same gain", rel <= 1e-8, rel,
-                               f"relative difference {rel:.1e}"))
         rel_res = float(np.abs(residual).max() / max(np.abs(Q).max(), np.abs(P).max()))
         checks.append(check("Riccati residual", rel_res <= 1e-8, rel_res,
                             f"max |residual| / scale = {rel_res:.1e}"))

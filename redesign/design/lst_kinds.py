@@ -14,29 +14,10 @@ from ..errors import (InfeasibleDesignError, ParameterError, ProblemFileError, R
 from ..problems import fields
 from ..problems.result import Result, table
 from .common import KindBase, check, gain_from_design, plant, poles_sorted, result_base
+from .lqr_kind import continuous_lqr_checks
 
 #: Step command of chapter 3: chi = STEP * K0 gives theta_V -> STEP rad.
 STEP = 5e-8
-
-
-def _lqr_checks(A, B, G, Q, R):
-    """Independent checks of a continuous LQR gain."""
-    import control
-
-    from .lqr import return_difference_minimum
-
-    Gc, _, _ = control.lqr(A, B, Q, R)
-    rel = float(np.linalg.norm(Gc - G) / np.linalg.norm(G))
-    poles = np.linalg.eigvals(A - B @ G)
-    rd, omega = return_difference_minimum(A, B, G)
-    return [
-        check("python-control lqr gives the same gain", rel <= 1e-8, rel,
-               f"relative difference {rel:.1e}"),
-        check("closed loop stable (eigenvalues of A - BG)", poles.real.max() < 0,
-               float(poles.real.max())),
-        check("Kalman return difference |1 + G(jwI - A)^-1 B| >= 1", rd >= 1 - 1e-6, rd,
-               f"minimum {rd:.7f} at {omega:.3g} rad/s"),
-    ]
 
 
 class LqrSweepKind(KindBase):
@@ -100,7 +81,7 @@ class LqrSweepKind(KindBase):
             cases.append({"case": f"q1={q1:g}, q2={q2:g}", "T": None,
                           "gains": {"G": G.ravel().tolist()}})
             checks += [{**c, "name": f"q = ({q1:g}, {q2:g}): {c['name']}"}
-                       for c in _lqr_checks(A, B, G, Q, R)]
+                       for c in continuous_lqr_checks(A, B, G, Q, R)]
         ok = bool(rows) and all(c["passed"] for c in checks)
         return Result(status="optimal" if ok else "failed",
                       message="" if ok else "verification failed", gains={}, cases=cases,
