@@ -19,11 +19,13 @@ conditions as unknowns: the optimum is a vertex of the active-root
 structure); the result is then rounded to float64 once, at the end.
 
 The radius that matters is the one of the numbers a user gets:
-:func:`extended_radius` evaluates it from the rounded parameters in 40-digit
-arithmetic.
+:func:`redesign.analysis.extended.polynomial_radius` evaluates it from the
+rounded parameters in 40-digit arithmetic.
 """
 
 import numpy as np
+
+from ..analysis.extended import polynomial_radius as extended_radius  # noqa: F401 (re-export)
 
 #: Working precision of the polish and of the radius of the exported numbers (digits).
 DIGITS = 50
@@ -58,41 +60,20 @@ def _horner(coeffs, z):
     return value
 
 
-def extended_radius(coeffs, digits=40):
-    """Largest root modulus of a polynomial, with its roots found in ``digits`` digits.
-
-    Parameters
-    ----------
-    coeffs : sequence
-        Coefficients, highest power first (floats or mpmath numbers).
-
-    Returns
-    -------
-    mpmath.mpf
-    """
-    mp = _mp()
-    with mp.workdps(digits):
-        values = [mp.mpf(c) if not isinstance(c, mp.mpc) else c for c in coeffs]
-        try:  # mpmath >= 1.4 takes the coefficients lowest power first (asc=True)
-            roots = mp.polyroots(values[::-1], maxsteps=400, extraprec=4 * digits, asc=True)
-        except TypeError:
-            roots = mp.polyroots(values, maxsteps=400, extraprec=4 * digits)
-        return max(abs(z) for z in roots)
-
-
-def coalescence_system(groups, free):
+def coalescence_system(groups, free, extra=0):
     """(number of conditions, number of unknowns) of the active-root structure ``groups``.
 
     ``groups`` as :func:`redesign.design.spectral.leading_root_groups` gives them;
-    ``free`` the number of design variables not held at a bound.
+    ``free`` the number of design variables not held at a bound; ``extra`` the
+    number of other active equality conditions (e.g. a gain at its limit).
     """
-    conditions = sum(g["multiplicity"] * (2 if g["kind"].startswith("complex") else 1)
+    conditions = extra + sum(g["multiplicity"] * (2 if g["kind"].startswith("complex") else 1)
                      for g in groups)
     unknowns = free + 1 + sum(1 for g in groups if g["kind"].startswith("complex"))
     return conditions, unknowns
 
 
-def polish(coefficients, x, free_mask, radius, groups, digits=DIGITS):
+def polish(coefficients, x, free_mask, radius, groups, digits=DIGITS, extra=()):
     """Newton on the coalescence conditions; returns the polished point or None.
 
     Parameters
@@ -108,6 +89,9 @@ def polish(coefficients, x, free_mask, radius, groups, digits=DIGITS):
         The solver's radius r.
     groups : list of dict
         The active roots (kind, multiplicity, root) at ``x``.
+    extra : sequence of callable
+        Further active conditions ``f(point) = 0`` (mpmath values of the full
+        point), e.g. a gain held at its limit.
 
     Returns
     -------
@@ -117,7 +101,7 @@ def polish(coefficients, x, free_mask, radius, groups, digits=DIGITS):
     """
     mp = _mp()
     free = [i for i, f in enumerate(free_mask) if f]  # the variables Newton moves
-    conditions, unknowns = coalescence_system(groups, len(free))
+    conditions, unknowns = coalescence_system(groups, len(free), len(extra))
     if conditions != unknowns or not groups:
         return None
     complex_groups = [g for g in groups if g["kind"].startswith("complex")]
@@ -146,7 +130,7 @@ def polish(coefficients, x, free_mask, radius, groups, digits=DIGITS):
                 else:
                     z = r if g["root"][0] > 0 else -r
                     out += [_horner(derivs[j], z) for j in range(m)]
-            return out
+            return out + [f(point) for f in extra]
 
         start = [base[i] for i in free] + [mp.mpf(radius)] + [
             mp.mpf(abs(np.angle(complex(*g["root"])))) for g in complex_groups]

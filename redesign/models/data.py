@@ -34,6 +34,7 @@ import math
 
 import numpy as np
 
+from ..analysis.extended import characteristic_coefficients
 from ..errors import ParameterError
 
 STATE_SPACE_KEYS = {"A", "B", "C", "D", "dt", "states", "inputs", "outputs", "units",
@@ -425,17 +426,7 @@ class DataModel:
                 functions = mp_functions()
         except ImportError:
             pass
-        A = self._symbolic("A", params, functions)
-        n = len(A)
-        coeffs = [1.0]
-        M = [[0.0] * n for _ in range(n)]
-        for k in range(1, n + 1):
-            # M_k = A M_{k-1} + c_{k-1} I;  c_k = -trace(A M_k) / k
-            M = [[sum(A[i][l] * M[l][j] for l in range(n)) + (coeffs[-1] if i == j else 0.0)
-                  for j in range(n)] for i in range(n)]
-            trace = sum(sum(A[i][l] * M[l][i] for l in range(n)) for i in range(n))
-            coeffs.append(-trace / k)
-        return coeffs
+        return characteristic_coefficients(self._symbolic("A", params, functions))
 
     def _characteristic_polynomial(self, params):
         """Stacked numpy coefficients of ``|zI - A(p)|``, shape ``(..., n+1)``."""

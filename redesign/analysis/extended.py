@@ -1,0 +1,108 @@
+"""Closed loops in extended precision (mpmath): the check of numbers as exported.
+
+Near an m-fold root a relative change e of the coefficients moves the roots
+by about e**(1/m), so float64 arithmetic (e ~ 1e-16) cannot tell the spectral
+radius of a loop at a quadruple root better than ~1e-4. These functions
+rebuild the loop from float64 gains and model data with every operation in
+``digits`` decimal digits, so that the radius they return is the radius of
+exactly those numbers.
+"""
+
+import numpy as np
+
+#: Digits of the extended-precision rebuild (enough for a quadruple root of float64 data).
+DIGITS = 40
+
+
+def _mp():
+    import mpmath
+
+    return mpmath
+
+
+def characteristic_coefficients(A):
+    """Coefficients of ``|zI - A|``, highest power first, by Faddeev-LeVerrier.
+
+    Only sums and products: ``A`` is a list of rows of any numbers (floats,
+    mpmath numbers, CasADi symbols), and so are the coefficients.
+    """
+    n = len(A)
+    coeffs = [1.0]
+    M = [[0.0] * n for _ in range(n)]
+    for k in range(1, n + 1):
+        # M_k = A M_{k-1} + c_{k-1} I;  c_k = -trace(A M_k) / k
+        M = [[sum(A[i][l] * M[l][j] for l in range(n)) + (coeffs[-1] if i == j else 0.0)
+              for j in range(n)] for i in range(n)]
+        trace = sum(sum(A[i][l] * M[l][i] for l in range(n)) for i in range(n))
+        coeffs.append(-trace / k)
+    return coeffs
+
+
+def polynomial_radius(coeffs, digits=DIGITS):
+    """Largest root modulus of a polynomial, its roots found in ``digits`` digits.
+
+    Parameters
+    ----------
+    coeffs : sequence
+        Coefficients, highest power first (floats or mpmath numbers).
+
+    Returns
+    -------
+    mpmath.mpf
+    """
+    mp = _mp()
+    with mp.workdps(digits):
+        values = [c if isinstance(c, (mp.mpf, mp.mpc)) else mp.mpf(c) for c in coeffs]
+        try:  # mpmath >= 1.4 takes the coefficients lowest power first (asc=True)
+            roots = mp.polyroots(values[::-1], maxsteps=400, extraprec=4 * digits, asc=True)
+        except TypeError:
+            roots = mp.polyroots(values, maxsteps=400, extraprec=4 * digits)
+        return max(abs(z) for z in roots)
+
+
+def zoh(A, B, T, digits=DIGITS):
+    """phi = e^{AT} and theta = int_0^T e^{As} ds B in ``digits`` digits (mpmath matrices).
+
+    The same Van Loan block exponential as :func:`redesign.analysis.sampling.zoh`.
+    """
+    mp = _mp()
+    A = np.atleast_2d(np.asarray(A, float))
+    B = np.asarray(B, float).reshape(A.shape[0], -1)
+    n, m = B.shape
+    with mp.workdps(digits):
+        M = mp.zeros(n + m, n + m)
+        for i in range(n):
+            for j in range(n):
+                M[i, j] = mp.mpf(A[i, j]) * mp.mpf(T)
+            for j in range(m):
+                M[i, n + j] = mp.mpf(B[i, j]) * mp.mpf(T)
+        E = mp.expm(M)
+        phi = [[E[i, j] for j in range(n)] for i in range(n)]
+        theta = [[E[i, n + j] for j in range(m)] for i in range(n)]
+    return phi, theta
+
+
+def sampled_loop_radius(A, B, T, G, digits=DIGITS):
+    """Spectral radius of ``phi(T) - theta(T) G`` with every step in ``digits`` digits.
+
+    Parameters
+    ----------
+    A, B : array_like
+        Continuous plant (float64, as the model gives it).
+    T : float
+        Sampling period, s.
+    G : array_like, shape (m, n)
+        Digital state-feedback gain, exactly as exported.
+
+    Returns
+    -------
+    float
+    """
+    mp = _mp()
+    G = np.atleast_2d(np.asarray(G, float))
+    with mp.workdps(digits):
+        phi, theta = zoh(A, B, T, digits)
+        n, m = len(phi), G.shape[0]
+        F = [[phi[i][j] - sum(theta[i][k] * mp.mpf(G[k, j]) for k in range(m))
+              for j in range(n)] for i in range(n)]
+        return float(polynomial_radius(characteristic_coefficients(F), digits))
