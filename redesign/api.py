@@ -29,8 +29,9 @@ def _override_strings(overrides):
 
         out = []
         for path, value in overrides.items():
-            text = tomli_w.dumps({"v": _plain(value)})
-            out.append(f"{path}={text.split('=', 1)[1].strip()}")
+            text = tomli_w.dumps({"v": _plain(value)}).split("=", 1)[1]
+            # tomli_w writes long arrays one element per line: join them into one value
+            out.append(f"{path}={''.join(line.strip() for line in text.splitlines())}")
         return out
     if isinstance(overrides, str):
         return [overrides]

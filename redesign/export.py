@@ -109,7 +109,8 @@ def render(result, fmt):
     ``json`` is the whole result; ``toml`` carries the recommended gains as
     structured data (arrays and nested tables, the cases of a multi-case
     answer as ``[[cases]]``), the state and input names, units, objective,
-    model and provenance; ``csv`` is one tidy row per gain entry
+    the scalar facts of the closed loop (domain, T, spectral radius), model
+    and provenance; ``csv`` is one tidy row per gain entry
     (:data:`CSV_COLUMNS`), readable as is by pandas and spreadsheets.
     """
     if fmt == "json":
@@ -122,6 +123,10 @@ def render(result, fmt):
                "kind": result["kind"], "gains": _without_none(result["gains"])}
         if result.get("objective"):
             doc["objective"] = _without_none(result["objective"])
+        scalars = {k: v for k, v in (result.get("closed_loop") or {}).items()
+                   if isinstance(v, (int, float, str)) and not isinstance(v, bool)}
+        if scalars:  # the loop the gains close: domain, T, spectral radius
+            doc["closed_loop"] = scalars
         if result.get("cases"):
             doc["cases"] = [_without_none({"case": c["case"], "T": c.get("T"),
                                            "gains": c["gains"]}) for c in result["cases"]]

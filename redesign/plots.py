@@ -333,7 +333,7 @@ def _plot_optimal_h(problem, result, plt):
     from .design.digital import redesign_matrices
     from .design.weighting import characteristic_map, radii_for_weightings
 
-    rows = [r for r in _table_dicts(result, "schedule") if r["status"] == "ok"]
+    rows = [r for r in _table_dicts(result, "schedule") if r["status"] == "optimal"]
     fig, axes = plt.subplots(1, 3, figsize=(16, 4.6))
     laws = sorted({r["law"] for r in rows})
     for k, law in enumerate(laws):

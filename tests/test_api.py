@@ -54,3 +54,14 @@ def test_bad_plant_is_a_clear_error():
         redesign.problem("lqr", "not a plant")
     with pytest.raises(ValueError, match="model.B: must have 2 rows"):
         redesign.problem("lqr", ([[0, 1], [0, 0]], [[1]]))
+
+
+def test_overrides_accept_python_lists_and_strings():
+    """A dict of Python values overrides as ``--set`` would, long arrays included."""
+    import redesign
+
+    periods = [0.01, 0.02, 0.05, 0.1, 0.15, 0.2, 0.25, 0.5]
+    problem = redesign.load("lst-optimal-h-weighting",
+                            overrides={"design.T": periods, "design.law": "B"})
+    assert problem.design["T"] == periods
+    assert [law for _, _, law in problem.design["laws"]] == ["B"]

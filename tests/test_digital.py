@@ -144,3 +144,64 @@ def test_closed_form_infimum_is_a_lower_bound_and_attained(law, T):
     # a quadruple root computed in double precision splits by about eps^(1/4) = 1.2e-4
     # (absolute, monic coefficients of order one) plus the conditioning of H: 5e-3 rel
     assert abs(achieved - ex["radius"]) <= 5e-3 * ex["radius"] + 2.2e-16 ** 0.25
+
+
+def test_optimal_h_exported_gains_reproduce_the_objective_in_40_digits():
+    """Law A, T = 0.1 s: rebuild phi - theta G_W from the TOML export alone in 40 digits.
+
+    The ZOH by mpmath.expm and the radius by mpmath.eig (not the polynomial
+    roots the kind uses) must give objective.value to 1e-6 relative. Every
+    number is the float64 a program reads, T too: the decimal 0.1 differs from
+    float 0.1 by 5.5e-18, enough to move this quadruple root by 2e-5. The
+    exported radius lies above the exact coalescence limit by no more than the
+    float64 resolution of a quadruple root (10 eps^(1/4) = 1.2e-3 relative).
+    """
+    import tomllib
+
+    import mpmath
+
+    import redesign
+
+    result = redesign.solve("lst-optimal-h-weighting",
+                            overrides={"design.law": "A", "design.T": 0.1})
+    data = tomllib.loads(redesign.export_text(result, "toml"))
+    G_W = data["gains"]["G_W"]
+    with mpmath.workdps(40):
+        M = mpmath.zeros(5, 5)
+        for i in range(4):
+            for j in range(4):
+                M[i, j] = mpmath.mpf(A[i, j]) * mpmath.mpf(data["closed_loop"]["T"])
+            M[i, 4] = mpmath.mpf(B[i, 0]) * mpmath.mpf(data["closed_loop"]["T"])
+        E = mpmath.expm(M)
+        F = mpmath.matrix(4, 4)
+        for i in range(4):
+            for j in range(4):
+                F[i, j] = E[i, j] - E[i, 4] * mpmath.mpf(G_W[j])
+        rho = float(max(abs(z) for z in mpmath.eig(F, left=False, right=False)))
+    objective = data["objective"]
+    assert rho == pytest.approx(objective["value"], rel=1e-6)
+    assert data["closed_loop"]["spectral_radius"] == objective["value"]
+    assert objective["structure"] == "real root at z = +r x4"
+    assert objective["limit"] <= objective["value"] <= objective["limit"] * (1 + 1.2e-3)
+    # without the gain limit the optimum is the closed-form infimum (Blondel et al. 2012)
+    row = result.tables["schedule"]["rows"][0]
+    infimum = row[result.tables["schedule"]["columns"].index("infimum_rho")]
+    assert objective["limit"] == pytest.approx(infimum, rel=1e-9)
+
+
+def test_optimal_h_row_status_follows_its_checks(monkeypatch):
+    """A row whose check fails is not 'optimal', and neither is the result."""
+    import redesign
+    from redesign.design import digital_kinds
+
+    real = digital_kinds.check
+
+    def strict(name, passed, value=None, detail=""):
+        return real(name, passed and "gain limit" not in name, value, detail)
+
+    monkeypatch.setattr(digital_kinds, "check", strict)
+    result = redesign.solve("lst-optimal-h-weighting",
+                            overrides={"design.law": "A", "design.T": [0.1, 0.2]})
+    statuses = [r[2] for r in result.tables["schedule"]["rows"]]
+    assert all(s.startswith("failed: law A") and "gain limit" in s for s in statuses)
+    assert result.status == "failed"

@@ -372,7 +372,7 @@ class OptimalHKind(KindBase):
                                           100, 10 ** 6)}
 
     COLUMNS = ["law", "T", "status", "H1", "H2", "H3", "H4", "G_W1", "G_W2", "G_W3", "G_W4",
-               "objective", "rho", "infimum_rho", "sample_best", "rho_H_1100", "rho_H_1000",
+               "objective", "rho", "rho_limit", "structure", "infimum_rho", "sample_best", "rho_H_1100", "rho_H_1000",
                "rho_H_1111", "stable_fraction"]
 
     @staticmethod
@@ -384,16 +384,34 @@ class OptimalHKind(KindBase):
         for G0, _, law in d["laws"]:
             for T in d["T"]:
                 row, row_checks, info = OptimalHKind._one(A, B, np.array([G0]), law, T, d)
+                if info is not None:  # each row's status comes from its own checks
+                    failed = [c["name"] for c in row_checks if not c["passed"]]
+                    row[2] = "optimal" if not failed else "failed: " + "; ".join(failed)
+                    solved.append(info)
                 rows.append(row)
                 checks += row_checks
-                if info is not None:
-                    solved.append(info)
         ok = all(c["passed"] for c in checks) and bool(solved)
         single = len(d["T"]) == 1 and len(d["laws"]) == 1 and bool(solved)
-        ok_rows = [r for r in rows if r[2] == "ok"]
-        infimum = [(r[0], r[1], r[13]) for r in ok_rows]
+        col = {name: i for i, name in enumerate(OptimalHKind.COLUMNS)}
+        ok_rows = [r for r in rows if r[2] == "optimal"]
         certificate = {"stabilising_H_exists": {
-            f"{law} T={T:g}": bool(inf < 1.0) for law, T, inf in infimum}}
+            f"{r[0]} T={r[1]:g}": bool(r[col["infimum_rho"]] < 1.0) for r in ok_rows}}
+        tables = {"schedule": table(OptimalHKind.COLUMNS, rows)}
+        objective = closed_loop = None
+        if single:
+            info = solved[0]
+            objective = {"name": d["objective"], "value": info["value"]}
+            if d["objective"] == "spectral_radius":
+                from .digital import spectral_radii
+                from .sensitivity import recommended_rounding, sensitivity_table
+
+                tables["sensitivity"] = sensitivity_table(
+                    lambda points: spectral_radii(info["mats"], points), info["G_W"])
+                objective.update(limit=info["limit"], structure=info["structure"],
+                                 recommended=recommended_rounding(tables["sensitivity"],
+                                                                  info["rho"]))
+                certificate["polish"] = info["note"]
+            closed_loop = {"domain": "z", "T": d["T"][0], "spectral_radius": info["rho"]}
         return Result(
             status="optimal" if ok else "failed",
             message="" if ok else "verification failed: " + "; ".join(
@@ -401,13 +419,10 @@ class OptimalHKind(KindBase):
             gains={"H": solved[0]["H"], "G_W": solved[0]["G_W"]} if single else {},
             cases=[{"case": f"law {r[0]}", "T": r[1],
                     "gains": {"H": r[3:7], "G_W": r[7:11]}} for r in ok_rows],
-            objective={"name": d["objective"], "value": solved[0]["value"]} if single else None,
-            closed_loop={"domain": "z", "T": d["T"][0], "spectral_radius": solved[0]["rho"]}
-            if single else None,
-            certificate=certificate,
-            tables={"schedule": table(OptimalHKind.COLUMNS, rows)},
-            solver={"name": "ipopt (casadi) + closed-form infimum"}, verification=checks,
-            **base)
+            objective=objective, closed_loop=closed_loop, certificate=certificate,
+            tables=tables,
+            solver={"name": "ipopt (casadi) + closed-form infimum + 50-digit polish"},
+            verification=checks, **base)
 
     @staticmethod
     def _one(A, B, G0, law, T, d):
@@ -434,48 +449,65 @@ class OptimalHKind(KindBase):
         if d["objective"] == "spectral_radius":
             res = _polish_radius(mats, L, res, limit, d["samples"])
         if res is None:
-            row = [law, T, f"failed: {failure}"] + [None] * 11 + seed_rho + [fraction]
+            row = [law, T, f"failed: {failure}"] + [None] * 13 + seed_rho + [fraction]
             return row, [check(f"{tag}: optimisation", False, None, failure)], None
-        H = res["H"]
-        G_W = gains_for_weightings(mats, H)[0]
+        from ..analysis.extended import sampled_loop_radius
+        from .weighting_polish import polished_weighting
+
+        if d["objective"] == "spectral_radius":
+            pol = polished_weighting(A, B, G0, T, res["H"][0], limit)
+            H, G_W = pol["H"][None, :], pol["G_W"]
+            rho, value = pol["radius"], pol["radius"]
+        else:
+            H = res["H"]
+            G_W = gains_for_weightings(mats, H)[0]
+            pol = {"limit": None, "structure": "", "note": "", "resolution": 0.0}
+            rho, value = sampled_loop_radius(A, B, T, G_W[None, :]), res["value"]
         # verification sample: a different seed from the search's
         Hs, rho_s = sample_weightings(L, d["samples"], seed=2)
         admissible = (np.all(np.abs(gains_for_weightings(mats, Hs)) <= limit, axis=1)
                       & np.isfinite(rho_s))
         best_sample = (float(np.nanmin(np.where(admissible, rho_s, np.nan)))
                        if admissible.any() else float("nan"))
-        checks = []
-        if d["objective"] == "spectral_radius":
-            checks.append(check(f"{tag}: no sampled admissible H has a smaller spectral radius",
-                                 not best_sample < res["value"] - 1e-7, best_sample))
-            checks.append(check(f"{tag}: radius not below the closed-form infimum",
-                                 res["value"] >= res["infimum"] - 1e-9, res["infimum"]))
-        else:
-            checks.append(check(f"{tag}: every root inside r_max (eigenvalues)",
-                                 res["radius"] <= d["r_max"] * (1 + 1e-6), res["radius"]))
-        M = mats["phi"] - mats["theta"] @ G_W[None, :]
-        rho_eig = float(np.abs(np.linalg.eigvals(M)).max())
-        # An n-fold root of M is resolved by eigenvalues only to c (eps ||M||)^(1/n), c of
-        # order one (up to about 4 seen on the LST): 6e-4 ... 8e-3 for its quadruple roots.
-        # Below that the polynomial route (roots of L H) is the accurate one; both are
-        # reported.
-        resolution = 4.0 * (1e-15 * np.linalg.norm(M, 2)) ** (1.0 / M.shape[0])
-        checks.append(check(f"{tag}: eigenvalues of phi - theta G_W give the radius",
-                             abs(rho_eig - res["radius"]) <= 1e-6 * max(1.0, rho_eig) + resolution,
-                             rho_eig, f"eig {rho_eig:.3g}, polynomial {res['radius']:.3g}, "
-                                      f"resolution {resolution:.1e}"))
-        checks.append(check(f"{tag}: every |G_W| within the gain limit",
-                             float(np.abs(G_W).max()) <= limit * (1 + 1e-6),
-                             float(np.abs(G_W).max())))
         infimum = res.get("infimum")
         if infimum is None:
             from .weighting import exact_min_radius_weighting
 
             infimum = exact_min_radius_weighting(L)["radius"]
-        row = [law, T, "ok", *H.ravel().tolist(), *G_W.tolist(), res["value"], rho_eig,
-               infimum, best_sample, *seed_rho, fraction]
-        return row, checks, {"H": H.ravel().tolist(), "G_W": G_W.tolist(),
-                             "value": res["value"], "rho": rho_eig}
+        checks = []
+        if d["objective"] == "spectral_radius":
+            # the sample's radii are float64 roots: below the optimum only beyond resolution
+            checks.append(check(f"{tag}: no sampled admissible H has a smaller spectral radius",
+                                 not best_sample < rho * (1 - 2 * pol["resolution"]) - 1e-7,
+                                 best_sample))
+            checks.append(check(f"{tag}: radius not below the closed-form infimum",
+                                 rho >= infimum - 1e-9, infimum))
+            if pol["limit"] is not None:
+                checks.append(check(
+                    f"{tag}: 40-digit radius of the exported G_W is the coalescence limit to "
+                    "float64 resolution",
+                    pol["limit"] <= rho <= pol["limit"] * (1 + max(1e-9, 3 * pol["resolution"])),
+                    rho, f"{rho:.10g} vs limit {pol['limit']:.10g} ({pol['structure']})"))
+        else:
+            checks.append(check(f"{tag}: every root inside r_max (40 digits)",
+                                 rho <= d["r_max"] * (1 + 1e-6), rho))
+        M = mats["phi"] - mats["theta"] @ G_W[None, :]
+        rho_eig = float(np.abs(np.linalg.eigvals(M)).max())
+        # An n-fold root of M is resolved by eigenvalues only to c (eps ||M||)^(1/n), c of
+        # order one (up to about 4 seen on the LST): 6e-4 ... 8e-3 for its quadruple roots.
+        resolution = 4.0 * (1e-15 * np.linalg.norm(M, 2)) ** (1.0 / M.shape[0])
+        checks.append(check(f"{tag}: eigenvalues of phi - theta G_W agree with the 40-digit "
+                             "radius", abs(rho_eig - rho) <= 1e-6 * max(1.0, rho) + resolution,
+                             rho_eig, f"eig {rho_eig:.6g}, 40 digits {rho:.6g}, eigenvalue "
+                                      f"resolution {resolution:.1e}"))
+        checks.append(check(f"{tag}: every |G_W| within the gain limit",
+                             float(np.abs(G_W).max()) <= limit * (1 + 1e-6),
+                             float(np.abs(G_W).max())))
+        row = [law, T, "ok", *H.ravel().tolist(), *G_W.tolist(), value, rho, pol["limit"],
+               pol["structure"], infimum, best_sample, *seed_rho, fraction]
+        return row, checks, {"H": H.ravel().tolist(), "G_W": G_W.tolist(), "value": value,
+                             "rho": rho, "limit": pol["limit"], "structure": pol["structure"],
+                             "note": pol["note"], "mats": mats}
 
 
 def _within(mats, h, limit):

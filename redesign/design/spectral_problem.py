@@ -23,6 +23,7 @@ from ..errors import ParameterError, ProblemFileError, SolverError
 from ..problems import fields
 from ..problems.result import Result, table
 from .common import result_base, verdict
+from .sensitivity import recommended_rounding, sensitivity_table
 from . import spectral
 
 KIND = "min-spectral-radius"
@@ -189,45 +190,6 @@ def polished_optimum(model, fixed, variables, bounds, x, radius):
             "groups": groups, "resolution": resolution, "check": check, "note": note}
 
 
-#: Significant digits of the rounded gains in the sensitivity table.
-DIGITS = (3, 4, 5, 6, 7, 8)
-#: Relative perturbations of the sensitivity table, and the size of each sample.
-PERTURBATIONS, SAMPLE = (1e-6, 1e-4, 1e-2), 200
-
-
-def sensitivity_table(model, fixed, variables, x, seed=0):
-    """How the spectral radius degrades when the gains are rounded or perturbed.
-
-    Rows ``[change, gains, spectral_radius]``: the gains rounded to 3 ... 8
-    significant digits, and the worst radius over a fixed-seed sample of
-    random relative perturbations of 1e-6, 1e-4 and 1e-2 (each gain times
-    1 + e u, u uniform in [-1, 1]). Radii by eigenvalues (float64): at the
-    1 % level that matters here their rounding is irrelevant.
-    """
-    x = np.asarray(x, float)
-    rows = []
-    for digits in DIGITS:
-        rounded = np.array([float(f"{v:.{digits}g}") for v in x])
-        rho = float(spectral.spectral_radius_at(model, fixed, variables, rounded[None, :])[0])
-        rows.append([f"rounded to {digits} significant digits", rounded.tolist(), rho])
-    rng = np.random.default_rng(seed)
-    for e in PERTURBATIONS:
-        points = x[None, :] * (1 + e * rng.uniform(-1, 1, size=(SAMPLE, x.size)))
-        rho = spectral.spectral_radius_at(model, fixed, variables, points)
-        worst = int(np.argmax(rho))
-        rows.append([f"worst of {SAMPLE} relative perturbations of {e:g}",
-                     points[worst].tolist(), float(rho[worst])])
-    return table(["change", "gains", "spectral_radius"], rows)
-
-
-def recommended_rounding(sensitivity, radius, within=0.01):
-    """The shortest rounding whose radius is within ``within`` (1 %) of ``radius``, or None."""
-    for change, gains, rho in sensitivity["rows"]:
-        if change.startswith("rounded") and rho <= radius * (1 + within):
-            return {"digits": int(change.split()[2]), "gains": gains, "spectral_radius": rho}
-    return None
-
-
 def active_bounds(variables, bounds, x, rel=1e-8):
     """(name, value, "lower" | "upper") of every variable at a bound of the box."""
     out = []
@@ -269,7 +231,8 @@ def solve(problem):
     gains = dict(zip(variables, x.tolist()))
     full = {**params, **gains}
     poles = _closed_loop(model, full)
-    tables = {"sensitivity": sensitivity_table(model, fixed, variables, x)}
+    tables = {"sensitivity": sensitivity_table(
+        lambda points: spectral.spectral_radius_at(model, fixed, variables, points), x)}
     recommended = recommended_rounding(tables["sensitivity"], radius := polished["radius"])
     if len(variables) == 1:
         tab, inside = _interval_table(model, fixed, variables[0], bounds[0], x[0])
