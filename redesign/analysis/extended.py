@@ -98,11 +98,30 @@ def sampled_loop_radius(A, B, T, G, digits=DIGITS):
     -------
     float
     """
+    return sampled_loop_radii(A, B, T, [G], digits)[0]
+
+
+def sampled_loop_radii(A, B, T, gains, digits=DIGITS):
+    """:func:`sampled_loop_radius` of several gains (one 40-digit ZOH for all)."""
     mp = _mp()
-    G = np.atleast_2d(np.asarray(G, float))
+    out = []
     with mp.workdps(digits):
         phi, theta = zoh(A, B, T, digits)
-        n, m = len(phi), G.shape[0]
-        F = [[phi[i][j] - sum(theta[i][k] * mp.mpf(G[k, j]) for k in range(m))
-              for j in range(n)] for i in range(n)]
-        return float(polynomial_radius(characteristic_coefficients(F), digits))
+        n = len(phi)
+        for G in gains:
+            G = np.atleast_2d(np.asarray(G, float))
+            F = [[phi[i][j] - sum(theta[i][k] * mp.mpf(G[k, j]) for k in range(G.shape[0]))
+                  for j in range(n)] for i in range(n)]
+            out.append(float(polynomial_radius(characteristic_coefficients(F), digits)))
+    return out
+
+
+def float64_neighbours(G, count=6, seed=0):
+    """``count`` gains one rounding step (2.2e-16 relative) from ``G``, in random directions.
+
+    The spread of the radius over them is the resolution of the radius of any
+    float64 gains near ``G``: nothing stored in float64 can do better.
+    """
+    G = np.asarray(G, float)
+    signs = np.random.default_rng(seed).choice([-1.0, 1.0], size=(count,) + G.shape)
+    return G[None] * (1.0 + 2.2e-16 * signs)

@@ -478,7 +478,7 @@ class OptimalHKind(KindBase):
         if d["objective"] == "spectral_radius":
             # the sample's radii are float64 roots: below the optimum only beyond resolution
             checks.append(check(f"{tag}: no sampled admissible H has a smaller spectral radius",
-                                 not best_sample < rho * (1 - 2 * pol["resolution"]) - 1e-7,
+                                 not best_sample < (pol["limit"] or rho) - 1e-7,
                                  best_sample))
             checks.append(check(f"{tag}: radius not below the closed-form infimum",
                                  rho >= infimum - 1e-9, infimum))
@@ -487,7 +487,8 @@ class OptimalHKind(KindBase):
                     f"{tag}: 40-digit radius of the exported G_W is the coalescence limit to "
                     "float64 resolution",
                     pol["limit"] <= rho <= pol["limit"] * (1 + max(1e-9, 3 * pol["resolution"])),
-                    rho, f"{rho:.10g} vs limit {pol['limit']:.10g} ({pol['structure']})"))
+                    rho, f"{rho:.10g} vs limit {pol['limit']:.10g} ({pol['structure']}); "
+                         f"float64 neighbours of G_W reach {pol['resolution']:.1e} above"))
         else:
             checks.append(check(f"{tag}: every root inside r_max (40 digits)",
                                  rho <= d["r_max"] * (1 + 1e-6), rho))
@@ -511,10 +512,12 @@ class OptimalHKind(KindBase):
 
 
 def _within(mats, h, limit):
+    """G_W(h) is finite and within the gain limit (to the 1e-9 of float64 gains that a
+    50-digit polish places exactly on it)."""
     from .digital import gains_for_weightings
 
     G = gains_for_weightings(mats, (np.asarray(h) / np.linalg.norm(h))[None, :])[0]
-    return bool(np.all(np.isfinite(G)) and np.abs(G).max() <= limit)
+    return bool(np.all(np.isfinite(G)) and np.abs(G).max() <= limit * (1 + 1e-9))
 
 
 def _polish_radius(mats, L, res, limit, samples):
@@ -523,7 +526,9 @@ def _polish_radius(mats, L, res, limit, samples):
     The epigraph optimum is a coalesced root that floating point splits, so the H
     IPOPT returns can achieve less than its bound promises; the smallest radius a
     weighting *achieves* (roots of L H) is what is delivered. Search sample: seed 1
-    (the verification uses seed 2). Nelder-Mead on the sphere polishes the best.
+    (the verification uses seed 2). Where the gain limit excludes the closed-form
+    optimum, a grid over the whole admissible set adds its best points
+    (:mod:`.weighting_search`). Nelder-Mead on the sphere polishes the best.
     """
     from scipy.optimize import minimize
 
@@ -535,7 +540,7 @@ def _polish_radius(mats, L, res, limit, samples):
         G = gains_for_weightings(mats, h[None, :])[0]
         if not np.all(np.isfinite(G)):
             return np.inf
-        excess = max(0.0, float(np.abs(G).max()) / limit - 1.0)
+        excess = max(0.0, float(np.abs(G).max()) / limit - 1.0 - 1e-9)  # as _within
         return float(radii_for_weightings(L, h[None, :])[0]) + 10.0 * excess
 
     Hs, rho_s = sample_weightings(L, samples, seed=1)
@@ -562,7 +567,17 @@ def _polish_radius(mats, L, res, limit, samples):
                 hi = mid
         walks.append((1 - lo) * start + lo * H_exact)
     groups.append(walks)
+    search = None
+    if not _within(mats, H_exact, limit):  # the limit binds: search the whole admissible set
+        from .weighting_search import limited_weighting_candidates
+
+        search = limited_weighting_candidates(mats, limit,
+                                              gains_for_weightings(mats, H_exact[None, :])[0])
+        groups.append(list(search["H"][:3]))
     # narrow valleys: polish the best candidate of each kind (IPOPT, sample, walk)
+    groups = [[c for c in g if _within(mats, c, limit)] for g in groups]
+    if not any(groups):
+        return res
     best = min((c for g in groups for c in g), key=achieved)
     for group in groups:
         if not group:
@@ -570,15 +585,16 @@ def _polish_radius(mats, L, res, limit, samples):
         start = min(group, key=achieved)
         polished = minimize(achieved, start, method="Nelder-Mead",
                             options={"xatol": 1e-10, "fatol": 1e-12, "maxiter": 500})
-        if polished.fun < achieved(best):
+        if polished.fun < achieved(best) and _within(mats, polished.x, limit):
             best = polished.x
     best = best / np.linalg.norm(best)
-    value = achieved(best)
-    if not np.isfinite(value) or value > float(radii_for_weightings(L, best[None, :])[0]):
+    value = float(radii_for_weightings(L, best[None, :])[0])
+    if not np.isfinite(value) or not _within(mats, best, limit):
         return res  # the polish left the admissible set: keep IPOPT's answer
     infimum = exact_min_radius_weighting(L)["radius"]
     return {"H": best[None, :], "value": value, "radius": value, "infimum": infimum,
             "bound": None if res is None else res["bound"],
+            "grid_best": None if search is None else search["grid_best"],
             "solver_status": "ipopt + sample + Nelder-Mead" if res else "sample + Nelder-Mead"}
 
 

@@ -16,12 +16,15 @@ digits (:func:`redesign.analysis.extended.sampled_loop_radius`).
 
 import numpy as np
 
-from ..analysis.extended import characteristic_coefficients, sampled_loop_radius, zoh
+from ..analysis.extended import (characteristic_coefficients, float64_neighbours,
+                                 sampled_loop_radii, sampled_loop_radius, zoh)
 from .polish import DIGITS, coalescence_system, polish
 from .spectral import leading_root_groups
 
-#: A gain counts as held at its limit within this relative distance.
-AT_LIMIT = 1e-6
+#: A gain within this relative distance of its limit is taken as held there (Newton decides).
+NEAR_LIMIT = 1e-3
+#: Relative excess over the limit admitted in a polished float64 gain (rounding only).
+OVER_LIMIT = 1e-9
 
 
 def _matrices(A, B, G0, T):
@@ -75,7 +78,8 @@ def polished_weighting(A, B, G0, T, H, limit):
         ``radius`` (40-digit radius of exactly that G_W), ``limit`` (the
         radius at the exact coalescence, None without a polish),
         ``structure``, ``groups``, ``gains_at_limit`` (indices), ``note``,
-        ``resolution`` (relative float64 resolution of the leading root).
+        ``resolution`` (how far above ``limit`` the radius of the exported
+        gains' float64 neighbours lies, relative; 0 without a polish).
     """
     import mpmath as mp
 
@@ -86,14 +90,16 @@ def polished_weighting(A, B, G0, T, H, limit):
     theta_f = np.array([float(v) for v in theta])
 
     def exported(h):
+        """G_W of h (float64 or the polish's 50-digit numbers), rounded to float64 once."""
         with mp.workdps(DIGITS):
-            return np.array([float(g) for g in _gains(theta, D, [mp.mpf(v) for v in h])])
+            h = [v if isinstance(v, mp.mpf) else mp.mpf(float(v)) for v in h]
+            return np.array([float(g) for g in _gains(theta, D, h)])
 
     G_W = exported(H)
     roots = np.linalg.eigvals(phi_f - np.outer(theta_f, G_W))
     groups = leading_root_groups(roots)
     structure = "; ".join(f"{g['kind']} x{g['multiplicity']}" for g in groups)
-    at_limit = [j for j, g in enumerate(G_W) if abs(g) >= limit * (1 - AT_LIMIT)]
+    at_limit = [j for j, g in enumerate(G_W) if abs(g) >= limit * (1 - NEAR_LIMIT)]
     fixed = int(np.argmax(np.abs(H)))
     free = [i != fixed for i in range(H.size)]
     extra = [(lambda point, j=j, s=np.sign(G_W[j]): _gains(theta, D, point)[j] - s * limit)
@@ -108,17 +114,25 @@ def polished_weighting(A, B, G0, T, H, limit):
     limit_radius = None
     if result is not None:
         h = np.array([float(v) for v in result["x"]])
-        candidate = exported(h)
+        candidate = exported(result["x"])
         rho = sampled_loop_radius(A, B, T, candidate[None, :])
-        if np.abs(candidate).max() <= limit * (1 + AT_LIMIT) and rho <= radius:
-            H, G_W, radius, limit_radius = h / np.linalg.norm(h), candidate, rho, float(
-                result["radius"])
+        exact = float(result["radius"])
+        if np.abs(candidate).max() <= limit * (1 + OVER_LIMIT) and exact <= radius:
+            limit_radius = exact
             note = (f"Newton on the coalescence conditions in {DIGITS} digits, residual "
                     f"{float(result['residual']):.1e}")
+            if rho <= radius:  # else the search's float64 point is the closer one: kept
+                H, G_W, radius = h / np.linalg.norm(h), candidate, rho
         else:
-            note = "polish rejected: it broke the gain limit or raised the radius"
-    m = max((g["multiplicity"] for g in groups), default=1)
-    resolution = 10.0 * 2.2e-16 ** (1.0 / m) if m > 1 else 0.0
+            note = (f"polish rejected: max |G_W| / limit - 1 = "
+                    f"{np.abs(candidate).max() / limit - 1:.1e}, coalescence radius "
+                    f"{exact:.10g} vs {radius:.10g} at the search's point")
+    # resolution: how far above the exact optimum the radius of float64 gains must be,
+    # measured on the exported gains' float64 neighbours (one rounding step away)
+    resolution = 0.0
+    if limit_radius is not None:
+        spread = sampled_loop_radii(A, B, T, float64_neighbours(G_W[None, :]))
+        resolution = max(0.0, (max(spread) - limit_radius) / limit_radius)
     return {"H": H, "G_W": G_W, "radius": radius, "limit": limit_radius,
             "structure": structure, "groups": groups, "gains_at_limit": at_limit,
             "note": note, "resolution": resolution}
