@@ -95,3 +95,35 @@ def test_robust_weighting_reverified_on_a_denser_box():
     col = result.tables["comparison"]["columns"].index("rho_worst")
     robust_row, *seed_rows = result.tables["comparison"]["rows"]
     assert all(robust_row[col] < row[col] for row in seed_rows)
+
+
+def test_robust_objective_is_the_40_digit_worst_case_of_the_exported_gains():
+    """Rebuild F at the worst scenario from the exported JSON in 40 digits (mpmath.eig).
+
+    The leading roots at the active scenarios are simple, so the float64
+    worst case over the box and the 40-digit one agree to 1e-9 relative.
+    """
+    import json
+
+    import mpmath
+
+    from redesign.export import render
+
+    problem, result = solved("p66-robust-redesign")
+    data = json.loads(render(result.to_dict(), "json"))
+    params = {**data["model"]["parameters"], **data["gains"],
+              **data["certificate"]["worst_case"]}
+    with mpmath.workdps(40):
+        mp_params = {k: mpmath.mpf(v) for k, v in params.items()}
+        t = p66.loop_terms(mp_params, exp=mpmath.exp)
+        h = mp_params["dt"]
+        F = mpmath.matrix([[1, 0, 1, 0],
+                           [-h, 1, -h * t["C1"], -h * t["C2"]],
+                           [0, 0, 0, 1],
+                           [-t["d"], t["K3"], -t["C1"] * t["d"], -t["e"]]])
+        rho = float(max(abs(z) for z in mpmath.eig(F, left=False, right=False)))
+    assert rho == pytest.approx(data["objective"]["value"], rel=1e-9)
+    assert data["closed_loop"]["spectral_radius_worst"] == data["objective"]["value"]
+    assert "x1" in data["objective"]["structure"] and "x2" not in data["objective"]["structure"]
+    # not knife-edge: three significant digits stay within 1 % (recommended = 3 digits)
+    assert data["objective"]["recommended"]["digits"] == 3

@@ -106,21 +106,71 @@ class RobustSpectralKind(KindBase):
                                  uncertain, box, d["grid"]))
         columns = ["design", *variables, "rho_nominal", "rho_worst",
                    *[f"worst_{k}" for k in uncertain]]
+        exported = _exported_worst(model, params, variables, uncertain, box, opt, d)
+        checks.append(exported["check"])
         return Result(
             **verdict(checks),
             gains=opt.x,
-            objective={"name": "worst-case spectral radius", "value": opt.worst,
-                       "epigraph_t": opt.t},
+            objective={"name": "worst-case spectral radius", "value": exported["value"],
+                       "epigraph_t": opt.t, "structure": exported["structure"],
+                       "recommended": exported["recommended"]},
             closed_loop={"domain": "z", "spectral_radius_nominal": rows[0][len(variables) + 1],
-                         "spectral_radius_worst": opt.worst},
+                         "spectral_radius_worst": exported["value"]},
             certificate={"worst_case": opt.worst_case, "scenarios": opt.scenarios,
-                         "active_constraints": opt.active,
+                         "active_constraints": opt.active, "polish": exported["note"],
                          "uncertainty": {k: list(v) for k, v in d["uncertainty"].items()}},
             tables={"comparison": table(columns, rows),
+                    "sensitivity": exported["sensitivity"],
                     "exchange": table(list(opt.rounds[0]), [list(r.values()) for r in opt.rounds])},
             solver={"name": "ipopt (CasADi), scenario exchange", "time_s": time.perf_counter() - t0,
                     "rounds": len(opt.rounds)},
             verification=checks, **base)
+
+
+def _exported_worst(model, params, variables, uncertain, box, opt, d):
+    """The worst case of the exported gains in 40 digits, its structure and sensitivity.
+
+    The radius is evaluated at the worst scenario and at every active one from
+    the float64 gains; the active roots there are simple in the seed problems
+    (a minimax of several scenarios, each a smooth branch), so float64 resolves
+    them to ~1e-15 and no coalescence polish is needed: where a scenario has a
+    multiple leading root, the structure says so.
+    """
+    from .sensitivity import recommended_rounding, sensitivity_table
+    from .spectral_problem import extended_radius_at
+
+    x = np.array([opt.x[v] for v in variables])
+    scenarios = [opt.worst_case] + [a["scenario"] for a in opt.active]
+    values = [extended_radius_at(model, {**params, **s}, variables, x) for s in scenarios]
+    value = max(values)
+    parts, multiple = [], False
+    for item in opt.active:
+        F, _ = model.closed_loop_matrices({**params, **item["scenario"], **opt.x})
+        groups = spectral.leading_root_groups(np.linalg.eigvals(F))
+        multiple |= any(g["multiplicity"] > 1 for g in groups)
+        where = ", ".join(f"{k} = {v:g}" for k, v in item["scenario"].items())
+        parts.append(f"{where}: " + "; ".join(f"{g['kind']} x{g['multiplicity']}"
+                                              for g in groups))
+    note = ("not polished: a multiple leading root at an active scenario (see structure)"
+            if multiple else f"simple leading roots at {len(opt.active)} active scenarios: "
+                             "float64 gains resolve them, no polish needed")
+    screen = [{**params, **s} for s in opt.scenarios + scenarios]
+
+    def radius_of(points):
+        return np.max([spectral.spectral_radius_at(model, p, variables, points)
+                       for p in screen], axis=0)
+
+    def refine(g):
+        return robust.worst_case(model, params, dict(zip(variables, g)), uncertain, box,
+                                 d["grid"])[0]
+
+    sens = sensitivity_table(radius_of, x, refine=refine)
+    gap = abs(value - opt.worst) / value
+    return {"value": value, "structure": " | ".join(parts), "note": note,
+            "sensitivity": sens, "recommended": recommended_rounding(sens, value),
+            "check": check("40-digit worst case of the exported gains agrees with the float64 "
+                           "worst case over the box", gap <= 1e-9, gap,
+                           f"{value:.12g} vs {opt.worst:.12g}")}
 
 
 def _compare_row(label, x, model, params, variables, uncertain, box, grid):
@@ -256,10 +306,14 @@ class RobustWeightingKind(KindBase):
                                             d["samples"])]
         columns = ["design", "h1", "h2", "h3", "h4", "rho_worst", "worst_T",
                    *[f"worst_{k}" for k in names]]
+        value, structure, value_check = _exported_weighting_worst(model, params, G0, names,
+                                                                  opt)
+        checks.append(value_check)
         return Result(
             **verdict(checks),
             gains={"H": opt.H.tolist()},
-            objective={"name": "worst-case spectral radius", "value": opt.worst},
+            objective={"name": "worst-case spectral radius", "value": value,
+                       "structure": structure},
             certificate={"worst_case": opt.worst_case, "scenarios": opt.scenarios,
                          "gain_cap": cap},
             tables={"comparison": table(columns, rows),
@@ -268,6 +322,39 @@ class RobustWeightingKind(KindBase):
             solver={"name": "ipopt (CasADi) + Nelder-Mead polish, scenario exchange",
                     "time_s": time.perf_counter() - t0, "rounds": len(opt.rounds)},
             verification=checks, **base)
+
+
+def _exported_weighting_worst(model, params, G0, names, opt):
+    """40-digit radius of the exported H at the worst scenario and every active one.
+
+    G_W(T) is formed from the float64 H in 50 digits at each scenario
+    (:func:`.weighting_polish.weighting_radius`). Returns (value, structure, check).
+    """
+    from . import robust_weighting as rw
+    from .digital import gains_for_weightings, redesign_matrices
+    from .weighting_polish import weighting_radius
+
+    keys = ["T", *names]
+    points = [opt.worst_case] + list(opt.scenarios)
+    float_radius = [rw.radius_and_gain(rw.scenario_data(model, params, G0, names,
+                                                        np.array([s[k] for k in keys])),
+                                       opt.H)[0] for s in points]
+    active = [s for s, r in zip(points, float_radius) if r >= opt.t * (1 - 1e-6)]
+    values, parts = [], []
+    for s in active:
+        A, B = model.state_space({**params, **{k: s[k] for k in names}})
+        values.append(weighting_radius(A, B, G0, float(s["T"]), opt.H))
+        mats = redesign_matrices(A, B, G0, float(s["T"]))
+        G_W = gains_for_weightings(mats, opt.H[None, :])[0]
+        groups = spectral.leading_root_groups(np.linalg.eigvals(
+            mats["phi"] - mats["theta"] @ G_W[None, :]))
+        parts.append(", ".join(f"{k} = {s[k]:g}" for k in keys) + ": " + "; ".join(
+            f"{g['kind']} x{g['multiplicity']}" for g in groups))
+    value = max(values)
+    gap = abs(value - opt.worst) / value
+    return value, " | ".join(parts), check(
+        "40-digit worst case of the exported H agrees with the float64 worst case",
+        gap <= 1e-6, gap, f"{value:.12g} vs {opt.worst:.12g} at {len(active)} active scenarios")
 
 
 def _sampled_weightings_check(rw, model, params, G0, names, box, cap, opt, samples):

@@ -129,6 +129,29 @@ def _interval_table(model, params, variable, bounds, x_opt):
     return table(["lower", "upper", "crossing_at_lower", "crossing_at_upper"], rows), inside
 
 
+def mp_coefficients(model, fixed, variables, point):
+    """The model's characteristic coefficients in mpmath, ``variables`` set to ``point``."""
+    import mpmath
+
+    p = {k: (mpmath.mpf(v) if isinstance(v, float) else v) for k, v in fixed.items()}
+    p.update(zip(variables, point))
+    return [mpmath.mpf(c) if not isinstance(c, mpmath.mpf) else c
+            for c in model.characteristic_coefficients(p, exp=mpmath.exp)]
+
+
+def extended_radius_at(model, params, variables, x):
+    """40-digit spectral radius of the model at ``params`` with ``variables`` = ``x``
+    (float64 numbers, as exported)."""
+    import mpmath
+
+    from .polish import extended_radius
+
+    fixed = {k: v for k, v in params.items() if k not in variables}
+    with mpmath.workdps(40):
+        return float(extended_radius(mp_coefficients(
+            model, fixed, variables, [mpmath.mpf(float(v)) for v in x])))
+
+
 def polished_optimum(model, fixed, variables, bounds, x, radius):
     """The optimum polished onto its root coalescence, and the radius of its float64 numbers.
 
@@ -145,10 +168,7 @@ def polished_optimum(model, fixed, variables, bounds, x, radius):
     from .polish import coalescence_system, extended_radius, polish
 
     def coefficients(point):
-        p = {k: (mpmath.mpf(v) if isinstance(v, float) else v) for k, v in fixed.items()}
-        p.update(zip(variables, point))
-        return [mpmath.mpf(c) if not isinstance(c, mpmath.mpf) else c
-                for c in model.characteristic_coefficients(p, exp=mpmath.exp)]
+        return mp_coefficients(model, fixed, variables, point)
 
     groups = spectral.leading_root_groups(_closed_loop(model, {**fixed, **dict(zip(
         variables, x.tolist()))}))

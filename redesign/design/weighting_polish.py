@@ -136,3 +136,19 @@ def polished_weighting(A, B, G0, T, H, limit):
     return {"H": H, "G_W": G_W, "radius": radius, "limit": limit_radius,
             "structure": structure, "groups": groups, "gains_at_limit": at_limit,
             "note": note, "resolution": resolution}
+
+
+def weighting_radius(A, B, G0, T, H):
+    """40-digit spectral radius of the redesign with weighting ``H`` (as exported) at T.
+
+    G_W = H D / (H theta) and the loop's coefficients are formed in 50 digits
+    from the float64 H, A, B, G0 and T, so nothing but those numbers enters.
+    """
+    import mpmath as mp
+
+    from ..analysis.extended import polynomial_radius
+
+    phi, theta, D = _matrices(A, B, G0, T)
+    with mp.workdps(DIGITS):
+        coeffs = _loop_coefficients(phi, theta, D, [mp.mpf(float(h)) for h in np.ravel(H)])
+        return float(polynomial_radius(coeffs))
