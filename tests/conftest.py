@@ -48,6 +48,27 @@ def solved(name):
     return _SOLVED[name]
 
 
+def p66_radius_40(params):
+    """Spectral radius of the P66 loop (Appendix B) at float64 ``params``, in 40 digits.
+
+    F is written out here from the seed's equations and its eigenvalues found
+    by mpmath.eig: another route than the model's polynomial roots.
+    """
+    import mpmath
+
+    from redesign.models import p66
+
+    with mpmath.workdps(40):
+        mp_params = {k: mpmath.mpf(v) for k, v in params.items()}
+        t = p66.loop_terms(mp_params, exp=mpmath.exp)
+        h = mp_params["dt"]
+        F = mpmath.matrix([[1, 0, 1, 0],
+                           [-h, 1, -h * t["C1"], -h * t["C2"]],
+                           [0, 0, 0, 1],
+                           [-t["d"], t["K3"], -t["C1"] * t["d"], -t["e"]]])
+        return float(max(abs(z) for z in mpmath.eig(F, left=False, right=False)))
+
+
 def _reads_solved(item):
     import inspect
 

@@ -8,7 +8,7 @@ from redesign.design import robust
 from redesign.design.spectral import spectral_radius_at
 from redesign.models import p66
 
-from conftest import solved
+from conftest import p66_radius_40, solved
 
 BOX = [(0.05, 0.3), (0.0, 0.3)]
 UNCERTAIN = ["tau_e", "delta_d"]
@@ -105,23 +105,13 @@ def test_robust_objective_is_the_40_digit_worst_case_of_the_exported_gains():
     """
     import json
 
-    import mpmath
-
     from redesign.export import render
 
     problem, result = solved("p66-robust-redesign")
     data = json.loads(render(result.to_dict(), "json"))
     params = {**data["model"]["parameters"], **data["gains"],
               **data["certificate"]["worst_case"]}
-    with mpmath.workdps(40):
-        mp_params = {k: mpmath.mpf(v) for k, v in params.items()}
-        t = p66.loop_terms(mp_params, exp=mpmath.exp)
-        h = mp_params["dt"]
-        F = mpmath.matrix([[1, 0, 1, 0],
-                           [-h, 1, -h * t["C1"], -h * t["C2"]],
-                           [0, 0, 0, 1],
-                           [-t["d"], t["K3"], -t["C1"] * t["d"], -t["e"]]])
-        rho = float(max(abs(z) for z in mpmath.eig(F, left=False, right=False)))
+    rho = p66_radius_40(params)
     assert rho == pytest.approx(data["objective"]["value"], rel=1e-9)
     assert data["closed_loop"]["spectral_radius_worst"] == data["objective"]["value"]
     assert "x1" in data["objective"]["structure"] and "x2" not in data["objective"]["structure"]

@@ -7,7 +7,7 @@ from scipy.optimize import fsolve
 from redesign.design import spectral
 from redesign.models import p66
 
-from conftest import solved
+from conftest import p66_radius_40, solved
 
 
 def test_two_gain_optimum_is_the_triple_root_point():
@@ -88,22 +88,12 @@ def test_exported_gains_reproduce_the_objective_in_40_digits(name):
     """
     import json
 
-    import mpmath
-
     from redesign.export import render
 
     problem, result = solved(name)
     data = json.loads(render(result.to_dict(), "json"))
     params = {**data["model"]["parameters"], **data["gains"]}
-    with mpmath.workdps(40):
-        mp_params = {k: mpmath.mpf(v) for k, v in params.items()}
-        t = p66.loop_terms(mp_params, exp=mpmath.exp)
-        h = mp_params["dt"]
-        F = mpmath.matrix([[1, 0, 1, 0],
-                           [-h, 1, -h * t["C1"], -h * t["C2"]],
-                           [0, 0, 0, 1],
-                           [-t["d"], t["K3"], -t["C1"] * t["d"], -t["e"]]])
-        rho = max(abs(z) for z in mpmath.eig(F, left=False, right=False))
+    rho = p66_radius_40(params)
     assert float(rho) == pytest.approx(data["objective"]["value"], rel=1e-6)
     assert data["closed_loop"]["spectral_radius"] == data["objective"]["value"]
 
