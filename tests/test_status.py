@@ -73,3 +73,17 @@ def test_every_digital_redesign_row_is_verified(run_cli, monkeypatch):
     monkeypatch.setattr(stability, "is_schur_stable", lambda c: np.array(False))
     code, out, _ = run_cli("solve", *argv)
     assert code == 1 and "every table row verified" in out and "[FAIL] every table row" in out
+
+
+def test_robust_spectral_radius_objective_is_checked_in_40_digits(run_cli, monkeypatch):
+    """A 40-digit worst case that disagrees with the float64 one fails the result (exit 1)."""
+    argv = ["p66-robust-redesign", "--set", "design.design_grid=9", "--set", "design.grid=21"]
+    code, out, _ = run_cli("solve", *argv)
+    assert code == 0 and out.startswith("p66-robust-redesign: optimal")
+    from redesign.design import spectral_problem
+
+    real = spectral_problem.extended_radius_at
+    monkeypatch.setattr(spectral_problem, "extended_radius_at",
+                        lambda *a, **k: real(*a, **k) * (1 + 1e-6))
+    code, out, _ = run_cli("solve", *argv)
+    assert code == 1 and out.startswith("p66-robust-redesign: failed")
