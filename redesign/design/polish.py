@@ -25,8 +25,6 @@ rounded parameters in 40-digit arithmetic.
 
 import numpy as np
 
-from ..analysis.extended import polynomial_radius as extended_radius  # noqa: F401 (re-export)
-
 #: Working precision of the polish and of the radius of the exported numbers (digits).
 DIGITS = 50
 

@@ -144,11 +144,11 @@ def extended_radius_at(model, params, variables, x):
     (float64 numbers, as exported)."""
     import mpmath
 
-    from .polish import extended_radius
+    from ..analysis.extended import polynomial_radius
 
     fixed = {k: v for k, v in params.items() if k not in variables}
     with mpmath.workdps(40):
-        return float(extended_radius(mp_coefficients(
+        return float(polynomial_radius(mp_coefficients(
             model, fixed, variables, [mpmath.mpf(float(v)) for v in x])))
 
 
@@ -165,7 +165,8 @@ def polished_optimum(model, fixed, variables, bounds, x, radius):
     """
     import mpmath
 
-    from .polish import coalescence_system, extended_radius, polish
+    from ..analysis.extended import polynomial_radius
+    from .polish import coalescence_system, polish
 
     def coefficients(point):
         return mp_coefficients(model, fixed, variables, point)
@@ -190,7 +191,7 @@ def polished_optimum(model, fixed, variables, bounds, x, radius):
         else:
             note = "polish rejected: it left the box or raised the radius"
     with mpmath.workdps(40):  # the coefficients too: 15-digit ones would split the root
-        rho = float(extended_radius(coefficients([mpmath.mpf(v) for v in x_out])))
+        rho = float(polynomial_radius(coefficients([mpmath.mpf(v) for v in x_out])))
     m = max((g["multiplicity"] for g in groups), default=1)
     # float64 gains cannot sit exactly on an m-fold root: the rounding of the
     # coefficients splits it by about (2.2e-16)**(1/m) (times a constant of order
