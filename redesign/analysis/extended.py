@@ -104,9 +104,20 @@ def sampled_loop_radius(A, B, T, G, digits=DIGITS):
 def sampled_loop_radii(A, B, T, gains, digits=DIGITS):
     """:func:`sampled_loop_radius` of several gains (one 40-digit ZOH for all)."""
     mp = _mp()
-    out = []
     with mp.workdps(digits):
         phi, theta = zoh(A, B, T, digits)
+        return loop_radii(phi, theta, gains, digits)
+
+
+def loop_radii(phi, theta, gains, digits=DIGITS):
+    """Spectral radii of ``phi - theta G`` for float64 gains G, in ``digits`` digits.
+
+    ``phi`` (n x n) and ``theta`` (n x m) are lists of rows of mpmath numbers,
+    as :func:`zoh` returns them.
+    """
+    mp = _mp()
+    out = []
+    with mp.workdps(digits):
         n = len(phi)
         for G in gains:
             G = np.atleast_2d(np.asarray(G, float))

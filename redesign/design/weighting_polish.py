@@ -11,13 +11,13 @@ solved by Newton in 50 digits (:func:`redesign.design.polish.polish`); G_W is
 computed from the polished H in 50 digits and rounded to float64 once.
 
 The radius reported is the one of the exported float64 G_W, rebuilt in 40
-digits (:func:`redesign.analysis.extended.sampled_loop_radius`).
+digits (:func:`redesign.analysis.extended.loop_radii`, from the phi and theta
+formed here).
 """
 
 import numpy as np
 
-from ..analysis.extended import (characteristic_coefficients, float64_neighbours,
-                                 sampled_loop_radii, sampled_loop_radius, zoh)
+from ..analysis.extended import characteristic_coefficients, float64_neighbours, loop_radii, zoh
 from .polish import DIGITS, coalescence_system, polish
 from .spectral import leading_root_groups
 
@@ -104,7 +104,12 @@ def polished_weighting(A, B, G0, T, H, limit):
     free = [i != fixed for i in range(H.size)]
     extra = [(lambda point, j=j, s=np.sign(G_W[j]): _gains(theta, D, point)[j] - s * limit)
              for j in at_limit]
-    radius = sampled_loop_radius(A, B, T, G_W[None, :])
+    theta_rows = [[t] for t in theta]
+
+    def exported_radii(gains):  # 40-digit radii of float64 gains, from phi, theta above
+        return loop_radii(phi, theta_rows, gains)
+
+    radius = exported_radii([G_W[None, :]])[0]
     result = polish(lambda point: _loop_coefficients(phi, theta, D, point), H.tolist(), free,
                     float(np.abs(roots).max()), groups, extra=extra)
     conditions, unknowns = coalescence_system(groups, sum(free), len(extra))
@@ -115,7 +120,7 @@ def polished_weighting(A, B, G0, T, H, limit):
     if result is not None:
         h = np.array([float(v) for v in result["x"]])
         candidate = exported(result["x"])
-        rho = sampled_loop_radius(A, B, T, candidate[None, :])
+        rho = exported_radii([candidate[None, :]])[0]
         exact = float(result["radius"])
         if np.abs(candidate).max() <= limit * (1 + OVER_LIMIT) and exact <= radius:
             limit_radius = exact
@@ -131,7 +136,7 @@ def polished_weighting(A, B, G0, T, H, limit):
     # measured on the exported gains' float64 neighbours (one rounding step away)
     resolution = 0.0
     if limit_radius is not None:
-        spread = sampled_loop_radii(A, B, T, float64_neighbours(G_W[None, :]))
+        spread = exported_radii(float64_neighbours(G_W[None, :]))
         resolution = max(0.0, (max(spread) - limit_radius) / limit_radius)
     return {"H": H, "G_W": G_W, "radius": radius, "limit": limit_radius,
             "structure": structure, "groups": groups, "gains_at_limit": at_limit,
