@@ -8,7 +8,7 @@ The public API (``docs/api.md``) is listed in ``__all__`` and loaded on first us
   plant), :class:`Problem`, :class:`Result`, :func:`gain`, :func:`closed_loop`,
   :func:`controller`, :func:`export_text`;
 - methods on arrays: :func:`lqr_gain`, :func:`dlqr_gain`, :func:`place_poles`,
-  :func:`region_placement`, :func:`zoh`.
+  :func:`region_placement`, :func:`min_norm_region_gain`, :func:`zoh`.
 """
 
 __version__ = "0.1.0"
@@ -20,6 +20,7 @@ _PUBLIC = {
     "Problem": "redesign.problems.loader", "Result": "redesign.problems.result",
     "lqr_gain": "redesign.design.lqr", "dlqr_gain": "redesign.design.lqr",
     "place_poles": "redesign.design.placement", "region_placement": "redesign.design.placement",
+    "min_norm_region_gain": "redesign.design.min_norm_placement",
     "zoh": "redesign.analysis.sampling",
 }
 

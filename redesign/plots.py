@@ -102,7 +102,12 @@ def _gains_to_plot(problem, result):
         G = np.atleast_2d(np.array(result.gains["G"], float))
         same = [name for name, L in laws if np.array_equal(L, G)]
         label = f"this design (= {same[0]})" if same else "this design"
-        return [(label, G)] + [(n, L) for n, L in laws if n not in same]
+        extra = []
+        if problem.kind == "region-placement" and (result.certificate or {}).get("lmi_G"):
+            label = "minimum-norm design"
+            extra = [("LMI design (certificate)",
+                      np.atleast_2d(np.array(result.certificate["lmi_G"], float)))]
+        return [(label, G)] + extra + [(n, L) for n, L in laws if n not in same]
     return laws
 
 

@@ -212,3 +212,91 @@ def test_multi_input_placement_goes_through_control_place():
     assert pole_set_distance(np.linalg.eigvals(A2 - B2 @ G), target) < 1e-8
     G1, H1 = place_poles(A, B, target)
     assert H1 is not None and pole_set_distance(np.linalg.eigvals(A - B @ G1), target) < 1e-8
+
+
+# ---- minimum-norm region placement ----------------------------------------------------------
+
+LST_REGION = (1.0, 0.7, 600.0)
+
+
+@pytest.fixture(scope="module")
+def lst_min_norm():
+    from redesign.design.min_norm_placement import min_norm_region_gain
+    from redesign.design.placement import region_placement
+
+    G_lmi = region_placement(A, B, *LST_REGION)["G"]
+    return G_lmi, min_norm_region_gain(A, B, *LST_REGION, G_lmi)
+
+
+def test_lst_minimum_norm_is_the_fourfold_corner(lst_min_norm):
+    """The infimum puts all four poles at s = -alpha: control.acker there gives it (1e-9)."""
+    import control
+
+    G_lmi, best = lst_min_norm
+    corner = np.atleast_2d(control.acker(A, B, [-1.0] * 4))
+    assert best["infimum"] == pytest.approx(np.linalg.norm(corner), rel=1e-9)
+    # a hundred times below the LMI surrogate's gain
+    assert best["norm"] < np.linalg.norm(G_lmi) / 100
+    # the margin costs what moving the corner to -alpha' costs, nothing more (1e-9)
+    alpha = 1.0 + best["margin"]
+    shifted = np.atleast_2d(control.acker(A, B, [-alpha] * 4))
+    assert best["norm"] == pytest.approx(np.linalg.norm(shifted), rel=1e-9)
+    assert best["structure"] == f"4 poles at {-alpha:.6g} on Re s = -alpha"
+
+
+def test_lst_minimum_norm_gain_keeps_its_poles_in_the_region(lst_min_norm):
+    """mpmath.eig of A - BG (not the kind's polyroots route), 40 digits: strictly inside."""
+    import mpmath
+
+    _, best = lst_min_norm
+    with mpmath.workdps(40):
+        M = mpmath.matrix(A.tolist()) - mpmath.matrix(B.tolist()) * mpmath.matrix(
+            best["G"].tolist())
+        poles = [complex(z) for z in mpmath.eig(M, left=False, right=False)]
+    assert in_region(poles, *LST_REGION, tol=0.0).all()
+    # ... while the infimum's gain, rounded to float64, does not: the margin is needed
+    import control
+
+    corner = np.atleast_2d(control.acker(A, B, [-1.0] * 4))
+    with mpmath.workdps(40):
+        M = mpmath.matrix(A.tolist()) - mpmath.matrix(B.tolist()) * mpmath.matrix(
+            corner.tolist())
+        poles = [complex(z) for z in mpmath.eig(M, left=False, right=False)]
+    assert not in_region(poles, *LST_REGION, tol=0.0).all()
+
+
+@settings(max_examples=15, deadline=None)
+@given(controllable_pairs(), st.integers(0, 2 ** 31 - 1))
+def test_no_pole_set_in_the_region_beats_the_minimum_norm(pair, seed):
+    """Ackermann's gain at 100 random pole sets in the region is never smaller.
+
+    The sets come from their own generator (not the module's sampler); the
+    margin's contraction makes the design up to ``margin`` relative dearer
+    than the region's infimum, hence the comparison with ``infimum``.
+    """
+    import control
+
+    from redesign.design.min_norm_placement import min_norm_region_gain
+    from redesign.design.placement import region_placement
+    from redesign.errors import SolverError
+
+    Ap, Bp = pair
+    n = Ap.shape[0]
+    region = (0.5, 0.5, 20.0)
+    try:
+        G_lmi = region_placement(Ap, Bp, *region)["G"]
+    except SolverError:
+        assume(False)
+    best = min_norm_region_gain(Ap, Bp, *region, G_lmi, random_starts=2, samples=200)
+    assert not best["verification"]["refuted"]
+    rng = np.random.default_rng(seed)
+    for _ in range(100):
+        k = int(rng.integers(0, n // 2 + 1))
+        r = rng.uniform(0.5, 20.0, n)
+        phase = rng.uniform(0, np.arccos(0.5), n)
+        z = -r * np.exp(1j * phase)
+        z = np.minimum(z.real, -0.5) + 1j * z.imag
+        poles = [*z[:k], *np.conj(z[:k]), *z.real[2 * k:]]
+        assume(in_region(poles, *region).all())
+        G = np.atleast_2d(control.acker(Ap, Bp, poles))
+        assert np.linalg.norm(G) >= best["infimum"] * (1 - 1e-6)

@@ -364,7 +364,8 @@ def test_region_placement_on_a_two_input_plant(tmp_path):
         'inputs = ["voltage"]', 'inputs = ["voltage", "torque"]').replace(
         "q = [100, 1, 1]", "region = {alpha = 1.0, zeta = 0.7, radius = 50.0}")
     result = solve_text(tmp_path, text)
-    assert result.status == "feasible", result.message
+    assert result.status == "optimal", result.message
+    assert result.objective["value"] < result.objective["lmi_value"]
     A = np.array([[0, 1, 0], [0, -0.5, 2.0], [0, -4.0, -20.0]])
     B = np.array([[0, 1], [0, 0], [10.0, 0]])
     G = np.array(result.gains["G"])

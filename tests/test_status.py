@@ -87,3 +87,31 @@ def test_robust_spectral_radius_objective_is_checked_in_40_digits(run_cli, monke
                         lambda *a, **k: real(*a, **k) * (1 + 1e-6))
     code, out, _ = run_cli("solve", *argv)
     assert code == 1 and out.startswith("p66-robust-redesign: failed")
+
+
+REGION = ["lst-region-placement"]
+
+
+def test_region_placement_is_optimal_only_if_the_multistart_finds_nothing_better(
+        run_cli, monkeypatch):
+    code, out, _ = run_cli("solve", *REGION)
+    assert code == 0 and out.startswith("lst-region-placement: optimal")
+    from redesign.design import min_norm_placement as mnp
+
+    # a verification that counts points up to 1 % worse as better must refute it
+    monkeypatch.setattr(mnp, "BETTER", -0.01)
+    code, out, _ = run_cli("solve", *REGION)
+    assert code == 0 and out.startswith("lst-region-placement: feasible (the verification "
+                                        "found a gain")
+
+
+def test_region_placement_fails_when_an_exported_pole_leaves_the_region(run_cli, monkeypatch):
+    from redesign.analysis import extended
+
+    real = extended.feedback_poles
+    # every 40-digit pole moved right by 1: the minimum-norm gain's poles (at -1.01)
+    # leave Re s <= -1, and the kind must say so
+    monkeypatch.setattr(extended, "feedback_poles", lambda *a, **k: [z + 1 for z in real(*a, **k)])
+    code, out, _ = run_cli("solve", *REGION)
+    assert code == 1 and out.startswith("lst-region-placement: failed")
+    assert "[FAIL] minimum-norm gain: 40-digit poles" in out

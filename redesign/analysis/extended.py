@@ -38,6 +38,28 @@ def characteristic_coefficients(A):
     return coeffs
 
 
+def polynomial_roots(coeffs, digits=DIGITS):
+    """Roots of a polynomial found in ``digits`` digits (mpmath.polyroots).
+
+    Parameters
+    ----------
+    coeffs : sequence
+        Coefficients, highest power first (floats or mpmath numbers).
+
+    Returns
+    -------
+    list of mpmath.mpc
+    """
+    mp = _mp()
+    with mp.workdps(digits):
+        values = [c if isinstance(c, (mp.mpf, mp.mpc)) else mp.mpf(c) for c in coeffs]
+        try:  # mpmath >= 1.4 takes the coefficients lowest power first (asc=True)
+            return list(mp.polyroots(values[::-1], maxsteps=400, extraprec=4 * digits,
+                                     asc=True))
+        except TypeError:
+            return list(mp.polyroots(values, maxsteps=400, extraprec=4 * digits))
+
+
 def polynomial_radius(coeffs, digits=DIGITS):
     """Largest root modulus of a polynomial, its roots found in ``digits`` digits.
 
@@ -52,12 +74,33 @@ def polynomial_radius(coeffs, digits=DIGITS):
     """
     mp = _mp()
     with mp.workdps(digits):
-        values = [c if isinstance(c, (mp.mpf, mp.mpc)) else mp.mpf(c) for c in coeffs]
-        try:  # mpmath >= 1.4 takes the coefficients lowest power first (asc=True)
-            roots = mp.polyroots(values[::-1], maxsteps=400, extraprec=4 * digits, asc=True)
-        except TypeError:
-            roots = mp.polyroots(values, maxsteps=400, extraprec=4 * digits)
-        return max(abs(z) for z in roots)
+        return max(abs(z) for z in polynomial_roots(coeffs, digits))
+
+
+def feedback_poles(A, B, G, digits=DIGITS):
+    """Roots of ``|sI - A + BG|`` from float64 data, every operation in ``digits`` digits.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+    B : array_like, shape (n, m)
+    G : array_like, shape (m, n)
+        State feedback ``u = -G x``, taken exactly as the float64 numbers given.
+
+    Returns
+    -------
+    list of mpmath.mpc
+    """
+    mp = _mp()
+    A = np.atleast_2d(np.asarray(A, float))
+    B = np.asarray(B, float).reshape(A.shape[0], -1)
+    G = np.asarray(G, float).reshape(B.shape[1], A.shape[0])
+    n, m = B.shape
+    with mp.workdps(digits):
+        closed = [[mp.mpf(A[i, j]) - mp.fsum(mp.mpf(B[i, k]) * mp.mpf(G[k, j])
+                                             for k in range(m)) for j in range(n)]
+                  for i in range(n)]
+        return polynomial_roots(characteristic_coefficients(closed), digits)
 
 
 def zoh(A, B, T, digits=DIGITS):

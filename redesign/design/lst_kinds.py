@@ -437,20 +437,33 @@ def _pole_text(p):
 
 
 class RegionPlacementKind(KindBase):
-    """``region-placement``: poles in {Re s <= -alpha, damping >= zeta, |s| <= radius}.
+    """``region-placement``: the minimum-norm gain with every pole in a region.
 
-    ``[design]``: ``region`` = {alpha = 1.0, zeta = 0.7, radius = 600.0}.
+    ``[design]``: ``region`` = {alpha = 1.0, zeta = 0.7, radius = 600.0}
+    (Re s <= -alpha, damping >= zeta, |s| <= radius), ``margin`` (optional
+    relative contraction of the region for the design; default: the
+    smallest that keeps the exported gain's poles inside, see
+    :mod:`.min_norm_placement`).
+
+    The LMI design (:func:`.placement.region_placement`) proves the region
+    reachable and starts the minimisation of ``||G||_F``
+    (:func:`.min_norm_placement.min_norm_region_gain`). Statuses:
+    ``optimal`` (every pole of the exported gain inside the region in 40
+    digits, and the verification multistart finds no smaller norm),
+    ``feasible`` (the gain is in the region, but the multistart found a
+    smaller norm or the minimisation failed: the message says which),
+    ``infeasible`` (the LMIs prove the region unreachable), ``failed``.
     """
 
     KIND = "region-placement"
-    VERIFIED_STATUSES = ("feasible", "infeasible")
+    VERIFIED_STATUSES = ("optimal", "feasible", "infeasible")
 
     @staticmethod
     def validate_design(design, model, params, path):
         from .lqr_kind import require_state_space
 
         require_state_space(model, RegionPlacementKind.KIND, path)
-        fields.no_unknown(design, {"region"}, "design", path)
+        fields.no_unknown(design, {"region", "margin"}, "design", path)
         region = fields.table(design.get("region", {}), "design.region", path)
         fields.no_unknown(region, {"alpha", "zeta", "radius"}, "design.region", path)
         out = {"alpha": fields.number(region.get("alpha", 1.0), "design.region.alpha", path, 0.0),
@@ -463,51 +476,118 @@ class RegionPlacementKind(KindBase):
                                    "design.region.zeta")
         if out["alpha"] >= out["radius"]:
             raise ProblemFileError("must be < design.region.radius", path, "design.region.alpha")
-        return {"region": out}
+        margin = None
+        if "margin" in design:
+            margin = fields.number(design["margin"], "design.margin", path, 0.0, maximum=0.5)
+        return {"region": out, "margin": margin}
+
+    @staticmethod
+    def _region_checks(A, B, G, reg, label):
+        """Poles of A - BG inside the region, by 40-digit roots and by the region
+        conditions on the 40-digit characteristic coefficients (two routes)."""
+        import mpmath
+
+        from ..analysis.extended import DIGITS, characteristic_coefficients, feedback_poles
+        from ..analysis.stability import region_conditions
+        from .placement import in_region
+
+        poles = np.array([complex(z) for z in feedback_poles(A, B, G)])
+        inside = in_region(poles, reg["alpha"], reg["zeta"], reg["radius"], tol=0.0)
+        with mpmath.workdps(DIGITS):
+            closed = [[mpmath.mpf(A[i, j]) - mpmath.fsum(mpmath.mpf(B[i, k]) * mpmath.mpf(G[k, j])
+                                                         for k in range(B.shape[1]))
+                       for j in range(A.shape[0])] for i in range(A.shape[0])]
+            values, _ = region_conditions(characteristic_coefficients(closed), reg["alpha"],
+                                          reg["zeta"], reg["radius"])
+            smallest = float(min(values))
+        return poles, [
+            check(f"{label}: 40-digit poles of A - BG strictly inside the region", inside.all(),
+                  int(inside.sum()), f"{int(inside.sum())} of {poles.size} inside"),
+            check(f"{label}: region conditions (Lienard-Chipart) on the 40-digit "
+                  "|sI - A + BG| hold", smallest > 0, smallest, f"smallest {smallest:.3g}")]
 
     @staticmethod
     def solve(problem):
-        from ..analysis.stability import region_conditions
         from .lqr_kind import gain_columns, gain_value, output_step
+        from .min_norm_placement import min_norm_region_gain
         from .placement import in_region, region_placement
 
         A, B = plant(problem)
         n, m = B.shape
-        reg = problem.design["region"]
+        d = problem.design
+        reg = d["region"]
         base = result_base(problem, RegionPlacementKind.KIND)
         try:
             sol = region_placement(A, B, reg["alpha"], reg["zeta"], reg["radius"])
         except SolverError as exc:
             status = "infeasible" if isinstance(exc, InfeasibleDesignError) else "failed"
             return Result(status=status, message=str(exc), **base)
-        G = sol["G"]
-        poles = np.linalg.eigvals(A - B @ G)
-        inside = in_region(poles, reg["alpha"], reg["zeta"], reg["radius"], tol=1e-9)
-        coeffs = np.real(np.poly(A - B @ G))
-        values, _ = region_conditions(list(coeffs), reg["alpha"], reg["zeta"], reg["radius"])
-        checks = [check("numpy eigenvalues of A - BG inside the region", inside.all(),
-                         int(inside.sum())),
-                  check("region conditions (Lienard-Chipart) on |sI - A + BG| hold",
-                         all(v > 0 for v in values), float(min(values)))]
+        G_lmi = sol["G"]
+        _, checks = RegionPlacementKind._region_checks(A, B, G_lmi, reg, "LMI design")
+        lmi_norm = float(np.linalg.norm(G_lmi))
+        try:
+            best = min_norm_region_gain(A, B, reg["alpha"], reg["zeta"], reg["radius"], G_lmi,
+                                        margin=d["margin"])
+        except SolverError as exc:
+            best, note = None, f"minimum-norm search failed ({exc}); the LMI gain is exported"
+        if best is not None:
+            G = best["G"]
+            poles, more = RegionPlacementKind._region_checks(A, B, G, reg, "minimum-norm gain")
+            checks += more
+            checks.append(check("minimum-norm gain is no larger than the LMI gain",
+                                best["norm"] <= lmi_norm, best["norm"],
+                                f"||G||_F {best['norm']:.6g} against {lmi_norm:.6g}"))
+            v = best["verification"]
+            if v["refuted"]:
+                note = (f"the verification found a gain with ||G||_F {v['best']:.10g}, smaller "
+                        f"than {best['norm']:.10g}: the exported gain is in the region but not "
+                        "the minimum")
+            elif not v["conclusive"]:
+                note = (f"the verification is inconclusive ({v['checked']}): the exported "
+                        "gain is in the region, its minimality unconfirmed")
+            else:
+                note = ""
+        else:
+            G = G_lmi
+            poles = np.linalg.eigvals(A - B @ G)
         columns = ["design", *gain_columns(n, m), "norm_G", "poles_in_region",
                    "slowest_decay", "min_damping", "overshoot_pct", "settling_time_s"]
         rows = []
-        for name, Gc in [("LMI region design", G)] + [
-                (f"law {k}", np.array([v[0]])) for k, v in problem.model.CONTROL_LAWS.items()]:
+        designs = ([("minimum-norm design", G)] if best is not None else []) + [
+            ("LMI region design", G_lmi)] + [
+            (f"law {k}", np.array([v[0]])) for k, v in problem.model.CONTROL_LAWS.items()]
+        for name, Gc in designs:
             pc = np.linalg.eigvals(A - B @ Gc)
             step = output_step(problem.model, problem.model_params, A, B, Gc)
             metrics = step[1] if step else {"overshoot_pct": None, "settling_time_s": None}
+            # float64 eigenvalues of coalescing poles carry ~1e-4 error: tol 1e-3
             rows.append([name, *Gc.ravel().tolist(), float(np.linalg.norm(Gc)),
-                         bool(in_region(pc, reg["alpha"], reg["zeta"], reg["radius"]).all()),
+                         bool(in_region(pc, reg["alpha"], reg["zeta"], reg["radius"],
+                                        tol=1e-3).all()),
                          float(-pc.real.max()), float((-pc.real / np.abs(pc)).min()),
                          metrics["overshoot_pct"], metrics["settling_time_s"]])
         ok = all(c["passed"] for c in checks)
-        return Result(status="feasible" if ok else "failed",
-                      message="" if ok else "verification failed",
-                      gains={"G": gain_value(G)},
-                      objective={"name": "gain_norm_2", "value": float(np.linalg.norm(G))},
+        if not ok:
+            status = "failed"
+        elif best is None or note:
+            status = "feasible"
+        else:
+            status = "optimal"
+        objective = {"name": "gain_norm_frobenius", "value": float(np.linalg.norm(G)),
+                     "lmi_value": lmi_norm}
+        certificate = {"lmi_G": gain_value(G_lmi), "lmi_norm": lmi_norm}
+        if best is not None:
+            objective.update(limit=best["infimum"], margin=best["margin"],
+                             structure=best["structure"])
+            certificate["multistart"] = best["verification"]
+        message = note if ok else "verification failed: " + "; ".join(
+            c["name"] for c in checks if not c["passed"])
+        return Result(status=status, message=message,
+                      gains={"G": gain_value(G)}, objective=objective,
+                      certificate=certificate,
                       closed_loop={"domain": "s", "poles": poles_sorted(poles).tolist()},
                       tables={"comparison": table(columns, rows)},
-                      solver={"name": "clarabel (cvxpy)", "status": sol["solver_status"]},
+                      solver={"name": "clarabel (cvxpy) + IPOPT (casadi)",
+                              "status": sol["solver_status"],
+                              **({"method": best["method"]} if best else {})},
                       verification=checks, **base)
-

@@ -1,0 +1,459 @@
+"""Minimum-norm state feedback with every closed-loop pole in a region.
+
+The region is ``{Re s <= -alpha} ∩ {damping >= zeta} ∩ {|s| <= radius}``.
+The LMI design of :func:`redesign.design.placement.region_placement` proves
+the region reachable, but its gain minimises a bound of a convex surrogate,
+not ``||G||``. This module minimises the Frobenius norm ``||G||_F`` (the
+2-norm for one input) itself:
+
+* **one input**: the gain is fixed by the poles (phase-variable form,
+  Kuo & Singh 1974 eq. 2-37), and the region is simple in pole coordinates,
+  so IPOPT works on the poles: ``k`` complex pairs ``sigma ± j omega`` and
+  ``n - 2k`` real poles, for every ``k``;
+* **several inputs**: IPOPT on the entries of ``G`` under the smooth region
+  conditions of ``|sI - A + BG|`` (:func:`redesign.analysis.stability.region_conditions`),
+  started from the LMI gain.
+
+The minimum sits on the region's boundary, often with several poles
+coalescing at a corner (the LST's four poles all at ``s = -alpha``). Near an
+m-fold root, rounding the gain to float64 moves the poles by about
+``eps**(1/m)`` times their scale (1e-2 for the LST), out of the region. The
+gain is therefore designed for the region contracted by a relative
+``margin`` (:func:`contracted_region`), the smallest of a ladder whose
+exported float64 gain has every pole inside the *original* region when the
+poles are computed in 40 digits (:func:`redesign.analysis.extended.feedback_poles`).
+The infimum (margin 0) is reported next to it.
+"""
+
+import numpy as np
+
+from ..errors import RedesignError, SolverError
+
+#: Margins tried, smallest first; 5e-2 still costs the LST under 0.1 % of norm.
+MARGINS = (0.0, 1e-6, 1e-5, 1e-4, 1e-3, 3e-3, 1e-2, 3e-2, 5e-2, 0.1)
+#: A verification point better than the optimum by more than this (relative) refutes it.
+BETTER = 1e-6
+#: Relative distance outside the region a local optimum's float64 poles may have
+#: (a double pole split by IPOPT's 1e-12 tolerance: ~1e-6; the 40-digit check decides).
+LOCAL_TOL = 1e-4
+#: Converged verification runs needed before "nothing better found" means anything.
+MIN_CONVERGED = 3
+
+
+def contracted_region(alpha, zeta, radius, margin):
+    """The region shrunk by a relative ``margin`` on each of its three sides.
+
+    ``alpha' = alpha + margin * max(alpha, 1)``, ``zeta' = zeta + margin (1 - zeta)``,
+    ``radius' = radius (1 - margin)``.
+    """
+    return (alpha + margin * max(alpha, 1.0), zeta + margin * (1.0 - zeta),
+            radius * (1.0 - margin))
+
+
+def gains_from_poles(T, open_loop, poles):
+    """Single-input gains ``G = H T`` for a batch of pole sets (eq. 2-37).
+
+    Parameters
+    ----------
+    T : ndarray, shape (n, n)
+        Phase-variable transformation, ``y = T x``.
+    open_loop : ndarray, shape (n + 1,)
+        Coefficients of ``|sI - A|``, highest power first.
+    poles : array_like of complex, shape (N, n)
+
+    Returns
+    -------
+    ndarray, shape (N, n)
+    """
+    poles = np.atleast_2d(poles)
+    N, n = poles.shape
+    d = np.zeros((N, n + 1), complex)
+    d[:, 0] = 1.0
+    for j in range(n):              # multiply by (s - p_j), all sets at once
+        d[:, 1:j + 2] -= poles[:, j:j + 1] * d[:, :j + 1]
+    H = (d.real - open_loop)[:, n:0:-1]
+    return H @ T
+
+
+def _pole_vector(poles, pairs, region):
+    """A start in the structure with ``pairs`` complex pairs, projected into the region.
+
+    Poles are sorted by imaginary part; the ``pairs`` pole pairs of largest
+    ``|Im|`` (or adjacent real poles, merged) become ``sigma ± j omega``.
+    """
+    alpha, zeta, radius = region
+    poles = np.asarray(poles, complex)
+    upper = sorted(poles[poles.imag > 0], key=lambda z: -z.imag)
+    reals = sorted(poles[poles.imag == 0].real.tolist() +
+                   [z.real for z in upper[pairs:] for _ in range(2)])
+    pair_list = [(z.real, z.imag) for z in upper[:pairs]]
+    while len(pair_list) < pairs:   # merge two real poles into a double one
+        a, b = reals.pop(), reals.pop()
+        pair_list.append((0.5 * (a + b), 0.0))
+    return _project(np.array([v for pair in pair_list for v in pair] + reals), pairs, region)
+
+
+def _project(x, pairs, region):
+    """Move a structure vector into the region: real parts clipped, then |omega| cut."""
+    alpha, zeta, radius = region
+    x = np.array(x, float)
+    real = np.r_[np.arange(0, 2 * pairs, 2), np.arange(2 * pairs, x.size)].astype(int)
+    x[real] = np.clip(x[real], -radius, -alpha)
+    slope = np.sqrt(1.0 - zeta ** 2) / zeta if zeta > 0 else np.inf
+    for j in range(pairs):
+        s, w = x[2 * j], x[2 * j + 1]
+        x[2 * j + 1] = min(abs(w), -s * slope, np.sqrt(max(radius ** 2 - s ** 2, 0.0)))
+    return x
+
+
+def _poles(x, n, pairs):
+    """Complex poles of a structure vector (numpy)."""
+    out = []
+    for j in range(pairs):
+        out += [complex(x[2 * j], x[2 * j + 1]), complex(x[2 * j], -x[2 * j + 1])]
+    return np.array(out + [complex(p) for p in x[2 * pairs:]])
+
+
+def _pole_solver(T, open_loop, pairs):
+    """IPOPT on the pole coordinates of one structure; region and scale as parameters."""
+    import casadi
+
+    from .nlp import ipopt_solver
+
+    n = T.shape[0]
+    x = casadi.SX.sym("x", n)
+    p = casadi.SX.sym("p", 3)       # zeta', radius', objective scale
+    d = [1.0]
+    for j in range(pairs):          # s^2 - 2 sigma s + sigma^2 + omega^2
+        s, w = x[2 * j], x[2 * j + 1]
+        q = [1.0, -2.0 * s, s * s + w * w]
+        d = [sum(d[i] * q[k - i] for i in range(len(d)) if 0 <= k - i < 3)
+             for k in range(len(d) + 2)]
+    for j in range(2 * pairs, n):
+        d = [(d[k] if k < len(d) else 0.0) - (x[j] * d[k - 1] if k >= 1 else 0.0)
+             for k in range(len(d) + 1)]
+    H = [d[n - k] - float(open_loop[n - k]) for k in range(n)]
+    G = [sum(H[k] * float(T[k, j]) for k in range(n)) for j in range(n)]
+    f = sum(g * g for g in G) / p[2]
+    g = []
+    for j in range(pairs):
+        s, w = x[2 * j], x[2 * j + 1]
+        g += [(s * s + w * w) / p[1] ** 2 - 1.0,
+              (w * w * p[0] ** 2 - s * s * (1.0 - p[0] ** 2)) / p[1] ** 2]
+    return ipopt_solver(f"min_norm_poles_{pairs}", {"x": x, "p": p, "f": f,
+                                                     "g": casadi.vertcat(*g)},
+                        tol=1e-14, max_iter=3000)
+
+
+class PoleProblem:
+    """Minimum ``||G||`` over pole sets in a region, for one input.
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+    B : ndarray, shape (n, 1)
+    reference : ndarray, shape (1, n)
+        A gain in the region (the LMI design): its squared norm scales the
+        objective of every run alike, so that IPOPT's tolerance means the
+        same thing whatever the start.
+    """
+
+    def __init__(self, A, B, reference):
+        from ..analysis.canonical import phase_variable_form
+
+        self.A, self.B = A, B
+        self.scale = max(float(np.sum(np.square(reference))), 1e-300)
+        self.T, _, _, self.open_loop = phase_variable_form(A, B)
+        self.n = A.shape[0]
+        self._solvers = {}
+
+    def norms(self, poles):
+        """``||G||`` of a batch of pole sets (shape (N, n))."""
+        return np.linalg.norm(gains_from_poles(self.T, self.open_loop, poles), axis=1)
+
+    def local(self, start, pairs, region):
+        """IPOPT from one start: ``(norm, poles)`` or ``None`` when it found no point."""
+        if pairs not in self._solvers:
+            self._solvers[pairs] = _pole_solver(self.T, self.open_loop, pairs)
+        solver = self._solvers[pairs]
+        alpha, zeta, radius = region
+        x0 = _pole_vector(start, pairs, region)
+        lbx = [-radius, 0.0] * pairs + [-radius] * (self.n - 2 * pairs)
+        ubx = [-alpha, radius] * pairs + [-alpha] * (self.n - 2 * pairs)
+        sol = solver(x0=x0, p=[zeta, radius, self.scale], lbx=lbx, ubx=ubx,
+                     lbg=-np.inf, ubg=0.0)
+        if not self._solvers[pairs].stats()["success"]:
+            return None
+        # IPOPT meets the constraints to ~1e-9; the projection makes them exact
+        poles = _poles(_project(np.asarray(sol["x"]).ravel(), pairs, region), self.n, pairs)
+        return float(self.norms(poles[None])[0]), poles
+
+    def best(self, starts, region, structures=None):
+        """Best local optimum over the structures (default all) and starts:
+        ``(norm, poles, pairs)``."""
+        best = None
+        for pairs in (range(self.n // 2 + 1) if structures is None else structures):
+            for start in starts:
+                found = self.local(start, pairs, region)
+                if found and (best is None or found[0] < best[0]):
+                    best = (*found, pairs)
+        if best is None:
+            raise SolverError("IPOPT found no pole set in the region")
+        return best
+
+
+def in_region_all(poles, region, tol=0.0):
+    """Every pole inside ``region = (alpha, zeta, radius)`` (relative ``tol``)."""
+    from .placement import in_region
+
+    return bool(in_region(poles, *region, tol=tol).all())
+
+
+def random_pole_sets(n, region, count, rng):
+    """``count`` random conjugate-complete pole sets in the region (shape (count, n)).
+
+    Each set has a random number of complex pairs; moduli are log-uniform
+    between ``max(alpha, radius * 1e-6)`` and ``radius``, angles uniform in
+    the damping cone, real parts clipped to ``<= -alpha``.
+    """
+    alpha, zeta, radius = region
+    lo = max(alpha, radius * 1e-6)
+    theta_max = np.arccos(zeta)
+    modulus = np.exp(rng.uniform(np.log(lo), np.log(radius), (count, n)))
+    angle = rng.uniform(0.0, theta_max, (count, n))
+    z = -modulus * np.exp(1j * angle)
+    z = np.minimum(z.real, -alpha) + 1j * z.imag
+    pairs = rng.integers(0, n // 2 + 1, count)
+    out = z.real.astype(complex)
+    for i in range(count):
+        k = pairs[i]
+        out[i, 0:2 * k:2] = z[i, 0:2 * k:2]
+        out[i, 1:2 * k:2] = np.conj(z[i, 0:2 * k:2])
+    return out
+
+
+def _gain_solver(A, B, region, frequency):
+    """IPOPT on the entries of G under the region conditions (several inputs).
+
+    The region ``(alpha', zeta', radius')`` is fixed when the solver is built
+    (the conditions' structure depends on it). The polynomial is taken in
+    ``s / frequency`` (coefficients ``c_k / frequency**k``), so that its
+    roots, and the Hurwitz determinants, are of order one; the objective's
+    and conditions' scales are parameters.
+    """
+    import casadi
+
+    from ..analysis.extended import characteristic_coefficients
+    from ..analysis.stability import region_conditions
+    from .nlp import ipopt_solver
+
+    n, m = B.shape
+    x = casadi.SX.sym("G", m * n)
+    closed = [[float(A[i, j]) - sum(float(B[i, k]) * x[k * n + j] for k in range(m))
+               for j in range(n)] for i in range(n)]
+    coeffs = [c / frequency ** k for k, c in enumerate(characteristic_coefficients(closed))]
+    alpha, zeta, radius = region
+    values, _ = region_conditions(coeffs, alpha / frequency, zeta, radius / frequency)
+    g = casadi.vertcat(*values)
+    p = casadi.SX.sym("p", g.shape[0] + 1)
+    f = casadi.sumsqr(x) / p[0]
+    conditions = casadi.Function("conditions", [x], [g])
+    solver = ipopt_solver("min_norm_gain", {"x": x, "p": p, "f": f, "g": g / p[1:]},
+                          tol=1e-12, max_iter=3000, constr_viol_tol=1e-10)
+    return solver, conditions
+
+
+class GainProblem:
+    """Minimum ``||G||_F`` with every pole of ``A - BG`` in a region, any number of inputs."""
+
+    def __init__(self, A, B, reference):
+        self.A, self.B = A, B
+        self.reference = np.asarray(reference, float).ravel()
+        poles = np.linalg.eigvals(A - B @ np.asarray(reference, float))
+        self.frequency = float(np.exp(np.mean(np.log(np.maximum(np.abs(poles), 1e-300)))))
+        self._solvers = {}
+
+    def local(self, G0, region):
+        """IPOPT from the gain ``G0``: ``(norm, G)`` or ``None`` when it found no point."""
+        key = tuple(region)
+        if key not in self._solvers:
+            self._solvers[key] = _gain_solver(self.A, self.B, region, self.frequency)
+        solver, conditions = self._solvers[key]
+        # objective and conditions scaled by their values at the reference gain, the
+        # same for every start (a start's own values would loosen IPOPT's tolerance)
+        x0 = np.asarray(G0, float).ravel()
+        ref = self.reference
+        scale = np.abs(np.asarray(conditions(ref)).ravel())
+        p = [max(float(ref @ ref), 1e-300), *np.maximum(scale, 1e-12 * scale.max())]
+        try:
+            sol = solver(x0=x0, p=p, lbg=0.0, ubg=np.inf)
+        except RuntimeError:
+            return None
+        if not solver.stats()["success"]:
+            return None
+        G = np.asarray(sol["x"]).reshape(self.B.shape[1], -1)
+        # coalescing poles at the optimum split by ~sqrt(IPOPT's tolerance) in float64
+        if not in_region_all(np.linalg.eigvals(self.A - self.B @ G), region, LOCAL_TOL):
+            return None
+        return float(np.linalg.norm(G)), G
+
+    def best(self, starts, region):
+        """Best local optimum over the starting gains: ``(norm, G)``."""
+        found = [f for f in (self.local(G0, region) for G0 in starts) if f is not None]
+        if not found:
+            raise SolverError("IPOPT found no gain with every pole in the region")
+        return min(found, key=lambda f: f[0])
+
+
+def _random_gains(A, B, G_start, region, count, rng):
+    """Starting gains: half the LMI gain with random factors, half placed random poles."""
+    from .placement import place_poles
+
+    out = [G_start * rng.uniform(0.1, 2.0, G_start.shape) for _ in range(count // 2)]
+    for poles in random_pole_sets(A.shape[0], region, count - len(out), rng):
+        try:
+            out.append(place_poles(A, B, poles)[0])
+        except RedesignError:   # a random pole repeated more often than rank(B)
+            continue
+    return out
+
+
+def _poles_inside(A, B, G, region):
+    """40-digit poles of ``A - BG`` and whether all are strictly inside the region."""
+    from ..analysis.extended import feedback_poles
+
+    poles = np.array([complex(z) for z in feedback_poles(A, B, G)])
+    # the 40-digit roots are right to far below 1e-20; tol 0 is the strict test
+    return poles, in_region_all(poles, region, tol=0.0)
+
+
+def min_norm_region_gain(A, B, alpha, zeta, radius, G_start, margin=None, seed=0,
+                         random_starts=8, samples=20000):
+    """The minimum-norm gain with every pole in the region, verified by multistart.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+    B : array_like, shape (n, m)
+    alpha, zeta, radius : float
+        The region (1/s, -, rad/s), as in :func:`redesign.design.placement.region_placement`.
+    G_start : array_like, shape (m, n)
+        A gain with every pole in the region (the LMI design): a start, and
+        the bound the optimum must beat.
+    margin : float, optional
+        Relative contraction of the region for the design (:func:`contracted_region`).
+        Default: the smallest of :data:`MARGINS` whose exported float64 gain
+        has every 40-digit pole strictly inside the original region.
+    seed : int
+        Seed of the verification's random starts and samples.
+    random_starts : int
+        Random starts of the verification multistart (per structure for one input).
+    samples : int
+        Random pole sets scored by the verification (one input).
+
+    Returns
+    -------
+    dict
+        ``G`` (m, n) float64, ``norm`` (``||G||_F`` of that G), ``infimum``
+        (the norm at margin 0), ``margin``, ``poles`` (40-digit poles of
+        ``A - BG``, as complex), ``inside`` (all strictly in the region),
+        ``structure`` (text), ``verification`` (dict: ``best`` norm found,
+        ``checked`` (what was run), ``refuted`` (something beat the design
+        by :data:`BETTER`), ``conclusive`` (at least :data:`MIN_CONVERGED`
+        runs converged)) and ``method``.
+    """
+    A = np.asarray(A, float)
+    B = np.asarray(B, float)
+    G_start = np.atleast_2d(np.asarray(G_start, float))
+    n, m = B.shape
+    original = (alpha, zeta, radius)
+    search_rng, check_rng = (np.random.default_rng(s) for s in
+                             np.random.SeedSequence(seed).spawn(2))
+    single = m == 1
+    problem = (PoleProblem if single else GainProblem)(A, B, G_start)
+
+    # the infimum: a multistart over the original region; the margins continue from it
+    if single:
+        starts = [np.linalg.eigvals(A - B @ G_start), np.linalg.eigvals(A),
+                  *random_pole_sets(n, original, random_starts, search_rng)]
+        infimum, infimum_poles, pairs = problem.best(starts, original)
+        infimum_G = gains_from_poles(problem.T, problem.open_loop, infimum_poles[None])
+    else:
+        starts = [G_start, *_random_gains(A, B, G_start, original, random_starts, search_rng)]
+        infimum, infimum_G = problem.best(starts, original)
+        infimum_poles = None
+
+    for mu in (MARGINS if margin is None else (margin,)):
+        region = contracted_region(alpha, zeta, radius, mu)
+        if mu == 0.0:
+            G, design_poles = infimum_G, infimum_poles
+        elif single:
+            _, design_poles, _ = problem.best([infimum_poles], region, structures=[pairs])
+            G = gains_from_poles(problem.T, problem.open_loop, design_poles[None])
+        else:
+            _, G = problem.best([infimum_G, G_start], region)
+            design_poles = None
+        G = G.reshape(m, n)
+        poles, inside = _poles_inside(A, B, G, original)
+        if inside:
+            break
+    norm = float(np.linalg.norm(G))
+
+    # verification: local optima from fresh random starts and (one input) random
+    # samples, in the same contracted region; none may beat the design by BETTER
+    if single:
+        found = [problem.local(s, k, region)
+                 for s in random_pole_sets(n, region, random_starts, check_rng)
+                 for k in range(n // 2 + 1)]
+        sets = random_pole_sets(n, region, samples, check_rng)
+        keep = np.array([in_region_all(s, region) for s in sets])
+        sampled = float(problem.norms(sets[keep]).min()) if keep.any() else np.inf
+        converged = [f[0] for f in found if f]
+        best = min([sampled, *converged])
+        checked = (f"{len(converged)} of {len(found)} IPOPT runs from random pole sets "
+                   f"converged; {int(keep.sum())} random pole sets scored")
+    else:
+        found = [problem.local(G0, region)
+                 for G0 in _random_gains(A, B, G_start, region, 2 * random_starts, check_rng)]
+        converged = [f[0] for f in found if f]
+        best = min(converged, default=np.inf)
+        checked = (f"{len(converged)} of {len(found)} IPOPT runs from perturbed LMI gains "
+                   "and placed random poles converged in the region")
+    refuted = bool(best < norm * (1.0 - BETTER))
+    conclusive = len(converged) >= MIN_CONVERGED
+    return {"G": G, "norm": norm, "infimum": infimum, "margin": float(mu), "poles": poles,
+            "inside": inside, "design_poles": design_poles,
+            "structure": describe_structure(poles if design_poles is None else design_poles,
+                                            region),
+            "verification": {"best": float(best), "checked": checked, "refuted": refuted,
+                             "conclusive": conclusive},
+            "method": ("IPOPT on the closed-loop poles, gain by eq. 2-37" if single
+                       else "IPOPT on G under the region conditions, from the LMI gain")}
+
+
+def describe_structure(poles, region, rel=1e-4):
+    """Which poles lie on which side of the region, e.g. ``"4 poles at -1.02 on Re s = -alpha"``."""
+    alpha, zeta, radius = region
+    poles = np.asarray(poles, complex)
+    parts, used = [], np.zeros(poles.size, bool)
+    for i, z in enumerate(poles):
+        if used[i] or z.imag < -rel * max(1, abs(z)):
+            continue
+        same = (np.abs(poles - z) <= 1e-4 * max(1.0, abs(z))) & ~used
+        used |= same
+        if z.imag > rel * max(1, abs(z)):
+            used |= np.abs(poles - np.conj(z)) <= 1e-4 * max(1.0, abs(z))
+        sides = []
+        scale = rel * max(1.0, abs(z))
+        if abs(z.real + alpha) <= scale:
+            sides.append("Re s = -alpha")
+        if zeta > 0 and abs(-z.real - zeta * abs(z)) <= scale:
+            sides.append("damping = zeta")
+        if abs(abs(z) - radius) <= scale:
+            sides.append("|s| = radius")
+        where = f"{z.real:.6g}" + (f" ± {abs(z.imag):.6g}j" if abs(z.imag) > scale else "")
+        count = int(same.sum())
+        noun = "pair" if abs(z.imag) > scale else "pole"
+        parts.append(f"{count} {noun}{'s' if count > 1 else ''} at {where}"
+                     + (f" on {' and '.join(sides)}" if sides else " inside"))
+    return "; ".join(parts)
