@@ -1,6 +1,7 @@
 """Every status is earned by checks that can fail: break the check, and the status and exit code change."""
 
 import numpy as np
+import pytest
 
 N2 = ["lst-limit-cycle-discrete", "--set", "design.n=2", "--set", "design.continuation=[]",
       "--set", "design.curves={n_phi=[3, 4], phi_points=2, n_zero=[10, 11]}"]
@@ -115,3 +116,81 @@ def test_region_placement_fails_when_an_exported_pole_leaves_the_region(run_cli,
     code, out, _ = run_cli("solve", *REGION)
     assert code == 1 and out.startswith("lst-region-placement: failed")
     assert "[FAIL] minimum-norm gain: 40-digit poles" in out
+
+
+# One problem per kind: every check its module makes is turned into a failure, and the
+# status must fall to "failed" with exit 1 (before: a verified status, exit 0).
+FAILING_CHECKS = [
+    ("dc-motor-lqr", ["lqr_kind"], []),
+    ("lst-lqr-sweep", ["lst_kinds", "lqr_kind"], ["--set", "design.rows=[[1e4, 1]]"]),
+    ("lst-inverse-lqr", ["lst_kinds"], ["--set", "design.scan=[0, 0]",
+                                        "--set", "design.table_rows=[]"]),
+    ("lst-pole-placement", ["lst_kinds"], ["--set", "design.cases=[]"]),
+    ("dc-motor-digital-redesign", ["digital_kinds"], []),
+    ("ch5-double-integrator-h-bounds", ["digital_kinds"], []),
+    ("ex6-1-dynamic-controller", ["dynamic_kinds"], []),
+    ("lst-output-feedback", ["dynamic_kinds", "dynamic_search"], []),
+    ("lst-limit-cycle", ["limit_cycle_kinds"], []),
+    ("lst-robust-h-weighting", ["robust_problem"], ["--set", "design.T_range=[0.05, 0.1]"]),
+    ("lst-simulate", ["friction_sim_kind"],
+     ["--set", 'design.cases=[{label = "c", law = "A", samplers = 1, T = 0.25, '
+      'theta_v0 = 5e-8, t_end = 10.0}]', "--set", 'design.plot=["c"]']),
+]
+
+
+@pytest.mark.parametrize("name, modules, overrides", FAILING_CHECKS,
+                         ids=[case[0] for case in FAILING_CHECKS])
+def test_a_failing_check_fails_the_result(run_cli, monkeypatch, name, modules, overrides):
+    import importlib
+
+    from redesign.design import common
+
+    code, out, _ = run_cli("solve", name, *overrides)
+    assert code == 0 and ": failed" not in out.splitlines()[0]
+
+    def failing(name, passed, value=None, detail=""):
+        return {**common.check(name, passed, value, detail), "passed": False}
+
+    for module in modules:
+        monkeypatch.setattr(importlib.import_module(f"redesign.design.{module}"), "check",
+                            failing)
+    code, out, _ = run_cli("solve", name, *overrides)
+    assert code == 1 and out.startswith(f"{name}: failed"), out[:300]
+
+
+def test_a_verified_status_without_checks_is_withdrawn():
+    """The rule enforced for every kind: a verified status needs checks, all passed."""
+    from redesign.problems.registry import earned_status
+    from redesign.problems.result import Result
+
+    def result(status, checks):
+        return Result(problem="x", title="x", kind="region-placement", status=status,
+                      model={}, verification=checks)
+
+    assert earned_status(result("optimal", [])).status == "failed"
+    assert earned_status(result("feasible", [{"name": "c", "passed": False}])).status == "failed"
+    assert earned_status(result("infeasible", [{"name": "c", "passed": True}])).status == \
+        "infeasible"
+
+
+def test_a_refuted_lag_sweep_row_fails_the_sweep(run_cli, monkeypatch):
+    """lag-sweep: each row's optimum is verified; one refuted row fails the result."""
+    from redesign.design import spectral
+
+    argv = ["p66-lag-sweep"]
+    code, out, _ = run_cli("solve", *argv)
+    assert code == 0 and out.startswith("p66-lag-sweep: optimal")
+    real = spectral.verify_optimum
+    calls = []
+
+    def refuting_second(*args, **kwargs):
+        checks, best = real(*args, **kwargs)
+        calls.append(1)
+        if len(calls) == 2:
+            checks = checks + [{"name": "injected refutation", "passed": False,
+                                "value": None, "detail": "test"}]
+        return checks, best
+
+    monkeypatch.setattr(spectral, "verify_optimum", refuting_second)
+    code, out, _ = run_cli("solve", *argv)
+    assert code == 1 and out.startswith("p66-lag-sweep: failed") and "injected" in out

@@ -74,6 +74,26 @@ def kind_module(kind):
     return getattr(target, name) if name else target
 
 
+def earned_status(result):
+    """The result, its verified status withdrawn (``failed``) unless its checks earn it.
+
+    A kind sets its own status from its checks; this is the rule every kind
+    obeys, enforced once: a verified status (:func:`verified_statuses`) needs at
+    least one check, and every check passed.
+    """
+    if result.status not in verified_statuses(result.kind):
+        return result
+    failed = [c["name"] for c in result.verification if not c["passed"]]
+    if result.verification and not failed:
+        return result
+    import dataclasses
+
+    return dataclasses.replace(
+        result, status="failed",
+        message=("verification failed: " + "; ".join(failed) if failed
+                 else f"no check confirms the answer ({result.message or 'no message'})"))
+
+
 def solve_problem(problem):
     """Solve a validated problem with its kind; numerical breakdowns become SolverError.
 
@@ -92,7 +112,7 @@ def solve_problem(problem):
     try:
         with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            return kind_module(problem.kind).solve(problem)
+            return earned_status(kind_module(problem.kind).solve(problem))
     except (np.linalg.LinAlgError, FloatingPointError, OverflowError) as exc:
         raise SolverError(f"{problem.name}: numerical failure ({type(exc).__name__}: {exc})") from None
     except ValueError as exc:
