@@ -97,6 +97,33 @@ def test_robust_weighting_reverified_on_a_denser_box():
     assert all(robust_row[col] < row[col] for row in seed_rows)
 
 
+def test_robust_weighting_sensitivity_rows_hold_at_the_worst_scenario():
+    """Each row's worst case over the box is at least its 40-digit radius at the worst
+    scenario of the optimum (1e-9), and the recommended rounding is within 1 %."""
+    from redesign.design.weighting_polish import weighting_radius
+    from redesign.models import lst
+
+    problem, result = solved("lst-robust-h-weighting")
+    d = problem.design
+    G0 = np.array([d["G0"]], float)
+    worst = result.certificate["worst_case"]
+    A, B = lst.state_space({**problem.model_params,
+                            **{k: worst[k] for k in d["uncertainty"]}})
+    value = result.objective["value"]
+    rows = result.tables["sensitivity"]["rows"]
+    assert len(rows) == 9
+    for change, H, rho in rows:
+        at_worst = float(weighting_radius(A, B, G0, float(worst["T"]), np.array(H)))
+        assert rho >= at_worst * (1 - 1e-9), change
+    eight = next(r for r in rows if r[0] == "rounded to 8 significant digits")
+    assert eight[2] == pytest.approx(value, rel=1e-6)
+    rec = result.objective["recommended"]
+    assert rec["spectral_radius"] <= value * 1.01
+    shorter = [r for r in rows if r[0].startswith("rounded") and
+               int(r[0].split()[2]) < rec["digits"]]
+    assert all(r[2] > value * 1.01 for r in shorter)
+
+
 def test_robust_objective_is_the_40_digit_worst_case_of_the_exported_gains():
     """Rebuild F at the worst scenario from the exported JSON in 40 digits (mpmath.eig).
 

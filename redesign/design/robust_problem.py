@@ -309,16 +309,19 @@ class RobustWeightingKind(KindBase):
         value, structure, value_check = _exported_weighting_worst(model, params, G0, names,
                                                                   opt)
         checks.append(value_check)
+        sensitivity, recommended = _weighting_sensitivity(rw, model, params, G0, names, box,
+                                                          cap, opt, value)
         return Result(
             **verdict(checks),
             gains={"H": opt.H.tolist()},
             objective={"name": "worst-case spectral radius", "value": value,
-                       "structure": structure},
+                       "structure": structure, "recommended": recommended},
             certificate={"worst_case": opt.worst_case, "scenarios": opt.scenarios,
                          "gain_cap": cap},
             tables={"comparison": table(columns, rows),
                     "exchange": table(list(opt.rounds[0]), [list(r.values())
-                                                            for r in opt.rounds])},
+                                                            for r in opt.rounds]),
+                    "sensitivity": sensitivity},
             solver={"name": "ipopt (CasADi) + Nelder-Mead polish, scenario exchange",
                     "time_s": time.perf_counter() - t0, "rounds": len(opt.rounds)},
             verification=checks, **base)
@@ -335,7 +338,11 @@ def _exported_weighting_worst(model, params, G0, names, opt):
     from .weighting_polish import weighting_radius
 
     keys = ["T", *names]
-    points = [opt.worst_case] + list(opt.scenarios)
+    points = []
+    for s in [opt.worst_case, *opt.scenarios]:  # the worst case is one of the scenarios
+        if not any(all(abs(s[k] - q[k]) <= 1e-6 * max(1.0, abs(q[k])) for k in keys)
+                   for q in points):
+            points.append(s)
     float_radius = [rw.radius_and_gain(rw.scenario_data(model, params, G0, names,
                                                         np.array([s[k] for k in keys])),
                                        opt.H)[0] for s in points]
@@ -357,6 +364,44 @@ def _exported_weighting_worst(model, params, G0, names, opt):
         gap <= 1e-6, gap, f"{value:.12g} vs {opt.worst:.12g} at {len(active)} active scenarios")
 
 
+def _scenario_set_worst(datas, Hs, cap):
+    """Worst radius of stacked weightings ``Hs`` (N, n) over a scenario set's
+    ``(L, theta, D)``; inf where a redesigned gain exceeds ``cap``. A lower bound
+    of the worst case over the box."""
+    from .weighting import radii_for_weightings
+
+    Hs = np.atleast_2d(np.asarray(Hs, float))
+    lower = np.zeros(len(Hs))
+    for L, theta, D in datas:
+        lead = Hs @ theta
+        Hs = np.where(lead[:, None] < 0, -Hs, Hs)
+        lead = np.abs(lead)
+        gains = np.abs(Hs @ D) / np.maximum(lead, 1e-300)[:, None]
+        rho = radii_for_weightings(L, Hs)
+        rho = np.where((gains.max(axis=1) <= cap * (1 + 1e-6)) & np.isfinite(rho), rho,
+                       np.inf)
+        lower = np.maximum(lower, rho)
+    return lower
+
+
+def _weighting_sensitivity(rw, model, params, G0, names, box, cap, opt, value):
+    """Sensitivity table of the exported H: screened on the scenario set, each row's
+    worst case then taken over the whole box (as the optimum's)."""
+    from .sensitivity import recommended_rounding, sensitivity_table
+
+    datas = [rw.scenario_data(model, params, G0, names,
+                              np.array([s[k] for k in ["T", *names]])) for s in opt.scenarios]
+
+    def refine(H):
+        return robust.worst_case_over(
+            rw.scenario_radius(model, params, G0, names, np.asarray(H, float), cap), box,
+            [13] + [5] * len(names), 3, ["log"] + ["linear"] * len(names))[0]
+
+    sens = sensitivity_table(lambda Hs: _scenario_set_worst(datas, Hs, cap), opt.H,
+                             refine=refine)
+    return sens, recommended_rounding(sens, value)
+
+
 def _sampled_weightings_check(rw, model, params, G0, names, box, cap, opt, samples):
     """Random unit weightings around and far from the optimum, screened on the final
     scenario set (a lower bound of their worst case); any below t is re-checked on the box."""
@@ -372,15 +417,7 @@ def _sampled_weightings_check(rw, model, params, G0, names, box, cap, opt, sampl
     far = rng.normal(size=(samples - samples // 2, v0.size))
     Hs = np.vstack([near, far]) * S
     Hs /= np.linalg.norm(Hs, axis=1, keepdims=True)
-    lower = np.zeros(len(Hs))
-    for L, theta, D in datas:
-        lead = Hs @ theta
-        Hs = np.where(lead[:, None] < 0, -Hs, Hs)
-        lead = np.abs(lead)
-        gains = np.abs(Hs @ D) / np.maximum(lead, 1e-300)[:, None]
-        rho = radii_for_weightings(L, Hs)
-        rho = np.where((gains.max(axis=1) <= cap) & np.isfinite(rho), rho, np.inf)
-        lower = np.maximum(lower, rho)
+    lower = _scenario_set_worst(datas, Hs, cap)
     suspects = np.flatnonzero(lower < opt.t * (1 - 1e-9))
     better = 0
     for i in suspects[np.argsort(lower[suspects])][:5]:
