@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 from scipy.optimize import fsolve
 
 from redesign.design import spectral
@@ -96,6 +97,38 @@ def test_exported_gains_reproduce_the_objective_in_40_digits(name):
     rho = p66_radius_40(params)
     assert float(rho) == pytest.approx(data["objective"]["value"], rel=1e-6)
     assert data["closed_loop"]["spectral_radius"] == data["objective"]["value"]
+
+
+@settings(max_examples=6, deadline=None)
+@given(st.floats(0.05, 0.3), st.floats(0.0, 0.3), st.sampled_from(["json", "toml", "csv"]))
+def test_exported_then_reloaded_gains_reproduce_the_objective(tau_e, delta_d, fmt):
+    """Any engine in the box: export, parse the file as a user would, rebuild in 40 digits.
+
+    The gains come back from the text alone (JSON, TOML or the CSV's value
+    column) and must give objective.value to 1e-6 relative.
+    """
+    import csv
+    import io
+    import json
+    import tomllib
+
+    from redesign.export import render
+    from redesign.problems.loader import load_problem
+    from redesign.problems.registry import solve_problem
+
+    problem = load_problem("p66-best-lag", [f"model.tau_e={tau_e!r}",
+                                            f"model.delta_d={delta_d!r}"])
+    result = solve_problem(problem)
+    assert result.status == "optimal", result.message
+    text = render(result.to_dict(), fmt)
+    if fmt == "json":
+        gains = json.loads(text)["gains"]
+    elif fmt == "toml":
+        gains = tomllib.loads(text)["gains"]
+    else:
+        gains = {row["gain"]: float(row["value"]) for row in csv.DictReader(io.StringIO(text))}
+    params = {**problem.model_params, **gains}
+    assert p66_radius_40(params) == pytest.approx(result.objective["value"], rel=1e-6)
 
 
 def test_sensitivity_table_and_recommended_rounding():
