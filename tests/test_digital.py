@@ -205,3 +205,35 @@ def test_optimal_h_row_status_follows_its_checks(monkeypatch):
     statuses = [r[2] for r in result.tables["schedule"]["rows"]]
     assert all(s.startswith("failed: law A") and "gain limit" in s for s in statuses)
     assert result.status == "failed"
+
+
+def test_optimal_h_schedule_rows_recommend_a_rounding():
+    """Each schedule row's recommended rounding of G_W, recomputed here from phi, theta.
+
+    The radius of the rounded G_W by numpy eigenvalues of phi - theta G (float64,
+    as the sensitivity table uses: 1e-6 relative covers a quadruple root's
+    eigenvalue error at these radii) is the row's rho_recommended, within 1 % of
+    rho; one digit fewer is not. Law C, T = 0.1 and 0.25: simple leading roots.
+    """
+    import redesign
+    from redesign.design.digital import redesign_matrices
+
+    result = redesign.solve("lst-optimal-h-weighting",
+                            overrides={"design.law": "C", "design.T": [0.1, 0.25]})
+    tab = result.tables["schedule"]
+    rows = [dict(zip(tab["columns"], r)) for r in tab["rows"]]
+    G0 = lst.control_law("C")[0]
+    for row in rows:
+        digits = row["recommended_digits"]
+        assert digits is not None and row["status"] == "optimal"
+        mats = redesign_matrices(A, B, G0, row["T"])
+        G = np.array([row[f"G_W{j}"] for j in range(1, 5)])
+
+        def radius(d):
+            rounded = np.array([float(f"{v:.{d}g}") for v in G])
+            return max(abs(np.linalg.eigvals(mats["phi"] - mats["theta"] @ rounded[None, :])))
+
+        assert radius(digits) == pytest.approx(row["rho_recommended"], rel=1e-6)
+        assert row["rho_recommended"] <= 1.01 * row["rho"]
+        if digits > 3:
+            assert radius(digits - 1) > 1.01 * row["rho"]

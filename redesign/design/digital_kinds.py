@@ -372,8 +372,9 @@ class OptimalHKind(KindBase):
                                           100, 10 ** 6)}
 
     COLUMNS = ["law", "T", "status", "H1", "H2", "H3", "H4", "G_W1", "G_W2", "G_W3", "G_W4",
-               "objective", "rho", "rho_limit", "structure", "infimum_rho", "sample_best", "rho_H_1100", "rho_H_1000",
-               "rho_H_1111", "stable_fraction"]
+               "objective", "rho", "rho_limit", "structure", "infimum_rho", "sample_best",
+               "rho_H_1100", "rho_H_1000", "rho_H_1111", "stable_fraction",
+               "recommended_digits", "rho_recommended"]
 
     @staticmethod
     def solve(problem):
@@ -388,7 +389,7 @@ class OptimalHKind(KindBase):
                     failed = [c["name"] for c in row_checks if not c["passed"]]
                     row[2] = "optimal" if not failed else "failed: " + "; ".join(failed)
                     solved.append(info)
-                rows.append(row)
+                rows.append(row + OptimalHKind._rounding(info, d))
                 checks += row_checks
         ok = all(c["passed"] for c in checks) and bool(solved)
         single = len(d["T"]) == 1 and len(d["laws"]) == 1 and bool(solved)
@@ -402,11 +403,9 @@ class OptimalHKind(KindBase):
             info = solved[0]
             objective = {"name": d["objective"], "value": info["value"]}
             if d["objective"] == "spectral_radius":
-                from .digital import spectral_radii
-                from .sensitivity import recommended_rounding, sensitivity_table
+                from .sensitivity import recommended_rounding
 
-                tables["sensitivity"] = sensitivity_table(
-                    lambda points: spectral_radii(info["mats"], points), info["G_W"])
+                tables["sensitivity"] = info["sensitivity"]
                 objective.update(limit=info["limit"], structure=info["structure"],
                                  recommended=recommended_rounding(tables["sensitivity"],
                                                                   info["rho"]))
@@ -423,6 +422,20 @@ class OptimalHKind(KindBase):
             tables=tables,
             solver={"name": "ipopt (casadi) + closed-form infimum + 50-digit polish"},
             verification=checks, **base)
+
+    @staticmethod
+    def _rounding(info, d):
+        """``recommended_digits`` and ``rho_recommended`` of one schedule row: the
+        shortest rounding of G_W within 1 % of its radius (:mod:`.sensitivity`)."""
+        if info is None or d["objective"] != "spectral_radius":
+            return [None, None]
+        from .digital import spectral_radii
+        from .sensitivity import recommended_rounding, sensitivity_table
+
+        info["sensitivity"] = sensitivity_table(
+            lambda points: spectral_radii(info["mats"], points), info["G_W"])
+        rec = recommended_rounding(info["sensitivity"], info["rho"])
+        return [None, None] if rec is None else [rec["digits"], rec["spectral_radius"]]
 
     @staticmethod
     def _one(A, B, G0, law, T, d):
