@@ -145,7 +145,8 @@ class LimitCycleKind(KindBase):
         if d["initial"] is not None:
             start = harmonic.newton(balance, [d["initial"]])[0]
             index = _match(start, sc.roots)
-            checks.append(_start_check(balance, d["initial"], start, index, "omega", sc.roots))
+            checks.append(_start_check(balance, d["initial"], start, index, "omega", sc.roots,
+                                       [box["omega"], box["amplitude"]]))
             chosen = index
         elif any(s for s, _ in loeb):
             chosen = next(i for i, (s, _) in enumerate(loeb) if s)
@@ -218,16 +219,26 @@ def _degree_check(sc):
                  f"winding {sc.winding}, {len(sc.roots)} solutions, signed count {sc.degree}")
 
 
-def _start_check(balance, initial, start, index, name, roots):
+def _start_check(balance, initial, start, index, name, roots, box):
     """Newton from design.initial reaches a scan solution and the quasi-Newton method agrees,
-    or (no solution in the box) neither converges."""
+    or (no solution in the box) neither converges to a point in the box.
+
+    ``box`` is ``[[x_lo, x_hi], [a_lo, a_hi]]``: a start may converge to a
+    solution outside it (another limit cycle), which does not contradict an
+    empty box.
+    """
     from ..analysis import harmonic
+
+    def in_box(root):
+        return root.converged and all(lo <= v <= hi for v, (lo, hi) in
+                                      zip((root.x, root.amplitude), box))
 
     qn = harmonic.quasi_newton(balance, initial)
     agree = start.converged and qn.converged and _same(start, qn) and index is not None
-    neither = not roots and not start.converged and not qn.converged
+    neither = not roots and not in_box(start) and not in_box(qn)
     return check("Newton and hybr from design.initial reach the same scan solution (or, with "
-                 "none in the box, neither converges)", agree or neither, start.residual,
+                 "none in the box, neither converges to a point in it)", agree or neither,
+                 start.residual,
                  f"newton ({name} {start.x:.10g}, A {start.amplitude:.10g}, {start.iterations} it.),"
                  f" hybr ({qn.x:.10g}, {qn.amplitude:.10g}), scan solution {index}")
 
@@ -391,7 +402,8 @@ class LimitCycleDiscreteKind(KindBase):
         if d["initial"] is not None:
             start = harmonic.newton(balance, [d["initial"]])[0]
             chosen = _match(start, sc.roots)
-            checks.append(_start_check(balance, d["initial"], start, chosen, "T", sc.roots))
+            checks.append(_start_check(balance, d["initial"], start, chosen, "T", sc.roots,
+                                       [box["T"], box["amplitude"]]))
         elif sc.roots:
             chosen = 0  # the smallest T: the first oscillation met as T grows
         if sc.roots:
