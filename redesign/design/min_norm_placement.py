@@ -259,7 +259,7 @@ def _gain_solver(A, B, region, frequency):
     f = casadi.sumsqr(x) / p[0]
     conditions = casadi.Function("conditions", [x], [g])
     solver = ipopt_solver("min_norm_gain", {"x": x, "p": p, "f": f, "g": g / p[1:]},
-                          tol=1e-12, max_iter=3000, constr_viol_tol=1e-10)
+                          tol=1e-12, max_iter=400, constr_viol_tol=1e-10)
     return solver, conditions
 
 
