@@ -78,6 +78,10 @@ def plot_problem(problem, result, path):
         fig = _plot_robust_weighting(problem, result, plt)
     elif problem.kind in ("dynamic-controller", "output-feedback"):
         fig = _plot_dynamic(problem, result, plt)
+    elif problem.kind == "limit-cycle" and "nonlinearity" in problem.design:
+        from .plots_nonlinear import plot_nonlinear_loop
+
+        fig = plot_nonlinear_loop(problem, result, plt)
     elif problem.kind in FRICTION_KINDS:
         from .plots_friction import FRICTION_PLOTS
 

@@ -131,6 +131,7 @@ FAILING_CHECKS = [
     ("ex6-1-dynamic-controller", ["dynamic_kinds"], []),
     ("lst-output-feedback", ["dynamic_kinds", "dynamic_search"], []),
     ("lst-limit-cycle", ["limit_cycle_kinds"], []),
+    ("mass-spring-saturation", ["nonlinear_loop_kind", "limit_cycle_kinds"], []),
     ("lst-robust-h-weighting", ["robust_problem"], ["--set", "design.T_range=[0.05, 0.1]"]),
     ("lst-simulate", ["friction_sim_kind"],
      ["--set", 'design.cases=[{label = "c", law = "A", samplers = 1, T = 0.25, '

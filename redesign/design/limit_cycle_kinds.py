@@ -101,12 +101,15 @@ class LimitCycleKind(KindBase):
     """
 
     KIND = "limit-cycle"
-    #: The CMG friction loop exists in the LST model only.
-    MODELS = ("lst",)
     VERIFIED_STATUSES = ("optimal", "infeasible")
 
     @staticmethod
     def validate_design(design, model, params, path):
+        if "nonlinearity" in design or model.NAME != "lst":
+            from . import nonlinear_loop_kind
+
+            return nonlinear_loop_kind.validate(design, model, params, path,
+                                                LimitCycleKind.KIND)
         fields.no_unknown(design, {"gamma", "G", "law", "initial", "box", "grid", "starts",
                                    "gammas", "simulate"}, "design", path)
         G, law = gain_from_design(design, path, model=model)
@@ -129,6 +132,10 @@ class LimitCycleKind(KindBase):
     def solve(problem):
         from ..analysis import harmonic
 
+        if "nonlinearity" in problem.design:
+            from . import nonlinear_loop_kind
+
+            return nonlinear_loop_kind.solve(problem, LimitCycleKind.KIND)
         params, d = problem.model_params, problem.design
         base = result_base(problem, LimitCycleKind.KIND)
         t_start = time.perf_counter()
