@@ -175,7 +175,8 @@ def test_bad_transfer_function(run_cli, tmp_path, text, message):
 @pytest.mark.parametrize("kind, message", [
     ("min-spectral-radius", "needs a model with characteristic_coefficients"),
     ("optimal-h", "works on the model(s) lst, not state-space"),
-    ("limit-cycle", "works on the model(s) lst, not state-space"),
+    ("limit-cycle", "design.nonlinearity: missing: the element in the loop"),
+    ("limit-cycle-discrete", "works on the model(s) lst, not state-space"),
 ])
 def test_kinds_that_do_not_apply_say_so(run_cli, tmp_path, kind, message):
     text = SERVO.replace('kind = "lqr"', f'kind = "{kind}"').replace("q = [100, 1, 1]", "")

@@ -45,7 +45,11 @@ def validate(design, model, params, path, kind):
                                "model.dt")
     fields.no_unknown(design, {"nonlinearity", "input", "output", "box", "grid", "initial",
                                "starts", "simulate"}, "design", path)
-    spec = fields.table(design.get("nonlinearity"), "design.nonlinearity", path)
+    if "nonlinearity" not in design:
+        raise ProblemFileError('missing: the element in the loop, e.g. {type = "saturation", '
+                               'limit = 1.0} (the CMG friction loop needs model lst)', path,
+                               "design.nonlinearity")
+    spec = fields.table(design["nonlinearity"], "design.nonlinearity", path)
     element = fields.string(spec.get("type"), "design.nonlinearity.type", path, sorted(ELEMENTS))
     defaults = ELEMENTS[element][1]
     fields.no_unknown(spec, {"type", *defaults}, "design.nonlinearity", path)
