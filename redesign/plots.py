@@ -337,12 +337,14 @@ def _plot_h_bounds(problem, result, plt):
 
 
 def _plot_optimal_h(problem, result, plt):
-    """Optimal spectral radius versus T against the seed's fixed H, and 2-D slices of
-    the admissible weightings (the H for which phi - theta G_W(H) is Schur stable)."""
+    """Optimal spectral radius versus T against the seed's fixed H, the gain schedule,
+    and one 2-D slice of the admissible weightings (phi - theta G_W(H) Schur stable)."""
     from .design.digital import redesign_matrices
     from .design.weighting import characteristic_map, radii_for_weightings
 
     rows = [r for r in _table_dicts(result, "schedule") if r["status"] == "optimal"]
+    seed = next(c for c in result.tables["schedule"]["columns"] if c.startswith("rho_H_"))
+    seed_label = "[" + " ".join(seed[len("rho_H_"):]) + "]"
     fig, axes = plt.subplots(1, 3, figsize=(16, 4.6))
     laws = sorted({r["law"] for r in rows})
     for k, law in enumerate(laws):
@@ -350,35 +352,41 @@ def _plot_optimal_h(problem, result, plt):
         T = [r["T"] for r in rl]
         axes[0].loglog(T, [max(r["rho"], 1e-6) for r in rl], f"C{k}o-", ms=4,
                        label=f"law {law}: optimised H")
-        axes[0].loglog(T, [max(r["rho_H_1100"], 1e-6) for r in rl], f"C{k}s:", ms=3,
-                       label=f"law {law}: H = [1 1 0 0]")
+        axes[0].loglog(T, [max(r[seed], 1e-6) for r in rl], f"C{k}s:", ms=3,
+                       label=f"law {law}: H = {seed_label}")
         axes[1].semilogx(T, [r["G_W1"] for r in rl], f"C{k}o-", ms=4, label=f"law {law}: G_W1")
     axes[0].axhline(1.0, color="k", lw=0.8)
     axes[0].set_xlabel("T, s")
     axes[0].set_ylabel("spectral radius of phi - theta G_W")
     axes[0].legend(fontsize=7)
-    axes[0].set_title("optimised weighting vs the seed's H = [1 1 0 0]", fontsize=9)
+    axes[0].set_title(f"optimised weighting vs the fixed H = {seed_label}", fontsize=9)
+    names = list(getattr(problem.model, "STATE_NAMES", None) or
+                 problem.model_params.get("states", []) or [])
+    units = getattr(problem.model, "UNITS", None) or problem.model_params.get("units", {}) or {}
+    first = names[0] if names else "x1"
+    inputs = problem.model_params.get("inputs") or ["u"]
+    u_unit, x_unit = units.get(inputs[0], ""), units.get(first, "")
     axes[1].set_xlabel("T, s")
-    axes[1].set_ylabel("G_W1")
+    axes[1].set_ylabel(f"G_W1, {u_unit}/{x_unit}" if u_unit and x_unit else "G_W1")
     axes[1].legend(fontsize=7)
-    axes[1].set_title("recommended gain schedules", fontsize=9)
+    axes[1].set_title("recommended gain schedules (first state's gain)", fontsize=9)
     A, B = problem.model.state_space(problem.model_params)
+    n = A.shape[0]
     G0, _, law = problem.design["laws"][0]
-    T = 0.1
+    T = 0.1 if 0.1 in problem.design["T"] else problem.design["T"][0]
     L = characteristic_map(redesign_matrices(A, B, np.array([G0]), T))
     h = np.linspace(-1, 1, 301)
     H1, H2 = np.meshgrid(h, h)
-    for pair, (cx, cy), cmap in (((0, 1), (0.0, 0.0), "Greens"), ((2, 3), (1.0, 1.0), "Blues")):
-        Hs = np.zeros((H1.size, 4))
-        Hs[:, pair[0]], Hs[:, pair[1]] = H1.ravel(), H2.ravel()
-        rest = [i for i in range(4) if i not in pair]
-        Hs[:, rest[0]], Hs[:, rest[1]] = cx, cy
-        stable = (radii_for_weightings(L, Hs) < 1.0).reshape(H1.shape)
-        axes[2].contourf(H1, H2, stable, levels=[0.5, 1.5], cmap=cmap, alpha=0.35)
-    axes[2].set_xlabel("first free weight")
-    axes[2].set_ylabel("second free weight")
-    axes[2].set_title(f"stable H, law {law}, T = {T} s: green (h1, h2) with h3 = h4 = 0;\n"
-                      "blue (h3, h4) with h1 = h2 = 1", fontsize=8)
+    Hs = np.zeros((H1.size, n))
+    Hs[:, 0] = 1.0
+    Hs[:, 1], Hs[:, 2 % n] = H1.ravel(), H2.ravel()
+    stable = (radii_for_weightings(L, Hs) < 1.0).reshape(H1.shape)
+    axes[2].contourf(H1, H2, stable, levels=[0.5, 1.5], cmap="Greens", alpha=0.45)
+    axes[2].set_xlabel("h2 (h1 = 1)")
+    axes[2].set_ylabel("h3" if n >= 3 else "h2")
+    rest = ", ".join(f"h{j} = 0" for j in range(4, n + 1))
+    axes[2].set_title(f"stable weightings (green), law {law}, T = {T:g} s"
+                      + (f"; {rest}" if rest else ""), fontsize=8)
     fig.suptitle(problem.title, fontsize=10)
     fig.tight_layout()
     return fig

@@ -138,6 +138,41 @@ q = [1e8, 1e4, 1, 1]
     np.testing.assert_allclose(ours.gains["G"], builtin.gains["G"], rtol=1e-12)
 
 
+def test_lst_as_state_space_gives_the_builtin_optimal_h(tmp_path):
+    """Law A, T = 0.1 s and 0.2 s on the LST as data: the same weighting optimum.
+
+    The schedule's 40-digit radius to 1e-6 relative: the same matrices, the same
+    search, and a 50-digit polish; what may differ is the float64 rounding of
+    A's entries (written out by repr, so none).
+    """
+    from redesign.models import get_model
+
+    lst = get_model("lst")
+    A, B = lst.state_space(lst.validate({}))
+    G0 = list(lst.CONTROL_LAWS["A"][0])
+    text = f"""
+name = "lst-data"
+title = "the LST as data"
+kind = "optimal-h"
+[model]
+name = "state-space"
+A = {A.tolist()}
+B = {B.tolist()}
+[design]
+G0 = {G0}
+E0 = {G0[0]}
+T = [0.1, 0.2]
+"""
+    ours = solve_text(tmp_path, text, name="lst-data")
+    builtin = solve_problem(load_problem("lst-optimal-h-weighting",
+                                         ['design.law="A"', "design.T=[0.1, 0.2]"]))
+    assert ours.status == builtin.status == "optimal"
+    col = ours.tables["schedule"]["columns"].index("rho")
+    assert ours.tables["schedule"]["columns"] == builtin.tables["schedule"]["columns"]
+    for a, b in zip(ours.tables["schedule"]["rows"], builtin.tables["schedule"]["rows"]):
+        assert a[col] == pytest.approx(b[col], rel=1e-6)
+
+
 def test_transfer_function_is_realised_with_its_poles_and_gain(tmp_path):
     text = """
 name = "tf"
@@ -174,7 +209,7 @@ def test_bad_transfer_function(run_cli, tmp_path, text, message):
 
 @pytest.mark.parametrize("kind, message", [
     ("min-spectral-radius", "needs a model with characteristic_coefficients"),
-    ("optimal-h", "works on the model(s) lst, not state-space"),
+    ("optimal-h", "design.G0: missing: the continuous law G0"),
     ("limit-cycle", "design.nonlinearity: missing: the element in the loop"),
     ("limit-cycle-discrete", "works on the model(s) lst, not state-space"),
 ])

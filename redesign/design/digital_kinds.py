@@ -339,12 +339,34 @@ class OptimalHKind(KindBase):
     """
 
     KIND = "optimal-h"
-    #: Written for the LST: its tables and laws name the LST states (to be generalised).
-    MODELS = ("lst",)
-    SEED_CHOICES = ([1.0, 1.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], [1.0, 1.0, 1.0, 1.0])
+
+    @staticmethod
+    def seed_choices(n):
+        """The fixed weightings compared with (the seed's for n = 4): the first two
+        states, the first state, every state; columns ``rho_H_1100`` ... by their digits."""
+        first_two = [1.0, 1.0] + [0.0] * (n - 2) if n >= 2 else [1.0]
+        return (first_two, [1.0] + [0.0] * (n - 1), [1.0] * n)
+
+    @staticmethod
+    def columns(n):
+        """Schedule columns of an n-state plant (H1 ... Hn, G_W1 ... G_Wn)."""
+        seeds = ["rho_H_" + "".join(str(int(v)) for v in h) for h in OptimalHKind.seed_choices(n)]
+        return ["law", "T", "status", *(f"H{j}" for j in range(1, n + 1)),
+                *(f"G_W{j}" for j in range(1, n + 1)), "objective", "rho", "rho_limit",
+                "structure", "infimum_rho", "sample_best", *dict.fromkeys(seeds),
+                "stable_fraction", "recommended_digits", "rho_recommended"]
 
     @staticmethod
     def validate_design(design, model, params, path):
+        from .lqr_kind import plant_shape, require_state_space
+
+        require_state_space(model, OptimalHKind.KIND, path)
+        if plant_shape(model)[1] != 1:
+            raise ProblemFileError("optimal-h is written for one input (H theta is a scalar)",
+                                   path, "model.B")
+        if getattr(model, "sampling_period", lambda p: None)(params) is not None:
+            raise ProblemFileError("optimal-h redesigns a continuous law: the plant must be "
+                                   "continuous (no dt)", path, "model.dt")
         fields.no_unknown(design, {"law", "G0", "E0", "T", "objective", "r_max", "gain_limit",
                                    "horizon_s", "random_starts", "samples"}, "design", path)
         if isinstance(design.get("law"), list):
@@ -371,11 +393,6 @@ class OptimalHKind(KindBase):
                 "samples": fields.integer(design.get("samples", 10000), "design.samples", path,
                                           100, 10 ** 6)}
 
-    COLUMNS = ["law", "T", "status", "H1", "H2", "H3", "H4", "G_W1", "G_W2", "G_W3", "G_W4",
-               "objective", "rho", "rho_limit", "structure", "infimum_rho", "sample_best",
-               "rho_H_1100", "rho_H_1000", "rho_H_1111", "stable_fraction",
-               "recommended_digits", "rho_recommended"]
-
     @staticmethod
     def solve(problem):
         A, B = plant(problem)
@@ -393,11 +410,13 @@ class OptimalHKind(KindBase):
                 checks += row_checks
         ok = all(c["passed"] for c in checks) and bool(solved)
         single = len(d["T"]) == 1 and len(d["laws"]) == 1 and bool(solved)
-        col = {name: i for i, name in enumerate(OptimalHKind.COLUMNS)}
+        n = A.shape[0]
+        columns = OptimalHKind.columns(n)
+        col = {name: i for i, name in enumerate(columns)}
         ok_rows = [r for r in rows if r[2] == "optimal"]
         certificate = {"stabilising_H_exists": {
             f"{r[0]} T={r[1]:g}": bool(r[col["infimum_rho"]] < 1.0) for r in ok_rows}}
-        tables = {"schedule": table(OptimalHKind.COLUMNS, rows)}
+        tables = {"schedule": table(columns, rows)}
         objective = closed_loop = None
         if single:
             info = solved[0]
@@ -417,7 +436,7 @@ class OptimalHKind(KindBase):
                 c["name"] for c in checks if not c["passed"]),
             gains={"H": solved[0]["H"], "G_W": solved[0]["G_W"]} if single else {},
             cases=[{"case": f"law {r[0]}", "T": r[1],
-                    "gains": {"H": r[3:7], "G_W": r[7:11]}} for r in ok_rows],
+                    "gains": {"H": r[3:3 + n], "G_W": r[3 + n:3 + 2 * n]}} for r in ok_rows],
             objective=objective, closed_loop=closed_loop, certificate=certificate,
             tables=tables,
             solver={"name": "ipopt (casadi) + closed-form infimum + 50-digit polish"},
@@ -449,20 +468,21 @@ class OptimalHKind(KindBase):
         L = _map(mats)
         limit = d["gain_limit"] * float(np.abs(G0).max())
         horizon = int(min(200, max(5, np.ceil(d["horizon_s"] / T))))
-        seed_rho = [float(radii_for_weightings(L, np.array([h]))[0])
-                    for h in OptimalHKind.SEED_CHOICES]
+        seeds = list({tuple(h): h for h in OptimalHKind.seed_choices(A.shape[0])}.values())
+        seed_rho = [float(radii_for_weightings(L, np.array([h]))[0]) for h in seeds]
         fraction = stable_weighting_fraction(L, d["samples"])
         res, failure = None, ""
         try:
             res = optimise_weighting(mats, d["objective"], d["r_max"], horizon,
-                                     OptimalHKind.SEED_CHOICES, d["random_starts"],
+                                     seeds, d["random_starts"],
                                      gain_limit=limit)
         except RedesignError as exc:
             failure = str(exc)
         if d["objective"] == "spectral_radius":
             res = _polish_radius(mats, L, res, limit, d["samples"])
         if res is None:
-            row = [law, T, f"failed: {failure}"] + [None] * 13 + seed_rho + [fraction]
+            n = A.shape[0]
+            row = [law, T, f"failed: {failure}"] + [None] * (2 * n + 6) + seed_rho + [fraction]
             return row, [check(f"{tag}: optimisation", False, None, failure)], None
         from ..analysis.extended import sampled_loop_radius
         from .weighting_polish import polished_weighting
