@@ -431,3 +431,21 @@ def test_parametric_p66_robust_design_is_the_builtin_one():
     assert ours.objective["value"] == pytest.approx(builtin.objective["value"], abs=1e-7)
     assert ours.gains["k2"] == pytest.approx(builtin.gains["lag_over_taurod"], abs=1e-5)
     assert ours.gains["tau_th"] == pytest.approx(builtin.gains["tau_th"], abs=1e-5)
+
+
+def test_lqr_sweep_on_a_two_input_plant(tmp_path):
+    """Each row's gain is python-control's (1e-10 relative), shaped (inputs x states)."""
+    import control
+
+    text = SERVO.replace('kind = "lqr"', 'kind = "lqr-sweep"').replace(
+        "B = [[0], [0], [10.0]]", "B = [[0, 0], [0, 1], [10.0, 0]]").replace(
+        'inputs = ["voltage"]', 'inputs = ["voltage", "torque"]').replace(
+        "q = [100, 1, 1]", "rows = [[100, 1, 1], [1, 1, 1]]\nr = [1, 4]")
+    result = solve_text(tmp_path, text)
+    assert result.status == "optimal", result.message
+    A = np.array([[0, 1, 0], [0, -0.5, 2.0], [0, -4.0, -20.0]])
+    B = np.array([[0, 0], [0, 1], [10.0, 0]])
+    for case, q in zip(result.cases, ([100, 1, 1], [1, 1, 1])):
+        G = control.lqr(A, B, np.diag(q), np.diag([1.0, 4.0]))[0]
+        np.testing.assert_allclose(case["gains"]["G"], G, rtol=1e-10)
+    assert result.tables["sweep"]["columns"][3:9] == ["G00", "G01", "G02", "G10", "G11", "G12"]

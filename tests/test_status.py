@@ -123,6 +123,7 @@ def test_region_placement_fails_when_an_exported_pole_leaves_the_region(run_cli,
 FAILING_CHECKS = [
     ("dc-motor-lqr", ["lqr_kind"], []),
     ("lst-lqr-sweep", ["lst_kinds", "lqr_kind"], ["--set", "design.rows=[[1e4, 1]]"]),
+    ("cart-pole-lqr-sweep", ["lst_kinds", "lqr_kind"], []),
     ("lst-inverse-lqr", ["lst_kinds"], ["--set", "design.scan=[0, 0]",
                                         "--set", "design.table_rows=[]"]),
     ("lst-pole-placement", ["lst_kinds"], ["--set", "design.cases=[]"]),

@@ -21,31 +21,54 @@ STEP = 5e-8
 
 
 class LqrSweepKind(KindBase):
-    """``lqr-sweep``: the rows of Table 2-1 (Q = diag(q1, q2, q3, q4), R = r).
+    """``lqr-sweep``: LQR gains for a list of diagonal weights, tabulated.
 
-    ``[design]``: ``rows`` = [[q1, q2], ...], ``q34`` = [1, 1], ``r`` = 1.
+    On the LST, the rows of Table 2-1: ``rows`` = [[q1, q2], ...], ``q34`` =
+    [1, 1] (Q = diag(q1, q2, q3, q4)), ``r`` = 1. On any other continuous plant:
+    ``rows`` = [[q1, ..., qn], ...] (the diagonal of Q) and ``r`` (a number, or
+    m numbers: the diagonal of R); the table gives the gain, the slowest decay,
+    the smallest damping and the step metrics of the first output.
     """
 
     KIND = "lqr-sweep"
-    #: Written for the LST: its tables and laws name the LST states (to be generalised).
-    MODELS = ("lst",)
 
     @staticmethod
     def validate_design(design, model, params, path):
-        fields.no_unknown(design, {"rows", "q34", "r"}, "design", path)
+        from .lqr_kind import plant_shape, require_state_space
+
+        require_state_space(model, LqrSweepKind.KIND, path)
+        lst = model.NAME == "lst"
+        fields.no_unknown(design, {"rows", "q34", "r"} if lst else {"rows", "r"}, "design",
+                          path)
+        n, m = plant_shape(model)
+        width = 2 if lst else n
         rows = design.get("rows")
         if not isinstance(rows, list) or not rows:
-            raise ProblemFileError("must be a non-empty list of [q1, q2]", path, "design.rows")
+            raise ProblemFileError(f"must be a non-empty list of {width}-number rows (the "
+                                   "diagonal of Q" + (", q1 and q2" if lst else "") + ")", path,
+                                   "design.rows")
+        if getattr(model, "sampling_period", lambda p: None)(params) is not None:
+            raise ProblemFileError("lqr-sweep is for continuous plants (this one has dt)", path,
+                                   "model.dt")
         W = fields.LIMITS["weight"]
-        return {"rows": [fields.number_list(r, f"design.rows[{i}]", path, 2, 0.0, maximum=W)
-                         for i, r in enumerate(rows)],
-                "q34": fields.number_list(design.get("q34", [1.0, 1.0]), "design.q34", path,
-                                          2, 0.0, maximum=W),
-                "r": fields.number(design.get("r", 1.0), "design.r", path, 0.0, exclusive=True,
-                                   maximum=W)}
+        out = {"rows": [fields.number_list(r, f"design.rows[{i}]", path, width, 0.0, maximum=W)
+                        for i, r in enumerate(rows)]}
+        r = design.get("r", 1.0)
+        if isinstance(r, list):
+            fields.number_list(r, "design.r", path, m)
+            out["r"] = [fields.number(v, f"design.r[{i}]", path, 0.0, exclusive=True,
+                                      maximum=W) for i, v in enumerate(r)]
+        else:
+            out["r"] = fields.number(r, "design.r", path, 0.0, exclusive=True, maximum=W)
+        if lst:
+            out["q34"] = fields.number_list(design.get("q34", [1.0, 1.0]), "design.q34", path,
+                                            2, 0.0, maximum=W)
+        return out
 
     @staticmethod
     def solve(problem):
+        if problem.model.NAME != "lst":
+            return LqrSweepKind._solve_any(problem)
         from ..analysis.response import step_metrics
         from .lqr import lqr_gain
 
@@ -89,6 +112,46 @@ class LqrSweepKind(KindBase):
                       solver={"name": "scipy.linalg.solve_continuous_are"},
                       verification=checks, **base)
 
+
+
+    @staticmethod
+    def _solve_any(problem):
+        """The sweep on a user's plant: one LQR per row of diagonal weights."""
+        from .lqr import lqr_gain
+        from .lqr_kind import gain_columns, gain_value, output_step
+
+        A, B = plant(problem)
+        n, m = B.shape
+        d = problem.design
+        R = np.diag(np.broadcast_to(np.asarray(d["r"], float), (m,)))
+        base = result_base(problem, LqrSweepKind.KIND)
+        columns = [*(f"q{j + 1}" for j in range(n)), *gain_columns(n, m), "slowest_decay",
+                   "min_damping", "overshoot_pct", "rise_time_s", "settling_time_s"]
+        rows, checks, cases = [], [], []
+        for q in d["rows"]:
+            label = "q = (" + ", ".join(f"{v:g}" for v in q) + ")"
+            Q = np.diag(q)
+            try:
+                G, _ = lqr_gain(A, B, Q, R)
+            except (SolverError, ParameterError) as exc:
+                checks.append(check(f"{label}: Riccati", False, None, str(exc)))
+                continue
+            poles = np.linalg.eigvals(A - B @ G)
+            step = output_step(problem.model, problem.model_params, A, B, G)
+            metrics = step[1] if step else {"overshoot_pct": None, "rise_time_s": None,
+                                            "settling_time_s": None}
+            rows.append([*q, *G.ravel().tolist(), float(-poles.real.max()),
+                         float((-poles.real / np.abs(poles)).min()), metrics["overshoot_pct"],
+                         metrics["rise_time_s"], metrics["settling_time_s"]])
+            cases.append({"case": label, "T": None, "gains": {"G": gain_value(G)}})
+            checks += [{**c, "name": f"{label}: {c['name']}"}
+                       for c in continuous_lqr_checks(A, B, G, Q, R)]
+        ok = bool(rows) and all(c["passed"] for c in checks)
+        return Result(status="optimal" if ok else "failed",
+                      message="" if ok else "verification failed", gains={}, cases=cases,
+                      tables={"sweep": table(columns, rows)},
+                      solver={"name": "scipy.linalg.solve_continuous_are"},
+                      verification=checks, **base)
 
 
 #: The certificate is proved by Q >= 0 and the Riccati residual at (P, Q) with a
