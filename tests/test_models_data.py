@@ -449,3 +449,54 @@ def test_lqr_sweep_on_a_two_input_plant(tmp_path):
         G = control.lqr(A, B, np.diag(q), np.diag([1.0, 4.0]))[0]
         np.testing.assert_allclose(case["gains"]["G"], G, rtol=1e-10)
     assert result.tables["sweep"]["columns"][3:9] == ["G00", "G01", "G02", "G10", "G11", "G12"]
+
+
+TWO_INPUT_REDESIGN = """
+name = "servo2"
+title = "two-input servo, digital redesign"
+kind = "digital-redesign"
+[model]
+name = "state-space"
+A = [[0, 1, 0], [0, -0.5, 2.0], [0, -4.0, -20.0]]
+B = [[0, 0], [0, 1], [10.0, 0]]
+states = ["position", "speed", "current"]
+inputs = ["voltage", "torque"]
+[design]
+G0 = [[8.357861361676969, 3.39893532433724, 0.5160866889650928],
+      [2.745275644584134, 1.0564619781876912, 0.084973383108431]]
+H = [[1, 0, 0], [0, 1, 0]]
+T = [0.05, 0.1]
+"""
+
+
+def test_two_input_digital_redesign_matches_the_states_it_weights(tmp_path):
+    """python-control's c2d and scipy's expm, not the kind's Van Loan blocks: the exported
+    G_W (2 x 3) and E_W (2 x 2) satisfy H (phi - theta G_W) = H phi_c and
+    H theta E_W = H theta_c E0 (E0 = I) to 1e-12 relative."""
+    import tomllib
+
+    import control
+    from scipy.linalg import expm
+
+    import redesign
+
+    result = solve_text(tmp_path, TWO_INPUT_REDESIGN, name="servo2")
+    assert result.status == "optimal", result.message
+    A = np.array([[0, 1, 0], [0, -0.5, 2.0], [0, -4.0, -20.0]])
+    B = np.array([[0, 0], [0, 1], [10.0, 0]])
+    H = np.array([[1.0, 0, 0], [0, 1.0, 0]])
+    data = tomllib.loads(redesign.export_text(result, "toml"))
+    G0 = np.array([[8.357861361676969, 3.39893532433724, 0.5160866889650928],
+                   [2.745275644584134, 1.0564619781876912, 0.084973383108431]])
+    assert len(data["cases"]) == 2
+    for case in data["cases"]:  # the numbers as a user reads them from the TOML export
+        T = case["T"]
+        G_W, E_W = np.array(case["gains"]["G_W"]), np.array(case["gains"]["E_W"])
+        assert G_W.shape == (2, 3) and E_W.shape == (2, 2)
+        d = control.c2d(control.ss(A, B, np.eye(3), 0), T, "zoh")
+        phi, theta = np.asarray(d.A), np.asarray(d.B)
+        dc = control.c2d(control.ss(A - B @ G0, B, np.eye(3), 0), T, "zoh")
+        lhs = H @ (phi - theta @ G_W)
+        assert np.abs(lhs - H @ expm((A - B @ G0) * T)).max() <= 1e-12 * np.abs(lhs).max()
+        rhs = H @ np.asarray(dc.B)
+        assert np.abs(H @ theta @ E_W - rhs).max() <= 1e-12 * np.abs(rhs).max()

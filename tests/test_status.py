@@ -147,8 +147,9 @@ def test_a_failing_check_fails_the_result(run_cli, monkeypatch, name, modules, o
 
     from redesign.design import common
 
-    code, out, _ = run_cli("solve", name, *overrides)
-    assert code == 0 and ": failed" not in out.splitlines()[0]
+    if overrides:  # unmodified named problems are verified by test_solve_all_* already
+        code, out, _ = run_cli("solve", name, *overrides)
+        assert code == 0 and ": failed" not in out.splitlines()[0]
 
     def failing(name, passed, value=None, detail=""):
         return {**common.check(name, passed, value, detail), "passed": False}

@@ -163,6 +163,7 @@ def stability_limits(A, B, G0, H, T_range, points=400):
     Parameters
     ----------
     A, B, G0, H : array_like
+        Plant, continuous law (m x n) and weighting (m x n; one row for one input).
     T_range : (float, float)
         Searched interval of T (s), log-spaced grid then Brent refinement.
 
@@ -175,10 +176,18 @@ def stability_limits(A, B, G0, H, T_range, points=400):
     """
     from scipy.optimize import brentq
 
+    H = np.atleast_2d(np.asarray(H, float))
+    single = np.shape(B)[1] == 1
+
     def margin(T):
         mats = redesign_matrices(A, B, G0, T)
-        G_W = gains_for_weightings(mats, H)
-        return float(spectral_radii(mats, G_W)[0]) - 1.0
+        if single:
+            return float(spectral_radii(mats, gains_for_weightings(mats, H))[0]) - 1.0
+        try:
+            G_W, _ = weighted_gains(mats, H, np.eye(H.shape[0]))
+        except ParameterError:
+            return np.nan
+        return float(np.abs(digital_closed_loop(mats, G_W)[1]).max()) - 1.0
 
     Ts = np.geomspace(*T_range, points)
     values = np.array([margin(T) for T in Ts])

@@ -43,6 +43,20 @@ def _law(design, path, model, n):
     return list(G0), float(E0), name
 
 
+def _multi_input_law(d, prefix, path, n, m):
+    """``G0`` (m x n rows) and ``E0`` (m x m, default the identity) of a plant with m inputs."""
+    if "law" in d:
+        raise ProblemFileError("named laws are single-input; give G0 as m rows", path,
+                               f"{prefix}law")
+    if "G0" not in d:
+        raise ProblemFileError(f"missing: the continuous law G0 ({m} rows of {n} gains)", path,
+                               f"{prefix}G0")
+    G0 = fields.matrix(d["G0"], f"{prefix}G0", path, (m, n), maximum=fields.LIMITS["gain"])
+    E0 = fields.matrix(d.get("E0", np.eye(m).tolist()), f"{prefix}E0", path, (m, m),
+                       maximum=fields.LIMITS["gain"])
+    return G0, E0, "user"
+
+
 def redesign_row(A, B, G0, E0, H, T, fed_back=None):
     """One row of a redesign table: gains, roots and the stability verdicts.
 
@@ -64,7 +78,9 @@ def redesign_row(A, B, G0, E0, H, T, fed_back=None):
     matching = float(np.abs(np.atleast_2d(H) @ M - target).max() / max(1.0, np.abs(target).max()))
     jury = bool(is_schur_stable(np.real(np.poly(M))))
     agree = abs(rho - 1.0) <= 1e-9 or jury == (rho < 1.0)
-    row = {"G_W": G_W.ravel().tolist(), "E_W": float(E_W[0, 0]), "roots": roots,
+    single = G_W.shape[0] == 1
+    row = {"G_W": G_W.ravel().tolist() if single else G_W.tolist(),
+           "E_W": float(E_W[0, 0]) if single else E_W.tolist(), "roots": roots,
            "rho": rho, "stable": rho < 1.0, "rho_two_gains": None, "stable_two_gains": None,
            "matching_residual": matching, "verified": bool(matching <= 1e-8 and agree)}
     if fed_back is not None:
@@ -108,20 +124,27 @@ class DigitalRedesignKind(KindBase):
 
         require_state_space(model, DigitalRedesignKind.KIND, path)
         n, m = plant_shape(model)
-        if m != 1:
-            raise ProblemFileError(f"digital redesign is implemented for one input; the plant "
-                                   f"has {m}", path, "model.B")
         if hasattr(model, "sampling_period") and model.sampling_period(params):
             raise ProblemFileError("digital redesign starts from a continuous plant; this one "
                                    "is discrete (model.dt)", path, "model.dt")
-        default_H = [1.0] if n == 1 else [1.0, 1.0] + [0.0] * (n - 2)
+        if m == 1:
+            default_H = [1.0] if n == 1 else [1.0, 1.0] + [0.0] * (n - 2)
+        else:  # match the first m states
+            default_H = np.eye(m, n).tolist()
 
         def one(d, prefix, label):
             fields.no_unknown(d, {"law", "G0", "E0", "H", "T", "label"}, prefix.rstrip("."),
                               path)
-            G0, E0, law = _law(d, path, model, n)
-            H = fields.number_list(d.get("H", default_H), f"{prefix}H", path, n)
-            if not any(H):
+            if m == 1:
+                G0, E0, law = _law(d, path, model, n)
+                H = fields.number_list(d.get("H", default_H), f"{prefix}H", path, n)
+            else:
+                G0, E0, law = _multi_input_law(d, prefix, path, n, m)
+                H = fields.matrix(d.get("H", default_H), f"{prefix}H", path, (m, n))
+                if np.linalg.matrix_rank(np.array(H)) < m:
+                    raise ProblemFileError(f"must have rank {m} (one independent row per "
+                                           "input)", path, f"{prefix}H")
+            if not np.any(H):
                 raise ProblemFileError("must not be all zero", path, f"{prefix}H")
             return {"label": label, "law": law, "G0": G0, "E0": E0, "H": H,
                     "T": _times(d.get("T", 0.1), f"{prefix}T", path)}
@@ -147,15 +170,19 @@ class DigitalRedesignKind(KindBase):
         base = result_base(problem, DigitalRedesignKind.KIND)
         d = problem.design
         fed_back = getattr(problem.model, "SIMULATED_FEEDBACK", None)
-        columns = ["case", "law", "H", "T", "status",
-                   *(f"G_W{j + 1}" for j in range(A.shape[0])), "E_W",
-                   "E_W_minus_G_W1", "rho", "stable", "roots", "rho_two_gains",
-                   "stable_two_gains", "matching_residual", "verified"]
+        n, m = B.shape
+        if m == 1:
+            gain_cols = [*(f"G_W{j + 1}" for j in range(n)), "E_W", "E_W_minus_G_W1"]
+        else:  # G_W row i (input), column j (state); E_W input i, command k
+            gain_cols = [*(f"G_W{i}{j}" for i in range(m) for j in range(n)),
+                         *(f"E_W{i}{k}" for i in range(m) for k in range(m))]
+        columns = ["case", "law", "H", "T", "status", *gain_cols, "rho", "stable", "roots",
+                   "rho_two_gains", "stable_two_gains", "matching_residual", "verified"]
         rows, limits, checks = [], [], []
         main_row, unverified, cases = None, 0, []
         for case in [d["main"]] + d["cases"]:
-            G0 = np.array([case["G0"]])
-            H = np.array([case["H"]])
+            G0 = np.atleast_2d(np.array(case["G0"], float))
+            H = np.atleast_2d(np.array(case["H"], float))
             for T in case["T"]:
                 try:
                     r = redesign_row(A, B, G0, case["E0"], H, T, fed_back)
@@ -163,8 +190,10 @@ class DigitalRedesignKind(KindBase):
                     rows.append([case["label"], case["law"], case["H"], T, str(exc)]
                                 + [None] * (len(columns) - 5))
                     continue
-                rows.append([case["label"], case["law"], case["H"], T, "ok", *r["G_W"], r["E_W"],
-                             r["E_W"] - r["G_W"][0], r["rho"], r["stable"],
+                entries = ([*r["G_W"], r["E_W"], r["E_W"] - r["G_W"][0]] if m == 1 else
+                           [*np.ravel(r["G_W"]).tolist(), *np.ravel(r["E_W"]).tolist()])
+                rows.append([case["label"], case["law"], case["H"], T, "ok", *entries,
+                             r["rho"], r["stable"],
                              _roots_text(r["roots"]), r["rho_two_gains"], r["stable_two_gains"],
                              r["matching_residual"], r["verified"]])
                 unverified += not r["verified"]
@@ -203,10 +232,11 @@ class DigitalRedesignKind(KindBase):
                               weighted_gains)
 
         case, T = d["main"], d["main"]["T"][0]
-        G0 = np.array([case["G0"]])
+        G0 = np.atleast_2d(np.array(case["G0"], float))
         mats = redesign_matrices(A, B, G0, T)
         try:
-            G_W, E_W = weighted_gains(mats, np.array([case["H"]]), case["E0"])
+            G_W, E_W = weighted_gains(mats, np.atleast_2d(np.array(case["H"], float)),
+                                      case["E0"])
         except RedesignError as exc:
             return [check("main case solvable", False, None, str(exc))]
         # 1. phi, theta against a numerical integration of the plant under a held input
@@ -222,8 +252,9 @@ class DigitalRedesignKind(KindBase):
         err_c = float(np.abs(mats["phi_c"] @ x0 - cont).max() / np.abs(x0).max())
         # 2. the weighted matching condition H x_digital(T) = H x_continuous(T) holds
         M, _ = digital_closed_loop(mats, G_W)
-        H = np.array(case["H"])
-        match = float(abs(H @ (M @ x0) - H @ cont) / (np.abs(H).sum() * np.abs(x0).max()))
+        H = np.atleast_2d(np.array(case["H"], float))
+        match = float(np.abs(H @ (M @ x0) - H @ cont).max()
+                      / (np.abs(H).sum(axis=1).max() * np.abs(x0).max()))
         D_vl = van_loan_difference(A, B, G0, T)
         D_sub = mats["phi"] - mats["phi_c"]
         err_d = float(np.abs(D_vl - D_sub).max() / max(np.abs(D_vl).max(), 1e-300))
@@ -238,7 +269,7 @@ class DigitalRedesignKind(KindBase):
                    match <= 1e-9, match),
         ]
         # 3. E_W = G_W11 when the first column of A is zero and E0 = K0 (derivation)
-        if not A[:, 0].any() and abs(case["E0"] - case["G0"][0]) == 0.0:
+        if B.shape[1] == 1 and not A[:, 0].any() and abs(case["E0"] - case["G0"][0]) == 0.0:
             diff = float(abs(E_W[0, 0] - G_W[0, 0]) / max(1.0, abs(G_W[0, 0])))
             checks.append(check("E_W = G_W11 (first column of A zero, E0 = K0)", diff <= 1e-9,
                                  diff))
