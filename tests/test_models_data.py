@@ -500,3 +500,30 @@ def test_two_input_digital_redesign_matches_the_states_it_weights(tmp_path):
         assert np.abs(lhs - H @ expm((A - B @ G0) * T)).max() <= 1e-12 * np.abs(lhs).max()
         rhs = H @ np.asarray(dc.B)
         assert np.abs(H @ theta @ E_W - rhs).max() <= 1e-12 * np.abs(rhs).max()
+
+
+@pytest.mark.parametrize("G, verdict", [
+    # control.lqr(A, B, diag(100, 1, 1), diag(1, 4)): optimal by construction
+    ([[8.357861361676969, 3.39893532433724, 0.5160866889650928],
+      [2.745275644584134, 1.0564619781876912, 0.084973383108431]], "feasible"),
+    ([[8.36, 3.4, 0.52], [6.0, 1.06, 0.085]], "infeasible"),
+])
+def test_two_input_inverse_lqr(tmp_path, G, verdict):
+    """The SDP verdict, and the MIMO return-difference test computed here by brute force:
+    sigma_min(R^1/2 (I + L(jw)) R^-1/2) >= 1 on 20000 frequencies iff optimal (KYP)."""
+    text = TWO_INPUT_REDESIGN.replace('kind = "digital-redesign"', 'kind = "inverse-lqr"')
+    text = text[:text.index("[design]")] + f"[design]\nG = {G}\nR = [[1, 0], [0, 4]]\n"
+    result = solve_text(tmp_path, text, name="servo2")
+    assert result.status == verdict, result.message
+    A = np.array([[0, 1, 0], [0, -0.5, 2.0], [0, -4.0, -20.0]])
+    B = np.array([[0, 0], [0, 1], [10.0, 0]])
+    G = np.array(G)
+    Rh = np.diag([1.0, 2.0])
+    low = min(np.linalg.svd(Rh @ (np.eye(2) + G @ np.linalg.solve(1j * w * np.eye(3) - A, B))
+                            @ np.linalg.inv(Rh), compute_uv=False).min()
+              for w in np.geomspace(1e-3, 1e5, 20000))
+    # 1e-6: the grid's resolution where the minimum is approached at high frequency
+    assert (low >= 1 - 1e-6) == (verdict == "feasible")
+    if verdict == "feasible":
+        Q = np.array(result.certificate["Q"])
+        assert np.linalg.eigvalsh((Q + Q.T) / 2).min() >= -1e-9 * np.abs(Q).max()

@@ -80,46 +80,65 @@ def dlqr_gain(phi, theta, Q, R, N=None):
     return np.linalg.solve(R + theta.T @ P @ theta, theta.T @ P @ phi + N.T), P
 
 
-def return_difference_minimum(A, B, G, omega=None):
-    """Smallest ``|1 + G (jw I - A)^-1 B|`` over frequency (single input).
+def return_difference_minimum(A, B, G, omega=None, R=None):
+    """Smallest return difference over frequency: ``|1 + G (jw I - A)^-1 B|`` for one input.
 
     Kalman (1964): a stabilising single-input ``G`` is optimal for some
-    ``Q >= 0`` (and ``R = 1``) iff this is ``>= 1`` at every frequency.
+    ``Q >= 0`` (any ``R > 0``) iff this is ``>= 1`` at every frequency. With m
+    inputs the condition is ``(I + L)^H R (I + L) >= R`` for ``L(jw) = G (jw I
+    - A)^-1 B`` (the Kalman-Yakubovich-Popov lemma turns it into the SDP of
+    :func:`inverse_lqr_certificate`), so the value returned is the smallest
+    singular value of ``R^{1/2} (I + L) R^{-1/2}``, again ``>= 1`` iff optimal.
 
     Parameters
     ----------
     A, B, G : array_like
-        ``B`` shape (n, 1), ``G`` shape (1, n).
+        ``B`` shape (n, m), ``G`` shape (m, n).
     omega : array_like, optional
         Frequencies (rad/s) to search; default 4000 log-spaced points from
         1/100 of the smallest to 100 times the largest non-zero modulus among
         the open- and closed-loop eigenvalues, refined around the minimum by
         bounded scalar search.
+    R : array_like, shape (m, m), optional
+        Input weight (default the identity; irrelevant for one input).
 
     Returns
     -------
     (float, float)
         The minimum and the frequency (rad/s) where it occurs.
     """
+    from scipy.linalg import sqrtm
     from scipy.optimize import minimize_scalar
 
     A = np.asarray(A, float)
     B = np.asarray(B, float)
     G = np.atleast_2d(np.asarray(G, float))
-    if B.shape[1] != 1 or G.shape != (1, A.shape[0]):
-        raise DimensionError("return difference is for single-input G (1, n), B (n, 1)")
-    n = A.shape[0]
+    n, m = B.shape
+    if G.shape != (m, n):
+        raise DimensionError(f"G must be {m}x{n}; got {G.shape}")
+    R = np.eye(m) if R is None else np.atleast_2d(np.asarray(R, float))
+    Rh = np.real(sqrtm(R))
+    Rh_inv = np.linalg.inv(Rh)
     lam, V = np.linalg.eig(A)
-    Vi_B = np.linalg.solve(V, B[:, 0].astype(complex))
-    G_V = (G @ V)[0]
+    Vi_B = np.linalg.solve(V, B.astype(complex))
+    G_V = G @ V
+
+    defective = np.linalg.cond(V) > 1e10
+
+    def magnitudes(w):
+        """The return difference at each frequency of ``w`` (array), stacked."""
+        w = np.atleast_1d(np.asarray(w, float))
+        if defective:  # solve directly
+            L = G @ np.linalg.solve(1j * w[:, None, None] * np.eye(n) - A, B)
+        else:
+            L = (G_V[None] / (1j * w[:, None, None] - lam)) @ Vi_B
+        M = np.eye(m) + L
+        if m == 1:
+            return np.abs(M[:, 0, 0])
+        return np.linalg.svd(Rh @ M @ Rh_inv, compute_uv=False).min(axis=-1)
 
     def magnitude(w):
-        return float(np.abs(1.0 + np.sum(G_V * Vi_B / (1j * np.asarray(w)[..., None] - lam),
-                                          axis=-1)))
-
-    if np.linalg.cond(V) > 1e10:  # defective A: solve directly
-        def magnitude(w):  # noqa: F811
-            return float(np.abs(1.0 + (G @ np.linalg.solve(1j * w * np.eye(n) - A, B))[0, 0]))
+        return float(magnitudes(w)[0])
 
     if omega is None:
         moduli = np.abs(np.concatenate([lam, np.linalg.eigvals(A - B @ G)]))
@@ -128,7 +147,7 @@ def return_difference_minimum(A, B, G, omega=None):
         grid = np.logspace(np.log10(low), np.log10(high), 4000)
     else:
         grid = np.asarray(omega, float)
-    values = np.array([magnitude(w) for w in grid])
+    values = magnitudes(grid)
     i = int(np.argmin(values))
     lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
     if hi > lo:

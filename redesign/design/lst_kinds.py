@@ -180,7 +180,7 @@ def inverse_lqr_verdict(A, B, G, R):
 
     G = np.atleast_2d(np.asarray(G, float))
     stable = bool(np.linalg.eigvals(A - B @ G).real.max() < 0)
-    kalman, omega = return_difference_minimum(A, B, G)
+    kalman, omega = return_difference_minimum(A, B, G, R=R)
     out = {"stable": stable, "kalman_min": kalman, "omega": omega, "sdp": None,
            "margin": None, "Q": None, "recovery_error": None}
     if not stable:
@@ -239,11 +239,11 @@ class InverseLqrKind(KindBase):
         from .lqr_kind import plant_shape, require_state_space
 
         require_state_space(model, InverseLqrKind.KIND, path)
-        fields.no_unknown(design, {"G", "law", "r", "table_rows", "scan"}, "design", path)
-        if plant_shape(model)[1] != 1:
-            raise ProblemFileError("inverse LQR is implemented for one input (Kalman's "
-                                   "frequency test is its independent check)", path, "model.B")
+        fields.no_unknown(design, {"G", "law", "r", "R", "table_rows", "scan"}, "design", path)
+        n, m = plant_shape(model)
         lst = model.NAME == "lst"
+        if m > 1:
+            return InverseLqrKind._validate_multi_input(design, path, n, m)
         for key in ("table_rows", "scan"):
             if key in design and not lst:
                 raise ProblemFileError("is about the LST's Table 2-1 and condition 2-34; "
@@ -265,24 +265,50 @@ class InverseLqrKind(KindBase):
                          for i, v in enumerate(scan)]}
 
     @staticmethod
+    def _validate_multi_input(design, path, n, m):
+        """``G`` (m rows of n) and ``r`` (R = r I) or ``R`` (m x m, positive definite)."""
+        for key in ("law", "table_rows", "scan"):
+            if key in design:
+                raise ProblemFileError("is for single-input plants; give design.G as m rows",
+                                       path, f"design.{key}")
+        if "G" not in design:
+            raise ProblemFileError(f"missing: the gain to test ({m} rows of {n})", path,
+                                   "design.G")
+        if "r" in design and "R" in design:
+            raise ProblemFileError("give either design.r or design.R, not both", path,
+                                   "design.R")
+        G = fields.matrix(design["G"], "design.G", path, (m, n), maximum=fields.LIMITS["gain"])
+        if "R" in design:
+            R = np.array(fields.matrix(design["R"], "design.R", path, (m, m),
+                                       maximum=fields.LIMITS["weight"]))
+            if not np.allclose(R, R.T) or np.linalg.eigvalsh((R + R.T) / 2).min() <= 0:
+                raise ProblemFileError("must be symmetric positive definite", path, "design.R")
+        else:
+            r = fields.number(design.get("r", 1.0), "design.r", path, 0.0, exclusive=True,
+                              maximum=fields.LIMITS["weight"])
+            R = r * np.eye(m)
+        return {"G": G, "law": None, "R": R.tolist(), "table_rows": [], "scan": [0, 0]}
+
+    @staticmethod
     def solve(problem):
         from .lqr import lqr_gain
 
         A, B = plant(problem)
         d = problem.design
-        R = np.array([[d["r"]]])
+        R = np.array(d["R"]) if "R" in d else np.array([[d["r"]]])
         base = result_base(problem, InverseLqrKind.KIND)
-        G = np.array([d["G"]])
+        G = np.atleast_2d(np.array(d["G"], float))
         try:
             main = inverse_lqr_verdict(A, B, G, R)
         except (SolverError, ParameterError) as exc:
             return Result(status="failed", message=str(exc), **base)
 
-        cases = [(f"law {k}", np.array([v[0]])) for k, v in problem.model.CONTROL_LAWS.items()]
+        cases = ([(f"law {k}", np.array([v[0]])) for k, v in problem.model.CONTROL_LAWS.items()]
+                 if B.shape[1] == 1 else [])
         for q1, q2 in d["table_rows"]:
             cases.append((f"Table 2-1 q=({q1:g},{q2:g})",
                           lqr_gain(A, B, np.diag([q1, q2, 1.0, 1.0]), R)[0]))
-        from .lqr_kind import gain_columns
+        from .lqr_kind import gain_columns, gain_value
 
         lst = problem.model.NAME == "lst"
         columns = ["case", *gain_columns(*B.shape), "stable", "sdp", "margin",
@@ -307,9 +333,10 @@ class InverseLqrKind(KindBase):
         if scan_rows is not None:
             tables["condition_2_34_scan"] = scan_rows
 
+        measure = "|1 + L(jw)|" if B.shape[1] == 1 else "sigma_min(R^1/2 (I + L(jw)) R^-1/2)"
         checks.insert(0, check("SDP verdict agrees with Kalman's frequency test", main["agree"],
                                 main["kalman_min"],
-                                f"min |1 + L(jw)| = {main['kalman_min']:.6f} at "
+                                f"min {measure} = {main['kalman_min']:.6f} at "
                                 f"{main['omega']:.4g} rad/s"))
         checks[1:1] = _certificate_checks(main, "")
         ok = all(c["passed"] for c in checks)
@@ -328,7 +355,7 @@ class InverseLqrKind(KindBase):
             status = "failed"
         return Result(status=status, message="" if ok else "verification failed: " + "; ".join(
                           c["name"] for c in checks if not c["passed"]),
-                      gains={"G": G.ravel().tolist()}, certificate=certificate,
+                      gains={"G": gain_value(G)}, certificate=certificate,
                       closed_loop={"domain": "s", "poles": poles_sorted(
                           np.linalg.eigvals(A - B @ G)).tolist()},
                       tables=tables, solver={"name": "clarabel (cvxpy)"},
