@@ -22,31 +22,58 @@ def _locus_roots(model, params, variable, values):
     return polynomial_roots(coeffs)
 
 
+#: Symbols of the P66 parameters in figure titles.
+SYMBOLS = {"tau_e": "τe", "delta_d": "Δd", "tau_th": "τth"}
+
+
+def _configuration_title(model, config):
+    """``τe = 0.075 s, Δd = 0.3 s, τth = 0.2 s``: the parameters that set a configuration."""
+    spec = getattr(model, "PARAMETERS", {})
+    parts = []
+    for key, value in config["params"].items():
+        if key in config.get("overrides", {}) or key in SYMBOLS:
+            unit = getattr(spec.get(key), "unit", "")
+            parts.append(f"{SYMBOLS.get(key, key)} = {value:g}"
+                         + (f" {unit}" if unit and unit != "-" else ""))
+    return ", ".join(parts)
+
+
 def plot_lag_sweep(problem, result, ax_grid):
-    """Root loci of each configuration over its exact stable interval (Figs. 1-3)."""
+    """Root loci of each configuration over its exact stable interval (Figs. 1-3).
+
+    Each panel is titled by its source and parameters; the markers (best value,
+    probes) share one legend, placed by the caller, and the best value of each
+    panel is in its title."""
     tab = result.tables["configurations"]
     cols = tab["columns"]
     variable = problem.design["variable"]
     configs = {c["label"]: c for c in problem.design["configurations"]}
+    handles = None
     for ax, row in zip(ax_grid, tab["rows"]):
         rec = dict(zip(cols, row))
-        params = configs[rec["label"]]["params"]
+        config = configs[rec["label"]]
+        params = config["params"]
         lo, hi = rec["stable_lower"], rec["stable_upper"]
         values = np.linspace(lo, hi, 600)
         roots = _locus_roots(problem.model, params, variable, values)
         _axes_z(ax)
         sc = None
         for i in range(roots.shape[1]):
-            sc = ax.scatter(roots[:, i].real, roots[:, i].imag, c=values, s=2, cmap="viridis")
-        marks = [(rec["best"], "*", "C3")] + [(p, m, "k") for p, m in
-                                               zip(problem.design["probes"], "xo+sd")]
-        for probe, marker, colour in marks:
+            sc = ax.scatter(roots[:, i].real, roots[:, i].imag, c=values, s=2, cmap="viridis",
+                            vmin=problem.design["range"][0], vmax=problem.design["range"][1])
+        marks = [(rec["best"], "*", "C3", "best (smallest radius)")] + [
+            (p, m, "k", f"{variable} = {p:.4g}") for p, m in zip(problem.design["probes"],
+                                                                  "xo+sd")]
+        for probe, marker, colour, label in marks:
             z = _locus_roots(problem.model, params, variable, np.array([probe]))[0]
-            ax.plot(z.real, z.imag, marker, color=colour, ms=8, mfc="none",
-                    label=f"{variable} = {probe:.4g}")
-        ax.set_title(f"{rec['label']}: stable {lo:.3f} .. {hi:.3f}", fontsize=9)
-        ax.legend(fontsize=6, loc="lower left")
-    return sc
+            ax.plot(z.real, z.imag, marker, color=colour, ms=8, mfc="none", label=label)
+        source = config.get("source", rec["label"]).split(":")[0]
+        ax.set_title(f"{source}\n{_configuration_title(problem.model, config)}\n"
+                     f"stable {lo:.3f} … {hi:.3f}, best {rec['best']:.4g}", fontsize=8)
+        ax.set_xlim(-1.15, 1.15)
+        ax.set_ylim(-1.15, 1.15)
+        handles = ax.get_legend_handles_labels()
+    return sc, handles
 
 
 def plot_problem(problem, result, path):
@@ -60,13 +87,24 @@ def plot_problem(problem, result, path):
         n = len(result.tables["configurations"]["rows"])
         cols = min(n, 4)
         rows = -(-n // cols)
-        fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 4 * rows), squeeze=False)
-        sc = plot_lag_sweep(problem, result, axes.ravel())
+        fig, axes = plt.subplots(rows, cols, figsize=(3.9 * cols, 4.3 * rows), squeeze=False,
+                                 sharex=True, sharey=True)
+        sc, handles = plot_lag_sweep(problem, result, axes.ravel())
+        for k, ax in enumerate(axes.ravel()):
+            ax.tick_params(labelbottom=True)
+            if k % cols:
+                ax.set_ylabel("")
+            if k + cols < n:  # a panel below carries the label
+                ax.set_xlabel("")
         for ax in axes.ravel()[n:]:
             ax.axis("off")
+        if handles:
+            spare = axes.ravel()[n] if n < axes.size else None
+            (spare or fig).legend(*handles, loc="center" if spare else "lower center",
+                                  fontsize=8, frameon=False)
         if sc is not None:
             fig.colorbar(sc, ax=axes.ravel().tolist(), shrink=0.6,
-                         label=problem.design["variable"])
+                         label=f"{problem.design['variable']} (locus colour)")
         fig.suptitle(problem.title, fontsize=10)
     elif problem.kind in LST_KINDS:
         fig = _plot_lst(problem, result, plt)
