@@ -287,8 +287,28 @@ def _table_dicts(result, name):
     return [dict(zip(tab["columns"], row)) for row in tab["rows"]]
 
 
+def _gain_unit(problem, state_index=0):
+    """``"V/rad"`` for a gain from a state to the first input, from the model's units."""
+    model, params = problem.model, problem.model_params
+    units = getattr(model, "UNITS", None) or {}
+    states = list(getattr(model, "STATES", None) or getattr(model, "STATE_NAMES", ()) or ())
+    inputs = list(getattr(model, "INPUT_NAMES", ()) or ())
+    x_unit = units.get(states[state_index], "") if len(states) > state_index else ""
+    u_unit = units.get(inputs[0], "") if inputs else ""
+    if x_unit and u_unit:
+        return f"{u_unit}/{x_unit}"
+    return f"input per {x_unit}" if x_unit else ""
+
+
 def _plot_digital_redesign(problem, result, plt):
-    """z-plane roots versus T for each case (Figs. 4-1 ... 4-6) and G_W1 versus T."""
+    """z-plane roots versus T for each case (Figs. 4-1 ... 4-6) and the first gain versus T.
+
+    One colour scale (T, log) for every panel; the axes extend to the roots up
+    to |z| = 3 (beyond, the count is in the title); the gain axis is symlog so
+    that a gain passing through a singular H theta stays on the plot.
+    """
+    from matplotlib.colors import LogNorm
+
     from .design.digital import digital_closed_loop, redesign_matrices, weighted_gains
 
     A, B = problem.model.state_space(problem.model_params)
@@ -296,41 +316,67 @@ def _plot_digital_redesign(problem, result, plt):
     cols = min(len(cases), 3)
     rows = -(-len(cases) // cols)
     fig, axes = plt.subplots(rows, cols + 1, figsize=(4.2 * (cols + 1), 4 * rows), squeeze=False)
-    for ax, case in zip(axes[:, :cols].ravel(), cases):
-        Ts = np.geomspace(min(case["T"]), max(case["T"]), 120)
+    T_all = [T for case in cases for T in case["T"]]
+    norm = LogNorm(vmin=min(T_all), vmax=max(T_all) if max(T_all) > min(T_all)
+                   else min(T_all) * 10)
+    loci = []
+    for case in cases:
         pts = []
-        for T in Ts:
+        for T in np.geomspace(min(case["T"]), max(case["T"]), 120):
             try:
-                mats = redesign_matrices(A, B, np.array([case["G0"]]), T)
-                G, _ = weighted_gains(mats, np.array([case["H"]]), case["E0"])
+                mats = redesign_matrices(A, B, np.atleast_2d(np.array(case["G0"], float)), T)
+                G, _ = weighted_gains(mats, np.atleast_2d(np.array(case["H"], float)),
+                                      case["E0"])
             except Exception:  # singular H theta at this T: no point
                 continue
             pts += [(z, T) for z in digital_closed_loop(mats, G)[1]]
+        loci.append((np.array([p[0] for p in pts]), np.array([p[1] for p in pts])))
+    # one scale for every panel: the unit circle and every root up to |z| = 3
+    inside = [np.abs(z[np.abs(z) <= 3.0]) for z, _ in loci if len(z)]
+    reach = max([1.2] + [1.05 * float(r.max()) for r in inside if r.size])
+    sc = None
+    for k, (ax, case, (z, T)) in enumerate(zip(axes[:, :cols].ravel(), cases, loci)):
         _axes_z(ax)
-        if pts:
-            z, T = np.array([p[0] for p in pts]), np.array([p[1] for p in pts])
-            sc = ax.scatter(z.real, z.imag, c=np.log10(T), s=4, cmap="viridis")
-            fig.colorbar(sc, ax=ax, label="log10 T (s)", shrink=0.7)
-        ax.set_xlim(-2, 2)
-        ax.set_ylim(-1.5, 1.5)
-        ax.set_title(f"{case['label']}: law {case['law']}, H = {case['H']}", fontsize=8)
+        if k % cols:
+            ax.set_ylabel("")
+        off = 0
+        if len(z):
+            shown = np.abs(z) <= 3.0
+            off = int((~shown).sum())
+            sc = ax.scatter(z[shown].real, z[shown].imag, c=T[shown], s=4, cmap="viridis",
+                            norm=norm)
+        ax.set_xlim(-reach, reach)
+        ax.set_ylim(-reach, reach)
+        H = np.round(np.array(case["H"], float), 4).tolist()
+        ax.set_title(f"{case['label']}: law {case['law']}, H = {H}"
+                     + (f"\n({off} roots beyond |z| = 3 not shown)" if off else ""), fontsize=8)
+    if sc is not None:
+        fig.colorbar(sc, ax=axes[:, :cols].ravel().tolist(), shrink=0.6,
+                     label="sampling period T, s")
     ax = axes[0, cols]
+    first = next((c for c in result.tables["redesign"]["columns"] if c.startswith("G_W")), None)
     by_case = {}
     for row in _table_dicts(result, "redesign"):
-        if row["status"] == "ok":
-            by_case.setdefault(row["case"], []).append((row["T"], row["G_W1"]))
+        if row["status"] == "ok" and first:
+            by_case.setdefault(row["case"], []).append((row["T"], row[first]))
+    values = []
     for name, data in by_case.items():
         data.sort()
-        ax.semilogx([d[0] for d in data], [d[1] for d in data], "o-", ms=3, label=name)
+        ax.plot([d[0] for d in data], [d[1] for d in data], "o-", ms=3, label=name)
+        values += [abs(d[1]) for d in data if d[1]]
+    ax.set_xscale("log")
+    if values:
+        ax.set_yscale("symlog", linthresh=max(float(np.median(values)) * 0.1, 1e-12))
+    unit = _gain_unit(problem)
     ax.set_xlabel("T, s")
-    ax.set_ylabel("G_W1 (= E_W)")
-    ax.set_ylim(-2000, 8000)
+    ax.set_ylabel(f"{first}" + (f", {unit}" if unit else ""))
     ax.legend(fontsize=7)
-    ax.set_title("redesigned position gain", fontsize=9)
+    ax.set_title("redesigned gain on the first state (symlog)", fontsize=9)
     for extra in axes[1:, cols]:
         extra.axis("off")
+    for extra in axes[:, :cols].ravel()[len(cases):]:
+        extra.axis("off")
     fig.suptitle(problem.title, fontsize=10)
-    fig.tight_layout()
     return fig
 
 
