@@ -520,6 +520,18 @@ def _plot_dynamic(problem, result, plt):
     return fig
 
 
+def _symbol(name):
+    """The symbol of a P66 parameter in figures (τe, Δd, τth), else the name."""
+    return SYMBOLS.get(name, name)
+
+
+def _unit(problem, name, sep=""):
+    """`` s`` (or ``, s`` with ``sep=","``) for a model parameter with a unit."""
+    spec = getattr(problem.model, "PARAMETERS", {}).get(name)
+    unit = getattr(spec, "unit", "") if spec is not None else ""
+    return f"{sep} {unit}" if unit and unit != "-" else ""
+
+
 def _plot_robust(problem, result, plt):
     """Heat maps of the spectral radius over the uncertainty box, one per compared design."""
     import numpy as np
@@ -550,12 +562,17 @@ def _plot_robust(problem, result, plt):
         ax.clabel(cs, fmt="rho = 1", fontsize=7)
         ax.plot(row[col[f"worst_{uncertain[0]}"]], row[col[f"worst_{uncertain[1]}"]], "w*",
                 ms=14, mec="k", clip_on=False, zorder=5)
-        ax.set_title(f"{row[0]}\n" + ", ".join(f"{v} = {x[v]:.4g}" for v in x)
-                     + f"\nworst rho = {row[col['rho_worst']]:.4f}", fontsize=8)
-        ax.set_xlabel(uncertain[0])
-        ax.set_ylabel(uncertain[1])
+        # a margin around the box so that a worst case on its corner is seen whole
+        for setter, (lo, hi) in ((ax.set_xlim, box[0]), (ax.set_ylim, box[1])):
+            pad = 0.04 * (hi - lo)
+            setter(lo - pad, hi + pad)
+        ax.set_title(f"{row[0]}\n" + ", ".join(f"{_symbol(v)} = {x[v]:.4g}{_unit(problem, v)}"
+                                               for v in x)
+                     + f"\nworst ρ = {row[col['rho_worst']]:.4f}", fontsize=8)
+        ax.set_xlabel(f"{_symbol(uncertain[0])}{_unit(problem, uncertain[0], ',')}")
+        ax.set_ylabel(f"{_symbol(uncertain[1])}{_unit(problem, uncertain[1], ',')}")
     fig.suptitle("P66 spectral radius over the uncertain engine and delay "
-                 "(star: worst case; red: rho = 1)", fontsize=10)
+                 "(coloured: the uncertainty box; star: worst case; red: ρ = 1)", fontsize=10)
     fig.tight_layout(rect=(0, 0, 0.9, 0.96))
     fig.colorbar(im, ax=axes.ravel().tolist(), shrink=0.8, label="spectral radius")
     return fig
