@@ -72,9 +72,11 @@ def plot_limit_cycle(problem, result, plt):
         for s in sols:
             ax.axhline(s["amplitude"], color="k", ls="-" if s["stable"] else ":", lw=0.8)
             ax.axhline(-s["amplitude"], color="k", ls="-" if s["stable"] else ":", lw=0.8)
+        # symlog: a run from 1e-10 rad stays visible next to a 1e-5 rad cycle
+        ax.set_yscale("symlog", linthresh=1e-2 * min(d["simulate"]["theta_v0"]))
         ax.legend(fontsize=7)
     ax.set_xlabel("t, s")
-    ax.set_ylabel("theta_G, rad")
+    ax.set_ylabel("θ_G, rad (symlog)")
     ax.set_title("simulation; lines: DF amplitudes (solid stable, dotted unstable)", fontsize=9)
     fig.suptitle(f"{problem.title}, gamma = {d['gamma']:g}", fontsize=10)
     fig.tight_layout()
