@@ -143,7 +143,13 @@ def cmd_solve(args):
     bar = progress(len(names), "solve")
     for name in names:
         t0 = time.perf_counter()
-        problem, result = _solve(name, args.set)
+        if len(names) == 1:  # one long solve: its stages are the progress
+            from .progress import stages
+
+            with stages(name):
+                problem, result = _solve(name, args.set)
+        else:
+            problem, result = _solve(name, args.set)
         refs = _references(problem, result) if args.all else None
         if not _verified(result):
             code = EXIT_MISMATCH

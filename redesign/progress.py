@@ -86,3 +86,68 @@ def progress(total, desc, stream=None):
         except ImportError:  # tqdm missing: lines are still progress
             pass
     return _Lines(total, desc, stream)
+
+
+# ---- progress inside one long solve ---------------------------------------------------------
+
+import contextlib  # noqa: E402
+import contextvars  # noqa: E402
+
+_STAGES = contextvars.ContextVar("redesign_stages", default=None)
+
+
+class _Stages:
+    """The stages of one solve: one progress display per named stage (``group``)."""
+
+    def __init__(self, desc, stream):
+        self.desc, self.stream = desc, stream
+        self.group, self.total, self.bar = None, None, None
+        self.mark = time.monotonic()   # end of the previous step: a new group's start
+
+    def update(self, group, label, total):
+        if group != self.group or total != self.total:
+            self.close()
+            self.group, self.total = group, total
+            self.bar = progress(total, f"{self.desc}: {group}", self.stream)
+            if isinstance(self.bar, _Lines):
+                self.bar.t0 = self.mark
+        self.bar.step(label)
+        self.mark = time.monotonic()
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+        self.bar = None
+
+
+@contextlib.contextmanager
+def stages(desc, stream=None):
+    """Let the kinds report their stages (:func:`stage`) while a solve runs.
+
+    The CLI wraps the solve of one problem in it; elsewhere (the API, pool
+    workers) :func:`stage` is a no-op.
+    """
+    reporter = _Stages(desc, stream or sys.stderr)
+    token = _STAGES.set(reporter)
+    try:
+        yield reporter
+    finally:
+        reporter.close()
+        _STAGES.reset(token)
+
+
+def stage(group, label, total):
+    """One step of a solve's stage ``group`` of ``total`` steps (e.g. a table row).
+
+    Parameters
+    ----------
+    group : str
+        The stage, e.g. ``"schedule"``; a new group (or total) starts a new display.
+    label : str
+        What this step was, e.g. ``"law A, T = 0.1"``.
+    total : int
+        Steps in the group.
+    """
+    reporter = _STAGES.get()
+    if reporter is not None:
+        reporter.update(group, label, total)

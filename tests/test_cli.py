@@ -373,3 +373,18 @@ def test_progress_is_line_based_in_a_log_and_quiet_on_request(cached_cli, run_cl
     assert lines[1].startswith("redesign: verify [2/2] lst-lqr: ok (")
     code, _, err = run_cli("--quiet", "verify", "p66-best-lag", "lst-lqr", "--jobs", "1")
     assert code == 0 and err == ""
+
+
+def test_one_long_solve_reports_its_stages(run_cli):
+    """A single solve shows its table rows as they finish (a log: one line each here, as
+    the first and last always print), and nothing with --quiet."""
+    argv = ["solve", "lst-optimal-h-weighting", "--set", 'design.law="C"', "--set",
+            "design.T=[0.1, 0.25]"]
+    code, _, err = run_cli(*argv)
+    lines = err.strip().splitlines()
+    assert code == 0
+    assert lines[0].startswith("redesign: lst-optimal-h-weighting: schedule [1/2] law C, T = 0.1 (")
+    assert lines[-1].startswith("redesign: lst-optimal-h-weighting: schedule [2/2] law C, "
+                                "T = 0.25 (")
+    code, _, err = run_cli("--quiet", *argv)
+    assert code == 0 and err == ""

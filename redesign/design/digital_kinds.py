@@ -430,9 +430,12 @@ class OptimalHKind(KindBase):
         d = problem.design
         base = result_base(problem, OptimalHKind.KIND)
         rows, checks, solved = [], [], []
+        from ..progress import stage
+
         for G0, _, law in d["laws"]:
             for T in d["T"]:
                 row, row_checks, info = OptimalHKind._one(A, B, np.array([G0]), law, T, d)
+                stage("schedule", f"law {law}, T = {T:g}", len(d["laws"]) * len(d["T"]))
                 if info is not None:  # each row's status comes from its own checks
                     failed = [c["name"] for c in row_checks if not c["passed"]]
                     row[2] = "optimal" if not failed else "failed: " + "; ".join(failed)

@@ -146,8 +146,11 @@ class FrictionSimulationKind(KindBase):
         base = result_base(problem, KIND)
         t0 = time.perf_counter()
         rows, cases, cut = [], [], []
+        from ..progress import stage
+
         for case in d["cases"]:
             sim, G, chi = run_case(case, params)
+            stage("simulations", case["label"], len(d["cases"]))
             if sim.stopped == "budget":
                 cut.append(f"{case['label']} at t = {sim.t[-1]:.4g} s")
             theta_v = sim.signals["theta_v"]

@@ -88,8 +88,13 @@ class RobustSpectralKind(KindBase):
         base = result_base(problem, KIND)
         t0 = time.perf_counter()
         try:
-            opt = robust.minimise_worst_case(model, params, variables, bounds, uncertain, box,
-                                             d["starts_per_axis"], d["grid"])
+            from ..progress import stage
+
+            opt = robust.minimise_worst_case(
+                model, params, variables, bounds, uncertain, box, d["starts_per_axis"],
+                d["grid"], progress=lambda r: stage(
+                    "scenario exchange (rounds, at most)",
+                    f"round {r['round']}: t = {r['t']:.6g}", robust.MAX_ROUNDS))
         except SolverError as exc:
             return Result(status="failed", message=str(exc), **base)
         checks = _checks(model, params, variables, bounds, uncertain, box, opt, d)

@@ -152,6 +152,10 @@ def minimise_worst_weighting(model, params, G0, names, box, gain_cap, starts, gr
         rounds.append({"round": round_ + 1, "scenarios": len(points), "ipopt_t": bound, "t": t,
                        "verified_worst": worst,
                        **{f"worst_{k}": v for k, v in zip(["T", *names], point.tolist())}})
+        from ..progress import stage
+
+        stage("scenario exchange (rounds, at most)", f"round {round_ + 1}: t = {t:.6g}",
+              MAX_ROUNDS)
         if worst <= t * (1 + EXCHANGE_TOL):
             return RobustWeighting(H, t, worst, dict(zip(["T", *names], point.tolist())),
                                    [dict(zip(["T", *names], p.tolist())) for p in points],

@@ -87,8 +87,11 @@ class SamplingPeriodKind(KindBase):
         lin, grid_T, radius = _linear_thresholds(params, d, d["samplers"])
         other = _linear_thresholds(params, d, 3 - d["samplers"])[0]
         loop = lc.SampledLoop(params, d["G"])
+        from ..progress import stage
+
         per_n, incomplete = [], 0
         for n in range(3, d["n_max"] + 1):
+            stage("describing-function scans", f"n = {n}", d["n_max"] - 2)
             best = None
             for phi in np.linspace(0.0, describing.phi_range(n), d["phi_points"] + 1)[:-1]:
                 sc = harmonic.scan(lc.discrete_balance(params, d["G"], d["gamma"], n, phi, loop),
@@ -206,8 +209,11 @@ def _sampling_simulations(params, d, t_max):
     s = d["simulate"]
     rows = []
     outcome = {}
+    from ..progress import stage
+
     for factor in (1 - s["margin"], 1 + s["margin"]):
         for samplers in (d["samplers"], 3 - d["samplers"]):
+            stage("simulations", f"{samplers} sampler(s), T = {t_max * factor:.4g} s", 4)
             T = t_max * factor
             sim = friction_sim.simulate(params, d["G"], d["gamma"], samplers=samplers, period=T,
                                         t_end=s["t_end"], theta_v0=s["theta_v0"])
