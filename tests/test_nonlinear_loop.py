@@ -84,3 +84,16 @@ def test_bad_loops_are_input_errors(run_cli, override, message):
         argv += ["--set", "design.box={amplitude = [0.1, 10]}"]
     code, _, err = run_cli(*argv)
     assert code == 2 and message in err and len(err.splitlines()) == 1, err
+
+
+def test_every_cycle_is_exported_as_a_case(run_cli):
+    """Each solution of the table becomes a case of the CSV export, with its gains."""
+    import csv
+    import io
+
+    code, out, _ = run_cli("export", "mass-spring-saturation", "--format", "csv")
+    rows = list(csv.DictReader(io.StringIO(out)))
+    cases = {r["case"] for r in rows if r["case"]}
+    assert code == 0 and cases == {"solution 0 (stable)"}
+    amplitude = [float(r["value"]) for r in rows if r["case"] and r["gain"] == "amplitude"]
+    assert amplitude == pytest.approx([2.4754144724670], rel=1e-12)

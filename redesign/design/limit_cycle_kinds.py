@@ -178,12 +178,33 @@ class LimitCycleKind(KindBase):
         return Result(
             **verdict(checks),
             gains={"omega": root.x, "amplitude": root.amplitude, "stable": stable},
+            cases=solution_cases(sc.roots, loeb),
             objective={"name": "|1 + N(A) G(j omega)| at the solution", "value": root.residual},
             closed_loop={"domain": "s", "dsigma_dA": dsigma, "solutions": len(sc.roots),
                          "linearised_poles": lc.linearised_poles(params, d["G"], d["gamma"])},
             certificate={"winding_number": sc.winding, "signed_count": sc.degree,
                          "brackets": sc.brackets},
             tables=tables, verification=checks, solver=_solver(t_start, sc), **base)
+
+
+def solution_cases(roots, loeb=None, n=None):
+    """Every solution in the box as an exported case (``gains`` of each, like the answer's).
+
+    Continuous (``loeb`` given): omega, amplitude, stable; discrete (``n``): T,
+    amplitude, frequency 2 pi/(nT).
+    """
+    cases = []
+    for i, r in enumerate(roots):
+        if loeb is not None:
+            stable = loeb[i][0]
+            cases.append({"case": f"solution {i} ({'stable' if stable else 'unstable'})",
+                          "T": None, "gains": {"omega": r.x, "amplitude": r.amplitude,
+                                               "stable": stable}})
+        else:
+            cases.append({"case": f"solution {i}", "T": None,
+                          "gains": {"T": r.x, "amplitude": r.amplitude,
+                                    "frequency": 2 * math.pi / (n * r.x)}})
+    return cases
 
 
 def _list(value, key, path):
@@ -442,6 +463,7 @@ class LimitCycleDiscreteKind(KindBase):
             **verdict(checks),
             gains={"T": root.x, "amplitude": root.amplitude,
                    "frequency": 2 * math.pi / (d["n"] * root.x)},
+            cases=solution_cases(sc.roots, n=d["n"]),
             objective={"name": "|1 + N(A, phi, n) G(T, n)| at the solution",
                        "value": root.residual},
             closed_loop={"domain": "z", "n": d["n"], "phi_deg": d["phi_deg"],

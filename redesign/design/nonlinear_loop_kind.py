@@ -151,6 +151,7 @@ def solve(problem, kind):
     return Result(
         **verdict(checks),
         gains={"omega": root.x, "amplitude": root.amplitude, "stable": stable},
+        cases=lck.solution_cases(sc.roots, loeb),
         objective={"name": "|1 + N(a) L(j omega)| at the solution", "value": root.residual},
         closed_loop={"domain": "s", "dsigma_dA": dsigma, "solutions": len(sc.roots)},
         certificate={"winding_number": sc.winding, "signed_count": sc.degree,
