@@ -344,9 +344,10 @@ def build_parser():
     with_set(p)
     p.set_defaults(func=cmd_export)
 
-    p = sub.add_parser("plot", help="plot a result to PNG")
+    p = sub.add_parser("plot", help="plot a result (PNG, SVG or PDF, by the file's suffix)")
     p.add_argument("name")
-    p.add_argument("-o", "--output", required=True, metavar="FILE.png")
+    p.add_argument("-o", "--output", required=True, metavar="FILE.png|.svg|.pdf",
+                   help="the figure file; .svg and .pdf are vector graphics")
     with_set(p)
     p.set_defaults(func=cmd_plot)
 

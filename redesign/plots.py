@@ -232,7 +232,7 @@ def _plot_spectral(problem, result, plt):
         ax_map.plot(x_opt[0], r_opt, "C3*", ms=10, label=f"optimum rho = {r_opt:.4f}")
         for lo, hi, *_ in result.tables.get("stable_interval", {}).get("rows", []):
             ax_map.axvspan(lo, hi, color="C2", alpha=0.1)
-        ax_map.set_xlabel(variables[0])
+        ax_map.set_xlabel(f"{_symbol(variables[0])}{_unit(problem, variables[0], ',')}")
         ax_map.set_ylabel("spectral radius")
         ax_map.set_ylim(0, min(2.0, rho.max() * 1.05))
     else:
@@ -245,8 +245,8 @@ def _plot_spectral(problem, result, plt):
         ax_map.contour(A, B, rho, levels=[1.0], colors="w", linewidths=1.2)
         fig.colorbar(mesh, ax=ax_map, label="spectral radius (clipped at 1.5; white: 1)")
         ax_map.plot(x_opt[0], x_opt[1], "r*", ms=12, label=f"optimum rho = {r_opt:.4f}")
-        ax_map.set_xlabel(variables[0])
-        ax_map.set_ylabel(variables[1])
+        ax_map.set_xlabel(f"{_symbol(variables[0])}{_unit(problem, variables[0], ',')}")
+        ax_map.set_ylabel(f"{_symbol(variables[1])}{_unit(problem, variables[1], ',')}")
     ax_map.legend(fontsize=8)
     ax_map.set_title(problem.name, fontsize=10)
     poles = np.asarray(result.closed_loop["poles"], dtype=complex) if result.closed_loop else []
