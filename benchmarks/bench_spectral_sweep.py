@@ -5,13 +5,16 @@ p66-min-spectral-radius box, three ways:
 
 1. vectorised: closed-form characteristic coefficients for all points, then
    companion-matrix eigenvalues of the stacked polynomials (chunks of 2e5);
-2. vectorised Jury classification (stable / unstable) on the same coefficients;
+2. Jury classification (stable / unstable) on the same coefficients: the
+   blocked in-place recurrence of ``is_schur_stable`` (coefficients prebuilt,
+   and with their construction), and the unblocked ``jury_conditions``;
 3. baseline: a Python loop building ``control.ss(F, G, C, D, dt)`` and calling
    ``.poles()`` per point, on a sample (it is too slow for 1e6 points).
 
 Prints points/s for each and the ratios against the baseline; checks that the
 three agree on the sample. Targets (issue 2): vectorised spectral radius >= 50x
-the baseline, Jury classification >= 1e6 points/s.
+the baseline; classification of prebuilt coefficients >= 3e7 points/s on one
+core and >= 300x the baseline.
 
 Run: ``python benchmarks/bench_spectral_sweep.py [--points 1000000] [--sample 2000]``
 """
@@ -21,7 +24,7 @@ import time
 
 import numpy as np
 
-from redesign.analysis.stability import is_schur_stable, spectral_radius
+from redesign.analysis.stability import is_schur_stable, jury_conditions, spectral_radius
 from redesign.models import p66
 
 
@@ -47,7 +50,13 @@ def main():
 
     t0 = time.perf_counter()
     stable = is_schur_stable(coeffs)
-    t_jury = time.perf_counter() - t0 + t_coeffs
+    t_class = time.perf_counter() - t0
+    t_jury = t_class + t_coeffs
+
+    t0 = time.perf_counter()
+    unblocked = np.all(jury_conditions(coeffs) > 0.0, axis=-1)
+    t_unblocked = time.perf_counter() - t0
+    assert np.array_equal(unblocked, stable)
 
     import control
 
@@ -72,8 +81,12 @@ def main():
           f"(sample of {pick.size})")
     print(f"vectorised spectral radius      {n / t_rho:>12,.0f} points/s   "
           f"{t_ctrl / t_rho:8.1f}x baseline")
-    print(f"vectorised Jury classification  {n / t_jury:>12,.0f} points/s   "
+    print(f"coefficients + classification   {n / t_jury:>12,.0f} points/s   "
           f"{t_ctrl / t_jury:8.1f}x baseline")
+    print(f"classification (prebuilt)       {n / t_class:>12,.0f} points/s   "
+          f"{t_ctrl / t_class:8.1f}x baseline")
+    print(f"  unblocked jury_conditions     {n / t_unblocked:>12,.0f} points/s   "
+          f"(the blocked recurrence is {t_unblocked / t_class:.1f}x faster)")
     print(f"sample agreement: rho {close.mean():.4f}, stability verdicts {bool(agree)}")
     print(f"stable fraction of the box: {stable.mean():.4f}")
 

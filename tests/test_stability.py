@@ -79,3 +79,22 @@ def test_boundary_conditions_name_the_root():
         values, names = schur_margin_conditions(list(np.real(np.poly(roots))))
         zero = [n for v, n in zip(values, names) if abs(v) < 1e-12]
         assert zero == [expected]
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 8), st.integers(1, 3 * 16384), st.integers(0, 2 ** 31 - 1))
+def test_blocked_classification_is_the_schur_cohn_verdict(degree, count, seed):
+    """The blocked in-place recurrence of is_schur_stable against the unblocked values of
+    jury_conditions: the same verdict for every polynomial, across block boundaries,
+    with zero leading coefficients and NaNs (both unstable)."""
+    rng = np.random.default_rng(seed)
+    coeffs = rng.normal(size=(count, degree + 1)) * np.r_[1.0, np.full(degree, 0.6)]
+    coeffs[::89, 0] = 0.0
+    coeffs[::97, -1] = np.nan
+    verdict = is_schur_stable(coeffs)
+    assert verdict.shape == (count,)
+    np.testing.assert_array_equal(verdict, np.all(jury_conditions(coeffs) > 0.0, axis=-1))
+    assert not verdict[::89].any() and not verdict[::97].any()
+    # any stacked shape comes back in that shape
+    assert is_schur_stable(coeffs[: 2 * (count // 2)].reshape(2, -1, degree + 1)).shape == \
+        (2, count // 2)

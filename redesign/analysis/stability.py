@@ -83,18 +83,61 @@ def jury_conditions(coeffs):
     return values
 
 
+#: Polynomials per block of the stability classification: 16384 x 8 bytes per coefficient
+#: row keeps a block's working rows in the L2 cache (measured best of 4096 ... 32768).
+SCHUR_BLOCK = 1 << 14
+
+
 def is_schur_stable(coeffs):
     """True where every root lies strictly inside the unit circle.
+
+    The Schur-Cohn reduction of :func:`jury_conditions`, in blocks of
+    :data:`SCHUR_BLOCK` polynomials held one coefficient per row, updated in
+    place (no temporaries leave the cache), and stopped at the verdict: no
+    values are kept, only whether every ``|k_m| < 1``.
 
     Parameters
     ----------
     coeffs : array_like, shape (..., n+1)
+        Highest power first; a zero leading coefficient or a NaN gives False.
 
     Returns
     -------
     ndarray of bool, shape (...)
     """
-    return np.all(jury_conditions(coeffs) > 0.0, axis=-1)
+    c = _as_coefficients(coeffs)
+    shape, n1 = c.shape[:-1], c.shape[-1]
+    flat = c.reshape(-1, n1)
+    out = np.empty(flat.shape[0], bool)
+    size = min(SCHUR_BLOCK, max(flat.shape[0], 1))
+    rows, k, t, u = (np.empty((n1, size)), np.empty(size), np.empty(size), np.empty(size))
+    ok, test = np.empty(size, bool), np.empty(size, bool)
+    for start in range(0, flat.shape[0], size):
+        stop = min(start + size, flat.shape[0])
+        L = stop - start
+        b, kk, tt, uu, good, tm = rows[:, :L], k[:L], t[:L], u[:L], ok[:L], test[:L]
+        b[...] = flat[start:stop].T  # the strided copy into the block is the only one
+        good[...] = True
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for m in range(n1 - 1, 0, -1):
+                np.divide(b[m], b[0], out=kk)           # k_m = p_m(0) / lead(p_m)
+                np.multiply(kk, kk, out=tt)
+                np.less(tt, 1.0, out=tm)                # NaN compares False: unstable
+                good &= tm
+                if m == 1:
+                    break
+                # p_{m-1, i} = p_i - k p_{m-i}, i = 0 ... m-1, pairs (i, m-i) at once
+                np.multiply(kk, b[m], out=tt)
+                b[0] -= tt
+                for i in range(1, m // 2 + 1):
+                    j = m - i
+                    np.multiply(kk, b[j], out=tt)
+                    if i < j:
+                        np.multiply(kk, b[i], out=uu)
+                        b[j] -= uu
+                    b[i] -= tt
+        out[start:stop] = good
+    return out.reshape(shape)
 
 
 def spectral_radius(coeffs):
