@@ -98,3 +98,22 @@ def test_blocked_classification_is_the_schur_cohn_verdict(degree, count, seed):
     # any stacked shape comes back in that shape
     assert is_schur_stable(coeffs[: 2 * (count // 2)].reshape(2, -1, degree + 1)).shape == \
         (2, count // 2)
+
+
+@settings(max_examples=100, deadline=None)
+@given(real_polynomials())
+def test_radius_brackets_contain_the_largest_root(case):
+    """Bisection on Schur tests brackets max |root| (numpy roots, 1e-9 of slack for their
+    own rounding) within Cauchy's bound times 2**-24. Leading roots 1e-3 apart: at an
+    m-fold root the Schur test itself resolves only ~eps^(1/(m+1)) (see radius_brackets)."""
+    from redesign.analysis.stability import radius_brackets
+
+    coeffs, roots = case
+    moduli = np.sort(np.abs(roots))[::-1]
+    assume(len(moduli) < 2 or moduli[0] - moduli[1] > 1e-3 * moduli[0])
+    lower, upper = radius_brackets(np.array([coeffs]))
+    rho = np.abs(roots).max()
+    bound = 1.0 + np.abs(np.asarray(coeffs[1:]) / coeffs[0]).max()
+    assert lower[0] - 1e-9 * bound <= rho <= upper[0] + 1e-9 * bound
+    # the width is halved exactly but for the rounding of each midpoint (1e-16 of r)
+    assert upper[0] - lower[0] <= bound * 2.0 ** -24 + 1e-15 * bound

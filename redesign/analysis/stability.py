@@ -140,6 +140,45 @@ def is_schur_stable(coeffs):
     return out.reshape(shape)
 
 
+def radius_brackets(coeffs, steps=24):
+    """Brackets ``[lower, upper]`` of the largest root modulus, by bisection on Schur tests.
+
+    ``p(r z)`` (coefficients ``a_i r^-i`` after division by ``r^n``) is Schur
+    stable iff every root has modulus below ``r``, so each step is one
+    :func:`is_schur_stable` of the whole stack. Starts from ``[0, 1 + max |a_i /
+    a_0|]`` (Cauchy's bound); after ``steps`` halvings the width is that bound
+    times ``2**-steps``. Where the leading root is m-fold the Schur-Cohn
+    reduction cancels digits: its verdict, and so the bracket, is right only to
+    about ``eps**(1/(m+1))`` relative (6e-6 for a double root), as eigenvalues
+    are to ``eps**(1/m)``.
+
+    Parameters
+    ----------
+    coeffs : array_like, shape (N, n+1)
+    steps : int
+
+    Returns
+    -------
+    lower, upper : ndarray, shape (N,)
+        NaN rows (non-finite coefficients or a zero leading one) give NaN.
+    """
+    c = _as_coefficients(coeffs)
+    c = c.reshape(-1, c.shape[-1])
+    n = c.shape[-1] - 1
+    with np.errstate(divide="ignore", invalid="ignore"):
+        upper = 1.0 + np.max(np.abs(c[:, 1:] / c[:, :1]), axis=-1)
+    bad = ~np.isfinite(upper)
+    upper = np.where(bad, 1.0, upper)
+    lower = np.zeros_like(upper)
+    powers = np.arange(n + 1)
+    for _ in range(steps):
+        mid = 0.5 * (lower + upper)
+        inside = is_schur_stable(c / np.maximum(mid, 1e-300)[:, None] ** powers)
+        upper = np.where(inside, mid, upper)
+        lower = np.where(inside, lower, mid)
+    return np.where(bad, np.nan, lower), np.where(bad, np.nan, upper)
+
+
 def spectral_radius(coeffs):
     """Largest root modulus of stacked polynomials, by companion eigenvalues.
 

@@ -234,6 +234,82 @@ def minimise_spectral_radius(model, params, variables, bounds, starts_per_axis=4
         active_constraints=active)
 
 
+def _radius_function(model, params, variables):
+    """``x -> spectral radius`` at one point (1-D array over ``variables``).
+
+    From the closed-form characteristic polynomial where the model has one
+    (``characteristic_polynomial``: the P66 loop, parametric discrete plants),
+    about four times cheaper than building F; else by eigenvalues of F.
+    """
+    poly = getattr(model, "characteristic_polynomial", None)
+    if poly is None:
+        return lambda x: float(spectral_radius_at(model, params, variables,
+                                                  np.atleast_2d(x))[0])
+    base = dict(params)
+
+    def radius(x):
+        p = dict(base)
+        p.update(zip(variables, np.atleast_1d(x).tolist()))
+        c = np.asarray(poly(p), float)
+        return float(np.abs(np.roots(c)).max()) if np.all(np.isfinite(c)) else np.inf
+    return radius
+
+
+def _grid_radii(model, params, variables, points, level):
+    """Spectral radii on a grid, and whether no grid point lies below ``level``.
+
+    With a closed-form characteristic polynomial: the radii by bisection on
+    Schur tests (:func:`redesign.analysis.stability.radius_brackets`, to
+    ~1e-7 of Cauchy's bound: they rank the grid's minima), and the verdict by
+    one exact Schur test of every ``p(level z)``. Else eigenvalues of F.
+    """
+    poly = getattr(model, "characteristic_polynomial", None)
+    if poly is None:
+        rho = spectral_radius_at(model, params, variables, points)
+        return rho, bool(np.nanmin(rho) >= level)
+    from ..analysis.stability import radius_brackets
+
+    p = dict(params)
+    p.update({v: points[:, j] for j, v in enumerate(variables)})
+    coeffs = np.asarray(poly(p), float).reshape(len(points), -1)
+    lower, upper = radius_brackets(coeffs)
+    rho = 0.5 * (lower + upper)
+    finite = np.all(np.isfinite(coeffs), axis=-1)
+    rho = np.where(finite, rho, np.inf)
+    if level <= 0:
+        return rho, True
+    below = np.zeros(len(points), bool)
+    below[finite] = is_schur_stable(coeffs[finite] / level ** np.arange(coeffs.shape[-1]))
+    if below.any():  # a Schur verdict near coalescing roots is confirmed by eigenvalues
+        exact = spectral_radius_at(model, params, variables, points[below])
+        rho[below] = exact
+        below[below] = exact < level
+    return rho, not bool(below.any())
+
+
+def _refine_grid_minima(radius_at, grid, rho_grid, count=5):
+    """The ``count`` best local minima of a 1-D grid, each refined by bounded Brent
+    between its two neighbours: (best radius, its point, check name)."""
+    from scipy.optimize import minimize_scalar
+
+    inner = np.r_[True, rho_grid[1:] <= rho_grid[:-1]] & np.r_[rho_grid[:-1] <= rho_grid[1:],
+                                                                True]
+    minima = np.flatnonzero(inner & np.isfinite(rho_grid))
+    minima = minima[np.argsort(rho_grid[minima])][:count]
+    best, best_x = np.inf, grid[int(np.nanargmin(rho_grid))]  # replaced by the first minimum
+    for i in minima:
+        a, b = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
+        res = minimize_scalar(lambda v: radius_at(np.array([v])), bounds=(a, b),
+                              method="bounded", options={"xatol": 1e-13})
+        at_grid = radius_at(np.array([grid[i]]))  # exact: rho_grid may be a bracket's mid
+        value, x = (float(res.fun), float(res.x)) if res.fun < at_grid else \
+            (at_grid, float(grid[i]))
+        if value < best:
+            best, best_x = value, x
+    return best, np.array([best_x]), (f"bounded 1-D refinement of the {len(minima)} best grid "
+                                      "minima finds nothing better")
+
+
 def verify_optimum(model, params, variables, bounds, x_opt, radius, grid_counts,
                    random_starts=6, seed=0, tol=1e-7, resolution=0.0):
     """Independent checks of a spectral-radius optimum.
@@ -249,7 +325,9 @@ def verify_optimum(model, params, variables, bounds, x_opt, radius, grid_counts,
     grid_counts : list of int
         Points per axis of the dense grid.
     random_starts : int
-        Random Nelder-Mead starts besides the five best grid points.
+        Random Nelder-Mead starts besides the five best grid points (two or
+        more variables; with one, the dense grid's five best local minima are
+        refined by bounded Brent instead, :func:`_refine_grid_minima`).
     seed : int
         Seed of the random starts (reproducible verification).
     tol : float
@@ -302,30 +380,34 @@ def verify_optimum(model, params, variables, bounds, x_opt, radius, grid_counts,
     tol = max(tol, resolution * radius)
 
     _, points = _grid(bounds, grid_counts)
-    rho_grid = spectral_radius_at(model, params, variables, points)
-    i_best = int(np.argmin(rho_grid))
+    rho_grid, nothing_below = _grid_radii(model, params, variables, points, radius - tol)
+    i_best = int(np.nanargmin(rho_grid))
     checks.append({"name": f"dense grid ({'x'.join(map(str, grid_counts))} points) finds "
                    "nothing better", "value": float(rho_grid[i_best]),
-                   "passed": bool(rho_grid[i_best] >= radius - tol),
+                   "passed": bool(nothing_below),
                    "detail": f"grid minimum {rho_grid[i_best]:.6f} at {points[i_best].round(5).tolist()}"})
 
-    def objective(x):
-        inside_box = np.clip(x, lo, hi)
-        return float(spectral_radius_at(model, params, variables, inside_box[None, :])[0]
-                     + 10.0 * np.abs(x - inside_box).sum())
+    radius_at = _radius_function(model, params, variables)
+    if len(variables) == 1:
+        best_nm, best_x, name = _refine_grid_minima(radius_at, points[:, 0], rho_grid)
+    else:
+        def objective(x):
+            inside_box = np.clip(x, lo, hi)
+            return radius_at(inside_box) + 10.0 * np.abs(x - inside_box).sum()
 
-    order = np.argsort(rho_grid)
-    seeds = [points[i] for i in order[:5]]
-    rng = np.random.default_rng(seed)
-    seeds += list(lo + rng.random((random_starts, len(variables))) * (hi - lo))
-    best_nm, best_x = np.inf, x_opt
-    for x0 in seeds:
-        res = minimize(objective, x0, method="Nelder-Mead",
-                       options={"xatol": 1e-10, "fatol": 1e-12, "maxiter": 4000})
-        if res.fun < best_nm:
-            best_nm, best_x = float(res.fun), np.clip(res.x, lo, hi)
-    checks.append({"name": f"Nelder-Mead multistart ({len(seeds)} starts) finds nothing better",
+        order = np.argsort(rho_grid)
+        seeds = [points[i] for i in order[:5]]
+        rng = np.random.default_rng(seed)
+        seeds += list(lo + rng.random((random_starts, len(variables))) * (hi - lo))
+        best_nm, best_x = np.inf, x_opt
+        for x0 in seeds:
+            res = minimize(objective, x0, method="Nelder-Mead",
+                           options={"xatol": 1e-10, "fatol": 1e-12, "maxiter": 4000})
+            if res.fun < best_nm:
+                best_nm, best_x = float(res.fun), np.clip(res.x, lo, hi)
+        name = f"Nelder-Mead multistart ({len(seeds)} starts) finds nothing better"
+    checks.append({"name": name,
                    "value": best_nm, "passed": bool(best_nm >= radius - tol),
-                   "detail": f"best {best_nm:.8f} at {best_x.round(6).tolist()}"})
+                   "detail": f"best {best_nm:.8f} at {np.atleast_1d(best_x).round(6).tolist()}"})
     candidates = [(radius, x_opt), (float(rho_grid[i_best]), points[i_best]), (best_nm, best_x)]
     return checks, min(candidates, key=lambda c: c[0])[1]
