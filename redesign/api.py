@@ -25,17 +25,42 @@ def _override_strings(overrides):
     if overrides is None:
         return []
     if isinstance(overrides, dict):
-        import tomli_w
-
-        out = []
-        for path, value in overrides.items():
-            text = tomli_w.dumps({"v": _plain(value)}).split("=", 1)[1]
-            # tomli_w writes long arrays one element per line: join them into one value
-            out.append(f"{path}={''.join(line.strip() for line in text.splitlines())}")
-        return out
+        return [f"{path}={toml_value(_plain(value))}" for path, value in overrides.items()]
     if isinstance(overrides, str):
         return [overrides]
     return list(overrides)
+
+
+def toml_value(value):
+    """One TOML value on one line: numbers, booleans, strings, arrays, inline tables.
+
+    The form ``--set PATH=VALUE`` takes (tomli_w writes tables as sections and long
+    arrays over several lines, neither of which fits after ``=``).
+    """
+    import json
+    import math
+
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)
+    if isinstance(value, str):
+        # a TOML basic string: JSON's escapes, and DEL, which TOML also wants escaped
+        return json.dumps(value, ensure_ascii=False).replace("\x7f", "\\u007f")
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        def key(k):
+            bare = k and all(c.isascii() and (c.isalnum() or c in "_-") for c in k)
+            return k if bare else toml_value(k)
+        return "{" + ", ".join(f"{key(str(k))} = {toml_value(v)}" for k, v in value.items()) + "}"
+    raise TypeError(f"no TOML value for {type(value).__name__}")
 
 
 def _plain(value):

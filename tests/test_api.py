@@ -5,6 +5,7 @@ import re
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 import redesign
 
@@ -65,3 +66,22 @@ def test_overrides_accept_python_lists_and_strings():
                             overrides={"design.T": periods, "design.law": "B"})
     assert problem.design["T"] == periods
     assert [law for _, _, law in problem.design["laws"]] == ["B"]
+
+
+@given(st.recursive(st.one_of(st.booleans(), st.integers(-10 ** 6, 10 ** 6),
+                              st.floats(allow_nan=False), st.text(max_size=8)),
+                    lambda inner: st.one_of(st.lists(inner, max_size=4),
+                                            st.dictionaries(st.from_regex(r"[a-z_]{1,6}",
+                                                                          fullmatch=True),
+                                                            inner, max_size=3)),
+                    max_leaves=12))
+@settings(max_examples=200, deadline=None)
+def test_override_values_are_one_line_toml(value):
+    """Any value a Python caller passes becomes one TOML value that reads back as itself."""
+    import tomllib
+
+    from redesign.api import toml_value
+
+    text = toml_value(value)
+    assert "\\n" not in text
+    assert tomllib.loads(f"v = {text}")["v"] == value

@@ -147,3 +147,28 @@ def test_sensitivity_table_and_recommended_rounding():
     assert all(r > 1.01 * best for d, r in rounded if d < rec["digits"])
     # knife-edge: three significant digits lose more than 10 % of the radius
     assert rounded[0][1] > 1.1 * best
+
+
+def test_start_lattice_is_capped_by_a_halton_sample():
+    """4 per axis: the 16 cell centres in 2-D; in 3-D (64 cells) 16 distinct Halton points
+    strictly inside the unit cube, on both halves of every axis."""
+    square = spectral.start_lattice(2, 4)
+    assert square.shape == (16, 2) and set(np.unique(square)) == {0.125, 0.375, 0.625, 0.875}
+    cube = spectral.start_lattice(3, 4)
+    assert cube.shape == (spectral.MAX_LATTICE, 3)
+    assert np.all((cube > 0) & (cube < 1)) and len(np.unique(cube, axis=0)) == len(cube)
+    assert np.all((cube < 0.5).any(axis=0) & (cube > 0.5).any(axis=0))
+
+
+def test_three_variable_optimum_survives_the_verification():
+    """Lag/TAUROD, tau_th and TAUROD together: verified optimal, and its radius no larger
+    than the two-variable optimum at TAUROD = 1.5 s (a superset of the designs, 1e-9)."""
+    import redesign
+
+    three = redesign.solve("p66-min-spectral-radius", overrides={
+        "design.variables": ["lag_over_taurod", "tau_th", "taurod"],
+        "design.bounds": {"lag_over_taurod": [-1.5, 1.5], "tau_th": [0.0, 1.0],
+                          "taurod": [0.5, 3.0]}})
+    _, two = solved("p66-min-spectral-radius")
+    assert three.status == "optimal", three.message
+    assert three.objective["value"] <= two.objective["value"] * (1 + 1e-9)

@@ -161,6 +161,23 @@ def _build_nlp(model, params, variables):
     return ipopt_solver("spectral", nlp, max_iter=500, constr_viol_tol=1e-11), names
 
 
+#: Most lattice starts of an IPOPT multistart: beyond, a Halton sample of this size.
+MAX_LATTICE = 16
+
+
+def start_lattice(dimension, per_axis):
+    """Starting points in the unit cube: the lattice of ``per_axis`` cell centres per
+    axis, or, where that exceeds :data:`MAX_LATTICE` points (3 variables at 4 per axis
+    make 64 IPOPT runs), the first :data:`MAX_LATTICE` points of a Halton sequence."""
+    if per_axis ** dimension <= MAX_LATTICE:
+        frac = (np.arange(per_axis) + 0.5) / per_axis
+        return np.stack([m.ravel() for m in np.meshgrid(*([frac] * dimension),
+                                                        indexing="ij")], -1)
+    from scipy.stats import qmc
+
+    return qmc.Halton(dimension, scramble=False).random(MAX_LATTICE + 1)[1:]  # skip 0
+
+
 def minimise_spectral_radius(model, params, variables, bounds, starts_per_axis=4,
                              radius_bounds=(1e-3, 10.0), extra_starts=()):
     """Minimise the spectral radius of ``F(x)`` over a box, by IPOPT multistart.
@@ -177,7 +194,8 @@ def minimise_spectral_radius(model, params, variables, bounds, starts_per_axis=4
     bounds : list of (float, float)
         Box for each variable (same order).
     starts_per_axis : int
-        Lattice of ``starts_per_axis ** len(variables)`` interior starts.
+        Lattice of ``starts_per_axis ** len(variables)`` interior starts, at
+        most :data:`MAX_LATTICE` (:func:`start_lattice`).
     radius_bounds : (float, float)
         Bounds on the radius variable ``r``.
     extra_starts : sequence of array_like
@@ -197,9 +215,7 @@ def minimise_spectral_radius(model, params, variables, bounds, starts_per_axis=4
     solver, names = _build_nlp(model, params, variables)
     lo = np.array([b[0] for b in bounds])
     hi = np.array([b[1] for b in bounds])
-    frac = (np.arange(starts_per_axis) + 0.5) / starts_per_axis
-    lattice = np.stack([m.ravel() for m in np.meshgrid(*([frac] * len(variables)),
-                                                      indexing="ij")], -1)
+    lattice = start_lattice(len(variables), starts_per_axis)
     starts = list(lo + lattice * (hi - lo)) + [np.asarray(s, float) for s in extra_starts]
     r_lo, r_hi = radius_bounds
     runs, best, t0 = [], None, time.perf_counter()
@@ -237,12 +253,13 @@ def minimise_spectral_radius(model, params, variables, bounds, starts_per_axis=4
 def _radius_function(model, params, variables):
     """``x -> spectral radius`` at one point (1-D array over ``variables``).
 
-    From the closed-form characteristic polynomial where the model has one
-    (``characteristic_polynomial``: the P66 loop, parametric discrete plants),
-    about four times cheaper than building F; else by eigenvalues of F.
+    From the closed-form characteristic coefficients where the model has them
+    (``characteristic_coefficients``: the P66 loop, parametric discrete plants)
+    and the eigenvalues of their companion matrix, about seven times cheaper
+    than building F; else by eigenvalues of F.
     """
-    poly = getattr(model, "characteristic_polynomial", None)
-    if poly is None:
+    coefficients = getattr(model, "characteristic_coefficients", None)
+    if coefficients is None:
         return lambda x: float(spectral_radius_at(model, params, variables,
                                                   np.atleast_2d(x))[0])
     base = dict(params)
@@ -250,8 +267,14 @@ def _radius_function(model, params, variables):
     def radius(x):
         p = dict(base)
         p.update(zip(variables, np.atleast_1d(x).tolist()))
-        c = np.asarray(poly(p), float)
-        return float(np.abs(np.roots(c)).max()) if np.all(np.isfinite(c)) else np.inf
+        c = np.array([float(v) for v in coefficients(p)])  # plain floats: ~2 us
+        if not np.all(np.isfinite(c)) or c[0] == 0.0:
+            return np.inf
+        n = c.size - 1
+        companion = np.zeros((n, n))
+        companion[0] = -c[1:] / c[0]
+        companion[np.arange(1, n), np.arange(n - 1)] = 1.0
+        return float(np.abs(np.linalg.eigvals(companion)).max())
     return radius
 
 
@@ -400,9 +423,11 @@ def verify_optimum(model, params, variables, bounds, x_opt, radius, grid_counts,
         rng = np.random.default_rng(seed)
         seeds += list(lo + rng.random((random_starts, len(variables))) * (hi - lo))
         best_nm, best_x = np.inf, x_opt
+        # converged once the radius is known to a tenth of the margin a competitor
+        # must beat (tol): finer tolerances only prolong the runs around a kink
         for x0 in seeds:
             res = minimize(objective, x0, method="Nelder-Mead",
-                           options={"xatol": 1e-10, "fatol": 1e-12, "maxiter": 4000})
+                           options={"xatol": 1e-9, "fatol": 0.1 * tol, "maxiter": 4000})
             if res.fun < best_nm:
                 best_nm, best_x = float(res.fun), np.clip(res.x, lo, hi)
         name = f"Nelder-Mead multistart ({len(seeds)} starts) finds nothing better"

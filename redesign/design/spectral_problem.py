@@ -8,7 +8,8 @@ variables : list of str
 bounds : table
     ``{name = [low, high]}`` for every variable.
 starts_per_axis : int, default 4
-    IPOPT starts per variable (a lattice in the box).
+    IPOPT starts per variable (a lattice in the box); beyond 16 starts in
+    all, 16 points of a Halton sequence instead.
 grid : list of int, default 20001 (one variable) or 301 per axis
     Dense verification grid.
 random_starts : int, default 6
