@@ -24,6 +24,19 @@ q = [100, 1, 1]
 """
 
 
+#: The servo of SERVO with a second input (torque on the speed), as text and arrays.
+SERVO_A = np.array([[0, 1, 0], [0, -0.5, 2.0], [0, -4.0, -20.0]])
+SERVO_B2 = np.array([[0, 0], [0, 1], [10.0, 0]])
+
+
+def two_input_servo(kind, design):
+    """SERVO with B = SERVO_B2, the given kind and [design] lines."""
+    return SERVO.replace('kind = "lqr"', f'kind = "{kind}"').replace(
+        "B = [[0], [0], [10.0]]", "B = [[0, 0], [0, 1], [10.0, 0]]").replace(
+        'inputs = ["voltage"]', 'inputs = ["voltage", "torque"]').replace(
+        "q = [100, 1, 1]", design)
+
+
 def problem_file(tmp_path, text, name="servo"):
     path = tmp_path / f"{name}.toml"
     path.write_text(text)
@@ -438,16 +451,11 @@ def test_lqr_sweep_on_a_two_input_plant(tmp_path):
     """Each row's gain is python-control's (1e-10 relative), shaped (inputs x states)."""
     import control
 
-    text = SERVO.replace('kind = "lqr"', 'kind = "lqr-sweep"').replace(
-        "B = [[0], [0], [10.0]]", "B = [[0, 0], [0, 1], [10.0, 0]]").replace(
-        'inputs = ["voltage"]', 'inputs = ["voltage", "torque"]').replace(
-        "q = [100, 1, 1]", "rows = [[100, 1, 1], [1, 1, 1]]\nr = [1, 4]")
+    text = two_input_servo("lqr-sweep", "rows = [[100, 1, 1], [1, 1, 1]]\nr = [1, 4]")
     result = solve_text(tmp_path, text)
     assert result.status == "optimal", result.message
-    A = np.array([[0, 1, 0], [0, -0.5, 2.0], [0, -4.0, -20.0]])
-    B = np.array([[0, 0], [0, 1], [10.0, 0]])
     for case, q in zip(result.cases, ([100, 1, 1], [1, 1, 1])):
-        G = control.lqr(A, B, np.diag(q), np.diag([1.0, 4.0]))[0]
+        G = control.lqr(SERVO_A, SERVO_B2, np.diag(q), np.diag([1.0, 4.0]))[0]
         np.testing.assert_allclose(case["gains"]["G"], G, rtol=1e-10)
     assert result.tables["sweep"]["columns"][3:9] == ["G00", "G01", "G02", "G10", "G11", "G12"]
 

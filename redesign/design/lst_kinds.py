@@ -105,12 +105,7 @@ class LqrSweepKind(KindBase):
                           "gains": {"G": G.ravel().tolist()}})
             checks += [{**c, "name": f"q = ({q1:g}, {q2:g}): {c['name']}"}
                        for c in continuous_lqr_checks(A, B, G, Q, R)]
-        ok = bool(rows) and all(c["passed"] for c in checks)
-        return Result(status="optimal" if ok else "failed",
-                      message="" if ok else "verification failed", gains={}, cases=cases,
-                      tables={"table2_1": table(columns, rows)},
-                      solver={"name": "scipy.linalg.solve_continuous_are"},
-                      verification=checks, **base)
+        return LqrSweepKind._result(base, "table2_1", columns, rows, cases, checks)
 
 
 
@@ -146,10 +141,15 @@ class LqrSweepKind(KindBase):
             cases.append({"case": label, "T": None, "gains": {"G": gain_value(G)}})
             checks += [{**c, "name": f"{label}: {c['name']}"}
                        for c in continuous_lqr_checks(A, B, G, Q, R)]
+        return LqrSweepKind._result(base, "sweep", columns, rows, cases, checks)
+
+    @staticmethod
+    def _result(base, name, columns, rows, cases, checks):
+        """The sweep's Result: optimal only with rows and every row's checks passed."""
         ok = bool(rows) and all(c["passed"] for c in checks)
         return Result(status="optimal" if ok else "failed",
                       message="" if ok else "verification failed", gains={}, cases=cases,
-                      tables={"sweep": table(columns, rows)},
+                      tables={name: table(columns, rows)},
                       solver={"name": "scipy.linalg.solve_continuous_are"},
                       verification=checks, **base)
 
