@@ -129,23 +129,27 @@ def test_two_input_lqr_with_cross_term(tmp_path):
     np.testing.assert_allclose(result.gains["G"], G, rtol=1e-10)
 
 
-def test_lst_as_state_space_gives_the_builtin_lqr(tmp_path):
+def lst_as_data(kind, design):
+    """A problem file with the built-in LST's matrices written out as state-space data."""
     from redesign.models import get_model
 
     lst = get_model("lst")
     A, B = lst.state_space(lst.validate({}))
-    text = f"""
+    return f"""
 name = "lst-data"
 title = "the LST as data"
-kind = "lqr"
+kind = "{kind}"
 [model]
 name = "state-space"
 A = {A.tolist()}
 B = {B.tolist()}
 [design]
-q = [1e8, 1e4, 1, 1]
+{design}
 """
-    ours = solve_text(tmp_path, text, name="lst-data")
+
+
+def test_lst_as_state_space_gives_the_builtin_lqr(tmp_path):
+    ours = solve_text(tmp_path, lst_as_data("lqr", "q = [1e8, 1e4, 1, 1]"), name="lst-data")
     builtin = solve_problem(load_problem("lst-lqr"))
     # 1e-12 relative: the same matrices through the same solver
     np.testing.assert_allclose(ours.gains["G"], builtin.gains["G"], rtol=1e-12)
@@ -158,24 +162,10 @@ def test_lst_as_state_space_gives_the_builtin_optimal_h(tmp_path):
     search, and a 50-digit polish; what may differ is the float64 rounding of
     A's entries (written out by repr, so none).
     """
-    from redesign.models import get_model
+    from redesign.models import lst
 
-    lst = get_model("lst")
-    A, B = lst.state_space(lst.validate({}))
     G0 = list(lst.CONTROL_LAWS["A"][0])
-    text = f"""
-name = "lst-data"
-title = "the LST as data"
-kind = "optimal-h"
-[model]
-name = "state-space"
-A = {A.tolist()}
-B = {B.tolist()}
-[design]
-G0 = {G0}
-E0 = {G0[0]}
-T = [0.1, 0.2]
-"""
+    text = lst_as_data("optimal-h", f"G0 = {G0}\nE0 = {G0[0]}\nT = [0.1, 0.2]")
     ours = solve_text(tmp_path, text, name="lst-data")
     builtin = solve_problem(load_problem("lst-optimal-h-weighting",
                                          ['design.law="A"', "design.T=[0.1, 0.2]"]))

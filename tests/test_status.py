@@ -109,10 +109,11 @@ def test_region_placement_is_optimal_only_if_the_multistart_finds_nothing_better
 def test_region_placement_fails_when_an_exported_pole_leaves_the_region(run_cli, monkeypatch):
     from redesign.analysis import extended
 
-    real = extended.feedback_poles
-    # every 40-digit pole moved right by 1: the minimum-norm gain's poles (at -1.01)
+    real = extended.polynomial_roots
+    # every 40-digit root moved right by 1: the minimum-norm gain's poles (at -1.01)
     # leave Re s <= -1, and the kind must say so
-    monkeypatch.setattr(extended, "feedback_poles", lambda *a, **k: [z + 1 for z in real(*a, **k)])
+    monkeypatch.setattr(extended, "polynomial_roots",
+                        lambda *a, **k: [z + 1 for z in real(*a, **k)])
     code, out, _ = run_cli("solve", *REGION)
     assert code == 1 and out.startswith("lst-region-placement: failed")
     assert "[FAIL] minimum-norm gain: 40-digit poles" in out

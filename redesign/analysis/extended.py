@@ -77,8 +77,8 @@ def polynomial_radius(coeffs, digits=DIGITS):
         return max(abs(z) for z in polynomial_roots(coeffs, digits))
 
 
-def feedback_poles(A, B, G, digits=DIGITS):
-    """Roots of ``|sI - A + BG|`` from float64 data, every operation in ``digits`` digits.
+def feedback_coefficients(A, B, G, digits=DIGITS):
+    """Coefficients of ``|sI - A + BG|`` from float64 data, in ``digits`` digits.
 
     Parameters
     ----------
@@ -89,7 +89,8 @@ def feedback_poles(A, B, G, digits=DIGITS):
 
     Returns
     -------
-    list of mpmath.mpc
+    list of mpmath.mpf
+        Highest power first.
     """
     mp = _mp()
     A = np.atleast_2d(np.asarray(A, float))
@@ -100,7 +101,12 @@ def feedback_poles(A, B, G, digits=DIGITS):
         closed = [[mp.mpf(A[i, j]) - mp.fsum(mp.mpf(B[i, k]) * mp.mpf(G[k, j])
                                              for k in range(m)) for j in range(n)]
                   for i in range(n)]
-        return polynomial_roots(characteristic_coefficients(closed), digits)
+        return characteristic_coefficients(closed)
+
+
+def feedback_poles(A, B, G, digits=DIGITS):
+    """Roots of ``|sI - A + BG|`` (:func:`feedback_coefficients`) in ``digits`` digits."""
+    return polynomial_roots(feedback_coefficients(A, B, G, digits), digits)
 
 
 def zoh(A, B, T, digits=DIGITS):

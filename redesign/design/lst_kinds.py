@@ -577,18 +577,15 @@ class RegionPlacementKind(KindBase):
         conditions on the 40-digit characteristic coefficients (two routes)."""
         import mpmath
 
-        from ..analysis.extended import DIGITS, characteristic_coefficients, feedback_poles
+        from ..analysis.extended import DIGITS, feedback_coefficients, polynomial_roots
         from ..analysis.stability import region_conditions
         from .placement import in_region
 
-        poles = np.array([complex(z) for z in feedback_poles(A, B, G)])
+        coeffs = feedback_coefficients(A, B, G)
+        poles = np.array([complex(z) for z in polynomial_roots(coeffs)])
         inside = in_region(poles, reg["alpha"], reg["zeta"], reg["radius"], tol=0.0)
         with mpmath.workdps(DIGITS):
-            closed = [[mpmath.mpf(A[i, j]) - mpmath.fsum(mpmath.mpf(B[i, k]) * mpmath.mpf(G[k, j])
-                                                         for k in range(B.shape[1]))
-                       for j in range(A.shape[0])] for i in range(A.shape[0])]
-            values, _ = region_conditions(characteristic_coefficients(closed), reg["alpha"],
-                                          reg["zeta"], reg["radius"])
+            values, _ = region_conditions(coeffs, reg["alpha"], reg["zeta"], reg["radius"])
             smallest = float(min(values))
         return poles, [
             check(f"{label}: 40-digit poles of A - BG strictly inside the region", inside.all(),
