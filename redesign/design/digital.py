@@ -22,7 +22,7 @@ theta_c(T) B``-integral ``= theta_c K0`` and ``G_W e1 = [H theta]^-1 H theta_c K
 
 import numpy as np
 
-from ..analysis.sampling import zoh
+from ..analysis.sampling import zoh, zoh_stack
 from ..errors import DimensionError, ParameterError
 
 
@@ -47,17 +47,39 @@ def redesign_matrices(A, B, G0, T):
         :func:`van_loan_difference`), ``theta_c`` (the closed loop's input
         integral), ``phi_c = e^{(A - BG0)T}``.
     """
+    return {k: v[0] for k, v in redesign_matrices_stack(A, B, G0, [T]).items()}
+
+
+def redesign_matrices_stack(A, B, G0, periods):
+    """:func:`redesign_matrices` at many sampling periods, stacked along the first axis.
+
+    Three stacked matrix exponentials in all (plant, closed loop, Van Loan
+    block), whatever the number of periods.
+    """
     A = np.asarray(A, float)
     B = np.asarray(B, float)
     G0 = np.atleast_2d(np.asarray(G0, float))
     if G0.shape != (B.shape[1], A.shape[0]):
         raise DimensionError(f"G0 must be {B.shape[1]}x{A.shape[0]}; got {G0.shape}")
-    phi, theta = zoh(A, B, T)
-    phi_c, theta_c = zoh(A - B @ G0, B, T)
+    periods = np.asarray(periods, float).ravel()
+    phi, theta = zoh_stack(A, B, periods)
+    phi_c, theta_c = zoh_stack(A - B @ G0, B, periods)
     # D by its integral form: the difference phi - phi_c loses digits to cancellation
     # at small T (the two exponentials agree to O(T)); the subtraction is kept as a check
-    D = van_loan_difference(A, B, G0, T)
+    D = _van_loan_stack(A, B, G0, periods)
     return {"phi": phi, "theta": theta, "D": D, "theta_c": theta_c, "phi_c": phi_c}
+
+
+def _van_loan_stack(A, B, G0, periods):
+    """D(T) of :func:`van_loan_difference` at each period (one stacked exponential)."""
+    from scipy.linalg import expm
+
+    A = np.asarray(A, float)
+    BG = np.asarray(B, float) @ np.atleast_2d(np.asarray(G0, float))
+    n = A.shape[0]
+    M = np.zeros((2 * n, 2 * n))
+    M[:n, :n], M[:n, n:], M[n:, n:] = A, BG, A - BG
+    return expm(M[None] * np.asarray(periods, float).ravel()[:, None, None])[:, :n, n:]
 
 
 def van_loan_difference(A, B, G0, T):
@@ -67,16 +89,7 @@ def van_loan_difference(A, B, G0, T):
     ``expm([[A, B G0], [0, A - B G0]] T)`` (Van Loan 1978). An independent
     route to the plain difference, used by :func:`redesign_matrices`.
     """
-    from scipy.linalg import expm
-
-    A = np.asarray(A, float)
-    BG = np.asarray(B, float) @ np.atleast_2d(np.asarray(G0, float))
-    n = A.shape[0]
-    M = np.zeros((2 * n, 2 * n))
-    M[:n, :n] = A
-    M[:n, n:] = BG
-    M[n:, n:] = A - BG
-    return expm(M * T)[:n, n:]
+    return _van_loan_stack(A, B, G0, [T])[0]
 
 
 def weighted_gains(mats, H, E0):
@@ -177,20 +190,24 @@ def stability_limits(A, B, G0, H, T_range, points=400):
     from scipy.optimize import brentq
 
     H = np.atleast_2d(np.asarray(H, float))
-    single = np.shape(B)[1] == 1
+
+    def margins(periods):
+        """rho - 1 of the redesigned loop at each period (one stacked evaluation)."""
+        mats = redesign_matrices_stack(A, B, G0, periods)
+        Ht = H @ mats["theta"]                                   # (k, m, m)
+        ok = np.linalg.cond(Ht) < 1e12
+        out = np.full(len(periods), np.nan)
+        if ok.any():
+            G_W = np.linalg.solve(Ht[ok], H @ mats["D"][ok])      # (k, m, n)
+            M = mats["phi"][ok] - mats["theta"][ok] @ G_W
+            out[ok] = np.abs(np.linalg.eigvals(M)).max(axis=-1) - 1.0
+        return out
 
     def margin(T):
-        mats = redesign_matrices(A, B, G0, T)
-        if single:
-            return float(spectral_radii(mats, gains_for_weightings(mats, H))[0]) - 1.0
-        try:
-            G_W, _ = weighted_gains(mats, H, np.eye(H.shape[0]))
-        except ParameterError:
-            return np.nan
-        return float(np.abs(digital_closed_loop(mats, G_W)[1]).max()) - 1.0
+        return float(margins(np.array([T]))[0])
 
     Ts = np.geomspace(*T_range, points)
-    values = np.array([margin(T) for T in Ts])
+    values = margins(Ts)
     out = []
     for k in range(points - 1):
         a, b = values[k], values[k + 1]
