@@ -2,17 +2,17 @@
 
 import numpy as np
 
-from .plots import _table_dicts
+from .common import table_dicts
 
 
 def plot_limit_cycle(problem, result, plt):
     """Fig. 7-3 (Newton's domains of attraction), G and -1/N, and the simulated theta_G."""
-    from .analysis import describing, harmonic
-    from .design import limit_cycle as lc
+    from ..analysis import describing, harmonic
+    from ..design import limit_cycle as lc
 
     d, params = problem.design, problem.model_params
     balance = lc.continuous_balance(params, d["G"], d["gamma"])
-    sols = _table_dicts(result, "solutions")
+    sols = table_dicts(result, "solutions")
     fig, axes = plt.subplots(1, 3, figsize=(16, 5))
     ax = axes[0]
     w = np.linspace(0.5, 10.0, 70)
@@ -60,9 +60,9 @@ def plot_limit_cycle(problem, result, plt):
 
     ax = axes[2]
     if d["simulate"]:
-        from .analysis import friction_sim
+        from ..analysis import friction_sim
 
-        from .design.limit_cycle_kinds import simulation_length
+        from ..design.limit_cycle_kinds import simulation_length
 
         t_end = simulation_length(params, d["G"], d["gamma"], d["simulate"]["t_end"])
         for theta_v0 in d["simulate"]["theta_v0"]:
@@ -86,7 +86,7 @@ def plot_limit_cycle(problem, result, plt):
 def plot_limit_cycle_discrete(problem, result, plt):
     """Figs. 7-12 and 7-13: amplitude and frequency 2 pi/(nT) of the solutions versus T."""
     fig, axes = plt.subplots(2, 2, figsize=(13, 9))
-    phi_rows, n_rows = _table_dicts(result, "curve_phi"), _table_dicts(result, "curve_n")
+    phi_rows, n_rows = table_dicts(result, "curve_phi"), table_dicts(result, "curve_n")
     for col, rows, title in ((0, phi_rows, "Fig. 7-12: n = 3 ... 10, phi over its range"),
                              (1, n_rows, "Fig. 7-13: n = 10 ... 100, phi = 0")):
         orders = sorted({r["n"] for r in rows})
@@ -120,12 +120,12 @@ def plot_limit_cycle_discrete(problem, result, plt):
 
 def plot_sampling_period(problem, result, plt):
     """Small-amplitude radius versus T with T_max, and the simulations either side."""
-    from .analysis import friction_sim
+    from ..analysis import friction_sim
 
     d, params = problem.design, problem.model_params
     fig, axes = plt.subplots(1, 2, figsize=(14, 5))
     ax = axes[0]
-    lin = _table_dicts(result, "linearised")
+    lin = table_dicts(result, "linearised")
     ax.plot([r["T"] for r in lin], [r["sector_radius"] for r in lin],
             label=f"worst spring k in [0, gamma T0^2], {d['samplers']} sampler(s)")
     ax.axhline(1.0, color="k", lw=0.8)
@@ -133,7 +133,7 @@ def plot_sampling_period(problem, result, plt):
     t_max = result.gains.get("T_max")
     if t_max:
         ax.axvline(t_max, color="C3", ls="--", label=f"T_max = {t_max:.4g} s")
-    for r in _table_dicts(result, "df_solutions"):
+    for r in table_dicts(result, "df_solutions"):
         ax.axvline(r["T_min"], color="0.6", lw=0.5)
     ax.set_xscale("log")
     ax.set_xlabel("T, s")
@@ -141,7 +141,7 @@ def plot_sampling_period(problem, result, plt):
     ax.set_title("grey: smallest T of DF solutions per n", fontsize=9)
     ax.legend(fontsize=8)
     ax = axes[1]
-    for r in _table_dicts(result, "simulation"):
+    for r in table_dicts(result, "simulation"):
         sim = friction_sim.simulate(params, d["G"], d["gamma"], samplers=r["samplers"],
                                     period=r["T"], t_end=d["simulate"]["t_end"],
                                     theta_v0=d["simulate"]["theta_v0"])
@@ -160,8 +160,8 @@ def plot_sampling_period(problem, result, plt):
 
 def plot_friction_simulation(problem, result, plt):
     """theta_V, omega_V, theta_G, omega_G, T_GF and the CMG error of the listed cases."""
-    from .analysis.friction_sim import SIGNALS
-    from .design.friction_sim_kind import run_case
+    from ..analysis.friction_sim import SIGNALS
+    from ..design.friction_sim_kind import run_case
 
     d, params = problem.design, problem.model_params
     units = {"theta_v": "rad", "omega_v": "rad/s", "theta_g": "rad", "omega_g": "rad/s",
