@@ -229,7 +229,7 @@ def test_lst_static_output_feedback_is_exact(run_cli):
 
 def test_lst_optimum_beats_a_dense_line_of_equal_poles():
     """Independent route: all three poles equal, 200 magnitudes across the band; none is better."""
-    from redesign.design import dynamic_kinds as dk
+    from redesign.kinds import dynamic as dk
 
     problem, result = solved("lst-output-feedback")
     A, B, C, D, dt, G = dk._plant_and_gain(problem)

@@ -53,7 +53,7 @@ def test_sampling_period_no_safe_T_is_checked_by_jury(run_cli, monkeypatch):
 
 
 def test_earned_needs_a_check():
-    from redesign.design.common import check, earned
+    from redesign.kinds.common import check, earned
 
     assert earned("infeasible", [])["status"] == "failed"
     assert earned("infeasible", [check("c", True)])["status"] == "infeasible"
@@ -81,7 +81,7 @@ def test_robust_spectral_radius_objective_is_checked_in_40_digits(run_cli, monke
     argv = ["p66-robust-redesign", "--set", "design.design_grid=9", "--set", "design.grid=21"]
     code, out, _ = run_cli("solve", *argv)
     assert code == 0 and out.startswith("p66-robust-redesign: optimal")
-    from redesign.design import spectral_problem
+    from redesign.kinds import spectral as spectral_problem
 
     real = spectral_problem.extended_radius_at
     monkeypatch.setattr(spectral_problem, "extended_radius_at",
@@ -119,23 +119,23 @@ def test_region_placement_fails_when_an_exported_pole_leaves_the_region(run_cli,
     assert "[FAIL] minimum-norm gain: 40-digit poles" in out
 
 
-# One problem per kind: every check its module makes is turned into a failure, and the
+# One problem per kind: every check its kind module (redesign.kinds) makes is turned into a failure, and the
 # status must fall to "failed" with exit 1 (before: a verified status, exit 0).
 FAILING_CHECKS = [
-    ("dc-motor-lqr", ["lqr_kind"], []),
-    ("lst-lqr-sweep", ["lst_kinds", "lqr_kind"], ["--set", "design.rows=[[1e4, 1]]"]),
-    ("cart-pole-lqr-sweep", ["lst_kinds", "lqr_kind"], []),
-    ("lst-inverse-lqr", ["lst_kinds"], ["--set", "design.scan=[0, 0]",
+    ("dc-motor-lqr", ["lqr"], []),
+    ("lst-lqr-sweep", ["lst", "lqr"], ["--set", "design.rows=[[1e4, 1]]"]),
+    ("cart-pole-lqr-sweep", ["lst", "lqr"], []),
+    ("lst-inverse-lqr", ["lst"], ["--set", "design.scan=[0, 0]",
                                         "--set", "design.table_rows=[]"]),
-    ("lst-pole-placement", ["lst_kinds"], ["--set", "design.cases=[]"]),
-    ("dc-motor-digital-redesign", ["digital_kinds"], []),
-    ("ch5-double-integrator-h-bounds", ["digital_kinds"], []),
-    ("ex6-1-dynamic-controller", ["dynamic_kinds"], []),
-    ("lst-output-feedback", ["dynamic_kinds", "dynamic_search"], []),
-    ("lst-limit-cycle", ["limit_cycle_kinds"], []),
-    ("mass-spring-saturation", ["nonlinear_loop_kind", "limit_cycle_kinds"], []),
-    ("lst-robust-h-weighting", ["robust_problem"], ["--set", "design.T_range=[0.05, 0.1]"]),
-    ("lst-simulate", ["friction_sim_kind"],
+    ("lst-pole-placement", ["lst"], ["--set", "design.cases=[]"]),
+    ("dc-motor-digital-redesign", ["digital"], []),
+    ("ch5-double-integrator-h-bounds", ["digital"], []),
+    ("ex6-1-dynamic-controller", ["dynamic"], []),
+    ("lst-output-feedback", ["dynamic", "dynamic_search"], []),
+    ("lst-limit-cycle", ["limit_cycle"], []),
+    ("mass-spring-saturation", ["nonlinear_loop", "limit_cycle"], []),
+    ("lst-robust-h-weighting", ["robust"], ["--set", "design.T_range=[0.05, 0.1]"]),
+    ("lst-simulate", ["friction_simulation"],
      ["--set", 'design.cases=[{label = "c", law = "A", samplers = 1, T = 0.25, '
       'theta_v0 = 5e-8, t_end = 10.0}]', "--set", 'design.plot=["c"]']),
 ]
@@ -146,7 +146,7 @@ FAILING_CHECKS = [
 def test_a_failing_check_fails_the_result(run_cli, monkeypatch, name, modules, overrides):
     import importlib
 
-    from redesign.design import common
+    from redesign.kinds import common
 
     if overrides:  # unmodified named problems are verified by test_solve_all_* already
         code, out, _ = run_cli("solve", name, *overrides)
@@ -156,7 +156,7 @@ def test_a_failing_check_fails_the_result(run_cli, monkeypatch, name, modules, o
         return {**common.check(name, passed, value, detail), "passed": False}
 
     for module in modules:
-        monkeypatch.setattr(importlib.import_module(f"redesign.design.{module}"), "check",
+        monkeypatch.setattr(importlib.import_module(f"redesign.kinds.{module}"), "check",
                             failing)
     code, out, _ = run_cli("solve", name, *overrides)
     assert code == 1 and out.startswith(f"{name}: failed"), out[:300]

@@ -7,7 +7,7 @@ from .common import axes_z
 
 def plot_dynamic(problem, result, plt):
     """Step responses of state and output feedback (Fig. 6-3) and the three pole sets."""
-    from ..design.dynamic_kinds import comparison
+    from ..kinds.dynamic import comparison
 
     times, y_sf, y_of, dt = comparison(problem, result)
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))

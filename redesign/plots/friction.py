@@ -62,7 +62,7 @@ def plot_limit_cycle(problem, result, plt):
     if d["simulate"]:
         from ..analysis import friction_sim
 
-        from ..design.limit_cycle_kinds import simulation_length
+        from ..kinds.limit_cycle import simulation_length
 
         t_end = simulation_length(params, d["G"], d["gamma"], d["simulate"]["t_end"])
         for theta_v0 in d["simulate"]["theta_v0"]:
@@ -161,7 +161,7 @@ def plot_sampling_period(problem, result, plt):
 def plot_friction_simulation(problem, result, plt):
     """theta_V, omega_V, theta_G, omega_G, T_GF and the CMG error of the listed cases."""
     from ..analysis.friction_sim import SIGNALS
-    from ..design.friction_sim_kind import run_case
+    from ..kinds.friction_simulation import run_case
 
     d, params = problem.design, problem.model_params
     units = {"theta_v": "rad", "omega_v": "rad/s", "theta_g": "rad", "omega_g": "rad/s",

@@ -6,7 +6,7 @@ import numpy as np
 def plot_nonlinear_loop(problem, result, plt):
     """L(j omega) against -1/N(a) with the solutions, and the simulated output."""
     from ..design.nonlinear_loop import Element, frequency_response, simulate
-    from ..design.nonlinear_loop_kind import loop_matrices
+    from ..kinds.nonlinear_loop import loop_matrices
 
     d = problem.design
     A, b, c, dd = loop_matrices(problem)

@@ -87,7 +87,7 @@ def _bool(value, key, path):
 def case_gains(case, params):
     """(G, E) of a case: the digital-redesign gains are computed here, at the model's values."""
     from ..models import lst
-    from .digital import redesign_matrices, weighted_gains
+    from ..design.digital import redesign_matrices, weighted_gains
 
     if "pending" in case:
         law, H, G0, E0 = case["pending"]

@@ -3,7 +3,7 @@
 ``lqr``, ``lqr-sweep``, ``inverse-lqr``, ``pole-placement`` and
 ``region-placement``. Each class provides ``validate_design``, ``solve`` and
 ``evaluate`` for the registry (:mod:`redesign.problems.registry`); the maths
-lives in :mod:`.lqr`, :mod:`.placement` and :mod:`redesign.analysis`.
+lives in :mod:`redesign.design.lqr`, :mod:`redesign.design.placement` and :mod:`redesign.analysis`.
 """
 
 
@@ -14,7 +14,7 @@ from ..errors import (InfeasibleDesignError, ParameterError, ProblemFileError, R
 from ..problems import fields
 from ..problems.result import Result, table
 from .common import KindBase, check, gain_from_design, plant, poles_sorted, result_base
-from .lqr_kind import continuous_lqr_checks
+from .lqr import continuous_lqr_checks
 
 #: Step command of chapter 3: chi = STEP * K0 gives theta_V -> STEP rad.
 STEP = 5e-8
@@ -34,7 +34,7 @@ class LqrSweepKind(KindBase):
 
     @staticmethod
     def validate_design(design, model, params, path):
-        from .lqr_kind import plant_shape, require_state_space
+        from .lqr import plant_shape, require_state_space
 
         require_state_space(model, LqrSweepKind.KIND, path)
         lst = model.NAME == "lst"
@@ -70,7 +70,7 @@ class LqrSweepKind(KindBase):
         if problem.model.NAME != "lst":
             return LqrSweepKind._solve_any(problem)
         from ..analysis.response import step_metrics
-        from .lqr import lqr_gain
+        from ..design.lqr import lqr_gain
 
         A, B = plant(problem)
         d = problem.design
@@ -112,8 +112,8 @@ class LqrSweepKind(KindBase):
     @staticmethod
     def _solve_any(problem):
         """The sweep on a user's plant: one LQR per row of diagonal weights."""
-        from .lqr import lqr_gain
-        from .lqr_kind import gain_columns, gain_value, output_step
+        from ..design.lqr import lqr_gain
+        from .lqr import gain_columns, gain_value, output_step
 
         A, B = plant(problem)
         n, m = B.shape
@@ -175,7 +175,7 @@ def inverse_lqr_verdict(A, B, G, R):
     unstable), ``margin``, ``kalman_min``, ``omega``, ``agree``,
     ``recovery_error`` and the certificate (``Q``) when feasible.
     """
-    from .lqr import (inverse_lqr_certificate, recover_gain, return_difference_minimum,
+    from ..design.lqr import (inverse_lqr_certificate, recover_gain, return_difference_minimum,
                       riccati_certificate_check)
 
     G = np.atleast_2d(np.asarray(G, float))
@@ -236,7 +236,7 @@ class InverseLqrKind(KindBase):
 
     @staticmethod
     def validate_design(design, model, params, path):
-        from .lqr_kind import plant_shape, require_state_space
+        from .lqr import plant_shape, require_state_space
 
         require_state_space(model, InverseLqrKind.KIND, path)
         fields.no_unknown(design, {"G", "law", "r", "R", "table_rows", "scan"}, "design", path)
@@ -291,7 +291,7 @@ class InverseLqrKind(KindBase):
 
     @staticmethod
     def solve(problem):
-        from .lqr import lqr_gain
+        from ..design.lqr import lqr_gain
 
         A, B = plant(problem)
         d = problem.design
@@ -308,7 +308,7 @@ class InverseLqrKind(KindBase):
         for q1, q2 in d["table_rows"]:
             cases.append((f"Table 2-1 q=({q1:g},{q2:g})",
                           lqr_gain(A, B, np.diag([q1, q2, 1.0, 1.0]), R)[0]))
-        from .lqr_kind import gain_columns, gain_value
+        from .lqr import gain_columns, gain_value
 
         lst = problem.model.NAME == "lst"
         columns = ["case", *gain_columns(*B.shape), "stable", "sdp", "margin",
@@ -397,8 +397,8 @@ class PolePlacementKind(KindBase):
 
     @staticmethod
     def validate_design(design, model, params, path):
-        from .lqr_kind import require_state_space
-        from .placement import check_pole_set, largest_multiplicity
+        from .lqr import require_state_space
+        from ..design.placement import check_pole_set, largest_multiplicity
 
         require_state_space(model, PolePlacementKind.KIND, path)
         fields.no_unknown(design, {"poles", "cases"}, "design", path)
@@ -440,7 +440,7 @@ class PolePlacementKind(KindBase):
     def _place(A, B, poles):
         import control
 
-        from .placement import (largest_multiplicity, place_poles, pole_set_distance,
+        from ..design.placement import (largest_multiplicity, place_poles, pole_set_distance,
                                 pole_tolerance)
 
         G, H = place_poles(A, B, poles)
@@ -470,7 +470,7 @@ class PolePlacementKind(KindBase):
 
     @staticmethod
     def solve(problem):
-        from .lqr_kind import gain_value
+        from .lqr import gain_value
 
         A, B = plant(problem)
         n, m = B.shape
@@ -533,11 +533,11 @@ class RegionPlacementKind(KindBase):
     (Re s <= -alpha, damping >= zeta, |s| <= radius), ``margin`` (optional
     relative contraction of the region for the design; default: the
     smallest that keeps the exported gain's poles inside, see
-    :mod:`.min_norm_placement`).
+    :mod:`redesign.design.min_norm_placement`).
 
-    The LMI design (:func:`.placement.region_placement`) proves the region
+    The LMI design (:func:`redesign.design.placement.region_placement`) proves the region
     reachable and starts the minimisation of ``||G||_F``
-    (:func:`.min_norm_placement.min_norm_region_gain`). Statuses:
+    (:func:`redesign.design.min_norm_placement.min_norm_region_gain`). Statuses:
     ``optimal`` (every pole of the exported gain inside the region in 40
     digits, and the verification multistart finds no smaller norm),
     ``feasible`` (the gain is in the region, but the multistart found a
@@ -550,7 +550,7 @@ class RegionPlacementKind(KindBase):
 
     @staticmethod
     def validate_design(design, model, params, path):
-        from .lqr_kind import require_state_space
+        from .lqr import require_state_space
 
         require_state_space(model, RegionPlacementKind.KIND, path)
         fields.no_unknown(design, {"region", "margin"}, "design", path)
@@ -579,7 +579,7 @@ class RegionPlacementKind(KindBase):
 
         from ..analysis.extended import DIGITS, feedback_coefficients, polynomial_roots
         from ..analysis.stability import region_conditions
-        from .placement import in_region
+        from ..design.placement import in_region
 
         coeffs = feedback_coefficients(A, B, G)
         poles = np.array([complex(z) for z in polynomial_roots(coeffs)])
@@ -595,9 +595,9 @@ class RegionPlacementKind(KindBase):
 
     @staticmethod
     def solve(problem):
-        from .lqr_kind import gain_columns, gain_value, output_step
-        from .min_norm_placement import min_norm_region_gain
-        from .placement import in_region, region_placement
+        from .lqr import gain_columns, gain_value, output_step
+        from ..design.min_norm_placement import min_norm_region_gain
+        from ..design.placement import in_region, region_placement
 
         A, B = plant(problem)
         n, m = B.shape

@@ -10,8 +10,8 @@
     in n and phi (Figs. 7-5 ... 7-11) and the curves of Figs. 7-12, 7-13.
 
 Shared design keys: ``gamma`` (1/(ft lb rad)) and the gains, ``G`` (4 numbers)
-or ``law`` (A, B, C). The sampling-period kind is in :mod:`.sampling_period_kind`,
-the simulation kind in :mod:`.friction_sim_kind`.
+or ``law`` (A, B, C). The sampling-period kind is in :mod:`.sampling_period`,
+the simulation kind in :mod:`.friction_simulation`.
 """
 
 import math
@@ -23,7 +23,7 @@ from ..errors import ProblemFileError
 from ..problems import fields
 from ..problems.result import Result, table
 from .common import KindBase, check, earned, gain_from_design, result_base, verdict
-from . import limit_cycle as lc
+from ..design import limit_cycle as lc
 
 #: Agreement of two solvers (or a solver and a scan) on one solution, relative.
 SAME_ROOT = 1e-8
@@ -106,9 +106,9 @@ class LimitCycleKind(KindBase):
     @staticmethod
     def validate_design(design, model, params, path):
         if "nonlinearity" in design or model.NAME != "lst":
-            from . import nonlinear_loop_kind
+            from . import nonlinear_loop
 
-            return nonlinear_loop_kind.validate(design, model, params, path,
+            return nonlinear_loop.validate(design, model, params, path,
                                                 LimitCycleKind.KIND)
         fields.no_unknown(design, {"gamma", "G", "law", "initial", "box", "grid", "starts",
                                    "gammas", "simulate"}, "design", path)
@@ -133,9 +133,9 @@ class LimitCycleKind(KindBase):
         from ..analysis import harmonic
 
         if "nonlinearity" in problem.design:
-            from . import nonlinear_loop_kind
+            from . import nonlinear_loop
 
-            return nonlinear_loop_kind.solve(problem, LimitCycleKind.KIND)
+            return nonlinear_loop.solve(problem, LimitCycleKind.KIND)
         params, d = problem.model_params, problem.design
         base = result_base(problem, LimitCycleKind.KIND)
         t_start = time.perf_counter()

@@ -5,7 +5,7 @@ For each configuration: the root locus on the seed's grid (table ``loci``),
 the exact stable interval of the gain (unit-circle
 crossings, :mod:`redesign.analysis.loci`), the seed's grid reading of it, the
 "best" gain (smallest spectral radius, solved and verified as in
-:mod:`.spectral`), and the largest root modulus at probe gains.
+:mod:`redesign.design.spectral`), and the largest root modulus at probe gains.
 
 ``[design]`` keys
 -----------------
@@ -24,7 +24,7 @@ from ..errors import ParameterError, ProblemFileError, SolverError
 from ..problems import fields
 from ..problems.result import Result, table
 from .common import result_base
-from . import spectral
+from ..design import spectral
 
 KIND = "lag-sweep"
 MODEL_NEEDS = ("characteristic_coefficients", "closed_loop_matrices")

@@ -147,7 +147,7 @@ def continuous_lqr_checks(A, B, G, Q, R, N=None):
     """
     import control
 
-    from .lqr import return_difference_minimum
+    from ..design.lqr import return_difference_minimum
 
     n, m = np.shape(B)
     Gc = np.atleast_2d(control.lqr(A, B, Q, R, np.zeros((n, m)) if N is None else N)[0])
@@ -188,7 +188,7 @@ class LqrKind(KindBase):
         import control
 
         from ..analysis.sampling import zoh
-        from .lqr import dlqr_gain, lqr_gain
+        from ..design.lqr import dlqr_gain, lqr_gain
 
         model, params, d = problem.model, problem.model_params, problem.design
         A, B = plant(problem)

@@ -15,9 +15,9 @@ import numpy as np
 from ..errors import ProblemFileError
 from ..problems import fields
 from ..problems.result import Result, table
-from . import limit_cycle as lc
+from ..design import limit_cycle as lc
 from .common import KindBase, check, earned, gain_from_design, result_base, verdict
-from .limit_cycle_kinds import positive_interval, validate_gamma
+from .limit_cycle import positive_interval, validate_gamma
 
 
 class SamplingPeriodKind(KindBase):

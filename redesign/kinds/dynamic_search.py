@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .common import check
-from .dynamic import betas_from_poles
+from ..design.dynamic import betas_from_poles
 from ..problems.result import table
 
 #: Value given to candidates whose closed loop is unstable (larger than any mismatch found).

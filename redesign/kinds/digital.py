@@ -63,7 +63,7 @@ def redesign_row(A, B, G0, E0, H, T, fed_back=None):
     ``fed_back``: when given, the number of leading states the loop is also
     judged with (the LST's simulations feed back theta_V and omega_V only, 2).
     """
-    from .digital import digital_closed_loop, redesign_matrices, weighted_gains
+    from ..design.digital import digital_closed_loop, redesign_matrices, weighted_gains
 
     from ..analysis.stability import is_schur_stable
 
@@ -120,7 +120,7 @@ class DigitalRedesignKind(KindBase):
 
     @staticmethod
     def validate_design(design, model, params, path):
-        from .lqr_kind import plant_shape, require_state_space
+        from .lqr import plant_shape, require_state_space
 
         require_state_space(model, DigitalRedesignKind.KIND, path)
         n, m = plant_shape(model)
@@ -164,7 +164,7 @@ class DigitalRedesignKind(KindBase):
 
     @staticmethod
     def solve(problem):
-        from .digital import stability_limits
+        from ..design.digital import stability_limits
 
         A, B = plant(problem)
         base = result_base(problem, DigitalRedesignKind.KIND)
@@ -228,7 +228,7 @@ class DigitalRedesignKind(KindBase):
         """Independent checks on the main case's first sampling period."""
         from scipy.integrate import solve_ivp
 
-        from .digital import (digital_closed_loop, redesign_matrices, van_loan_difference,
+        from ..design.digital import (digital_closed_loop, redesign_matrices, van_loan_difference,
                               weighted_gains)
 
         case, T = d["main"], d["main"]["T"][0]
@@ -297,7 +297,7 @@ class HBoundsKind(KindBase):
 
     @staticmethod
     def solve(problem):
-        from .digital import (admissible_ratios, gains_for_weightings, redesign_matrices,
+        from ..design.digital import (admissible_ratios, gains_for_weightings, redesign_matrices,
                               spectral_radii, weighting_line)
 
         A, B = plant(problem)
@@ -389,7 +389,7 @@ class OptimalHKind(KindBase):
 
     @staticmethod
     def validate_design(design, model, params, path):
-        from .lqr_kind import plant_shape, require_state_space
+        from .lqr import plant_shape, require_state_space
 
         require_state_space(model, OptimalHKind.KIND, path)
         if plant_shape(model)[1] != 1:
@@ -456,7 +456,7 @@ class OptimalHKind(KindBase):
             info = solved[0]
             objective = {"name": d["objective"], "value": info["value"]}
             if d["objective"] == "spectral_radius":
-                from .sensitivity import recommended_rounding
+                from ..design.sensitivity import recommended_rounding
 
                 tables["sensitivity"] = info["sensitivity"]
                 objective.update(limit=info["limit"], structure=info["structure"],
@@ -479,11 +479,11 @@ class OptimalHKind(KindBase):
     @staticmethod
     def _rounding(info, d):
         """``recommended_digits`` and ``rho_recommended`` of one schedule row: the
-        shortest rounding of G_W within 1 % of its radius (:mod:`.sensitivity`)."""
+        shortest rounding of G_W within 1 % of its radius (:mod:`redesign.design.sensitivity`)."""
         if info is None or d["objective"] != "spectral_radius":
             return [None, None]
-        from .digital import spectral_radii
-        from .sensitivity import recommended_rounding, sensitivity_table
+        from ..design.digital import spectral_radii
+        from ..design.sensitivity import recommended_rounding, sensitivity_table
 
         info["sensitivity"] = sensitivity_table(
             lambda points: spectral_radii(info["mats"], points), info["G_W"])
@@ -493,8 +493,8 @@ class OptimalHKind(KindBase):
     @staticmethod
     def _one(A, B, G0, law, T, d):
         """One (law, T): optimised H, its checks, and the table row."""
-        from .digital import gains_for_weightings, redesign_matrices
-        from .weighting import (optimise_weighting, radii_for_weightings, sample_weightings,
+        from ..design.digital import gains_for_weightings, redesign_matrices
+        from ..design.weighting import (optimise_weighting, radii_for_weightings, sample_weightings,
                                 stable_weighting_fraction)
 
         tag = f"law {law}, T = {T:g}"
@@ -519,7 +519,7 @@ class OptimalHKind(KindBase):
             row = [law, T, f"failed: {failure}"] + [None] * (2 * n + 6) + seed_rho + [fraction]
             return row, [check(f"{tag}: optimisation", False, None, failure)], None
         from ..analysis.extended import sampled_loop_radius
-        from .weighting_polish import polished_weighting
+        from ..design.weighting_polish import polished_weighting
 
         if d["objective"] == "spectral_radius":
             pol = polished_weighting(A, B, G0, T, res["H"][0], limit)
@@ -538,7 +538,7 @@ class OptimalHKind(KindBase):
                        if admissible.any() else float("nan"))
         infimum = res.get("infimum")
         if infimum is None:
-            from .weighting import exact_min_radius_weighting
+            from ..design.weighting import exact_min_radius_weighting
 
             infimum = exact_min_radius_weighting(L)["radius"]
         checks = []
@@ -581,7 +581,7 @@ class OptimalHKind(KindBase):
 def _within(mats, h, limit):
     """G_W(h) is finite and within the gain limit (to the 1e-9 of float64 gains that a
     50-digit polish places exactly on it)."""
-    from .digital import gains_for_weightings
+    from ..design.digital import gains_for_weightings
 
     G = gains_for_weightings(mats, (np.asarray(h) / np.linalg.norm(h))[None, :])[0]
     return bool(np.all(np.isfinite(G)) and np.abs(G).max() <= limit * (1 + 1e-9))
@@ -595,12 +595,12 @@ def _polish_radius(mats, L, res, limit, samples):
     weighting *achieves* (roots of L H) is what is delivered. Search sample: seed 1
     (the verification uses seed 2). Where the gain limit excludes the closed-form
     optimum, a grid over the whole admissible set adds its best points
-    (:mod:`.weighting_search`). Nelder-Mead on the sphere polishes the best.
+    (:mod:`redesign.design.weighting_search`). Nelder-Mead on the sphere polishes the best.
     """
     from scipy.optimize import minimize
 
-    from .digital import gains_for_weightings
-    from .weighting import exact_min_radius_weighting, radii_for_weightings, sample_weightings
+    from ..design.digital import gains_for_weightings
+    from ..design.weighting import exact_min_radius_weighting, radii_for_weightings, sample_weightings
 
     def achieved(h):
         h = np.asarray(h, float) / np.linalg.norm(h)
@@ -636,7 +636,7 @@ def _polish_radius(mats, L, res, limit, samples):
     groups.append(walks)
     search = None
     if not _within(mats, H_exact, limit):  # the limit binds: search the whole admissible set
-        from .weighting_search import limited_weighting_candidates
+        from ..design.weighting_search import limited_weighting_candidates
 
         search = limited_weighting_candidates(mats, limit,
                                               gains_for_weightings(mats, H_exact[None, :])[0])
@@ -666,6 +666,6 @@ def _polish_radius(mats, L, res, limit, samples):
 
 
 def _map(mats):
-    from .weighting import characteristic_map
+    from ..design.weighting import characteristic_map
 
     return characteristic_map(mats)

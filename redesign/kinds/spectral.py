@@ -1,5 +1,5 @@
 """Problem kind ``min-spectral-radius``: tune model parameters for the smallest
-closed-loop spectral radius, verified independently (see :mod:`.spectral`).
+closed-loop spectral radius, verified independently (see :mod:`redesign.design.spectral`).
 
 ``[design]`` keys
 -----------------
@@ -24,8 +24,8 @@ from ..errors import ParameterError, ProblemFileError, SolverError
 from ..problems import fields
 from ..problems.result import Result, table
 from .common import result_base, verdict
-from .sensitivity import recommended_rounding, sensitivity_table
-from . import spectral
+from ..design.sensitivity import recommended_rounding, sensitivity_table
+from ..design import spectral
 
 KIND = "min-spectral-radius"
 #: The spectral-radius kinds tune parameters of a model with a closed-loop matrix F(x).
@@ -167,7 +167,7 @@ def polished_optimum(model, fixed, variables, bounds, x, radius):
     import mpmath
 
     from ..analysis.extended import polynomial_radius
-    from .polish import coalescence_system, polish
+    from ..design.polish import coalescence_system, polish
 
     def coefficients(point):
         return mp_coefficients(model, fixed, variables, point)

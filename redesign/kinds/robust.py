@@ -7,7 +7,7 @@
 design axis of the independent check, default 41) and ``compare`` =
 [{label, values = {variable = value}}, ...] designs tabulated next to the
 robust optimum. The model's own values are the nominal plant. The method is
-in :mod:`.robust`.
+in :mod:`redesign.design.robust`.
 """
 
 import time
@@ -17,9 +17,9 @@ import numpy as np
 from ..errors import ParameterError, ProblemFileError, SolverError
 from ..problems import fields
 from ..problems.result import Result, table
-from . import robust, spectral
+from ..design import robust, spectral
 from .common import KindBase, check, result_base, verdict
-from .spectral_problem import validate_design as _validate_spectral
+from .spectral import validate_design as _validate_spectral
 
 KIND = "robust-spectral-radius"
 
@@ -141,8 +141,8 @@ def _exported_worst(model, params, variables, uncertain, box, opt, d):
     them to ~1e-15 and no coalescence polish is needed: where a scenario has a
     multiple leading root, the structure says so.
     """
-    from .sensitivity import recommended_rounding, sensitivity_table
-    from .spectral_problem import extended_radius_at
+    from ..design.sensitivity import recommended_rounding, sensitivity_table
+    from .spectral import extended_radius_at
 
     x = np.array([opt.x[v] for v in variables])
     scenarios = [opt.worst_case] + [a["scenario"] for a in opt.active]
@@ -243,7 +243,7 @@ class RobustWeightingKind(KindBase):
     default 2), ``compare`` = [[h1, h2, h3, h4], ...] fixed weightings
     (default the seed's [1, 0, 0, 0] and [1, 1, 0, 0]), ``samples`` (random
     weightings of the independent check, default 4000). Method:
-    :mod:`.robust_weighting`.
+    :mod:`redesign.design.robust_weighting`.
     """
 
     KIND = "robust-weighting"
@@ -279,7 +279,7 @@ class RobustWeightingKind(KindBase):
 
     @staticmethod
     def solve(problem):
-        from . import robust_weighting as rw
+        from ..design import robust_weighting as rw
 
         model, params, d = problem.model, problem.model_params, problem.design
         G0 = np.array([d["G0"]], float)
@@ -336,11 +336,11 @@ def _exported_weighting_worst(model, params, G0, names, opt):
     """40-digit radius of the exported H at the worst scenario and every active one.
 
     G_W(T) is formed from the float64 H in 50 digits at each scenario
-    (:func:`.weighting_polish.weighting_radius`). Returns (value, structure, check).
+    (:func:`redesign.design.weighting_polish.weighting_radius`). Returns (value, structure, check).
     """
-    from . import robust_weighting as rw
-    from .digital import gains_for_weightings, redesign_matrices
-    from .weighting_polish import weighting_radius
+    from ..design import robust_weighting as rw
+    from ..design.digital import gains_for_weightings, redesign_matrices
+    from ..design.weighting_polish import weighting_radius
 
     keys = ["T", *names]
     points = []
@@ -373,7 +373,7 @@ def _scenario_set_worst(datas, Hs, cap):
     """Worst radius of stacked weightings ``Hs`` (N, n) over a scenario set's
     ``(L, theta, D)``; inf where a redesigned gain exceeds ``cap``. A lower bound
     of the worst case over the box."""
-    from .weighting import radii_for_weightings
+    from ..design.weighting import radii_for_weightings
 
     Hs = np.atleast_2d(np.asarray(Hs, float))
     lower = np.zeros(len(Hs))
@@ -392,7 +392,7 @@ def _scenario_set_worst(datas, Hs, cap):
 def _weighting_sensitivity(rw, model, params, G0, names, box, cap, opt, value):
     """Sensitivity table of the exported H: screened on the scenario set, each row's
     worst case then taken over the whole box (as the optimum's)."""
-    from .sensitivity import recommended_rounding, sensitivity_table
+    from ..design.sensitivity import recommended_rounding, sensitivity_table
 
     datas = [rw.scenario_data(model, params, G0, names,
                               np.array([s[k] for k in ["T", *names]])) for s in opt.scenarios]
@@ -410,8 +410,6 @@ def _weighting_sensitivity(rw, model, params, G0, names, box, cap, opt, value):
 def _sampled_weightings_check(rw, model, params, G0, names, box, cap, opt, samples):
     """Random unit weightings around and far from the optimum, screened on the final
     scenario set (a lower bound of their worst case); any below t is re-checked on the box."""
-    from .weighting import radii_for_weightings
-
     datas = [rw.scenario_data(model, params, G0, names,
                               np.array([s[k] for k in ["T", *names]])) for s in opt.scenarios]
     S = 1.0 / np.maximum(np.linalg.norm(datas[0][0], axis=0), 1e-300)

@@ -9,7 +9,7 @@
     the relative L2 mismatch of the output step responses of the
     output-feedback and state-feedback loops.
 
-The maths is in :mod:`.dynamic`; both kinds share :func:`_plant_and_gain`,
+The maths is in :mod:`redesign.design.dynamic`; both kinds share :func:`_plant_and_gain`,
 :func:`_assemble` and the verification in :func:`_checks`.
 """
 
@@ -21,7 +21,7 @@ from ..errors import DimensionError, ParameterError, ProblemFileError
 from ..problems import fields
 from ..problems.result import Result, table
 from .common import KindBase, check, gain_from_design, poles_sorted, result_base, verdict
-from . import dynamic
+from ..design import dynamic
 
 #: Response samples on the comparison horizon.
 POINTS = 1000
@@ -37,7 +37,7 @@ def _validate_common(design, model, path, extra):
         raise ProblemFileError(f"give one of design.poles, design.G, design.law; got "
                                f"{', '.join(sources)}", path, f"design.{sources[1]}")
     if "poles" in design:
-        from .placement import check_pole_set
+        from ..design.placement import check_pole_set
 
         poles = fields.complex_list(design["poles"], "design.poles", path)
         try:
@@ -74,7 +74,7 @@ def _plant_and_gain(problem):
     C, D = problem.model.output_matrix(params, d["outputs"])
     dt = problem.model.sampling_period(params)
     if d["poles"] is not None:
-        from .placement import place_poles
+        from ..design.placement import place_poles
 
         G = np.atleast_2d(place_poles(A, B, np.array(d["poles"]))[0])
     else:

@@ -35,9 +35,9 @@ SUSTAINED = 0.98
 
 def validate(design, model, params, path, kind):
     """The validated design of a user's loop (see the module docstring)."""
-    from . import limit_cycle_kinds as lck
-    from .lqr_kind import require_state_space
-    from .nonlinear_loop import ELEMENTS
+    from . import limit_cycle as lck
+    from .lqr import require_state_space
+    from ..design.nonlinear_loop import ELEMENTS
 
     require_state_space(model, kind, path)
     if getattr(model, "sampling_period", lambda p: None)(params) is not None:
@@ -109,8 +109,8 @@ def loop_matrices(problem):
 
 def solve(problem, kind):
     from ..analysis import harmonic
-    from . import limit_cycle_kinds as lck
-    from .nonlinear_loop import Element, balance
+    from . import limit_cycle as lck
+    from ..design.nonlinear_loop import Element, balance
 
     d = problem.design
     base = result_base(problem, kind)
@@ -164,7 +164,7 @@ def _cross_check(A, b, c, d, element, roots):
     """Each solution with L from python-control and N from the element driven by a sine."""
     import control
 
-    from .nonlinear_loop import sampled_describing_function
+    from ..design.nonlinear_loop import sampled_describing_function
 
     sys = control.ss(A, b[:, None], c[None, :], [[d]])
     worst = 0.0
@@ -190,7 +190,7 @@ def _simulation_check(A, b, c, element, roots, loeb, options):
     Without a stable cycle, :func:`_threshold_check` instead.
     """
     from ..analysis.friction_sim import oscillation
-    from .nonlinear_loop import simulate
+    from ..design.nonlinear_loop import simulate
 
     stable = [r for r, (st, _) in zip(roots, loeb) if st]
     if not stable:
@@ -223,7 +223,7 @@ def _threshold_check(A, b, c, element, roots, options):
     """Only unstable cycles: a run started at 0.8 times the smallest must not sustain
     an oscillation (inside the threshold the loop settles)."""
     from ..analysis.friction_sim import oscillation
-    from .nonlinear_loop import simulate
+    from ..design.nonlinear_loop import simulate
 
     target = min(roots, key=lambda r: r.amplitude)
     y0 = 0.8 * target.amplitude
