@@ -234,6 +234,15 @@ def _local(tasks, jobs):
     yield from pool_map(solve_point, tasks, jobs, ordered=False)
 
 
+#: Batches per dask worker (each a list of points solved in one task).
+DASK_BATCHES_PER_WORKER = 4
+
+
+def solve_points(tasks):
+    """:func:`solve_point` for a batch of ``(name, point, base_overrides)`` tasks."""
+    return [solve_point(*task) for task in tasks]
+
+
 def _dask(tasks, jobs, scheduler):
     try:
         from dask.distributed import Client, LocalCluster, as_completed
@@ -248,9 +257,13 @@ def _dask(tasks, jobs, scheduler):
                                dashboard_address=None)
         client = Client(cluster)
     try:
-        futures = [client.submit(solve_point, *task, pure=False) for task in tasks]
+        # a few batches per worker: one task per point spends more on scheduling and
+        # transfer than on the ~0.1 s solves; a few per worker still balance the load
+        size = max(1, len(tasks) // (DASK_BATCHES_PER_WORKER * jobs))
+        batches = [tasks[i:i + size] for i in range(0, len(tasks), size)]
+        futures = [client.submit(solve_points, batch, pure=False) for batch in batches]
         for future in as_completed(futures):
-            yield future.result()
+            yield from future.result()
     finally:
         client.close()
         if cluster is not None:
