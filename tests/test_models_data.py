@@ -526,3 +526,87 @@ def test_two_input_inverse_lqr(tmp_path, G, verdict):
     if verdict == "feasible":
         Q = np.array(result.certificate["Q"])
         assert np.linalg.eigvalsh((Q + Q.T) / 2).min() >= -1e-9 * np.abs(Q).max()
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 2 ** 31 - 1), st.floats(0.0, 3.0))
+def test_zoh_with_an_input_delay_is_the_sampled_continuous_plant(seed, periods_late):
+    """The augmented recursion against scipy's solve_ivp of x' = A x + B u(t - tau) with
+    the input held between samples, at every sampling instant (1e-8 of the state's scale:
+    the integrator's rtol 1e-11 over six periods)."""
+    from scipy.integrate import solve_ivp
+
+    from redesign.analysis.delay import delay_registers, zoh_delayed
+
+    rng = np.random.default_rng(seed)
+    n, m, T = 3, 2, 0.1
+    A = rng.normal(size=(n, n))
+    B = rng.normal(size=(n, m))
+    tau = periods_late * T
+    F, G = zoh_delayed(A, B, T, tau)
+    q = delay_registers(T, tau)[2]
+    assert F.shape == (n + q * m, n + q * m) and G.shape == (n + q * m, m)
+    u = rng.normal(size=(6, m))
+    x0 = rng.normal(size=n)
+
+    def held(t):  # the input that reaches the plant at time t (zero before the first)
+        k = int(np.floor((t - tau) / T + 1e-12))
+        return u[k] if 0 <= k < len(u) else np.zeros(m)
+
+    z = np.concatenate([x0, np.zeros(q * m)])
+    x = x0.copy()
+    for k in range(len(u)):
+        # integrate piecewise between the instants where the delayed input switches
+        t0, t1 = k * T, (k + 1) * T
+        cuts = sorted({t0, t1, *[j * T + tau for j in range(len(u) + 1)
+                                  if t0 < j * T + tau < t1]})
+        for a, b in zip(cuts[:-1], cuts[1:]):
+            v = held(0.5 * (a + b))
+            x = solve_ivp(lambda t, y: A @ y + B @ v, (a, b), x, rtol=1e-11,
+                          atol=1e-13).y[:, -1]
+        z = F @ z + G @ u[k]
+        assert np.abs(z[:n] - x).max() <= 1e-8 * max(1.0, np.abs(x).max())
+
+
+def test_zoh_without_delay_is_python_controls_c2d():
+    import control
+
+    from redesign.analysis.delay import zoh_delayed
+
+    F, G = zoh_delayed(SERVO_A, SERVO_B2, 0.05)
+    d = control.c2d(control.ss(SERVO_A, SERVO_B2, np.eye(3), 0), 0.05, "zoh")
+    np.testing.assert_allclose(F, d.A, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(G, d.B, rtol=1e-12, atol=1e-14)
+
+
+def test_a_sampled_plant_with_delay_in_a_problem_file(tmp_path):
+    """zoh = {T, delay}: the plant becomes discrete with the delay's input registers as
+    states (named, with the input's unit), and LQR designs on it with dlqr."""
+    import control
+
+    from redesign.analysis.delay import zoh_delayed
+
+    text = SERVO.replace("[design]", "zoh = {T = 0.05, delay = 0.12}\n[design]").replace(
+        "q = [100, 1, 1]", "q = [100, 1, 1, 0, 0, 0]")
+    problem = load_problem(problem_file(tmp_path, text))
+    assert problem.model.STATES[3:] == ("voltage_delayed_1", "voltage_delayed_2",
+                                        "voltage_delayed_3")
+    assert problem.model.sampling_period() == 0.05
+    result = solve_problem(problem)
+    assert result.status == "optimal" and result.closed_loop["domain"] == "z"
+    F, G = zoh_delayed(SERVO_A, np.array([[0], [0], [10.0]]), 0.05, 0.12)
+    K = control.dlqr(F, G, np.diag([100, 1, 1, 0, 0, 0]), 1)[0]
+    np.testing.assert_allclose(result.gains["G"], K.ravel(), rtol=1e-9)
+
+
+@pytest.mark.parametrize("zoh, message", [
+    ("{T = 0}", "model.zoh.T: must be a number > 0 s"),
+    ("{T = 0.1, delay = -1}", "model.zoh.delay: must be a number >= 0 s"),
+    ("{delay = 0.1}", "model.zoh.T: missing"),
+    ("{T = 0.1, lag = 1}", "model.zoh.lag: unknown key"),
+    ("0.1", "model.zoh: must be a table"),
+])
+def test_bad_zoh_tables(run_cli, tmp_path, zoh, message):
+    text = SERVO.replace("[design]", f"zoh = {zoh}\n[design]")
+    code, _, err = run_cli("solve", problem_file(tmp_path, text))
+    assert code == 2 and message in err, err

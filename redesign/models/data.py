@@ -11,6 +11,8 @@ names with one line naming the field::
     C = [[1, 0, 0]]              # optional: C = I
     D = [[0]]                    # optional: D = 0
     dt = 0.01                    # optional: the matrices are already discrete (s)
+    zoh = {T = 0.05, delay = 0.02}  # optional, instead: sample the continuous plant with
+                                 # a zero-order hold every T s, the input `delay` s late
     states = ["position", "speed", "current"]
     inputs = ["voltage"]
     outputs = ["position"]
@@ -37,7 +39,7 @@ import numpy as np
 from ..analysis.extended import characteristic_coefficients
 from ..errors import ParameterError
 
-STATE_SPACE_KEYS = {"A", "B", "C", "D", "dt", "states", "inputs", "outputs", "units",
+STATE_SPACE_KEYS = {"A", "B", "C", "D", "dt", "zoh", "states", "inputs", "outputs", "units",
                     "parameters", "expressions"}
 TRANSFER_KEYS = {"num", "den", "dt", "inputs", "outputs", "units"}
 #: Largest state dimension accepted (a dense eigenvalue problem of this size is instant).
@@ -97,6 +99,26 @@ def _dt(value):
             math.isfinite(value) and value > 0):
         _fail(f"must be a sampling period > 0 s; got {value!r}", "dt")
     return float(value)
+
+
+def _zoh(value, values):
+    """``zoh = {T, delay}``: sampling period (s, > 0) and input delay (s, >= 0)."""
+    if "dt" in values:
+        _fail("give either dt (the matrices are discrete) or zoh (sample them), not both",
+              "zoh")
+    if not isinstance(value, dict):
+        _fail(f"must be a table {{T = ..., delay = ...}}; got {value!r}", "zoh")
+    _unknown({f"zoh.{k}": v for k, v in value.items()}, {"zoh.T", "zoh.delay"})
+    if "T" not in value:
+        _fail("missing: the sampling period T (s)", "zoh.T")
+    T, delay = value["T"], value.get("delay", 0.0)
+    for key, v, low in (("zoh.T", T, None), ("zoh.delay", delay, 0.0)):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or (
+                v <= 0 if low is None else v < 0):
+            _fail(f"must be a number {'> 0' if low is None else '>= 0'} s; got {v!r}", key)
+    if delay > 100 * T:
+        _fail(f"at most 100 periods ({100 * T:g} s); got {delay:g} s", "zoh.delay")
+    return {"T": float(T), "delay": float(delay)}
 
 
 def _units(value, known):
@@ -232,6 +254,8 @@ def validate_state_space(values):
     D = (_matrix(values["D"], "D", rows=p, cols=m, evaluate=evaluate) if "D" in values
          else np.zeros((p, m)))
     out = _plain(A, B, C, D, _dt(values.get("dt")), values)
+    if "zoh" in values:
+        out["zoh"] = _zoh(values["zoh"], values)
     if param:
         for key in ("A", "B", "C", "D"):  # the entries as given: expressions stay expressions
             if key in values:
@@ -329,6 +353,16 @@ class DataModel:
         self.INPUT_NAMES = tuple(params["inputs"])
         self.OUTPUTS = tuple(params["outputs"])
         self.UNITS = dict(params["units"])
+        self._zoh = params.get("zoh")
+        if self._zoh:  # the input registers of the delay are states of the sampled plant
+            from ..analysis.delay import delay_registers
+
+            q = delay_registers(self._zoh["T"], self._zoh["delay"])[2]
+            self.ORDER += q * self.INPUTS
+            self.STATES += tuple(f"{u}_delayed_{j}" for j in range(1, q + 1)
+                                 for u in self.INPUT_NAMES)
+            self.UNITS.update({f"{u}_delayed_{j}": self.UNITS[u] for j in range(1, q + 1)
+                               for u in self.INPUT_NAMES if u in self.UNITS})
         self.TITLE = f"{name} plant, {self.ORDER} states, {self.INPUTS} input(s)"
         self.PARAMETERS = {}
         self._entries = None
@@ -381,14 +415,34 @@ class DataModel:
                                   -1) for row in rows], -2)
 
     def state_space(self, params=None):
-        """``(A, B)`` as float arrays (stacked where parameters are arrays)."""
+        """``(A, B)`` as float arrays (stacked where parameters are arrays).
+
+        With ``zoh``: the sampled plant ``(F, G)`` of the continuous matrices,
+        the input registers of the delay appended to the state
+        (:func:`redesign.analysis.delay.zoh_delayed`).
+        """
         p = self.params if params is None else params
-        return self._numeric("A", p), self._numeric("B", p)
+        A, B = self._numeric("A", p), self._numeric("B", p)
+        if not self._zoh:
+            return A, B
+        from ..analysis.delay import zoh_delayed
+
+        T, delay = self._zoh["T"], self._zoh["delay"]
+        if A.ndim == 2 and B.ndim == 2:
+            return zoh_delayed(A, B, T, delay)
+        stack = np.broadcast_shapes(A.shape[:-2], B.shape[:-2])
+        A = np.broadcast_to(A, stack + A.shape[-2:])
+        B = np.broadcast_to(B, stack + B.shape[-2:])
+        pairs = [zoh_delayed(A[i], B[i], T, delay) for i in np.ndindex(stack)]
+        return (np.stack([f for f, _ in pairs]).reshape(stack + pairs[0][0].shape),
+                np.stack([g for _, g in pairs]).reshape(stack + pairs[0][1].shape))
 
     def output_matrix(self, params=None, names=None):
         """``(C, D)`` of the outputs ``names`` (all outputs by default)."""
         p = self.params if params is None else params
         C, D = self._numeric("C", p), self._numeric("D", p)
+        if self._zoh and C.shape[-1] < self.ORDER:  # the registers are not measured
+            C = np.concatenate([C, np.zeros(C.shape[:-1] + (self.ORDER - C.shape[-1],))], -1)
         if names is None:
             return C, D
         index = []
@@ -400,7 +454,9 @@ class DataModel:
         return C[..., index, :], D[..., index, :]
 
     def sampling_period(self, params=None):
-        """``dt`` in s for a discrete plant, None for a continuous one."""
+        """``dt`` (or the ``zoh`` period) in s for a discrete plant, None for a continuous one."""
+        if self._zoh:
+            return self._zoh["T"]
         return (self.params if params is None else params)["dt"]
 
     def _closed_loop_matrices(self, params):
