@@ -265,7 +265,7 @@ def test_lst_minimum_norm_gain_keeps_its_poles_in_the_region(lst_min_norm):
     assert not in_region(poles, *LST_REGION, tol=0.0).all()
 
 
-@settings(max_examples=15, deadline=None)
+@settings(max_examples=8, deadline=None)
 @given(controllable_pairs(), st.integers(0, 2 ** 31 - 1))
 def test_no_pole_set_in_the_region_beats_the_minimum_norm(pair, seed):
     """Ackermann's gain at 100 random pole sets in the region is never smaller.

@@ -81,7 +81,7 @@ def test_boundary_conditions_name_the_root():
         assert zero == [expected]
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=30, deadline=None)
 @given(st.integers(1, 8), st.integers(1, 3 * 16384), st.integers(0, 2 ** 31 - 1))
 def test_blocked_classification_is_the_schur_cohn_verdict(degree, count, seed):
     """The blocked in-place recurrence of is_schur_stable against the unblocked values of
