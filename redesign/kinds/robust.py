@@ -237,23 +237,33 @@ def _list_of(value, key, path):
 class RobustWeightingKind(KindBase):
     """``robust-weighting``: one H for a range of sampling periods and plant parameters.
 
-    ``[design]``: ``law`` or ``G0`` (the continuous law, default A),
-    ``T_range`` = [low, high] s, ``uncertainty`` = {parameter = [low, high]}
-    of the LST model, ``gain_limit`` (every |G_W,j| <= gain_limit max|G0|,
-    default 2), ``compare`` = [[h1, h2, h3, h4], ...] fixed weightings
-    (default the seed's [1, 0, 0, 0] and [1, 1, 0, 0]), ``samples`` (random
-    weightings of the independent check, default 4000). Method:
-    :mod:`redesign.design.robust_weighting`.
+    ``[design]``: ``law`` or ``G0`` (the continuous law, default A on the
+    LST), ``T_range`` = [low, high] s, ``uncertainty`` = {parameter = [low,
+    high]} of the model (a built-in one's, or those a state-space plant
+    declares under ``[model.parameters]``), ``gain_limit`` (every |G_W,j| <=
+    gain_limit max|G0|, default 2), ``compare`` = [[h1, ..., hn], ...] fixed
+    weightings (default the first state's and the first two states', the
+    seed's [1, 0, 0, 0] and [1, 1, 0, 0] on the LST), ``samples`` (random
+    weightings of the independent check, default 4000). Any continuous plant
+    with one input. Method: :mod:`redesign.design.robust_weighting`.
     """
 
     KIND = "robust-weighting"
-    #: Written for the LST: its tables and laws name the LST states (to be generalised).
-    MODELS = ("lst",)
 
     @staticmethod
     def validate_design(design, model, params, path):
         from .common import gain_from_design
+        from .digital import OptimalHKind
+        from .lqr import plant_shape, require_state_space
 
+        require_state_space(model, RobustWeightingKind.KIND, path)
+        if plant_shape(model)[1] != 1:
+            raise ProblemFileError("robust-weighting is written for one input (H theta is a "
+                                   "scalar)", path, "model.B")
+        if getattr(model, "sampling_period", lambda p: None)(params) is not None:
+            raise ProblemFileError("robust-weighting redesigns a continuous law: the plant "
+                                   "must be continuous (no dt or zoh)", path, "model")
+        first_two, first, _ = OptimalHKind.seed_choices(model.ORDER)
         fields.no_unknown(design, {"law", "G0", "T_range", "uncertainty", "gain_limit",
                                    "compare", "samples"}, "design", path)
         G0, law = gain_from_design(design, path, key="G0", model=model)
@@ -265,8 +275,7 @@ class RobustWeightingKind(KindBase):
                                            "design.uncertainty", path), model, params, path)
         compare = [fields.number_list(h, f"design.compare[{i}]", path, model.ORDER,
                                       maximum=fields.LIMITS["weight"])
-                   for i, h in enumerate(_list_of(design.get("compare", [[1.0, 0.0, 0.0, 0.0],
-                                                                         [1.0, 1.0, 0.0, 0.0]]),
+                   for i, h in enumerate(_list_of(design.get("compare", [first, first_two]),
                                                   "design.compare", path))]
         if any(not any(h) for h in compare):
             raise ProblemFileError("a weighting cannot be all zero", path, "design.compare")
@@ -309,7 +318,8 @@ class RobustWeightingKind(KindBase):
                         abs(opt.worst - opt.t) / opt.t, f"{opt.worst:.8g} vs {opt.t:.8g}"),
                   _sampled_weightings_check(rw, model, params, G0, names, box, cap, opt,
                                             d["samples"])]
-        columns = ["design", "h1", "h2", "h3", "h4", "rho_worst", "worst_T",
+        columns = ["design", *(f"h{j}" for j in range(1, G0.shape[1] + 1)), "rho_worst",
+                   "worst_T",
                    *[f"worst_{k}" for k in names]]
         value, structure, value_check = _exported_weighting_worst(model, params, G0, names,
                                                                   opt)

@@ -198,9 +198,10 @@ def plot_robust_weighting(problem, result, plt):
     Ts = np.geomspace(*d["T_range"], 120)
     corners = list(itertools.product(*d["uncertainty"].values()))
     tab = result.tables["comparison"]
+    n = G0.shape[1]
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     for row in tab["rows"]:
-        H = np.array(row[1:5], float)
+        H = np.array(row[1:1 + n], float)
         nominal = [problem.model_params[k] for k in names]
         rho_nom = rw.scenario_radius(problem.model, problem.model_params, G0, names, H, cap)(
             np.array([[T, *nominal] for T in Ts]))
@@ -208,8 +209,10 @@ def plot_robust_weighting(problem, result, plt):
                                            cap)(np.array([[T, *c] for T in Ts]))
                         for c in corners], axis=0)
         line, = axes[0].semilogx(Ts, rho_nom, label=row[0])
-        axes[1].semilogx(Ts, worst, color=line.get_color(), label=f"{row[0]}: {row[5]:.5f}")
-    for ax, title in zip(axes, ("nominal J_V, K_I", "worst parameter corner")):
+        axes[1].semilogx(Ts, worst, color=line.get_color(),
+                         label=f"{row[0]}: {row[1 + n]:.5f}")
+    nominal_title = "nominal " + ", ".join(names)
+    for ax, title in zip(axes, (nominal_title, "worst parameter corner")):
         ax.set_xlabel("T (s)")
         ax.set_ylabel("spectral radius of phi - theta G_W")
         ax.set_title(title, fontsize=9)
