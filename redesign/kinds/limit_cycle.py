@@ -150,11 +150,9 @@ class LimitCycleKind(KindBase):
         checks = [_degree_check(sc)]
         chosen = None
         if d["initial"] is not None:
-            start = harmonic.newton(balance, [d["initial"]])[0]
-            index = _match(start, sc.roots)
-            checks.append(_start_check(balance, d["initial"], start, index, "omega", sc.roots,
-                                       [box["omega"], box["amplitude"]]))
-            chosen = index
+            chosen, start_check = from_initial(balance, d["initial"], sc.roots, "omega",
+                                               [box["omega"], box["amplitude"]])
+            checks.append(start_check)
         elif any(s for s, _ in loeb):
             chosen = next(i for i, (s, _) in enumerate(loeb) if s)
         if d["starts"]:
@@ -245,6 +243,16 @@ def _degree_check(sc):
     return check("the signed count of the solutions equals the winding number around the box",
                  sc.complete, sc.degree,
                  f"winding {sc.winding}, {len(sc.roots)} solutions, signed count {sc.degree}")
+
+
+def from_initial(balance, initial, roots, name, box):
+    """The scan solution Newton reaches from ``design.initial`` (index or None) and the
+    check that the quasi-Newton method agrees (:func:`_start_check`)."""
+    from ..analysis import harmonic
+
+    start = harmonic.newton(balance, [initial])[0]
+    index = _match(start, roots)
+    return index, _start_check(balance, initial, start, index, name, roots, box)
 
 
 def _start_check(balance, initial, start, index, name, roots, box):
@@ -428,10 +436,9 @@ class LimitCycleDiscreteKind(KindBase):
         checks.append(_degree_check(sc))
         chosen = None
         if d["initial"] is not None:
-            start = harmonic.newton(balance, [d["initial"]])[0]
-            chosen = _match(start, sc.roots)
-            checks.append(_start_check(balance, d["initial"], start, chosen, "T", sc.roots,
-                                       [box["T"], box["amplitude"]]))
+            chosen, start_check = from_initial(balance, d["initial"], sc.roots, "T",
+                                               [box["T"], box["amplitude"]])
+            checks.append(start_check)
         elif sc.roots:
             chosen = 0  # the smallest T: the first oscillation met as T grows
         if sc.roots:

@@ -129,10 +129,9 @@ def solve(problem, kind):
     checks = [lck._degree_check(sc)]
     chosen = None
     if d["initial"] is not None:
-        start = harmonic.newton(eq, [d["initial"]])[0]
-        chosen = lck._match(start, sc.roots)
-        checks.append(lck._start_check(eq, d["initial"], start, chosen, "omega", sc.roots,
-                                       [box["omega"], box["amplitude"]]))
+        chosen, start_check = lck.from_initial(eq, d["initial"], sc.roots, "omega",
+                                               [box["omega"], box["amplitude"]])
+        checks.append(start_check)
     elif sc.roots:  # the first stable cycle, else the smallest unstable one (a threshold)
         chosen = next((i for i, (s, _) in enumerate(loeb) if s), 0)
     if d["starts"]:
