@@ -8,6 +8,8 @@ shows the work as it happens; with ``--quiet`` (``REDESIGN_QUIET``) it is
 silent.
 """
 
+import contextlib
+import contextvars
 import os
 import sys
 import time
@@ -89,9 +91,6 @@ def progress(total, desc, stream=None):
 
 
 # ---- progress inside one long solve ---------------------------------------------------------
-
-import contextlib  # noqa: E402
-import contextvars  # noqa: E402
 
 _STAGES = contextvars.ContextVar("redesign_stages", default=None)
 

@@ -22,7 +22,7 @@ theta_c(T) B``-integral ``= theta_c K0`` and ``G_W e1 = [H theta]^-1 H theta_c K
 
 import numpy as np
 
-from ..analysis.sampling import zoh, zoh_stack
+from ..analysis.sampling import zoh_stack
 from ..errors import DimensionError, ParameterError
 
 

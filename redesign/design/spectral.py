@@ -319,7 +319,7 @@ def _refine_grid_minima(radius_at, grid, rho_grid, count=5):
                                                                 True]
     minima = np.flatnonzero(inner & np.isfinite(rho_grid))
     minima = minima[np.argsort(rho_grid[minima])][:count]
-    best, best_x = np.inf, grid[int(np.nanargmin(rho_grid))]  # replaced by the first minimum
+    best, best_x = np.inf, grid[int(np.nanargmin(rho_grid))]
     for i in minima:
         a, b = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
         res = minimize_scalar(lambda v: radius_at(np.array([v])), bounds=(a, b),
