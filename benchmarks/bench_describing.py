@@ -77,7 +77,7 @@ def main():
           f"{len(sample) / t_num:8.0f} /s   ratio {(args.points / t_cf) / (len(sample) / t_num):.0f}x"
           f" (relative difference {err:.1e}: 100-point sampling)")
 
-    loop = lc.SampledLoop(params, LAW_A)
+    loop = lc.sampled_loop(params, LAW_A)
     t_first, _ = timed(lambda: harmonic.scan(lc.discrete_balance(params, LAW_A, 1.38e7, 20, 0.0,
                                                                  loop), (0.005, 3.0),
                                              (1e-10, 1e-3), 160), 1)

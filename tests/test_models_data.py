@@ -214,7 +214,9 @@ def test_bad_transfer_function(run_cli, tmp_path, text, message):
     ("min-spectral-radius", "needs a model with characteristic_coefficients"),
     ("optimal-h", "design.G0: missing: the continuous law G0"),
     ("limit-cycle", "design.nonlinearity: missing: the element in the loop"),
-    ("limit-cycle-discrete", "works on the model(s) lst, not state-space"),
+    ("limit-cycle-discrete", "design.nonlinearity: missing: the element in the loop"),
+    ("sampling-period", "works on the model(s) lst, not state-space"),
+    ("friction-simulation", "works on the model(s) lst, not state-space"),
 ])
 def test_kinds_that_do_not_apply_say_so(run_cli, tmp_path, kind, message):
     text = SERVO.replace('kind = "lqr"', f'kind = "{kind}"').replace("q = [100, 1, 1]", "")

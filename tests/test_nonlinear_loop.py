@@ -7,11 +7,13 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from redesign.analysis import describing
-from redesign.design.nonlinear_loop import ELEMENTS, Element, sampled_describing_function
+from redesign.design.nonlinear_loop import (ELEMENTS, Element, sampled_describing_function,
+                                            sequence_describing_function,
+                                            stepped_sequence_describing_function)
 
 ELEMENT_CASES = [("saturation", {"limit": 0.7, "slope": 2.0}), ("dead-zone", {"width": 0.3}),
                  ("relay", {"level": 1.5, "hysteresis": 0.2}), ("coulomb", {"level": 0.5}),
-                 ("backlash", {"width": 0.4})]
+                 ("backlash", {"width": 0.4}), ("dahl", {"gamma": 3.0, "level": 0.5})]
 
 
 @settings(max_examples=30, deadline=None)
@@ -97,3 +99,85 @@ def test_every_cycle_is_exported_as_a_case(run_cli):
     assert code == 0 and cases == {"solution 0 (stable)"}
     amplitude = [float(r["value"]) for r in rows if r["case"] and r["gain"] == "amplitude"]
     assert amplitude == pytest.approx([2.4754144724670], rel=1e-12)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.sampled_from(ELEMENT_CASES), st.integers(3, 40), st.floats(-np.pi, np.pi),
+       st.floats(0.05, 20.0))
+def test_steady_sequence_is_the_stepped_element(case, n, phi, amplitude):
+    """N(a, phi, n) from the vectorised steady sequence against the scalar element
+    stepped from rest until its output repeats (1e-12 relative: both are exact; the
+    Dahl law's stepped loop converges geometrically to 1e-14)."""
+    kind, params = case
+    fast = complex(sequence_describing_function(Element(kind, params), [amplitude], phi, n)[0])
+    slow = stepped_sequence_describing_function(Element(kind, params), amplitude, phi, n)
+    assert abs(fast - slow) <= 1e-12 * max(abs(slow), 1.0)
+
+
+def test_lst_friction_loop_as_a_users_plant_with_the_dahl_element():
+    """The LST loop of chapter 7 written as a state-space plant with the library's Dahl
+    element gives lst-limit-cycle's solutions (1e-9), and its held-input simulation
+    reaches the stable cycle that the LST's own event-driven simulation reaches (1 %)."""
+    import control
+
+    import redesign
+    from redesign.models import lst
+    from conftest import solved
+
+    problem, reference = solved("lst-limit-cycle")
+    params = problem.model_params
+    A, b, c = lst.friction_loop(params, problem.design["G"])
+    users = redesign.Problem(
+        kind="limit-cycle", plant=control.ss(A, b[:, None], c[None, :], 0),
+        design={"nonlinearity": {"type": "dahl", "gamma": problem.design["gamma"],
+                                 "level": params["t_gfo"]},
+                "box": problem.design["box"], "simulate": {"tolerance": 0.6}})
+    result = redesign.solve(users)
+    assert result.status == "optimal", result.message
+    ours = np.array(result.tables["solutions"]["rows"])[:, :2].astype(float)
+    theirs = np.array(reference.tables["solutions"]["rows"])[:, :2].astype(float)
+    assert ours == pytest.approx(theirs, rel=1e-9)
+    sim = dict(zip(result.tables["simulation"]["columns"], result.tables["simulation"]["rows"][0]))
+    lst_sim = [dict(zip(reference.tables["simulation"]["columns"], row))
+               for row in reference.tables["simulation"]["rows"]]
+    lst_sim = next(r for r in lst_sim if r["ending"] == "sustained")
+    assert sim["ending"] == "sustained"
+    assert sim["omega_sim"] == pytest.approx(lst_sim["omega_sim"], rel=0.01)
+    assert sim["fundamental_sim"] == pytest.approx(lst_sim["fundamental_sim"], rel=0.01)
+
+
+def test_sampled_cycle_tends_to_the_continuous_one():
+    """As the samples per period grow, the sampled loop's cycle tends to the continuous
+    loop's (omega = 1 rad/s, a = 2.4754): the error shrinks and is below 1 % at n = 400."""
+    import redesign
+
+    result = redesign.solve("mass-spring-sampled-saturation",
+                            {"design.n": [25, 100, 400], "design.box.T": [0.005, 1.0]})
+    assert result.status == "optimal", result.message
+    rows = {row[0]: row for row in result.tables["solutions"]["rows"]}
+    errors = [max(abs(rows[n][4] - 1.0), abs(rows[n][3] / 2.4754144724670 - 1)) for n in
+              (25, 100, 400)]
+    assert errors[0] > errors[1] > errors[2] and errors[2] < 0.01
+
+
+@pytest.mark.parametrize("override, message", [
+    ("model.D=[[0.1]]", "model.D: the sampled loop needs no feedthrough"),
+    ("model.dt=0.1", "model.dt"),
+    ("design.n=2", "design.n: must be >= 3"),
+    ("design.initial=[1.0, 2.0]", "design.initial needs one order n"),
+    ("design.n=[4, 4]", "design.n: orders repeat"),
+])
+def test_bad_sampled_loops_are_input_errors(run_cli, override, message):
+    code, _, err = run_cli("solve", "mass-spring-sampled-saturation", "--set", override)
+    assert code == 2 and message in err, err
+
+
+def test_a_failed_cross_check_fails_the_sampled_loop(run_cli, monkeypatch):
+    from redesign.design import nonlinear_loop
+
+    code, out, _ = run_cli("solve", "mass-spring-sampled-saturation")
+    assert code == 0 and out.startswith("mass-spring-sampled-saturation: optimal")
+    monkeypatch.setattr(nonlinear_loop, "stepped_sequence_describing_function",
+                        lambda *a, **k: 0.0)
+    code, out, _ = run_cli("solve", "mass-spring-sampled-saturation")
+    assert code == 1 and out.startswith("mass-spring-sampled-saturation: failed")

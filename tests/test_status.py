@@ -23,9 +23,9 @@ def test_limit_cycle_n2_no_solution_is_checked_on_a_denser_grid(run_cli, monkeyp
     argv = [*N2, "--set", "design.box={T=[0.005, 0.01], amplitude=[1e-10, 1e-3]}"]
     code, out, _ = run_cli("solve", *argv)
     assert code == 0 and out.startswith("lst-limit-cycle-discrete: infeasible")
-    from redesign.design import limit_cycle as lc
+    from redesign.analysis.sampling import SampledResponse
 
-    real = lc.SampledLoop.response
+    real = SampledResponse.response
 
     def response(self, n):
         f = real(self, n)
@@ -35,7 +35,7 @@ def test_limit_cycle_n2_no_solution_is_checked_on_a_denser_grid(run_cli, monkeyp
             return value if np.size(T) <= 640 else value * 0 - 1e12  # margin k 1e12 - 1 > 0
         return g
 
-    monkeypatch.setattr(lc.SampledLoop, "response", response)
+    monkeypatch.setattr(SampledResponse, "response", response)
     code, out, _ = run_cli("solve", *argv)
     assert code == 1 and "failed" in out.splitlines()[0]
 

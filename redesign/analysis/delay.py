@@ -16,8 +16,6 @@ import math
 
 import numpy as np
 
-from .sampling import zoh
-
 
 def delay_registers(T, delay):
     """``(l, s, q)``: whole periods, remainder (s) and input registers of a delay."""
@@ -46,34 +44,147 @@ def zoh_delayed(A, B, T, delay=0.0):
     G : ndarray, shape (n + q m, m)
         The state is ``[x; u(k-1); ...; u(k-q)]`` (:func:`delay_registers`).
     """
+    from scipy.linalg import expm
+
     A = np.asarray(A, float)
     B = np.asarray(B, float)
-    n, m = B.shape
+    F, G = zoh_delayed_terms(A.tolist(), B.tolist(), T, delay,
+                             lambda M: expm(np.array(M, float)).tolist())
+    return np.array(F, float), np.array(G, float)
+
+
+def zoh_delayed_terms(A, B, T, delay, expm):
+    """:func:`zoh_delayed` on matrices of terms: numbers, stacked arrays, CasADi or mpmath.
+
+    Parameters
+    ----------
+    A, B : list of lists
+        Entries of any type with + and * (a float, an ndarray of parameter
+        points, a CasADi symbol, an mpmath number).
+    T, delay : float
+        Sampling period and input delay, s.
+    expm : callable
+        Matrix exponential on lists of lists of such terms (:func:`numpy_expm`,
+        :func:`casadi_expm`, :func:`mpmath_expm`).
+
+    Returns
+    -------
+    F, G : list of lists
+    """
+    n, m = len(A), len(B[0])
     l, s, q = delay_registers(T, delay)
+
+    def sampled(tau):  # expm([[A, B], [0, 0]] tau) = [[phi, gamma], [0, I]] (Van Loan)
+        M = ([[A[i][j] * tau for j in range(n)] + [B[i][j] * tau for j in range(m)]
+              for i in range(n)] + [[0.0] * (n + m) for _ in range(m)])
+        E = expm(M)
+        return [row[:n] for row in E[:n]], [row[n:n + m] for row in E[:n]]
+
     if s > 0:
-        phi_a, gamma_0 = zoh(A, B, T - s)
-        phi_b, gamma_b = zoh(A, B, s)
-        phi, gamma_1 = phi_a @ phi_b, phi_a @ gamma_b
+        phi_a, gamma_0 = sampled(T - s)
+        phi_b, gamma_b = sampled(s)
+        phi, gamma_1 = matmul(phi_a, phi_b), matmul(phi_a, gamma_b)
     else:
-        phi, gamma_0 = zoh(A, B, T)
+        phi, gamma_0 = sampled(T)
         gamma_1 = None
     size = n + q * m
-    F = np.zeros((size, size))
-    G = np.zeros((size, m))
-    F[:n, :n] = phi
+    F = [[0.0] * size for _ in range(size)]
+    G = [[0.0] * m for _ in range(size)]
+    for i in range(n):
+        F[i][:n] = phi[i]
 
     def into_x(j, block):
         """The term of u(k - j) in the x equation: G for j = 0, else register j."""
-        if j == 0:
-            G[:n] += block
-        else:
-            F[:n, n + (j - 1) * m:n + j * m] += block
+        for i in range(n):
+            for c in range(m):
+                if j == 0:
+                    G[i][c] = G[i][c] + block[i][c]
+                else:
+                    col = n + (j - 1) * m + c
+                    F[i][col] = F[i][col] + block[i][c]
 
     into_x(l, gamma_0)
     if gamma_1 is not None:
         into_x(l + 1, gamma_1)
-    if q:
-        G[n:n + m] = np.eye(m)                      # w_1(k+1) = u(k)
+    for c in range(m if q else 0):
+        G[n + c][c] = 1.0                           # w_1(k+1) = u(k)
         for j in range(1, q):                       # w_{j+1}(k+1) = w_j(k)
-            F[n + j * m:n + (j + 1) * m, n + (j - 1) * m:n + j * m] = np.eye(m)
+            F[n + j * m + c][n + (j - 1) * m + c] = 1.0
     return F, G
+
+
+def matmul(X, Y):
+    """Product of two matrices given as lists of lists of terms."""
+    return [[sum(X[i][k] * Y[k][j] for k in range(len(Y))) for j in range(len(Y[0]))]
+            for i in range(len(X))]
+
+
+def stack_terms(M):
+    """Lists of lists of numbers or parameter arrays -> ndarray (..., rows, cols)."""
+    shape = np.broadcast_shapes(*(np.shape(x) for row in M for x in row))
+    return np.stack([np.stack([np.broadcast_to(np.asarray(x, float), shape) for x in row], -1)
+                     for row in M], -2)
+
+
+def unstack_terms(M):
+    """ndarray (..., rows, cols) -> lists of lists of parameter arrays (or floats)."""
+    return [[M[..., i, j] for j in range(M.shape[-1])] for i in range(M.shape[-2])]
+
+
+def numpy_expm(M):
+    """Matrix exponential of terms that are numbers or parameter arrays (stacked scipy)."""
+    from scipy.linalg import expm
+
+    return unstack_terms(expm(stack_terms(M)))
+
+
+def mpmath_expm(M):
+    """Matrix exponential at mpmath's working precision."""
+    import mpmath
+
+    E = mpmath.expm(mpmath.matrix(M))
+    return [[E[i, j] for j in range(E.cols)] for i in range(E.rows)]
+
+
+#: Taylor order of :func:`casadi_expm`: with ||X||_1 <= 1/4 the remainder is below
+#: (1/4)^19 / 19! = 2e-23, far under double precision.
+TAYLOR_ORDER = 18
+
+
+def casadi_expm(norm_bound):
+    """Matrix exponential of CasADi terms by scaling and squaring a Taylor polynomial.
+
+    Parameters
+    ----------
+    norm_bound : float
+        An upper bound of ||M||_1 over the parameters the optimiser may visit:
+        M is scaled by 2^-s so that ||M 2^-s||_1 <= 1/4, then the polynomial of
+        degree :data:`TAYLOR_ORDER` is squared s times. The expression graph is
+        exact arithmetic, so IPOPT gets exact derivatives of an approximation
+        accurate to rounding.
+
+    Returns
+    -------
+    callable
+        Lists of lists of terms -> lists of lists of CasADi SX entries.
+    """
+    import casadi
+
+    s = max(0, int(np.ceil(np.log2(max(norm_bound, 1e-300) / 0.25))))
+
+    def expm(M):
+        size = len(M)
+        X = casadi.SX(size, size)
+        for i in range(size):
+            for j in range(size):
+                X[i, j] = M[i][j]
+        X = X / 2.0 ** s
+        E = casadi.SX.eye(size) + X
+        term = X
+        for k in range(2, TAYLOR_ORDER + 1):
+            term = casadi.mtimes(term, X) / k
+            E = E + term
+        for _ in range(s):
+            E = casadi.mtimes(E, E)
+        return [[E[i, j] for j in range(size)] for i in range(size)]
+    return expm

@@ -58,3 +58,74 @@ def zoh_stack(A, B, periods):
     M[:n, n:] = B
     E = expm(M[None] * periods[:, None, None])
     return E[:, :n, :n], E[:, :n, n:]
+
+
+def response_at(A, b, c, s):
+    """c (sI - A)^-1 b at each complex ``s`` by stacked solves; ``A`` may be stacked like ``s``.
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n) or (k, n, n)
+    b : ndarray, shape (n,) or (k, n)
+    c : ndarray, shape (n,)
+    s : complex ndarray, shape (k,)
+
+    Returns
+    -------
+    complex ndarray, shape (k,)
+    """
+    s = np.asarray(s, complex)
+    n = len(c)
+    M = s[..., None, None] * np.eye(n) - A
+    rhs = np.broadcast_to(b, M.shape[:-1])[..., None]
+    return np.linalg.solve(M, rhs)[..., 0] @ c
+
+
+class SampledResponse:
+    """T -> c (zI - Phi(T))^-1 gamma(T) at z = e^{j 2 pi/n}: a sampled loop's response to a
+    period-nT oscillation, as a function of the sampling period.
+
+    Scans over many (n, phi) evaluate the same grid and boundary periods; the
+    matrices are computed once per T (stacked) and cached.
+
+    Parameters
+    ----------
+    matrices : callable
+        ndarray of periods T (s) -> (Phi, gamma), shapes (k, n, n) and (k, n).
+    c : ndarray, shape (n,)
+        Output row.
+    """
+
+    def __init__(self, matrices, c):
+        self._matrices, self.c = matrices, np.asarray(c, float)
+        self._cache = {}
+
+    def matrices(self, T):
+        T = np.atleast_1d(np.asarray(T, float))
+        missing = np.unique([t for t in T if t not in self._cache])
+        if len(missing):
+            Phi, g = self._matrices(missing)
+            self._cache.update({float(t): (P, q) for t, P, q in zip(missing, Phi, g)})
+        return (np.stack([self._cache[float(t)][0] for t in T]),
+                np.stack([self._cache[float(t)][1] for t in T]))
+
+    def response(self, n):
+        """T (s, array) -> the response at z = e^{j 2 pi/n} (complex array)."""
+        from .describing import check_order
+
+        z = np.exp(2j * np.pi / check_order(n))
+
+        def response(T):
+            Phi, g = self.matrices(T)
+            return response_at(Phi, g, self.c, np.full(len(Phi), z))
+        return response
+
+
+def sampled_plant(A, b):
+    """ndarray of T -> (Phi(T), gamma(T)) of ``x' = A x + b u`` with u held (stacked ZOH)."""
+    b = np.asarray(b, float).reshape(-1, 1)
+
+    def matrices(T):
+        Phi, G = zoh_stack(A, b, T)
+        return Phi, G[..., 0]
+    return matrices

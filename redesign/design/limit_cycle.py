@@ -10,59 +10,26 @@ import numpy as np
 
 from ..analysis import describing
 from ..analysis.harmonic import Balance
+from ..analysis.sampling import SampledResponse, response_at
 from ..models import lst
-
-
-def _response(A, b, c, s):
-    """c (sI - A)^-1 b at each complex s (stacked solves); A may be stacked like s."""
-    s = np.asarray(s, complex)
-    n = len(c)
-    M = s[..., None, None] * np.eye(n) - A
-    rhs = np.broadcast_to(b, M.shape[:-1])[..., None]
-    return np.linalg.solve(M, rhs)[..., 0] @ c
 
 
 def continuous_response(params, G):
     """omega (rad/s, array) -> G(j omega) = theta_G/(-T_GF) of the continuous loop, rad/(ft lb)."""
     A_cl, b, c = lst.friction_loop(params, G)
-    return lambda w: _response(A_cl, b, c, 1j * np.asarray(w, float))
+    return lambda w: response_at(A_cl, b, c, 1j * np.asarray(w, float))
 
 
-class SampledLoop:
-    """The two-sampler loop's matrices Phi_cl(T), gamma(T), computed once per sampling period.
-
-    Scans over many (n, phi) evaluate G at the same grid and boundary periods;
-    the cache makes each further (n, phi) cost only its solves.
-    """
-
-    def __init__(self, params, G):
-        self.params, self.G = params, G
-        self._cache = {}
-
-    def matrices(self, T):
-        T = np.atleast_1d(np.asarray(T, float))
-        missing = np.unique([t for t in T if t not in self._cache])
-        if len(missing):
-            Phi, g, _ = lst.sampled_friction_loop(self.params, self.G, missing)
-            self._cache.update({float(t): (P, q) for t, P, q in zip(missing, Phi, g)})
-        Phi = np.stack([self._cache[float(t)][0] for t in T])
-        g = np.stack([self._cache[float(t)][1] for t in T])
-        return Phi, g
-
-    def response(self, n):
-        """T (s, array) -> G(T, z = e^{j 2 pi/n}) = theta_G/(-T_GF), rad/(ft lb)."""
-        z = np.exp(2j * np.pi / describing.check_order(n))
-        c = np.eye(5)[2]
-
-        def response(T):
-            Phi, g = self.matrices(T)
-            return _response(Phi, g, c, np.full(len(Phi), z))
-        return response
+def sampled_loop(params, G):
+    """The two-sampler loop's response G(T, z = e^{j 2 pi/n}) = theta_G/(-T_GF) (rad/(ft lb))
+    as a :class:`~redesign.analysis.sampling.SampledResponse`: the matrices Phi_cl(T),
+    gamma(T) computed once per sampling period."""
+    return SampledResponse(lambda T: lst.sampled_friction_loop(params, G, T)[:2], np.eye(5)[2])
 
 
 def sampled_response(params, G, n):
     """T (s, array) -> G(T, z = e^{j 2 pi/n}) of the two-sampler loop, rad/(ft lb)."""
-    return SampledLoop(params, G).response(n)
+    return sampled_loop(params, G).response(n)
 
 
 def continuous_balance(params, G, gamma):
@@ -74,10 +41,10 @@ def continuous_balance(params, G, gamma):
 def discrete_balance(params, G, gamma, n, phi, loop=None):
     """1 + N(A, phi, n) G(T, n) = 0 (eq. 7-15), two samplers, phi in rad.
 
-    ``loop``: a :class:`SampledLoop` of the same params and G to share between calls.
+    ``loop``: a :func:`sampled_loop` of the same params and G to share between calls.
     """
     t0 = float(params["t_gfo"])
-    loop = loop or SampledLoop(params, G)
+    loop = loop or sampled_loop(params, G)
     return Balance(lambda A: describing.dahl_discrete(A, phi, n, gamma, t0), loop.response(n))
 
 

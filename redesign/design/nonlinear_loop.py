@@ -7,13 +7,22 @@ harmonic balance ``1 + N(a) L(j omega) = 0`` with ``L(s) = C (sI - A)^-1 B + D``
 and ``N`` the describing function (Gelb & Vander Velde 1968, app. B;
 :mod:`redesign.analysis.describing`).
 
-Three routes, for the kind to cross-check:
+Sampled loop: ``y`` is sampled every T, the element acts on the samples and
+its output is held (ZOH) into the plant. A period-nT oscillation with samples
+``y_k = a cos(2 pi k/n + phi)`` satisfies ``1 + N(a, phi, n) L(T, z) = 0`` at
+``z = e^{j 2 pi/n}``, with ``L(T, z) = C (zI - Phi(T))^-1 Gamma(T)`` and
+``N(a, phi, n)`` the ratio of the fundamentals of the element's steady output
+samples and its input samples (Kuo & Singh 1974, ch. 7.4, eq. 7-15, there for
+the Dahl law; :func:`sequence_describing_function`).
 
-* :func:`balance` - the closed-form describing function and the stacked
-  frequency response, for the scan and Newton of :mod:`redesign.analysis.harmonic`;
-* :func:`sampled_describing_function` - the element itself driven by a sine
-  (memory included: relay switching state, backlash play), its first
-  harmonic by the discrete Fourier sum;
+Three routes, for the kinds to cross-check:
+
+* :func:`balance` / :func:`sampled_balance` - the closed-form (or exact
+  steady-sequence) describing function and the stacked frequency response,
+  for the scan and Newton of :mod:`redesign.analysis.harmonic`;
+* :func:`sampled_describing_function` / :func:`stepped_sequence_describing_function`
+  - the element itself, scalar and with its memory, driven by a sine or by
+  the sample sequence until its output repeats;
 * :func:`simulate` - the nonlinear loop in time, exactly sampled (the
   element output held over steps of 1/400 of the predicted period).
 """
@@ -22,15 +31,33 @@ import numpy as np
 
 from ..analysis import describing
 from ..analysis.harmonic import Balance
+from ..analysis.sampling import SampledResponse, response_at, sampled_plant
 
-#: Element -> (describing function, parameters with defaults, units of the parameters).
+
+def dahl(A, gamma=1.0, level=1.0):
+    """The Dahl law of stiffness ``gamma level^2`` at rest and Coulomb level ``level``
+    (:func:`redesign.analysis.describing.dahl`)."""
+    return describing.dahl(A, gamma, level)
+
+
+#: Element -> (describing function, parameters with defaults).
 ELEMENTS = {
     "saturation": (describing.saturation, {"limit": 1.0, "slope": 1.0}),
     "dead-zone": (describing.dead_zone, {"width": 1.0, "slope": 1.0}),
     "relay": (describing.relay_hysteresis, {"level": 1.0, "hysteresis": 0.0}),
     "coulomb": (describing.coulomb, {"level": 1.0}),
     "backlash": (describing.backlash, {"width": 1.0}),
+    "dahl": (dahl, {"gamma": 1.0, "level": 1.0}),
 }
+
+
+def element_size(kind, params):
+    """The input amplitude at which the element's nonlinearity shows (its units):
+    the limit, width or level; for the Dahl law 1/(gamma level), the angle over
+    which the friction approaches its Coulomb level."""
+    if kind == "dahl":
+        return 1.0 / (params["gamma"] * params["level"])
+    return next((params[k] for k in ("limit", "width", "level") if k in params), 1.0)
 
 
 class Element:
@@ -57,6 +84,16 @@ class Element:
         backlash output centred (0)."""
         self.switch = 1.0 if y0 >= 0 else -1.0
         self.play = 0.0
+        if self.kind == "dahl":
+            self.dahl = describing.DahlElement(self.params["gamma"], self.params["level"], y0)
+
+    @property
+    def max_slope(self):
+        """The element's largest incremental gain (0 for the relays, whose output jumps)."""
+        p = self.params
+        return {"saturation": p.get("slope", 1.0), "dead-zone": p.get("slope", 1.0),
+                "backlash": 1.0,
+                "dahl": p.get("gamma", 1.0) * p.get("level", 1.0) ** 2}.get(self.kind, 0.0)
 
     def describing_function(self, amplitude):
         """Closed-form N(a) (complex, same shape as ``amplitude``)."""
@@ -79,24 +116,142 @@ class Element:
             elif h == 0.0:
                 self.switch = 0.0
             return p["level"] * self.switch
+        if self.kind == "dahl":
+            return self.dahl(y)
         half = 0.5 * p["width"]              # backlash: the play operator
         self.play = min(max(self.play, y - half), y + half)
         return self.play
 
+    def steady(self, samples):
+        """The element's periodic steady output for input samples repeated forever.
+
+        Parameters
+        ----------
+        samples : ndarray, shape (k, n)
+            One period of k input sequences (rows).
+
+        Returns
+        -------
+        ndarray, shape (k, n)
+
+        Notes
+        -----
+        Exact, vectorised over rows. Static elements act sample by sample. The
+        relay and the backlash have settled after one period (the relay holds
+        the side of the last sample beyond its hysteresis, the play has been
+        pushed by both extremes), so the second of two periods is returned. The
+        Dahl law contracts towards its loop only geometrically, so it starts at
+        its steady point instead: at the smallest sample the torque is -T_m
+        with T_m of half the samples' range (:func:`describing.dahl_peak`), and
+        the samples of a sinusoid rise monotonically from there to the largest
+        and fall back, the branches of the closed form.
+        """
+        y = np.atleast_2d(np.asarray(samples, float))
+        p = self.params
+        if self.kind == "saturation":
+            return p["slope"] * np.clip(y, -p["limit"], p["limit"])
+        if self.kind == "dead-zone":
+            return p["slope"] * (y - np.clip(y, -p["width"], p["width"]))
+        if self.kind == "dahl":
+            return _dahl_steady(y, p["gamma"], p["level"])
+        state = np.zeros(len(y))
+        out = np.empty_like(y)
+        for sweep in range(2):
+            for j in range(y.shape[1]):
+                state = self._step_rows(state, y[:, j])
+                if sweep:
+                    out[:, j] = state
+        return out * (p["level"] if self.kind in ("relay", "coulomb") else 1.0)
+
+    def _step_rows(self, state, y):
+        """One sample of the relay (state: switch side) or backlash (state: output), rows."""
+        p = self.params
+        if self.kind in ("relay", "coulomb"):
+            h = p.get("hysteresis", 0.0)
+            held = np.zeros_like(state) if h == 0.0 else state
+            return np.where(y > h, 1.0, np.where(y < -h, -1.0, held))
+        half = 0.5 * p["width"]
+        return np.clip(state, y - half, y + half)
+
 
 def sampled_describing_function(element, amplitude, points=4096):
-    """N(a) of the element driven by ``a sin(theta)``: its first harmonic over the
-    second of two periods (the first settles the memory), divided by ``a``."""
-    out = np.empty(len(np.atleast_1d(amplitude)), complex)
-    theta = 2 * np.pi * np.arange(2 * points) / points
-    for i, a in enumerate(np.atleast_1d(amplitude)):
-        element.reset(0.0)
-        y = np.array([element(v) for v in a * np.sin(theta)])[points:]
-        t = theta[points:]
-        b1 = 2.0 * np.mean(y * np.sin(t))
-        a1 = 2.0 * np.mean(y * np.cos(t))
-        out[i] = (b1 + 1j * a1) / a
+    """N(a) of the element driven by ``a cos(theta)`` at ``points`` phases per period,
+    memory included: :func:`stepped_sequence_describing_function` with a fine sequence
+    (its first harmonic is the continuous one to ~(2 pi/points)^2 for a continuous
+    output, ~2 pi/points where the output jumps)."""
+    return np.array([stepped_sequence_describing_function(element, a, 0.0, points)
+                     for a in np.atleast_1d(amplitude)])
+
+
+def _dahl_steady(y, gamma, t0):
+    """Steady Dahl torque at each sample of the rows ``y`` (see :meth:`Element.steady`)."""
+    k, n = y.shape
+    start = y.argmin(axis=1)
+    order = (start[:, None] + np.arange(n)) % n
+    rolled = np.take_along_axis(y, order, axis=1)
+    low, high = rolled[:, 0], rolled.max(axis=1)
+    torque = -describing.dahl_peak(np.maximum(0.5 * (high - low), 1e-300), gamma, t0)
+    theta = low
+    out = np.empty_like(y)
+    for j in range(n):
+        d = rolled[:, j] - theta
+        with np.errstate(divide="ignore"):
+            up = t0 - 1.0 / (gamma * d + 1.0 / (t0 - torque))
+            down = -t0 + 1.0 / (-gamma * d + 1.0 / (t0 + torque))
+        torque = np.where(d > 0, up, np.where(d < 0, down, torque))
+        theta = rolled[:, j]
+        out[np.arange(k), order[:, j]] = torque
     return out
+
+
+def sample_phases(n, phi):
+    """cos(2 pi k/n + phi), k = 0 .. n-1: one period of a unit sampled sinusoid."""
+    return np.cos(2.0 * np.pi * np.arange(describing.check_order(n)) / n + float(phi))
+
+
+def sequence_describing_function(element, amplitude, phi, n):
+    """N(a, phi, n): the element driven by the samples a cos(2 pi k/n + phi), exact.
+
+    The ratio of the fundamentals (DFT bin 1) of its steady output samples
+    (:meth:`Element.steady`) and of the input samples (:func:`describing.sampled_ratio`).
+
+    Parameters
+    ----------
+    amplitude : array_like
+        a > 0, in the element's input units.
+    phi : float
+        Phase of the samples, rad.
+    n : int
+        Samples per period (>= 3).
+
+    Returns
+    -------
+    complex ndarray, the shape of ``amplitude``
+    """
+    a = np.asarray(amplitude, float)
+    x = a.reshape(-1, 1) * sample_phases(n, phi)
+    return describing.sampled_ratio(element.steady(x), x).reshape(a.shape)
+
+
+def stepped_sequence_describing_function(element, amplitude, phi, n, max_periods=None,
+                                         tol=1e-14):
+    """N(a, phi, n) from the scalar element stepped through the samples from rest (cross-check).
+
+    Periods are repeated until the output samples of two successive periods agree
+    to ``tol`` relative (the Dahl law contracts to its loop geometrically; the
+    other elements repeat after the first period), at most ``max_periods``
+    (default: 4e6 samples in all).
+    """
+    max_periods = max_periods or max(2, 4_000_000 // n)
+    x = float(amplitude) * sample_phases(n, phi)
+    element.reset(0.0)
+    last = None
+    for _ in range(max_periods):
+        y = np.array([element(v) for v in x])
+        if last is not None and np.max(np.abs(y - last)) <= tol * max(np.max(np.abs(y)), 1e-300):
+            break
+        last = y
+    return complex(describing.sampled_ratio(y, x))
 
 
 def frequency_response(A, B, C, D):
@@ -105,14 +260,22 @@ def frequency_response(A, B, C, D):
     b = np.asarray(B, float).ravel()
     c = np.asarray(C, float).ravel()
     d = float(np.asarray(D, float).ravel()[0]) if np.size(D) else 0.0
-    n = A.shape[0]
+    return lambda omega: response_at(A, b, c, 1j * np.asarray(omega, float)) + d
 
-    def response(omega):
-        s = 1j * np.asarray(omega, float)
-        M = s[..., None, None] * np.eye(n) - A
-        rhs = np.broadcast_to(b, M.shape[:-1])[..., None]
-        return np.linalg.solve(M, rhs)[..., 0] @ c + d
-    return response
+
+def sampled_response(A, B, C):
+    """The plant sampled with the element's output held: T -> L(T, e^{j 2 pi/n}) for each n
+    (:class:`~redesign.analysis.sampling.SampledResponse`)."""
+    return SampledResponse(sampled_plant(np.asarray(A, float), B), np.asarray(C, float).ravel())
+
+
+def sampled_balance(response, element, n, phi):
+    """1 + N(a, phi, n) L(T, e^{j 2 pi/n}) = 0 in the unknowns (T, a).
+
+    ``response`` is a :func:`sampled_response`, shared between the (n, phi) scanned.
+    """
+    return Balance(lambda a: sequence_describing_function(element, a, phi, n),
+                   response.response(n))
 
 
 def balance(A, B, C, D, element):
@@ -126,9 +289,10 @@ def simulate(A, B, C, element, x0, omega, periods=60, steps=400):
     Parameters
     ----------
     omega : float
-        Frequency (rad/s) that sets the step: ``2 pi / (omega * steps)``.
+        Frequency (rad/s) that sets the step: ``2 pi / (omega * steps)`` or
+        shorter (see Notes).
     periods, steps : int
-        Length of the run in periods of ``omega``, and steps per period.
+        Length of the run in periods of ``omega``, and the fewest steps per period.
 
     Returns
     -------
@@ -137,9 +301,13 @@ def simulate(A, B, C, element, x0, omega, periods=60, steps=400):
 
     Notes
     -----
-    Holding ``u`` over a step delays the element by half a step, a phase lag
-    of ``pi / steps`` rad (0.45 degrees): far below the describing function's
-    own approximation.
+    Holding ``u`` over a step h delays the element by h/2. Against the
+    predicted period that is a phase lag of ``pi / steps`` rad (0.45 degrees
+    at 400); against the loop closed through the element's steepest slope k
+    (``A - k B C``, fastest mode rho) it is ``rho h / 2``, so h is also kept
+    below 0.1/rho. A stiff element (the Dahl law at rest) needs that: at
+    400 steps per period the LST friction loop's simulated cycle is 16 %
+    fast.
     """
     from ..analysis.sampling import zoh
 
@@ -147,9 +315,13 @@ def simulate(A, B, C, element, x0, omega, periods=60, steps=400):
     B = np.asarray(B, float).reshape(A.shape[0], 1)
     c = np.asarray(C, float).ravel()
     h = 2 * np.pi / (omega * steps)
+    if element.max_slope > 0:
+        rho = np.abs(np.linalg.eigvals(A - element.max_slope * B @ c[None, :])).max()
+        if rho > 0:
+            h = min(h, 0.1 / rho)
     phi, gamma = zoh(A, B, h)
     g = gamma[:, 0]
-    count = periods * steps
+    count = int(np.ceil(periods * 2 * np.pi / (omega * h)))
     x = np.asarray(x0, float).copy()
     y = np.empty(count + 1)
     element.reset(float(c @ x))

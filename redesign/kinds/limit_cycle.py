@@ -358,15 +358,20 @@ class LimitCycleDiscreteKind(KindBase):
     = [1e-10, 1e-3] rad}, ``grid`` (default 160), ``continuation`` = [{n, phi_deg,
     initial}, ...] (n or phi_deg a list: the sequence followed), ``curves`` =
     {n_phi = [3, 10], phi_points = 9, n_zero = [10, 100]} (Figs. 7-12, 7-13; optional).
+
+    With ``nonlinearity`` (or on another model than ``lst``): a user's sampled
+    loop, :mod:`.sampled_nonlinear_loop`.
     """
 
     KIND = "limit-cycle-discrete"
-    #: The CMG friction loop exists in the LST model only.
-    MODELS = ("lst",)
     VERIFIED_STATUSES = ("optimal", "infeasible")
 
     @staticmethod
     def validate_design(design, model, params, path):
+        if "nonlinearity" in design or model.NAME != "lst":
+            from . import sampled_nonlinear_loop
+
+            return sampled_nonlinear_loop.validate(design, model, params, path)
         fields.no_unknown(design, {"gamma", "G", "law", "n", "phi_deg", "initial", "box", "grid",
                                    "continuation", "curves"}, "design", path)
         G, law = gain_from_design(design, path, model=model)
@@ -419,10 +424,14 @@ class LimitCycleDiscreteKind(KindBase):
     def solve(problem):
         from ..analysis import harmonic
 
+        if "nonlinearity" in problem.design:
+            from . import sampled_nonlinear_loop
+
+            return sampled_nonlinear_loop.solve(problem)
         params, d = problem.model_params, problem.design
         base = result_base(problem, LimitCycleDiscreteKind.KIND)
         t_start = time.perf_counter()
-        loop = lc.SampledLoop(params, d["G"])
+        loop = lc.sampled_loop(params, d["G"])
         phi = math.radians(d["phi_deg"])
         tables, checks = {}, []
         if d["n"] == 2:

@@ -34,17 +34,48 @@ SUSTAINED = 0.98
 
 
 def validate(design, model, params, path, kind):
-    """The validated design of a user's loop (see the module docstring)."""
+    """The validated design of a user's continuous loop (see the module docstring)."""
     from . import limit_cycle as lck
-    from .lqr import require_state_space
-    from ..design.nonlinear_loop import ELEMENTS
 
-    require_state_space(model, kind, path)
     if getattr(model, "sampling_period", lambda p: None)(params) is not None:
-        raise ProblemFileError("limit-cycle needs a continuous plant (this one has dt)", path,
+        raise ProblemFileError(f"{kind} needs a continuous plant (this one has dt)", path,
                                "model.dt")
     fields.no_unknown(design, {"nonlinearity", "input", "output", "box", "grid", "initial",
                                "starts", "simulate"}, "design", path)
+    out, size, hysteresis = _loop(design, model, path, kind)
+    out.update({
+        "box": lck.validate_box(design.get("box", {}),
+                                {"omega": [0.01, 100.0],
+                                 "amplitude": [max(1e-3 * size, 1.001 * hysteresis),
+                                               1e3 * size]}, path),
+        "grid": fields.integer(design.get("grid", 160), "design.grid", path, 8, 2000),
+        "initial": (lck.validate_point(design["initial"], "design.initial", path)
+                    if "initial" in design else None),
+        "starts": [lck.validate_point(s, f"design.starts[{i}]", path)
+                   for i, s in enumerate(lck._list(design.get("starts", []), "design.starts",
+                                                   path))]})
+    _hysteresis_below_box(out, hysteresis, path)
+    sim = design.get("simulate", {})
+    if sim is False:
+        out["simulate"] = None
+    else:
+        sim = fields.table(sim, "design.simulate", path)
+        fields.no_unknown(sim, {"periods", "tolerance"}, "design.simulate", path)
+        out["simulate"] = {
+            "periods": fields.integer(sim.get("periods", 60), "design.simulate.periods", path,
+                                      8, 2000),
+            "tolerance": fields.number(sim.get("tolerance", 0.1), "design.simulate.tolerance",
+                                       path, 0.0, True, 1.0)}
+    return out
+
+
+def _loop(design, model, path, kind):
+    """The element, input and output of a user's loop: (design entries, element size,
+    relay hysteresis)."""
+    from .lqr import require_state_space
+    from ..design.nonlinear_loop import ELEMENTS, element_size
+
+    require_state_space(model, kind, path)
     if "nonlinearity" not in design:
         raise ProblemFileError('missing: the element in the loop, e.g. {type = "saturation", '
                                'limit = 1.0} (the CMG friction loop needs model lst)', path,
@@ -58,43 +89,23 @@ def validate(design, model, params, path, kind):
         zero_ok = key == "hysteresis"
         values[key] = fields.number(spec.get(key, default), f"design.nonlinearity.{key}", path,
                                     0.0, not zero_ok, 1e12)
-    size = next((values[k] for k in ("limit", "width", "level") if k in values), 1.0)
-    hysteresis = values.get("hysteresis", 0.0)
     inputs = list(getattr(model, "INPUT_NAMES", ("u",)))
     outputs = list(getattr(model, "OUTPUTS", ()) or ())
     if not outputs:
-        raise ProblemFileError("limit-cycle needs an output for the element to act on (give "
+        raise ProblemFileError(f"{kind} needs an output for the element to act on (give "
                                "C and outputs)", path, "model.C")
     out = {"nonlinearity": {"type": element, **values},
            "input": fields.string(design.get("input", inputs[0]), "design.input", path, inputs),
            "output": fields.string(design.get("output", outputs[0]), "design.output", path,
-                                   outputs),
-           "box": lck.validate_box(design.get("box", {}),
-                                   {"omega": [0.01, 100.0],
-                                    "amplitude": [max(1e-3 * size, 1.001 * hysteresis),
-                                                  1e3 * size]}, path),
-           "grid": fields.integer(design.get("grid", 160), "design.grid", path, 8, 2000),
-           "initial": (lck.validate_point(design["initial"], "design.initial", path)
-                       if "initial" in design else None),
-           "starts": [lck.validate_point(s, f"design.starts[{i}]", path)
-                      for i, s in enumerate(lck._list(design.get("starts", []), "design.starts",
-                                                      path))]}
+                                   outputs)}
+    return out, element_size(element, values), values.get("hysteresis", 0.0)
+
+
+def _hysteresis_below_box(out, hysteresis, path):
     if hysteresis > 0 and out["box"]["amplitude"][0] <= hysteresis:
         raise ProblemFileError(f"must exceed the relay's hysteresis {hysteresis:g} (its N "
                                "jumps there, so the winding-number check cannot count "
                                "across it)", path, "design.box.amplitude[0]")
-    sim = design.get("simulate", {})
-    if sim is False:
-        out["simulate"] = None
-    else:
-        sim = fields.table(sim, "design.simulate", path)
-        fields.no_unknown(sim, {"periods", "tolerance"}, "design.simulate", path)
-        out["simulate"] = {
-            "periods": fields.integer(sim.get("periods", 60), "design.simulate.periods", path,
-                                      8, 2000),
-            "tolerance": fields.number(sim.get("tolerance", 0.1), "design.simulate.tolerance",
-                                       path, 0.0, True, 1.0)}
-    return out
 
 
 def loop_matrices(problem):
@@ -110,14 +121,13 @@ def loop_matrices(problem):
 def solve(problem, kind):
     from ..analysis import harmonic
     from . import limit_cycle as lck
-    from ..design.nonlinear_loop import Element, balance
+    from ..design.nonlinear_loop import balance
 
     d = problem.design
     base = result_base(problem, kind)
     t_start = time.perf_counter()
     A, b, c, dd = loop_matrices(problem)
-    spec = dict(d["nonlinearity"])
-    element = Element(spec.pop("type"), spec)
+    element = make_element(d["nonlinearity"])
     eq = balance(A, b, c, dd, element)
     box = d["box"]
     sc = harmonic.scan(eq, box["omega"], box["amplitude"], d["grid"])
@@ -157,6 +167,14 @@ def solve(problem, kind):
                      "brackets": sc.brackets},
         tables=tables, verification=checks,
         solver={**lck._solver(t_start, sc), "element": d["nonlinearity"]["type"]}, **base)
+
+
+def make_element(spec):
+    """The :class:`~redesign.design.nonlinear_loop.Element` of ``design.nonlinearity``."""
+    from ..design.nonlinear_loop import Element
+
+    spec = dict(spec)
+    return Element(spec.pop("type"), spec)
 
 
 def _cross_check(A, b, c, d, element, roots):
@@ -200,8 +218,8 @@ def _simulation_check(A, b, c, element, roots, loeb, options):
     target = max(stable, key=lambda r: r.amplitude)
     above = [r.amplitude for r in roots if r.amplitude > target.amplitude]
     y0 = min([1.2 * target.amplitude] + [math.sqrt(target.amplitude * a) for a in above])
-    x0 = c * y0 / float(c @ c)
-    t, y = simulate(A, b, c, element, x0, target.x, periods=options["periods"])
+    t, y = simulate(A, b, c, element, cycle_state(A, b, element, target.x, target.amplitude, y0), target.x,
+                    periods=options["periods"])
     osc = oscillation(t, y)
     sustained = bool(osc["ratio"] >= SUSTAINED and osc["amplitude"] > 1e-6 * y0)
     tol = options["tolerance"]
@@ -218,6 +236,20 @@ def _simulation_check(A, b, c, element, roots, loeb, options):
                         f"fundamental within {100 * tol:g} %)", ok, a_err, detail)
 
 
+def cycle_state(A, b, element, omega, amplitude, y0):
+    """The state at the crest of the predicted cycle, scaled to output ``y0``.
+
+    The linear part driven by the element's first harmonic, u = -N(a) a e^{j omega t}:
+    x = Re[(j omega I - A)^-1 b (-N(a) a)], whose output is a at the balance
+    (-N L = 1). Starting on the cycle's shape, not on the output alone, keeps the
+    start off any equilibrium the output direction may hold (an integrator state).
+    """
+    N = complex(element.describing_function(np.array([amplitude]))[0])
+    M = 1j * omega * np.eye(len(b)) - A
+    x = np.linalg.solve(M, b.astype(complex) * (-N * amplitude)).real
+    return x * (y0 / amplitude)
+
+
 def _threshold_check(A, b, c, element, roots, options):
     """Only unstable cycles: a run started at 0.8 times the smallest must not sustain
     an oscillation (inside the threshold the loop settles)."""
@@ -226,7 +258,7 @@ def _threshold_check(A, b, c, element, roots, options):
 
     target = min(roots, key=lambda r: r.amplitude)
     y0 = 0.8 * target.amplitude
-    t, y = simulate(A, b, c, element, c * y0 / float(c @ c), target.x,
+    t, y = simulate(A, b, c, element, cycle_state(A, b, element, target.x, target.amplitude, y0), target.x,
                     periods=options["periods"])
     osc = oscillation(t, y)
     settles = bool(osc["ratio"] < SUSTAINED or osc["amplitude"] <= 1e-6 * y0)

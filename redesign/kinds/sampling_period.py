@@ -86,7 +86,7 @@ class SamplingPeriodKind(KindBase):
                                   "time_s": time.perf_counter() - t_start}, **base)
         lin, grid_T, radius = _linear_thresholds(params, d, d["samplers"])
         other = _linear_thresholds(params, d, 3 - d["samplers"])[0]
-        loop = lc.SampledLoop(params, d["G"])
+        loop = lc.sampled_loop(params, d["G"])
         from ..progress import stage
 
         per_n, incomplete = [], 0

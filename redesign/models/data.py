@@ -13,6 +13,8 @@ names with one line naming the field::
     dt = 0.01                    # optional: the matrices are already discrete (s)
     zoh = {T = 0.05, delay = 0.02}  # optional, instead: sample the continuous plant with
                                  # a zero-order hold every T s, the input `delay` s late
+    feedback = [["k1", "k2", 0]]  # optional, with dt or zoh: the digital law u = -K x
+                                 # (numbers or expressions) that closes the loop
     states = ["position", "speed", "current"]
     inputs = ["voltage"]
     outputs = ["position"]
@@ -39,8 +41,8 @@ import numpy as np
 from ..analysis.extended import characteristic_coefficients
 from ..errors import ParameterError
 
-STATE_SPACE_KEYS = {"A", "B", "C", "D", "dt", "zoh", "states", "inputs", "outputs", "units",
-                    "parameters", "expressions"}
+STATE_SPACE_KEYS = {"A", "B", "C", "D", "dt", "zoh", "feedback", "states", "inputs", "outputs",
+                    "units", "parameters", "expressions"}
 TRANSFER_KEYS = {"num", "den", "dt", "inputs", "outputs", "units"}
 #: Largest state dimension accepted (a dense eigenvalue problem of this size is instant).
 MAX_ORDER = 200
@@ -103,7 +105,7 @@ def _dt(value):
 
 def _zoh(value, values):
     """``zoh = {T, delay}``: sampling period (s, > 0) and input delay (s, >= 0)."""
-    if "dt" in values:
+    if values.get("dt") is not None:
         _fail("give either dt (the matrices are discrete) or zoh (sample them), not both",
               "zoh")
     if not isinstance(value, dict):
@@ -256,8 +258,10 @@ def validate_state_space(values):
     out = _plain(A, B, C, D, _dt(values.get("dt")), values)
     if "zoh" in values:
         out["zoh"] = _zoh(values["zoh"], values)
+    if "feedback" in values:
+        _feedback(values["feedback"], out, n, m, evaluate)
     if param:
-        for key in ("A", "B", "C", "D"):  # the entries as given: expressions stay expressions
+        for key in ("A", "B", "C", "D", "feedback"):  # the entries as given: expressions stay expressions
             if key in values:
                 out[key] = values[key]
         out["parameters"] = {name: {"default": p_.default, "unit": p_.unit,
@@ -267,6 +271,24 @@ def validate_state_space(values):
         out["expressions"] = dict(values.get("expressions", {}))
         out.update({name: param["current"][name] for name in declared})
     return out
+
+
+def _feedback(value, out, n, m, evaluate):
+    """``feedback``: the discrete law u(k) = -K x(k) of a sampled plant, m x n (the plant's
+    states; the delay's input registers get zero gains) or m x (n + q m) (all sampled states)."""
+    if out.get("zoh") is None and out["dt"] is None:
+        _fail("a digital law needs a discrete plant: give dt or zoh", "feedback")
+    q = 0
+    if out.get("zoh"):
+        from ..analysis.delay import delay_registers
+
+        q = delay_registers(out["zoh"]["T"], out["zoh"]["delay"])[2]
+    K = _matrix(value, "feedback", rows=m, evaluate=evaluate)
+    if K.shape[1] not in (n, n + q * m):
+        _fail(f"must have {n} columns (the states)" + (f" or {n + q * m} (with the delay's "
+                                                        "input registers)" if q else "")
+              + f"; got {K.shape[1]}", "feedback")
+    out["feedback"] = K.tolist()
 
 
 def validate_transfer_function(values):
@@ -378,8 +400,8 @@ class DataModel:
             self._entries = {key: [[ex.parse(x, names, f"{key}[{i}][{j}]") if isinstance(x, str)
                                     else float(x) for j, x in enumerate(row)]
                                    for i, row in enumerate(params[key])]
-                             for key in ("A", "B", "C", "D")}
-            if params["dt"] is not None:
+                             for key in ("A", "B", "C", "D", "feedback") if key in params}
+            if params["dt"] is not None or "feedback" in params:
                 self.closed_loop_matrices = self._closed_loop_matrices
                 self.characteristic_coefficients = self._characteristic_coefficients
                 self.characteristic_polynomial = self._characteristic_polynomial
@@ -430,12 +452,10 @@ class DataModel:
         T, delay = self._zoh["T"], self._zoh["delay"]
         if A.ndim == 2 and B.ndim == 2:
             return zoh_delayed(A, B, T, delay)
-        stack = np.broadcast_shapes(A.shape[:-2], B.shape[:-2])
-        A = np.broadcast_to(A, stack + A.shape[-2:])
-        B = np.broadcast_to(B, stack + B.shape[-2:])
-        pairs = [zoh_delayed(A[i], B[i], T, delay) for i in np.ndindex(stack)]
-        return (np.stack([f for f, _ in pairs]).reshape(stack + pairs[0][0].shape),
-                np.stack([g for _, g in pairs]).reshape(stack + pairs[0][1].shape))
+        from ..analysis.delay import numpy_expm, stack_terms, unstack_terms, zoh_delayed_terms
+
+        F, G = zoh_delayed_terms(unstack_terms(A), unstack_terms(B), T, delay, numpy_expm)
+        return stack_terms(F), stack_terms(G)
 
     def output_matrix(self, params=None, names=None):
         """``(C, D)`` of the outputs ``names`` (all outputs by default)."""
@@ -460,29 +480,79 @@ class DataModel:
         return (self.params if params is None else params)["dt"]
 
     def _closed_loop_matrices(self, params):
-        """``(A, B)`` of the discrete loop, stacked over parameter arrays."""
-        return self.state_space(params)
+        """``(F, G)`` of the discrete loop, stacked over parameter arrays: the plant's
+        (sampled) matrices, closed by ``feedback`` if given (F - G K)."""
+        from . import expressions as ex
+        from ..analysis.delay import stack_terms
+
+        p = {k: np.asarray(v, float) if k in self.PARAMETERS else v for k, v in params.items()}
+        with np.errstate(all="ignore"):
+            F, G = self._loop_terms(p, ex.numpy_functions(), "numpy")
+        return stack_terms(F), stack_terms(G)
+
+    def _loop_terms(self, params, functions, backend):
+        """The loop matrix and input matrix as lists of lists of terms of one backend."""
+        from ..analysis import delay
+
+        A = self._symbolic("A", params, functions)
+        B = self._symbolic("B", params, functions)
+        if self._zoh:
+            expm = {"numpy": delay.numpy_expm, "mpmath": delay.mpmath_expm}.get(backend) or \
+                delay.casadi_expm(self._expm_bound())
+            A, B = delay.zoh_delayed_terms(A, B, self._zoh["T"], self._zoh["delay"], expm)
+        if "feedback" not in self._entries:
+            return A, B
+        K = self._symbolic("feedback", params, functions)
+        K = [row + [0.0] * (len(A) - len(row)) for row in K]
+        GK = delay.matmul(B, K)
+        return [[A[i][j] - GK[i][j] for j in range(len(A))] for i in range(len(A))], B
+
+    def _expm_bound(self):
+        """An upper bound of ||[[A, B], [0, 0]] T||_1 over the parameters' ranges, for the
+        scaling of the symbolic matrix exponential: the largest at 256 Halton points of
+        the declared ranges (and the current values), doubled."""
+        from scipy.stats import qmc
+
+        names = list(self.PARAMETERS)
+        low = np.array([self.PARAMETERS[k].minimum if self.PARAMETERS[k].minimum is not None
+                        else self.params[k] for k in names], float)
+        high = np.array([self.PARAMETERS[k].maximum if self.PARAMETERS[k].maximum is not None
+                         else self.params[k] for k in names], float)
+        points = low + (high - low) * qmc.Halton(len(names), seed=0).random(256)
+        p = {**self.params, **{k: np.append(points[:, i], self.params[k])
+                               for i, k in enumerate(names)}}
+        A, B = self._numeric("A", p), self._numeric("B", p)
+        A, B = np.broadcast_to(A, (257,) + A.shape[-2:]), np.broadcast_to(B, (257,) + B.shape[-2:])
+        norm = np.abs(A).sum(axis=-2).max(axis=-1) + 0.0
+        norm = np.maximum(norm, np.abs(B).sum(axis=-2).max(axis=-1))
+        finite = norm[np.isfinite(norm)]
+        return 2.0 * float(finite.max() if finite.size else 1.0) * self._zoh["T"]
 
     def _characteristic_coefficients(self, params, exp=np.exp):
-        """Coefficients of ``|zI - A(p)|``, highest power first (Faddeev-LeVerrier).
+        """Coefficients of ``|zI - F(p)|``, highest power first (Faddeev-LeVerrier).
 
         ``exp`` is ``numpy.exp`` (values, arrays), ``casadi.exp`` (symbols) or
         ``mpmath.exp`` (extended precision): it selects the function namespace
-        of the expressions.
+        of the expressions and, for a sampled plant, the matrix exponential
+        (stacked scipy, a Taylor polynomial scaled and squared in CasADi, mpmath).
         """
         from . import expressions as ex
 
-        functions = ex.numpy_functions() if exp is np.exp else ex.casadi_functions()
+        functions, backend = ex.numpy_functions(), "numpy"
+        if exp is not np.exp:
+            functions, backend = ex.casadi_functions(), "casadi"
         try:
             import mpmath
 
             if exp is mpmath.exp:  # extended precision (the polish of redesign.design.polish)
                 from ..design.polish import mp_functions
 
-                functions = mp_functions()
+                functions, backend = mp_functions(), "mpmath"
         except ImportError:
             pass
-        return characteristic_coefficients(self._symbolic("A", params, functions))
+        if not self._zoh and "feedback" not in self._entries:
+            return characteristic_coefficients(self._symbolic("A", params, functions))
+        return characteristic_coefficients(self._loop_terms(params, functions, backend)[0])
 
     def _characteristic_polynomial(self, params):
         """Stacked numpy coefficients of ``|zI - A(p)|``, shape ``(..., n+1)``."""

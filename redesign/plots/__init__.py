@@ -59,6 +59,10 @@ def plot_problem(problem, result, path):
         from .nonlinear import plot_nonlinear_loop
 
         fig = plot_nonlinear_loop(problem, result, plt)
+    elif problem.kind == "limit-cycle-discrete" and "nonlinearity" in problem.design:
+        from .nonlinear import plot_sampled_loop
+
+        fig = plot_sampled_loop(problem, result, plt)
     elif problem.kind in FRICTION_KINDS:
         from .friction import FRICTION_PLOTS
 

@@ -78,9 +78,16 @@ def resolve(name_or_path):
                               "(`redesign list` shows all)")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class Problem:
-    """A validated design problem."""
+    """A validated design problem.
+
+    ``redesign.Problem(kind=..., plant=..., design={...})`` builds one from a
+    user's plant (a ``control.StateSpace``, ``control.TransferFunction`` or
+    ``(A, B[, C, D])`` arrays) with the validation of a problem file, exactly
+    as :func:`redesign.api.problem`; :func:`load` builds one from a file, a
+    named problem or a dict.
+    """
 
     name: str
     title: str
@@ -95,6 +102,22 @@ class Problem:
     overrides: tuple = field(default=())
     #: The problem as a problem file would give it, overrides applied (what ``show`` prints).
     source: dict = field(default_factory=dict, compare=False, repr=False)
+
+    def __init__(self, kind, plant=None, design=None, *, name="user-problem", title=None,
+                 **validated):
+        if plant is not None:
+            if validated:
+                raise TypeError(f"Problem(plant=...) takes kind, design, name and title; got "
+                                f"{sorted(validated)}")
+            from ..api import problem
+
+            built = problem(kind, plant, design, name, title)
+            validated = {f: getattr(built, f) for f in self.__dataclass_fields__}
+        else:
+            validated = {"overrides": (), "source": {}, **validated,
+                         "kind": kind, "design": design, "name": name, "title": title}
+        for key in self.__dataclass_fields__:
+            object.__setattr__(self, key, validated[key])
 
     @property
     def model(self):

@@ -1,0 +1,192 @@
+"""``limit-cycle-discrete`` on a user's plant: the element on the samples, its output held.
+
+``[design]``: ``nonlinearity``, ``input``, ``output`` (as for ``limit-cycle``,
+:mod:`.nonlinear_loop`), ``n`` (samples per period, >= 3; a number or a list,
+default 4), ``phi_deg`` (phase of the samples, a number or a list, default 0),
+``box`` = {T = [0.01, 10] times the plant's fastest time constant, s;
+amplitude = [1e-3, 1e3] times the element's size}, ``grid`` (160),
+``initial`` = [T0, a0] (one n and one phi only).
+
+The loop is ``u(t) = -n(y(kT))`` held over each period T. For every (n, phi)
+the kind finds each sampling period T at which a period-nT oscillation
+``y_k = a cos(2 pi k/n + phi)`` balances, 1 + N(a, phi, n) L(T, e^{j 2 pi/n}) =
+0 (:func:`redesign.design.nonlinear_loop.sampled_balance`), with the degree
+check of the scan, and re-evaluates each solution with L from python-control
+(``c2d``, zoh) and N from the element stepped through the samples until its
+output repeats. The answer is the solution at the smallest T: where the
+continuous loop has no limit cycle, the first oscillation met as the sampling
+period grows; where it has one, the sampled cycle nearest to it.
+"""
+
+import math
+import time
+
+import numpy as np
+
+from ..errors import ProblemFileError
+from ..problems import fields
+from ..problems.result import Result, table
+from .common import check, result_base, verdict
+
+KIND = "limit-cycle-discrete"
+#: |1 + N L| of the cross-check: c2d's matrix exponential against the stacked one
+#: (~1e-13 relative) and the stepped element (repeats to 1e-14); 1e-8 leaves room
+#: for the conditioning of L near a resonance.
+CROSS_TOL = 1e-8
+
+
+def _orders(value, path):
+    values = value if isinstance(value, list) else [value]
+    if not values:
+        raise ProblemFileError("must name at least one order", path, "design.n")
+    out = [fields.integer(v, "design.n", path, 3, 1000) for v in values]
+    if len(set(out)) != len(out):
+        raise ProblemFileError(f"orders repeat: {values!r}", path, "design.n")
+    return out
+
+
+def _phases(value, path):
+    values = value if isinstance(value, list) else [value]
+    if not values:
+        raise ProblemFileError("must name at least one phase", path, "design.phi_deg")
+    return [fields.number(v, "design.phi_deg", path, -360.0, maximum=360.0) for v in values]
+
+
+def default_period_box(A):
+    """[0.01, 10] times the fastest time constant 1/max|lambda(A)| (s); 1 s without a
+    nonzero eigenvalue."""
+    speeds = np.abs(np.linalg.eigvals(np.asarray(A, float)))
+    speeds = speeds[speeds > 1e-12]
+    tau = 1.0 / speeds.max() if speeds.size else 1.0
+    return [1e-2 * tau, 1e1 * tau]
+
+
+def validate(design, model, params, path):
+    """The validated design of a user's sampled loop (see the module docstring)."""
+    from . import limit_cycle as lck
+    from .nonlinear_loop import _hysteresis_below_box, _loop
+
+    if getattr(model, "sampling_period", lambda p: None)(params) is not None:
+        raise ProblemFileError(f"{KIND} samples a continuous plant at the periods it scans "
+                               "(this one has dt)", path, "model.dt")
+    fields.no_unknown(design, {"nonlinearity", "input", "output", "n", "phi_deg", "box", "grid",
+                               "initial"}, "design", path)
+    out, size, hysteresis = _loop(design, model, path, KIND)
+    A, B = model.state_space(params)
+    C, D = model.output_matrix(params, [out["output"]])
+    j = list(getattr(model, "INPUT_NAMES", ("u",))).index(out["input"])
+    if float(np.asarray(D, float)[0, j]) != 0.0:
+        raise ProblemFileError("the sampled loop needs no feedthrough from the input to the "
+                               "output (D = 0): the element's output would act on its own "
+                               "sample", path, "model.D")
+    out.update({
+        "n": _orders(design.get("n", 4), path),
+        "phi_deg": _phases(design.get("phi_deg", 0.0), path),
+        "box": lck.validate_box(design.get("box", {}),
+                                {"T": default_period_box(A),
+                                 "amplitude": [max(1e-3 * size, 1.001 * hysteresis),
+                                               1e3 * size]}, path),
+        "grid": fields.integer(design.get("grid", 160), "design.grid", path, 8, 2000),
+        "initial": (lck.validate_point(design["initial"], "design.initial", path)
+                    if "initial" in design else None)})
+    if out["box"]["T"][1] > fields.LIMITS["time"]:
+        raise ProblemFileError(f"must be <= {fields.LIMITS['time']:g} s", path, "design.box.T")
+    if out["initial"] is not None and len(out["n"]) * len(out["phi_deg"]) > 1:
+        raise ProblemFileError("design.initial needs one order n and one phase phi_deg", path,
+                               "design.initial")
+    _hysteresis_below_box(out, hysteresis, path)
+    return out
+
+
+def solve(problem):
+    from ..analysis import harmonic
+    from . import limit_cycle as lck
+    from .nonlinear_loop import loop_matrices, make_element
+    from ..design.nonlinear_loop import sampled_balance, sampled_response
+
+    d = problem.design
+    base = result_base(problem, KIND)
+    t_start = time.perf_counter()
+    A, b, c, _ = loop_matrices(problem)
+    element = make_element(d["nonlinearity"])
+    response = sampled_response(A, b, c)
+    box = d["box"]
+    found, scans, checks = [], [], []
+    for n in d["n"]:
+        for phi_deg in d["phi_deg"]:
+            eq = sampled_balance(response, element, n, math.radians(phi_deg))
+            sc = harmonic.scan(eq, box["T"], box["amplitude"], d["grid"])
+            scans.append((n, phi_deg, sc))
+            found += [(n, phi_deg, r) for r in sc.roots]
+    found.sort(key=lambda item: (item[2].x, item[0], item[1]))
+    tables = {"solutions": table(
+        ["n", "phi_deg", "T", "amplitude", "frequency_rad_s", "residual"],
+        [[n, p, r.x, r.amplitude, 2 * math.pi / (n * r.x), r.residual] for n, p, r in found])}
+    complete = all(sc.complete for _, _, sc in scans)
+    checks.append(check("for every (n, phi), the signed count of the solutions equals the "
+                        "winding number around the box", complete,
+                        sum(sc.degree for _, _, sc in scans),
+                        "; ".join(f"n {n}, phi {p:g} deg: winding {sc.winding}, "
+                                  f"{len(sc.roots)} solutions" for n, p, sc in scans)))
+    chosen = None
+    if d["initial"] is not None:
+        n, phi_deg, sc = scans[0]
+        eq = sampled_balance(response, element, n, math.radians(phi_deg))
+        index, start_check = lck.from_initial(eq, d["initial"], sc.roots, "T",
+                                              [box["T"], box["amplitude"]])
+        checks.append(start_check)
+        if index is not None:
+            chosen = next(i for i, (_, _, r) in enumerate(found) if r is sc.roots[index])
+    elif found:
+        chosen = 0
+    if found:
+        checks.append(_cross_check(A, b, c, d["nonlinearity"], found))
+    solver = {"name": "scan (log grid) + damped Newton; MINPACK hybr cross-check",
+              "time_s": time.perf_counter() - t_start,
+              "brackets": sum(sc.brackets for _, _, sc in scans)}
+    if chosen is None:
+        status = "infeasible" if not found and complete else "failed"
+        message = ("no solution in the box for any (n, phi) (winding numbers 0)"
+                   if status == "infeasible" else "the start reached no solution in the box"
+                   if found else "no solution found, and the degree check is inconclusive")
+        return Result(status=status, message=message, tables=tables, verification=checks,
+                      solver=solver, **base)
+    n, phi_deg, root = found[chosen]
+    return Result(
+        **verdict(checks),
+        gains=_gains(n, phi_deg, root),
+        cases=[{"case": f"solution {i} (n = {m}, phi = {p:g} deg)", "T": r.x,
+                "gains": _gains(m, p, r)} for i, (m, p, r) in enumerate(found)],
+        objective={"name": "|1 + N(a, phi, n) L(T, e^{j 2 pi/n})| at the solution",
+                   "value": root.residual},
+        closed_loop={"domain": "z", "n": n, "phi_deg": phi_deg, "solutions": len(found)},
+        certificate={"winding_numbers": [sc.winding for _, _, sc in scans],
+                     "signed_counts": [sc.degree for _, _, sc in scans]},
+        tables=tables, verification=checks,
+        solver={**solver, "element": d["nonlinearity"]["type"]}, **base)
+
+
+def _gains(n, phi_deg, root):
+    return {"T": root.x, "amplitude": root.amplitude, "frequency": 2 * math.pi / (n * root.x),
+            "n": n, "phi_deg": phi_deg}
+
+
+def _cross_check(A, b, c, spec, found):
+    """Each solution with L from python-control's ZOH discretisation and N from the
+    element stepped through the samples until its output repeats."""
+    import control
+
+    from .nonlinear_loop import make_element
+    from ..design.nonlinear_loop import stepped_sequence_describing_function
+
+    plant = control.ss(A, b[:, None], c[None, :], 0.0)
+    worst = 0.0
+    for n, phi_deg, r in found:
+        sysd = control.c2d(plant, r.x, "zoh")
+        L = complex(np.squeeze(sysd(np.exp(2j * math.pi / n))))
+        N = stepped_sequence_describing_function(make_element(spec), r.amplitude,
+                                                 math.radians(phi_deg), n)
+        worst = max(worst, abs(1 + N * L))
+    return check("every solution satisfies 1 + N L = 0 with L from python-control (c2d, zoh) "
+                 "and N from the element stepped through the samples", worst <= CROSS_TOL,
+                 worst, f"max |1 + N L| = {worst:.2e}")
