@@ -83,5 +83,5 @@ def test_override_values_are_one_line_toml(value):
     from redesign.api import toml_value
 
     text = toml_value(value)
-    assert "\\n" not in text
+    assert "\n" not in text and "\r" not in text  # escaped, never a line break
     assert tomllib.loads(f"v = {text}")["v"] == value

@@ -166,6 +166,7 @@ def test_sampled_cycle_tends_to_the_continuous_one():
     ("design.n=2", "design.n: must be >= 3"),
     ("design.initial=[1.0, 2.0]", "design.initial needs one order n"),
     ("design.n=[4, 4]", "design.n: orders repeat"),
+    ('design.nonlinearity={type = "relay", hysteresis = 0.1}', "hysteresis: a relay with"),
 ])
 def test_bad_sampled_loops_are_input_errors(run_cli, override, message):
     code, _, err = run_cli("solve", "mass-spring-sampled-saturation", "--set", override)

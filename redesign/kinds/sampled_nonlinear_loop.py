@@ -64,7 +64,7 @@ def default_period_box(A):
 def validate(design, model, params, path):
     """The validated design of a user's sampled loop (see the module docstring)."""
     from . import limit_cycle as lck
-    from .nonlinear_loop import _hysteresis_below_box, _loop
+    from .nonlinear_loop import _loop
 
     if getattr(model, "sampling_period", lambda p: None)(params) is not None:
         raise ProblemFileError(f"{KIND} samples a continuous plant at the periods it scans "
@@ -72,6 +72,12 @@ def validate(design, model, params, path):
     fields.no_unknown(design, {"nonlinearity", "input", "output", "n", "phi_deg", "box", "grid",
                                "initial"}, "design", path)
     out, size, hysteresis = _loop(design, model, path, KIND)
+    if hysteresis > 0:
+        raise ProblemFileError("a relay with hysteresis on samples has a describing function "
+                               "that jumps wherever a sample crosses the hysteresis, so no "
+                               "scan can count its solutions; give hysteresis = 0 here, or "
+                               "use limit-cycle on the continuous loop", path,
+                               "design.nonlinearity.hysteresis")
     A, B = model.state_space(params)
     C, D = model.output_matrix(params, [out["output"]])
     j = list(getattr(model, "INPUT_NAMES", ("u",))).index(out["input"])
@@ -94,7 +100,6 @@ def validate(design, model, params, path):
     if out["initial"] is not None and len(out["n"]) * len(out["phi_deg"]) > 1:
         raise ProblemFileError("design.initial needs one order n and one phase phi_deg", path,
                                "design.initial")
-    _hysteresis_below_box(out, hysteresis, path)
     return out
 
 
