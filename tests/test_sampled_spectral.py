@@ -15,17 +15,19 @@ SERVO_A = np.array([[0, 1, 0], [0, -0.5, 2.0], [0, -4.0, -20.0]])
 SERVO_B = np.array([0, 0, 10.0])
 
 
-def integrated_loop(k1, k2, T=0.05, late=0.02):
+def integrated_loop(k1, k2, T=0.05, late=0.02, km=1.0):
     """The servo's sampled loop column by column from solve_ivp: the register's input
-    u(k-1) for ``late`` s, then u(k) = -(k1 x1 + k2 x2): no matrix exponential."""
+    u(k-1) for ``late`` s, then u(k) = -(k1 x1 + k2 x2): no matrix exponential.
+    ``km`` scales the input matrix (the motor constant's uncertainty)."""
     K = np.array([k1, k2, 0.0])
+    b = SERVO_B * km
     F = np.zeros((4, 4))
     for col in range(4):
         x0, w = np.eye(4)[col][:3], np.eye(4)[col][3]
         u = -K @ x0
         opts = dict(rtol=1e-13, atol=1e-15, method="DOP853")
-        a = solve_ivp(lambda t, x: SERVO_A @ x + SERVO_B * w, (0, late), x0, **opts).y[:, -1]
-        F[:3, col] = solve_ivp(lambda t, x: SERVO_A @ x + SERVO_B * u, (0, T - late), a,
+        a = solve_ivp(lambda t, x: SERVO_A @ x + b * w, (0, late), x0, **opts).y[:, -1]
+        F[:3, col] = solve_ivp(lambda t, x: SERVO_A @ x + b * u, (0, T - late), a,
                                **opts).y[:, -1]
         F[3, col] = u
     return F
@@ -108,3 +110,26 @@ def test_bad_digital_laws_are_input_errors(change, message):
             data[section][field] = value
     with pytest.raises(ValueError, match=message):
         redesign.load(data)
+
+
+def test_robust_gains_of_the_sampled_servo_hold_over_the_motor_constant():
+    """robust-spectral-radius on the sampled loop, uncertain over a plant parameter (the
+    motor constant km in B, +-20 %): the worst case over km of the loop rebuilt by
+    solve_ivp at the exported gains is the reported t (1e-7; simple roots at the
+    active scenarios), and the nominal optimum is worse over the box."""
+    problem, _ = solved("dc-motor-delay-radius")
+    data = json.loads(json.dumps(problem.source))
+    data["name"], data["kind"] = "servo-robust", "robust-spectral-radius"
+    data["model"]["B"] = [[0], [0], ["10*km"]]
+    data["model"]["parameters"]["km"] = {"default": 1.0, "range": [0.5, 1.5]}
+    data["design"]["uncertainty"] = {"km": [0.8, 1.2]}
+    data.pop("reference", None)
+    result = redesign.solve(redesign.load(data))
+    assert result.status == "optimal", result.message
+    k1, k2, t = result.gains["k1"], result.gains["k2"], result.objective["value"]
+    worst = max(np.abs(np.linalg.eigvals(integrated_loop(k1, k2, km=km))).max()
+                for km in np.linspace(0.8, 1.2, 5))
+    assert worst == pytest.approx(t, abs=1e-7)
+    nominal = dict(zip(result.tables["comparison"]["columns"],
+                       result.tables["comparison"]["rows"][1]))
+    assert nominal["design"] == "nominal optimum" and nominal["rho_worst"] > t + 0.01
