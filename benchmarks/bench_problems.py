@@ -14,16 +14,30 @@ import os
 import platform
 import time
 
+#: Solves timed besides the named problems: label -> (problem, overrides).
+VARIANTS = {
+    "p66-min-spectral-radius, 3 variables (+ TAUROD in [0.5, 3] s)": (
+        "p66-min-spectral-radius",
+        {"design.variables": ["lag_over_taurod", "tau_th", "taurod"],
+         "design.bounds": {"lag_over_taurod": [-1.5, 1.5], "tau_th": [0.0, 1.0],
+                           "taurod": [0.5, 3.0]}}),
+}
+#: Targets of issue 15 (s, one solve with its verification).
+TARGETS = {"lst-optimal-h-weighting": 6.0,
+           "p66-min-spectral-radius, 3 variables (+ TAUROD in [0.5, 3] s)": 1.5}
 
 
 def timed_solves(names):
+    """{label: (s, status)} of each name, or of each label of :data:`VARIANTS`."""
+    from redesign.api import load
     from redesign.problems import load_problem
     from redesign.problems.registry import solve_problem
 
     out = {}
     for name in names:
+        problem = load(*VARIANTS[name]) if name in VARIANTS else load_problem(name)
         t0 = time.perf_counter()
-        result = solve_problem(load_problem(name))
+        result = solve_problem(problem)
         out[name] = (time.perf_counter() - t0, result.status)
     return out
 
@@ -40,7 +54,7 @@ def main():
 
     from redesign.problems import problem_names
 
-    names = problem_names()
+    names = problem_names() + list(VARIANTS)
     timed_solves(names[:1])  # first imports outside the figures
     base = None
     if args.baseline:
@@ -62,9 +76,13 @@ def main():
         if base:
             row += f" {base[name][0]:.2f} | {base[name][0] / t:.1f}x |"
         lines.append(row)
-    total = sum(t for t, _ in one.values())
-    lines += ["", f"All {len(names)} named problems: {total:.1f} s serial "
+    total = sum(t for name, (t, _) in one.items() if name not in VARIANTS)
+    lines += ["", f"All {len(names) - len(VARIANTS)} named problems: {total:.1f} s serial "
               f"(`redesign solve --all` adds the exports)."]
+    for name, target in TARGETS.items():
+        t = one[name][0]
+        lines.append(f"- target `{name}` <= {target:g} s: {t:.2f} s, "
+                     f"{'met' if t <= target else 'not met'}")
     section = "\n".join(lines)
     print(section)
     if args.write:
