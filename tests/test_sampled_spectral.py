@@ -133,3 +133,21 @@ def test_robust_gains_of_the_sampled_servo_hold_over_the_motor_constant():
     nominal = dict(zip(result.tables["comparison"]["columns"],
                        result.tables["comparison"]["rows"][1]))
     assert nominal["design"] == "nominal optimum" and nominal["rho_worst"] > t + 0.01
+
+
+def test_lag_sweep_tables_the_parameters_its_configurations_set():
+    """lag-sweep on a user's loop: the table's columns are the parameters the
+    configurations set (on P66: tau_e, delta_d, tau_th), one row per configuration."""
+    problem, _ = solved("dc-motor-delay-radius")
+    data = json.loads(json.dumps(problem.source))
+    data["name"], data["kind"] = "servo-sweep", "lag-sweep"
+    data.pop("reference", None)
+    data["design"] = {"variable": "k1", "range": [0.0, 30.0], "step": 0.5, "probes": [5.0],
+                      "configurations": [{"label": "k2 = 2", "k2": 2.0},
+                                         {"label": "k2 = 3.9", "k2": 3.9}]}
+    result = redesign.solve(redesign.load(data))
+    tab = result.tables["configurations"]
+    assert tab["columns"][:2] == ["label", "k2"]
+    assert [row[:2] for row in tab["rows"]] == [["k2 = 2", 2.0], ["k2 = 3.9", 3.9]]
+    _, p66 = solved("p66-lag-sweep")
+    assert p66.tables["configurations"]["columns"][:4] == ["label", "tau_e", "delta_d", "tau_th"]

@@ -138,7 +138,9 @@ def solve(problem):
     """Analyse every configuration; ``optimal`` when every best gain verified."""
     design = problem.design
     variable = design["variable"]
-    columns = (["label", "tau_e", "delta_d", "tau_th", "stable_lower", "stable_upper",
+    # the parameters the configurations set, in order of first appearance
+    varied = list(dict.fromkeys(k for c in design["configurations"] for k in c["overrides"]))
+    columns = (["label", *varied, "stable_lower", "stable_upper",
                 "stable_intervals", "grid_stable_lower", "grid_stable_upper", "best",
                 "best_rho", "grid_best", "best_active_roots"]
                + [probe_column(p) for p in design["probes"]])
@@ -153,8 +155,7 @@ def solve(problem):
             checks.append({"name": f"{config['label']}: best gain", "passed": False,
                            "value": None, "detail": str(exc)})
             continue
-        row.update(label=config["label"], tau_e=params["tau_e"], delta_d=params["delta_d"],
-                   tau_th=params["tau_th"])
+        row.update(label=config["label"], **{k: params[k] for k in varied})
         rows.append([row[c] for c in columns])
         loci += [[config["label"], *point] for point in locus]
         cases.append({"case": config["label"], "T": None, "gains": {variable: row["best"]}})
