@@ -91,9 +91,11 @@ class Element:
     def max_slope(self):
         """The element's largest incremental gain (0 for the relays, whose output jumps)."""
         p = self.params
-        return {"saturation": p.get("slope", 1.0), "dead-zone": p.get("slope", 1.0),
-                "backlash": 1.0,
-                "dahl": p.get("gamma", 1.0) * p.get("level", 1.0) ** 2}.get(self.kind, 0.0)
+        if self.kind in self.STATIC:
+            return p["slope"]
+        if self.kind == "dahl":
+            return p["gamma"] * p["level"] ** 2
+        return 1.0 if self.kind == "backlash" else 0.0
 
     def describing_function(self, amplitude):
         """Closed-form N(a) (complex, same shape as ``amplitude``)."""

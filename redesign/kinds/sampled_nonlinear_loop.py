@@ -116,12 +116,13 @@ def solve(problem):
     element = make_element(d["nonlinearity"])
     response = sampled_response(A, b, c)
     box = d["box"]
-    found, scans, checks = [], [], []
+    found, scans, balances, checks = [], [], [], []
     for n in d["n"]:
         for phi_deg in d["phi_deg"]:
             eq = sampled_balance(response, element, n, math.radians(phi_deg))
             sc = harmonic.scan(eq, box["T"], box["amplitude"], d["grid"])
             scans.append((n, phi_deg, sc))
+            balances.append(eq)
             found += [(n, phi_deg, r) for r in sc.roots]
     found.sort(key=lambda item: (item[2].x, item[0], item[1]))
     tables = {"solutions": table(
@@ -135,9 +136,8 @@ def solve(problem):
                                   f"{len(sc.roots)} solutions" for n, p, sc in scans)))
     chosen = None
     if d["initial"] is not None:
-        n, phi_deg, sc = scans[0]
-        eq = sampled_balance(response, element, n, math.radians(phi_deg))
-        index, start_check = lck.from_initial(eq, d["initial"], sc.roots, "T",
+        sc = scans[0][2]  # validation allows one (n, phi) with design.initial
+        index, start_check = lck.from_initial(balances[0], d["initial"], sc.roots, "T",
                                               [box["T"], box["amplitude"]])
         checks.append(start_check)
         if index is not None:

@@ -522,9 +522,10 @@ class DataModel:
         p = {**self.params, **{k: np.append(points[:, i], self.params[k])
                                for i, k in enumerate(names)}}
         A, B = self._numeric("A", p), self._numeric("B", p)
-        A, B = np.broadcast_to(A, (257,) + A.shape[-2:]), np.broadcast_to(B, (257,) + B.shape[-2:])
-        norm = np.abs(A).sum(axis=-2).max(axis=-1) + 0.0
-        norm = np.maximum(norm, np.abs(B).sum(axis=-2).max(axis=-1))
+        # the 1-norm of [[A, B], [0, 0]] is the larger of the two blocks' column sums
+        norm = np.maximum(np.abs(A).sum(axis=-2).max(axis=-1),
+                          np.abs(B).sum(axis=-2).max(axis=-1))
+        norm = np.atleast_1d(norm)
         finite = norm[np.isfinite(norm)]
         return 2.0 * float(finite.max() if finite.size else 1.0) * self._zoh["T"]
 
