@@ -1,13 +1,13 @@
 """An optimal weighting H polished onto its exact root coalescence, in 50 digits.
 
-The minimum-radius weighting of the state-matching redesign (single input,
-:mod:`.weighting`) puts several roots of ``phi - theta G_W(H)`` on one circle
+The minimum-radius weighting of the state-matching redesign (:mod:`.weighting`,
+:mod:`.weighting_inputs`) puts several roots of ``phi - theta G_W(H)`` on one circle
 |z| = r, and often holds one gain at its limit. The search ends within its
 tolerance of that point; near an m-fold root that leaves the exported gains
 with a radius up to ~1e-3 above the optimum. Here the active structure (the
 leading root clusters, the gains at the limit) becomes a square system of
-equations in (H, r) -- H up to scale, so its largest entry is held fixed --
-solved by Newton in 50 digits (:func:`redesign.design.polish.polish`); G_W is
+equations in (H, r) -- H matters up to a left factor, so an invertible m x m
+block of it (for one input its largest entry) is held fixed -- solved by Newton in 50 digits (:func:`redesign.design.polish.polish`); G_W is
 computed from the polished H in 50 digits and rounded to float64 once.
 
 The radius reported is the one of the exported float64 G_W, rebuilt in 40
@@ -28,7 +28,7 @@ OVER_LIMIT = 1e-9
 
 
 def _matrices(A, B, G0, T):
-    """phi, theta (column), D = phi - phi_c in 50 digits (lists of mpmath numbers)."""
+    """phi, theta, D = phi - phi_c in 50 digits (lists of rows of mpmath numbers)."""
     import mpmath as mp
 
     A = np.asarray(A, float)
@@ -38,21 +38,42 @@ def _matrices(A, B, G0, T):
         phi, theta = zoh(A, B, T, DIGITS + 20)
         phi_c, _ = zoh(A - B @ G0, B, T, DIGITS + 20)
         D = [[phi[i][j] - phi_c[i][j] for j in range(len(phi))] for i in range(len(phi))]
-    return phi, [row[0] for row in theta], D
+    return phi, theta, D
 
 
 def _gains(theta, D, H):
-    """G_W = H D / (H theta) for a single input (any number type)."""
-    lead = sum(h * t for h, t in zip(H, theta))
-    n = len(D)
-    return [sum(H[i] * D[i][j] for i in range(n)) / lead for j in range(n)]
+    """G_W = (H theta)^-1 H D (rows; any number type), H given as m rows."""
+    import mpmath as mp
+
+    n, m = len(D), len(H)
+    HD = [[sum(h[i] * D[i][j] for i in range(n)) for j in range(n)] for h in H]
+    Ht = [[sum(h[i] * theta[i][k] for i in range(n)) for k in range(m)] for h in H]
+    if m == 1:
+        return [[v / Ht[0][0] for v in HD[0]]]
+    G = mp.inverse(mp.matrix(Ht)) * mp.matrix(HD)
+    return [[G[i, j] for j in range(n)] for i in range(m)]
 
 
 def _loop_coefficients(phi, theta, D, H):
     G = _gains(theta, D, H)
-    n = len(phi)
-    F = [[phi[i][j] - theta[i] * G[j] for j in range(n)] for i in range(n)]
+    n, m = len(phi), len(H)
+    F = [[phi[i][j] - sum(theta[i][k] * G[k][j] for k in range(m)) for j in range(n)]
+         for i in range(n)]
     return characteristic_coefficients(F)
+
+
+def _scale_block(H):
+    """Flat indices of the m x m block of H held fixed in the polish.
+
+    G_W depends on H only up to a left factor; holding an invertible block
+    (columns chosen by QR with column pivoting: for one input, the largest
+    entry) removes that freedom.
+    """
+    from scipy.linalg import qr
+
+    m, n = H.shape
+    _, _, piv = qr(H, pivoting=True, mode="economic")
+    return {i * n + j for i in range(m) for j in piv[:m]}
 
 
 def polished_weighting(A, B, G0, T, H, limit):
@@ -61,66 +82,78 @@ def polished_weighting(A, B, G0, T, H, limit):
     Parameters
     ----------
     A, B : array_like
-        Continuous plant, single input.
-    G0 : array_like, shape (1, n)
+        Continuous plant, m inputs.
+    G0 : array_like, shape (m, n)
         Continuous law.
     T : float
         Sampling period, s.
-    H : array_like, shape (n,)
-        The search's optimal weighting.
+    H : array_like, shape (n,) or (m, n)
+        The search's optimal weighting (a row for one input).
     limit : float
-        Gain limit: every |G_W,j| <= limit.
+        Gain limit: every |G_W,ij| <= limit.
 
     Returns
     -------
     dict
-        ``H`` (unit norm), ``G_W`` (float64, rounded once from 50 digits),
-        ``radius`` (40-digit radius of exactly that G_W), ``limit`` (the
-        radius at the exact coalescence, None without a polish),
-        ``structure``, ``groups``, ``gains_at_limit`` (indices), ``note``,
-        ``resolution`` (how far above ``limit`` the radius of the exported
-        gains' float64 neighbours lies, relative; 0 without a polish).
+        ``H`` (unit norm, shaped as given), ``G_W`` (float64, rounded once from
+        50 digits, shaped as H), ``radius`` (40-digit radius of exactly that
+        G_W), ``limit`` (the radius at the exact coalescence, None without a
+        polish), ``structure``, ``groups``, ``gains_at_limit`` (flat indices
+        of G_W), ``note``, ``resolution`` (how far above ``limit`` the radius
+        of the exported gains' float64 neighbours lies, relative; 0 without a
+        polish).
+
+    Notes
+    -----
+    The unknowns are the entries of H outside an invertible m x m block (held
+    fixed: G_W depends on H only up to a left factor) and r; the conditions
+    are the coalescence of the leading roots and the gains found at the limit.
     """
     import mpmath as mp
 
-    H = np.asarray(H, float).ravel()
+    shape = np.shape(H)
+    H = np.atleast_2d(np.asarray(H, float))
     H = H / np.linalg.norm(H)
+    m, n = H.shape
     phi, theta, D = _matrices(A, B, G0, T)
     phi_f = np.array([[float(v) for v in row] for row in phi])
-    theta_f = np.array([float(v) for v in theta])
+    theta_f = np.array([[float(v) for v in row] for row in theta])
+
+    def rows(point):
+        return [list(point[i * n:(i + 1) * n]) for i in range(m)]
 
     def exported(h):
         """G_W of h (float64 or the polish's 50-digit numbers), rounded to float64 once."""
         with mp.workdps(DIGITS):
             h = [v if isinstance(v, mp.mpf) else mp.mpf(float(v)) for v in h]
-            return np.array([float(g) for g in _gains(theta, D, h)])
+            return np.array([[float(g) for g in row] for row in _gains(theta, D, rows(h))])
 
-    G_W = exported(H)
-    roots = np.linalg.eigvals(phi_f - np.outer(theta_f, G_W))
+    G_W = exported(H.ravel())
+    roots = np.linalg.eigvals(phi_f - theta_f @ G_W)
     groups = leading_root_groups(roots)
     structure = "; ".join(f"{g['kind']} x{g['multiplicity']}" for g in groups)
-    at_limit = [j for j, g in enumerate(G_W) if abs(g) >= limit * (1 - NEAR_LIMIT)]
-    fixed = int(np.argmax(np.abs(H)))
-    free = [i != fixed for i in range(H.size)]
-    extra = [(lambda point, j=j, s=np.sign(G_W[j]): _gains(theta, D, point)[j] - s * limit)
-             for j in at_limit]
-    theta_rows = [[t] for t in theta]
+    at_limit = [k for k, g in enumerate(G_W.ravel()) if abs(g) >= limit * (1 - NEAR_LIMIT)]
+    fixed = _scale_block(H)
+    free = [k not in fixed for k in range(H.size)]
+    signs = np.sign(G_W.ravel())
+    extra = [(lambda point, k=k: _gains(theta, D, rows(point))[k // n][k % n]
+              - signs[k] * limit) for k in at_limit]
 
     def exported_radii(gains):  # 40-digit radii of float64 gains, from phi, theta above
-        return loop_radii(phi, theta_rows, gains)
+        return loop_radii(phi, theta, gains)
 
-    radius = exported_radii([G_W[None, :]])[0]
-    result = polish(lambda point: _loop_coefficients(phi, theta, D, point), H.tolist(), free,
-                    float(np.abs(roots).max()), groups, extra=extra)
+    radius = exported_radii([G_W])[0]
+    result = polish(lambda point: _loop_coefficients(phi, theta, D, rows(point)),
+                    H.ravel().tolist(), free, float(np.abs(roots).max()), groups, extra=extra)
     conditions, unknowns = coalescence_system(groups, sum(free), len(extra))
     note = (f"not polished: {conditions} conditions (coalescence, gains at the limit) for "
             f"{unknowns} unknowns" if conditions != unknowns
             else "not polished: Newton did not converge")
     limit_radius = None
     if result is not None:
-        h = np.array([float(v) for v in result["x"]])
+        h = np.array([float(v) for v in result["x"]]).reshape(m, n)
         candidate = exported(result["x"])
-        rho = exported_radii([candidate[None, :]])[0]
+        rho = exported_radii([candidate])[0]
         exact = float(result["radius"])
         if np.abs(candidate).max() <= limit * (1 + OVER_LIMIT) and exact <= radius:
             limit_radius = exact
@@ -136,17 +169,17 @@ def polished_weighting(A, B, G0, T, H, limit):
     # measured on the exported gains' float64 neighbours (one rounding step away)
     resolution = 0.0
     if limit_radius is not None:
-        spread = exported_radii(float64_neighbours(G_W[None, :]))
+        spread = exported_radii(float64_neighbours(G_W))
         resolution = max(0.0, (max(spread) - limit_radius) / limit_radius)
-    return {"H": H, "G_W": G_W, "radius": radius, "limit": limit_radius,
-            "structure": structure, "groups": groups, "gains_at_limit": at_limit,
-            "note": note, "resolution": resolution}
+    return {"H": H.reshape(shape), "G_W": G_W.reshape(shape), "radius": radius,
+            "limit": limit_radius, "structure": structure, "groups": groups,
+            "gains_at_limit": at_limit, "note": note, "resolution": resolution}
 
 
 def weighting_radius(A, B, G0, T, H):
     """40-digit spectral radius of the redesign with weighting ``H`` (as exported) at T.
 
-    G_W = H D / (H theta) and the loop's coefficients are formed in 50 digits
+    G_W = (H theta)^-1 H D and the loop's coefficients are formed in 50 digits
     from the float64 H, A, B, G0 and T, so nothing but those numbers enters.
     """
     import mpmath as mp
@@ -155,5 +188,6 @@ def weighting_radius(A, B, G0, T, H):
 
     phi, theta, D = _matrices(A, B, G0, T)
     with mp.workdps(DIGITS):
-        coeffs = _loop_coefficients(phi, theta, D, [mp.mpf(float(h)) for h in np.ravel(H)])
+        H = np.atleast_2d(np.asarray(H, float))
+        coeffs = _loop_coefficients(phi, theta, D, [[mp.mpf(float(h)) for h in row] for row in H])
         return float(polynomial_radius(coeffs))

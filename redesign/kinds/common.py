@@ -33,6 +33,11 @@ def poles_sorted(poles):
     return poles[np.lexsort((poles.imag, poles.real))]
 
 
+def matrix_columns(name, rows, cols):
+    """Table column names of a matrix's entries, row-major and 1-based: ``G_W1_1`` ..."""
+    return [f"{name}{i}_{j}" for i in range(1, rows + 1) for j in range(1, cols + 1)]
+
+
 def check(name, passed, value=None, detail=""):
     """One verification entry of a Result (``detail`` defaults to the value)."""
     if not detail and isinstance(value, float):

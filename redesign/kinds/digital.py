@@ -9,7 +9,7 @@ import numpy as np
 from ..errors import DimensionError, ParameterError, ProblemFileError, RedesignError
 from ..problems import fields
 from ..problems.result import Result, table
-from .common import KindBase, check, plant, poles_sorted, result_base
+from .common import KindBase, check, matrix_columns, plant, poles_sorted, result_base
 
 
 def _times(value, key, path):
@@ -173,9 +173,8 @@ class DigitalRedesignKind(KindBase):
         n, m = B.shape
         if m == 1:
             gain_cols = [*(f"G_W{j + 1}" for j in range(n)), "E_W", "E_W_minus_G_W1"]
-        else:  # G_W row i (input), column j (state); E_W input i, command k
-            gain_cols = [*(f"G_W{i}{j}" for i in range(m) for j in range(n)),
-                         *(f"E_W{i}{k}" for i in range(m) for k in range(m))]
+        else:  # G_Wi_j: input i, state j; E_Wi_k: input i, command k
+            gain_cols = [*matrix_columns("G_W", m, n), *matrix_columns("E_W", m, m)]
         columns = ["case", "law", "H", "T", "status", *gain_cols, "rho", "stable", "roots",
                    "rho_two_gains", "stable_two_gains", "matching_residual", "verified"]
         rows, limits, checks = [], [], []
@@ -363,27 +362,38 @@ class HBoundsKind(KindBase):
 class OptimalHKind(KindBase):
     """``optimal-h``: the weighting H chosen by optimisation (ch. 5 posed as an NLP).
 
-    ``[design]``: ``law`` (or ``G0``/``E0``), ``T`` (number or list),
-    ``objective`` = "spectral_radius" | "matching", ``r_max`` (0.99),
-    ``gain_limit`` (multiple of max |G0|, default 2), ``horizon_s`` (5 s, for
-    matching), ``random_starts`` (8), ``samples`` (20000 verification directions).
+    ``[design]``: ``law`` (or ``G0``/``E0``; for m inputs G0 is m rows and E0
+    m x m), ``T`` (number or list), ``objective`` = "spectral_radius" |
+    "matching", ``r_max`` (0.99), ``gain_limit`` (multiple of max |G0|,
+    default 2), ``horizon_s`` (5 s, for matching), ``random_starts`` (8),
+    ``samples`` (10000 verification points). One input:
+    :mod:`redesign.design.weighting`; several: :mod:`redesign.design.weighting_inputs`.
     """
 
     KIND = "optimal-h"
 
     @staticmethod
-    def seed_choices(n):
-        """The fixed weightings compared with (the seed's for n = 4): the first two
-        states, the first state, every state; columns ``rho_H_1100`` ... by their digits."""
+    def seed_choices(n, m=1):
+        """The fixed weightings compared with. One input (the seed's for n = 4): the
+        first two states, the first state, every state, columns ``rho_H_1100`` ... by
+        their digits; m inputs: the first m states (H = [I 0]), column ``rho_H_I``."""
+        if m > 1:
+            return (np.eye(m, n).tolist(),)
         first_two = [1.0, 1.0] + [0.0] * (n - 2) if n >= 2 else [1.0]
         return (first_two, [1.0] + [0.0] * (n - 1), [1.0] * n)
 
     @staticmethod
-    def columns(n):
-        """Schedule columns of an n-state plant (H1 ... Hn, G_W1 ... G_Wn)."""
-        seeds = ["rho_H_" + "".join(str(int(v)) for v in h) for h in OptimalHKind.seed_choices(n)]
-        return ["law", "T", "status", *(f"H{j}" for j in range(1, n + 1)),
-                *(f"G_W{j}" for j in range(1, n + 1)), "objective", "rho", "rho_limit",
+    def columns(n, m=1):
+        """Schedule columns of an n-state, m-input plant (H and G_W entries, then the checks'
+        quantities); for m > 1 the entries are named row_column, ``H1_1`` ... ``G_W2_4``."""
+        if m == 1:
+            seeds = ["rho_H_" + "".join(str(int(v)) for v in h)
+                     for h in OptimalHKind.seed_choices(n)]
+            entries = [*(f"H{j}" for j in range(1, n + 1)), *(f"G_W{j}" for j in range(1, n + 1))]
+        else:
+            seeds = ["rho_H_I"]
+            entries = [*matrix_columns("H", m, n), *matrix_columns("G_W", m, n)]
+        return ["law", "T", "status", *entries, "objective", "rho", "rho_limit",
                 "structure", "infimum_rho", "sample_best", *dict.fromkeys(seeds),
                 "stable_fraction", "recommended_digits", "rho_recommended"]
 
@@ -392,20 +402,20 @@ class OptimalHKind(KindBase):
         from .lqr import plant_shape, require_state_space
 
         require_state_space(model, OptimalHKind.KIND, path)
-        if plant_shape(model)[1] != 1:
-            raise ProblemFileError("optimal-h is written for one input (H theta is a scalar)",
-                                   path, "model.B")
+        n, m = plant_shape(model)
         if getattr(model, "sampling_period", lambda p: None)(params) is not None:
             raise ProblemFileError("optimal-h redesigns a continuous law: the plant must be "
                                    "continuous (no dt)", path, "model.dt")
         fields.no_unknown(design, {"law", "G0", "E0", "T", "objective", "r_max", "gain_limit",
                                    "horizon_s", "random_starts", "samples"}, "design", path)
-        if isinstance(design.get("law"), list):
+        if m > 1:
+            laws = [_multi_input_law(design, "design.", path, n, m)]
+        elif isinstance(design.get("law"), list):
             if not design["law"] or "G0" in design:
                 raise ProblemFileError("a non-empty list of laws, without G0", path, "design.law")
-            laws = [_law({"law": name}, path, model, model.ORDER) for name in design["law"]]
+            laws = [_law({"law": name}, path, model, n) for name in design["law"]]
         else:
-            laws = [_law(design, path, model, model.ORDER)]
+            laws = [_law(design, path, model, n)]
         r_max = fields.number(design.get("r_max", 0.99), "design.r_max", path, 0.0,
                               exclusive=True)
         if r_max >= 1.0:
@@ -434,7 +444,7 @@ class OptimalHKind(KindBase):
 
         for G0, _, law in d["laws"]:
             for T in d["T"]:
-                row, row_checks, info = OptimalHKind._one(A, B, np.array([G0]), law, T, d)
+                row, row_checks, info = OptimalHKind._one(A, B, np.atleast_2d(G0), law, T, d)
                 stage("schedule", f"law {law}, T = {T:g}", len(d["laws"]) * len(d["T"]))
                 if info is not None:  # each row's status comes from its own checks
                     failed = [c["name"] for c in row_checks if not c["passed"]]
@@ -444,12 +454,13 @@ class OptimalHKind(KindBase):
                 checks += row_checks
         ok = all(c["passed"] for c in checks) and bool(solved)
         single = len(d["T"]) == 1 and len(d["laws"]) == 1 and bool(solved)
-        n = A.shape[0]
-        columns = OptimalHKind.columns(n)
+        n, m = B.shape
+        columns = OptimalHKind.columns(n, m)
         col = {name: i for i, name in enumerate(columns)}
         ok_rows = [r for r in rows if r[2] == "optimal"]
         certificate = {"stabilising_H_exists": {
-            f"{r[0]} T={r[1]:g}": bool(r[col["infimum_rho"]] < 1.0) for r in ok_rows}}
+            f"{r[0]} T={r[1]:g}": bool(min(v for v in (r[col["rho"]], r[col["infimum_rho"]])
+                                           if v is not None) < 1.0) for r in ok_rows}}
         tables = {"schedule": table(columns, rows)}
         objective = closed_loop = None
         if single:
@@ -464,16 +475,19 @@ class OptimalHKind(KindBase):
                                                                   info["rho"]))
                 certificate["polish"] = info["note"]
             closed_loop = {"domain": "z", "T": d["T"][0], "spectral_radius": info["rho"]}
+        k = n * m
         return Result(
             status="optimal" if ok else "failed",
             message="" if ok else "verification failed: " + "; ".join(
                 c["name"] for c in checks if not c["passed"]),
             gains={"H": solved[0]["H"], "G_W": solved[0]["G_W"]} if single else {},
             cases=[{"case": f"law {r[0]}", "T": r[1],
-                    "gains": {"H": r[3:3 + n], "G_W": r[3 + n:3 + 2 * n]}} for r in ok_rows],
+                    "gains": {"H": _shaped(r[3:3 + k], m, n),
+                              "G_W": _shaped(r[3 + k:3 + 2 * k], m, n)}} for r in ok_rows],
             objective=objective, closed_loop=closed_loop, certificate=certificate,
             tables=tables,
-            solver={"name": "ipopt (casadi) + closed-form infimum + 50-digit polish"},
+            solver={"name": "ipopt (casadi) + closed-form infimum + 50-digit polish" if m == 1
+                    else "ipopt (casadi) + Nelder-Mead + 50-digit polish"},
             verification=checks, **base)
 
     @staticmethod
@@ -482,73 +496,60 @@ class OptimalHKind(KindBase):
         shortest rounding of G_W within 1 % of its radius (:mod:`redesign.design.sensitivity`)."""
         if info is None or d["objective"] != "spectral_radius":
             return [None, None]
-        from ..design.digital import spectral_radii
         from ..design.sensitivity import recommended_rounding, sensitivity_table
+        from ..design.weighting_inputs import radii
 
+        mats = info["mats"]
+        shape = mats["theta"].shape[::-1]
         info["sensitivity"] = sensitivity_table(
-            lambda points: spectral_radii(info["mats"], points), info["G_W"])
+            lambda points: radii(np.reshape(points, (-1, *shape)), mats["phi"], mats["theta"]),
+            info["G_W"])
         rec = recommended_rounding(info["sensitivity"], info["rho"])
         return [None, None] if rec is None else [rec["digits"], rec["spectral_radius"]]
 
     @staticmethod
     def _one(A, B, G0, law, T, d):
         """One (law, T): optimised H, its checks, and the table row."""
-        from ..design.digital import gains_for_weightings, redesign_matrices
-        from ..design.weighting import (optimise_weighting, radii_for_weightings, sample_weightings,
-                                stable_weighting_fraction)
+        from ..analysis.extended import sampled_loop_radius
+        from ..design.digital import redesign_matrices
 
         tag = f"law {law}, T = {T:g}"
         mats = redesign_matrices(A, B, G0, T)
-        L = _map(mats)
         limit = d["gain_limit"] * float(np.abs(G0).max())
         horizon = int(min(200, max(5, np.ceil(d["horizon_s"] / T))))
-        seeds = list({tuple(h): h for h in OptimalHKind.seed_choices(A.shape[0])}.values())
-        seed_rho = [float(radii_for_weightings(L, np.array([h]))[0]) for h in seeds]
-        fraction = stable_weighting_fraction(L, d["samples"])
-        res, failure = None, ""
-        try:
-            res = optimise_weighting(mats, d["objective"], d["r_max"], horizon,
-                                     seeds, d["random_starts"],
-                                     gain_limit=limit)
-        except RedesignError as exc:
-            failure = str(exc)
-        if d["objective"] == "spectral_radius":
-            res = _polish_radius(mats, L, res, limit, d["samples"])
+        search = _search_one_input if B.shape[1] == 1 else _search_inputs
+        found = search(mats, limit, horizon, d)
+        res = found["result"]
         if res is None:
-            n = A.shape[0]
-            row = [law, T, f"failed: {failure}"] + [None] * (2 * n + 6) + seed_rho + [fraction]
-            return row, [check(f"{tag}: optimisation", False, None, failure)], None
-        from ..analysis.extended import sampled_loop_radius
-        from ..design.weighting_polish import polished_weighting
-
+            n, m = A.shape[0], B.shape[1]
+            row = ([law, T, f"failed: {found['failure']}"] + [None] * (2 * n * m + 6)
+                   + found["seed_rho"] + [found["fraction"]])
+            return row, [check(f"{tag}: optimisation", False, None, found["failure"])], None
         if d["objective"] == "spectral_radius":
-            pol = polished_weighting(A, B, G0, T, res["H"][0], limit)
-            H, G_W = pol["H"][None, :], pol["G_W"]
-            rho, value = pol["radius"], pol["radius"]
-        else:
-            H = res["H"]
-            G_W = gains_for_weightings(mats, H)[0]
-            pol = {"limit": None, "structure": "", "note": "", "resolution": 0.0}
-            rho, value = sampled_loop_radius(A, B, T, G_W[None, :]), res["value"]
-        # verification sample: a different seed from the search's
-        Hs, rho_s = sample_weightings(L, d["samples"], seed=2)
-        admissible = (np.all(np.abs(gains_for_weightings(mats, Hs)) <= limit, axis=1)
-                      & np.isfinite(rho_s))
-        best_sample = (float(np.nanmin(np.where(admissible, rho_s, np.nan)))
-                       if admissible.any() else float("nan"))
-        infimum = res.get("infimum")
-        if infimum is None:
-            from ..design.weighting import exact_min_radius_weighting
+            from ..design.weighting_polish import polished_weighting
 
-            infimum = exact_min_radius_weighting(L)["radius"]
+            pol = polished_weighting(A, B, G0, T, res["H"] if B.shape[1] > 1 else res["H"][0],
+                                     limit)
+            H, G_W = np.atleast_2d(pol["H"]), pol["G_W"]
+            rho, value = pol["radius"], pol["radius"]
+            if H.shape[0] > 1:
+                from ..design.weighting_inputs import orthonormal_rows
+
+                H = orthonormal_rows(H)
+        else:
+            H, G_W = res["H"], res["G_W"]
+            pol = {"limit": None, "structure": "", "note": "", "resolution": 0.0}
+            rho, value = sampled_loop_radius(A, B, T, np.atleast_2d(G_W)), res["value"]
+        best_sample, infimum = found["verify"](), found["infimum"]
         checks = []
         if d["objective"] == "spectral_radius":
             # the sample's radii are float64 roots: below the optimum only beyond resolution
             checks.append(check(f"{tag}: no sampled admissible H has a smaller spectral radius",
                                  not best_sample < (pol["limit"] or rho) - 1e-7,
                                  best_sample))
-            checks.append(check(f"{tag}: radius not below the closed-form infimum",
-                                 rho >= infimum - 1e-9, infimum))
+            if infimum is not None:
+                checks.append(check(f"{tag}: radius not below the closed-form infimum",
+                                     rho >= infimum - 1e-9, infimum))
             if pol["limit"] is not None:
                 checks.append(check(
                     f"{tag}: 40-digit radius of the exported G_W is the coalescence limit to "
@@ -559,7 +560,7 @@ class OptimalHKind(KindBase):
         else:
             checks.append(check(f"{tag}: every root inside r_max (40 digits)",
                                  rho <= d["r_max"] * (1 + 1e-6), rho))
-        M = mats["phi"] - mats["theta"] @ G_W[None, :]
+        M = mats["phi"] - mats["theta"] @ np.atleast_2d(G_W)
         rho_eig = float(np.abs(np.linalg.eigvals(M)).max())
         # An n-fold root of M is resolved by eigenvalues only to c (eps ||M||)^(1/n), c of
         # order one (up to about 4 seen on the LST): 6e-4 ... 8e-3 for its quadruple roots.
@@ -571,11 +572,100 @@ class OptimalHKind(KindBase):
         checks.append(check(f"{tag}: every |G_W| within the gain limit",
                              float(np.abs(G_W).max()) <= limit * (1 + 1e-6),
                              float(np.abs(G_W).max())))
-        row = [law, T, "ok", *H.ravel().tolist(), *G_W.tolist(), value, rho, pol["limit"],
-               pol["structure"], infimum, best_sample, *seed_rho, fraction]
-        return row, checks, {"H": H.ravel().tolist(), "G_W": G_W.tolist(), "value": value,
-                             "rho": rho, "limit": pol["limit"], "structure": pol["structure"],
+        row = [law, T, "ok", *H.ravel().tolist(), *np.ravel(G_W).tolist(), value, rho,
+               pol["limit"], pol["structure"], infimum, best_sample, *found["seed_rho"],
+               found["fraction"]]
+        return row, checks, {"H": H.ravel().tolist() if H.shape[0] == 1 else H.tolist(),
+                             "G_W": np.asarray(G_W).tolist(), "value": value, "rho": rho,
+                             "limit": pol["limit"], "structure": pol["structure"],
                              "note": pol["note"], "mats": mats}
+
+
+def _shaped(entries, m, n):
+    """Table entries of a gain back as the Result's gains: a row (one input) or m rows."""
+    return list(entries) if m == 1 else [list(entries[i * n:(i + 1) * n]) for i in range(m)]
+
+
+def _search_one_input(mats, limit, horizon, d):
+    """The single-input search: IPOPT on the hyperplane of L H, the closed-form infimum,
+    a sample, walks and Nelder-Mead (:func:`_polish_radius`); verification sample seed 2."""
+    from ..design.digital import gains_for_weightings
+    from ..design.weighting import (exact_min_radius_weighting, optimise_weighting,
+                                    radii_for_weightings, sample_weightings,
+                                    stable_weighting_fraction)
+
+    L = _map(mats)
+    n = L.shape[1]
+    seeds = list({tuple(h): h for h in OptimalHKind.seed_choices(n)}.values())
+    seed_rho = [float(radii_for_weightings(L, np.array([h]))[0]) for h in seeds]
+    fraction = stable_weighting_fraction(L, d["samples"])
+    res, failure = None, ""
+    try:
+        res = optimise_weighting(mats, d["objective"], d["r_max"], horizon, seeds,
+                                 d["random_starts"], gain_limit=limit)
+    except RedesignError as exc:
+        failure = str(exc)
+    if d["objective"] == "spectral_radius":
+        res = _polish_radius(mats, L, res, limit, d["samples"])
+    elif res is not None:
+        res["G_W"] = gains_for_weightings(mats, res["H"])[0]
+
+    def verify():
+        # verification sample: a different seed from the search's
+        Hs, rho_s = sample_weightings(L, d["samples"], seed=2)
+        admissible = (np.all(np.abs(gains_for_weightings(mats, Hs)) <= limit, axis=1)
+                      & np.isfinite(rho_s))
+        return (float(np.nanmin(np.where(admissible, rho_s, np.nan)))
+                if admissible.any() else float("nan"))
+
+    infimum = None
+    if res is not None:
+        infimum = res.get("infimum")
+        if infimum is None:
+            infimum = exact_min_radius_weighting(L)["radius"]
+    return {"result": res, "failure": failure, "seed_rho": seed_rho, "fraction": fraction,
+            "verify": verify, "infimum": infimum}
+
+
+def _search_inputs(mats, limit, horizon, d):
+    """The search for m inputs (:mod:`redesign.design.weighting_inputs`): IPOPT from
+    H = [I 0], the best and random points of an admissible sample (seed 1); the
+    verification sample is another (seed 2). ``stable_fraction`` is over admissible H."""
+    from ..design import weighting_inputs as wi
+
+    theta = mats["theta"]
+    m, n = theta.shape[1], theta.shape[0]
+    frame = wi.WeightingFrame(theta, mats["D"])
+    H_I = np.eye(m, n)
+    seed_rho = [float(wi.radii(wi.gains(H_I[None], theta, mats["D"]), mats["phi"], theta)[0])]
+    Z, rho = wi.admissible_sample(frame, mats, limit, d["samples"], seed=1)
+    fraction = float(np.mean(rho < 1.0)) if len(Z) else 0.0
+    starts = []
+    if np.linalg.cond(H_I @ theta) < wi.COND_MAX:
+        starts.append(frame.coordinates(H_I, theta))
+    if len(Z):
+        rng = np.random.default_rng(0)
+        order = np.argsort(rho)
+        starts += [Z[i] for i in order[:3]]
+        starts += [Z[i] for i in rng.choice(len(Z), min(d["random_starts"], len(Z)),
+                                            replace=False)]
+    res, failure = None, ""
+    if not starts:
+        failure = "no admissible weighting: every |G_W| within the gain limit is impossible"
+    else:
+        try:
+            res = wi.minimise_weighting(frame, [mats], limit, starts, d["objective"],
+                                        d["r_max"], horizon)
+            res["G_W"] = wi.gains(res["H"][None], theta, mats["D"])[0]
+        except RedesignError as exc:
+            failure = str(exc)
+
+    def verify():
+        _, rho_v = wi.admissible_sample(frame, mats, limit, d["samples"], seed=2)
+        return float(np.nanmin(rho_v)) if len(rho_v) else float("nan")
+
+    return {"result": res, "failure": failure, "seed_rho": seed_rho, "fraction": fraction,
+            "verify": verify, "infimum": None}
 
 
 def _within(mats, h, limit):

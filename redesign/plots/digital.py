@@ -131,6 +131,9 @@ def plot_optimal_h(problem, result, plt):
     from ..design.digital import redesign_matrices
     from ..design.weighting import characteristic_map, radii_for_weightings
 
+    A, B = problem.model.state_space(problem.model_params)
+    if B.shape[1] > 1:
+        return plot_optimal_h_inputs(problem, result, plt, A, B)
     rows = [r for r in table_dicts(result, "schedule") if r["status"] == "optimal"]
     seed = next(c for c in result.tables["schedule"]["columns"] if c.startswith("rho_H_"))
     seed_label = "[" + " ".join(seed[len("rho_H_"):]) + "]"
@@ -159,7 +162,6 @@ def plot_optimal_h(problem, result, plt):
     axes[1].set_ylabel(f"G_W1, {u_unit}/{x_unit}" if u_unit and x_unit else "G_W1")
     axes[1].legend(fontsize=7)
     axes[1].set_title("recommended gain schedules (first state's gain)", fontsize=9)
-    A, B = problem.model.state_space(problem.model_params)
     n = A.shape[0]
     G0, _, law = problem.design["laws"][0]
     T = 0.1 if 0.1 in problem.design["T"] else problem.design["T"][0]
@@ -176,6 +178,70 @@ def plot_optimal_h(problem, result, plt):
     rest = ", ".join(f"h{j} = 0" for j in range(4, n + 1))
     axes[2].set_title(f"stable weightings (green), law {law}, T = {T:g} s"
                       + (f"; {rest}" if rest else ""), fontsize=8)
+    fig.suptitle(problem.title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def plot_optimal_h_inputs(problem, result, plt, A, B):
+    """Several inputs, first sampling period: the z-plane roots of the optimum, of
+    H = [I 0] and of the continuous loop sampled; the response from the first
+    state's unit initial condition against the continuous loop's at the samples;
+    and the spectral radii of uniformly sampled admissible weightings."""
+    from scipy.linalg import expm
+
+    from ..design import weighting_inputs as wi
+    from ..design.digital import redesign_matrices
+
+    case = result.cases[0]
+    T, G_W = case["T"], np.array(case["gains"]["G_W"])
+    G0 = np.atleast_2d(problem.design["laws"][0][0])
+    n, m = B.shape
+    mats = redesign_matrices(A, B, G0, T)
+    G_I = wi.gains(np.eye(m, n)[None], mats["theta"], mats["D"])[0]
+    loops = {"optimised H": G_W, "H = [I 0]": G_I}
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.6))
+    circle = np.exp(1j * np.linspace(0, 2 * np.pi, 400))
+    axes[0].plot(circle.real, circle.imag, "k-", lw=0.6)
+    for k, (label, G) in enumerate(loops.items()):
+        z = np.linalg.eigvals(mats["phi"] - mats["theta"] @ G)
+        axes[0].plot(z.real, z.imag, f"C{k}x" if k else "C0o", ms=7, label=label)
+    zc = np.exp(np.linalg.eigvals(A - B @ G0) * T)
+    axes[0].plot(zc.real, zc.imag, "C2+", ms=9, label="continuous loop, e^{sT}")
+    axes[0].set_aspect("equal")
+    axes[0].set_xlabel("Re z")
+    axes[0].set_ylabel("Im z")
+    axes[0].legend(fontsize=7, loc="lower left")
+    axes[0].set_title(f"closed-loop roots, T = {T:g} s", fontsize=9)
+    steps = int(min(200, max(10, np.ceil(5.0 / T))))
+    x0 = np.eye(n)[0]
+    t = np.arange(steps + 1) * T
+    names = list(problem.model_params.get("states") or [f"x{j + 1}" for j in range(n)])
+    fine = np.linspace(0, t[-1], 400)
+    cont = np.array([expm((A - B @ G0) * tk) @ x0 for tk in fine])
+    axes[1].plot(fine, cont[:, 0], "C2-", lw=1, label=f"continuous {names[0]}")
+    for k, (label, G) in enumerate(loops.items()):
+        M, x, xs = mats["phi"] - mats["theta"] @ G, x0, [x0]
+        for _ in range(steps):
+            x = M @ x
+            xs.append(x)
+        axes[1].plot(t, np.array(xs)[:, 0], f"C{k}.", ms=4, label=f"{label}: {names[0]}(kT)")
+    axes[1].set_xlabel("t, s")
+    axes[1].set_ylabel(names[0])
+    axes[1].legend(fontsize=7)
+    axes[1].set_title(f"response from {names[0]}(0) = 1", fontsize=9)
+    limit = problem.design["gain_limit"] * float(np.abs(G0).max())
+    frame = wi.WeightingFrame(mats["theta"], mats["D"])
+    _, rho = wi.admissible_sample(frame, mats, limit, 5000, seed=2)
+    axes[2].hist(np.minimum(rho, 1.5), bins=60, color="C7", alpha=0.7, log=True)
+    for k, (label, G) in enumerate(loops.items()):
+        r = float(np.abs(np.linalg.eigvals(mats["phi"] - mats["theta"] @ G)).max())
+        axes[2].axvline(r, color=f"C{k}", label=f"{label}: {r:.4g}")
+    axes[2].axvline(1.0, color="k", lw=0.8)
+    axes[2].set_xlabel("spectral radius (clipped at 1.5)")
+    axes[2].set_ylabel("admissible weightings (uniform sample)")
+    axes[2].legend(fontsize=7)
+    axes[2].set_title(f"every |G_W| <= {limit:.4g}", fontsize=9)
     fig.suptitle(problem.title, fontsize=10)
     fig.tight_layout()
     return fig
