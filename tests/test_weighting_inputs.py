@@ -18,6 +18,15 @@ MOTOR_B = np.array([[0], [0], [10.0]])
 MOTOR_G0 = np.array([[9.99999999999999, 4.269657522430364, 0.5899542484322242]])
 
 
+def _plant():
+    """A, B, G0 of aircraft-lateral-optimal-h, loaded (not solved)."""
+    import redesign
+
+    problem = redesign.load("aircraft-lateral-optimal-h")
+    A, B = problem.model.state_space(problem.model_params)
+    return A, B, np.array(problem.design["laws"][0][0])
+
+
 def _aircraft(solved_problem):
     """(problem, result, A, B, G0) of aircraft-lateral-optimal-h (the tests pass
     ``solved(...)`` themselves: the fixture groups tests by that call)."""
@@ -49,7 +58,7 @@ def test_one_input_through_the_general_route_reaches_the_hyperplane_optimum():
 def test_gains_depend_on_the_row_space_of_h_only(factor, z):
     """G_W = (H theta)^-1 H D is unchanged by a left factor of H, and the frame's
     coordinates of a weighting give it back (aircraft model, T = 0.1 s)."""
-    problem, _, A, B, G0 = _aircraft(solved("aircraft-lateral-optimal-h"))
+    A, B, G0 = _plant()
     mats = redesign_matrices(A, B, G0, 0.1)
     frame = wi.WeightingFrame(mats["theta"], mats["D"])
     H = frame.weighting(np.asarray(z[:frame.size]))
@@ -116,10 +125,47 @@ def test_optimal_h_refuses_a_named_law_for_two_inputs(tmp_path):
     import redesign
     from redesign.errors import ProblemFileError
 
-    problem, _, _, _, _ = _aircraft(solved("aircraft-lateral-optimal-h"))
+    A, B, _ = _plant()
     raw = {"name": "x", "title": "two inputs, a named law", "kind": "optimal-h",
-           "model": {"name": "state-space", "A": problem.model.params["A"],
-                     "B": problem.model.params["B"]},
+           "model": {"name": "state-space", "A": A.tolist(), "B": B.tolist()},
            "design": {"law": "A", "T": 0.1}}
     with pytest.raises(ProblemFileError, match="design.law"):
         redesign.load(raw)
+
+
+def test_robust_two_input_weighting_holds_over_a_dense_grid_of_periods():
+    """robust-weighting on the aircraft over T in [0.1, 0.2] s: the exported 2 x 4 H,
+    rebuilt at 801 periods with python-control's c2d and scipy's expm, has the
+    reported worst-case radius (the grid's maximum within 1e-6 relative, from below:
+    the exchange's local maximisation finds the peak between grid points), beats
+    H = [I 0] over the range, and keeps every |G_W| within the limit."""
+    import control
+    from scipy.linalg import expm
+
+    import redesign
+
+    A, B, G0 = _plant()
+    raw = {"name": "aircraft-robust", "title": "robust two-input weighting",
+           "kind": "robust-weighting",
+           "model": {"name": "state-space", "A": A.tolist(), "B": B.tolist()},
+           "design": {"G0": G0.tolist(), "T_range": [0.1, 0.2], "samples": 200}}
+    result = redesign.solve(raw)
+    assert result.status == "optimal", result.message
+    H = np.array(json.loads(redesign.export_text(result, "json"))["gains"]["H"])
+    cap = 2 * np.abs(G0).max()
+    worst, worst_I, largest = 0.0, 0.0, 0.0
+    for T in np.linspace(0.1, 0.2, 801):
+        sysd = control.c2d(control.ss(A, B, np.eye(4), 0), T, "zoh")
+        phi, theta = np.asarray(sysd.A), np.asarray(sysd.B)
+        D = expm(A * T) - expm((A - B @ G0) * T)
+        for W, name in ((H, "opt"), (np.eye(2, 4), "I")):
+            G = np.linalg.solve(W @ theta, W @ D)
+            rho = np.abs(np.linalg.eigvals(phi - theta @ G)).max()
+            if name == "opt":
+                worst, largest = max(worst, rho), max(largest, np.abs(G).max())
+            else:
+                worst_I = max(worst_I, rho)
+    value = result.objective["value"]
+    assert value * (1 - 1e-6) <= worst <= value * (1 + 1e-9)
+    assert value < worst_I
+    assert largest <= cap * (1 + 1e-6)

@@ -13,6 +13,12 @@ is solved by IPOPT on a finite scenario set and verified over the whole box
 then local maximisation); violators join the set until the verified worst
 case equals t. H is searched in coordinates scaled by one reference
 scenario's column norms of L (they differ by orders of magnitude).
+
+With m > 1 inputs H has m rows and ``G_s = (H theta_s)^-1 H D_s``; each round
+is then :func:`redesign.design.weighting_inputs.minimise_weighting` over the
+scenario set, in the coordinates of the weightings with ``H theta = I`` at
+the reference scenario. A scenario's data is ``(L, theta, D)`` for one input
+and the redesign matrices (a dict) for several.
 """
 
 from dataclasses import dataclass, field
@@ -24,19 +30,39 @@ from ..errors import SolverError
 from .nlp import ipopt_solver
 from .digital import redesign_matrices
 from .robust import EXCHANGE_TOL, MAX_ROUNDS, worst_case_over
+from . import weighting_inputs as wi
 from .weighting import LEAD_FRACTION, characteristic_map, radii_for_weightings
 
 
 def scenario_data(model, params, G0, names, point):
-    """(L, theta, D) of one scenario ``point`` = [T, values of ``names``...]."""
+    """Data of one scenario ``point`` = [T, values of ``names``...]: ``(L, theta, D)``
+    for one input, the redesign matrices (dict) for several."""
     p = {**params, **dict(zip(names, point[1:]))}
     A, B = model.state_space(p)
     mats = redesign_matrices(A, B, G0, float(point[0]))
+    if mats["theta"].shape[1] > 1:
+        return mats
     return characteristic_map(mats), mats["theta"][:, 0], mats["D"]
 
 
+def scenario_gains(data, H):
+    """G_W (m, n) of weighting H (a row, m rows, or their n m entries) at one scenario."""
+    if isinstance(data, dict):
+        theta = data["theta"]
+        H = np.reshape(H, (theta.shape[1], theta.shape[0]))
+        return wi.gains(H[None], theta, data["D"])[0]
+    _, theta, D = data
+    lead = float(H @ theta)
+    return np.full((1, theta.size), np.inf) if lead == 0 else (H @ D / lead)[None, :]
+
+
 def radius_and_gain(data, H):
-    """Spectral radius of the redesigned loop and max |G_W| for unit weighting H."""
+    """Spectral radius of the redesigned loop and max |G_W| for weighting H."""
+    if isinstance(data, dict):
+        G = scenario_gains(data, H)
+        if not np.all(np.isfinite(G)):
+            return np.inf, np.inf
+        return float(wi.radii(G[None], data["phi"], data["theta"])[0]), float(np.abs(G).max())
     L, theta, D = data
     lead = float(H @ theta)
     if lead == 0:
@@ -110,6 +136,10 @@ def _solve_round(datas, S, gain_cap, starts):
     return best
 
 
+#: Starts from the best points of the reference scenario's admissible sample (m > 1).
+SAMPLED_STARTS = 3
+
+
 def minimise_worst_weighting(model, params, G0, names, box, gain_cap, starts, grid=(13, 5)):
     """Scenario exchange for the robust weighting (see the module notes).
 
@@ -128,23 +158,16 @@ def minimise_worst_weighting(model, params, G0, names, box, gain_cap, starts, gr
     mid_T = float(np.sqrt(box[0][0] * box[0][1]))
     reference = [mid_T] + [(lo + hi) / 2 for lo, hi in box[1:]]
     points = [np.array(reference)] + list(corners)
-    L_ref = scenario_data(model, params, G0, names, np.array(reference))[0]
-    S = 1.0 / np.maximum(np.linalg.norm(L_ref, axis=0), 1e-300)
+    solve_round = _round_solver(scenario_data(model, params, G0, names, np.array(reference)),
+                                gain_cap, starts)
     rounds, previous = [], None
     counts = [grid[0]] + [grid[1]] * (len(box) - 1)
     for round_ in range(MAX_ROUNDS):
         datas = [scenario_data(model, params, G0, names, p) for p in points]
-        extra = [previous * S] if previous is not None else []  # last round's polished H
-        z = _solve_round(datas, S, gain_cap, list(starts) + extra)
-        if z is None:
-            raise SolverError(f"IPOPT failed from every start in exchange round {round_ + 1}")
-        H = z[:-1] * S
-        H = H / np.linalg.norm(H)
-        bound = float(z[-1])
-        # IPOPT meets the Schur-Cohn conditions to its tolerance, which coalesced roots
-        # magnify (a root of multiplicity m moves by tol^(1/m)); polishing H on the
-        # eigenvalue radii of the set gives the value the set really attains.
-        H = _polish(datas, H, S, gain_cap)
+        try:
+            H, bound = solve_round(datas, previous)
+        except SolverError as exc:
+            raise SolverError(f"exchange round {round_ + 1}: {exc}") from None
         t = max(radius_and_gain(d, H)[0] for d in datas)
         radius_of = scenario_radius(model, params, G0, names, H, gain_cap)
         worst, point, _ = worst_case_over(radius_of, box, counts, polish=3,
@@ -160,10 +183,48 @@ def minimise_worst_weighting(model, params, G0, names, box, gain_cap, starts, gr
             return RobustWeighting(H, t, worst, dict(zip(["T", *names], point.tolist())),
                                    [dict(zip(["T", *names], p.tolist())) for p in points],
                                    rounds)
-        previous = H / S
+        previous = H  # the next round also starts from this round's weighting
         points.append(point)
     raise SolverError(f"scenario exchange did not close the gap in {MAX_ROUNDS} rounds "
                       f"(t = {t:.6g}, verified worst case {worst:.6g})")
+
+
+def _round_solver(reference, gain_cap, starts):
+    """``solve_round(datas, previous) -> (H, ipopt_t)`` for the inputs of ``reference``.
+
+    One input: IPOPT on the unit sphere of scaled H (:func:`_solve_round`), then
+    Nelder-Mead on the set's eigenvalue radii (:func:`_polish`): IPOPT meets the
+    Schur-Cohn conditions to its tolerance, which coalesced roots magnify (a
+    root of multiplicity m moves by tol^(1/m)), and the polish gives the value
+    the set really attains. Several inputs:
+    :func:`redesign.design.weighting_inputs.minimise_weighting` (which polishes
+    alike), H returned with orthonormal rows.
+    """
+    if isinstance(reference, dict):
+        frame = wi.WeightingFrame(reference["theta"], reference["D"])
+        # also from the best of a uniform sample of the weightings admissible at the
+        # reference (the fixed weightings alone are often far from the optimum)
+        Z, rho = wi.admissible_sample(frame, reference, gain_cap, 2000, seed=1)
+        sampled = [Z[i] for i in np.argsort(rho)[:SAMPLED_STARTS]]
+
+        def solve_round(datas, previous):
+            tried = list(starts) + ([previous] if previous is not None else [])
+            zs = [frame.coordinates(h, reference["theta"]) for h in tried] + sampled
+            res = wi.minimise_weighting(frame, datas, gain_cap, zs)
+            return wi.orthonormal_rows(res["H"]), res["bound"]
+
+        return solve_round
+    S = 1.0 / np.maximum(np.linalg.norm(reference[0], axis=0), 1e-300)
+
+    def solve_round(datas, previous):
+        extra = [previous] if previous is not None else []
+        z = _solve_round(datas, S, gain_cap, list(starts) + extra)
+        if z is None:
+            raise SolverError("IPOPT failed from every start")
+        H = z[:-1] * S
+        return _polish(datas, H / np.linalg.norm(H), S, gain_cap), float(z[-1])
+
+    return solve_round
 
 
 def _polish(datas, H, S, gain_cap):

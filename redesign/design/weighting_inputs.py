@@ -273,10 +273,14 @@ def minimise_weighting(frame, scenarios, cap, starts, objective="spectral_radius
     achieved worst radius with an exact (L1) penalty on the gain limit, so the
     value returned is what the weighting achieves.
 
+    Where IPOPT confirms no point, the admissible starts are polished instead
+    (``bound`` is then None).
+
     Raises
     ------
     SolverError
-        No start led to a point whose eigenvalues confirm it.
+        No start led to a point whose eigenvalues confirm it, and no start is
+        admissible.
     """
     from scipy.optimize import minimize
 
@@ -284,7 +288,7 @@ def minimise_weighting(frame, scenarios, cap, starts, objective="spectral_radius
     radius_only = objective == "spectral_radius"
     runs = []
     for z0 in starts:
-        rho0, excess0 = worst_radius(frame, scenarios, z0, cap)
+        rho0, _ = worst_radius(frame, scenarios, z0, cap)
         if radius_only:
             t0 = min(1.02 * rho0 + 1e-3, 10.0) if np.isfinite(rho0) else 2.0
             x0, lbx, ubx = np.append(z0, t0), [-1e6] * frame.size + [1e-6], [1e6] * (frame.size
@@ -309,8 +313,20 @@ def minimise_weighting(frame, scenarios, cap, starts, objective="spectral_radius
                      "status": stats["return_status"], "confirmed": bool(confirmed)})
     confirmed = sorted((r for r in runs if r["confirmed"]), key=lambda r: r["value"])
     if not confirmed:
-        raise SolverError("IPOPT found no confirmed weighting "
-                          f"(statuses: {sorted({r['status'] for r in runs})})")
+        # IPOPT can fail at a coalesced point, where the conditions' gradients vanish
+        # (seen in scenario exchange); an admissible start is then polished alone
+        admissible = []
+        for z0 in starts:
+            rho0, excess0 = worst_radius(frame, scenarios, z0, cap)
+            if np.isfinite(rho0) and excess0 <= 1e-9 and (radius_only or rho0 <= r_max):
+                admissible.append({"z": np.asarray(z0, float), "rho": rho0, "bound": None,
+                                   "value": rho0 if radius_only else float(f_match(z0)),
+                                   "status": "start (IPOPT: " + ", ".join(
+                                       sorted({r["status"] for r in runs})) + ")"})
+        if not admissible:
+            raise SolverError("IPOPT found no confirmed weighting "
+                              f"(statuses: {sorted({r['status'] for r in runs})})")
+        confirmed = sorted(admissible, key=lambda r: r["value"])
     best = dict(confirmed[0])
 
     def penalised(z):

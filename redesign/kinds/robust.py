@@ -18,7 +18,7 @@ from ..errors import ParameterError, ProblemFileError, SolverError
 from ..problems import fields
 from ..problems.result import Result, table
 from ..design import robust, spectral
-from .common import KindBase, check, result_base, verdict
+from .common import KindBase, check, matrix_columns, result_base, verdict
 from .spectral import validate_design as _validate_spectral
 
 KIND = "robust-spectral-radius"
@@ -244,8 +244,9 @@ class RobustWeightingKind(KindBase):
     gain_limit max|G0|, default 2), ``compare`` = [[h1, ..., hn], ...] fixed
     weightings (default the first state's and the first two states', the
     seed's [1, 0, 0, 0] and [1, 1, 0, 0] on the LST), ``samples`` (random
-    weightings of the independent check, default 4000). Any continuous plant
-    with one input. Method: :mod:`redesign.design.robust_weighting`.
+    weightings of the independent check, default 4000). Any continuous plant;
+    with m > 1 inputs G0 and each ``compare`` entry are m rows (default
+    H = [I 0]). Method: :mod:`redesign.design.robust_weighting`.
     """
 
     KIND = "robust-weighting"
@@ -253,31 +254,43 @@ class RobustWeightingKind(KindBase):
     @staticmethod
     def validate_design(design, model, params, path):
         from .common import gain_from_design
-        from .digital import OptimalHKind
+        from .digital import OptimalHKind, _multi_input_law
         from .lqr import plant_shape, require_state_space
 
         require_state_space(model, RobustWeightingKind.KIND, path)
-        if plant_shape(model)[1] != 1:
-            raise ProblemFileError("robust-weighting is written for one input (H theta is a "
-                                   "scalar)", path, "model.B")
+        n, m = plant_shape(model)
         if getattr(model, "sampling_period", lambda p: None)(params) is not None:
             raise ProblemFileError("robust-weighting redesigns a continuous law: the plant "
                                    "must be continuous (no dt or zoh)", path, "model")
-        first_two, first, _ = OptimalHKind.seed_choices(model.ORDER)
         fields.no_unknown(design, {"law", "G0", "T_range", "uncertainty", "gain_limit",
                                    "compare", "samples"}, "design", path)
-        G0, law = gain_from_design(design, path, key="G0", model=model)
+        if m == 1:
+            first_two, first, _ = OptimalHKind.seed_choices(n)
+            G0, law = gain_from_design(design, path, key="G0", model=model)
+            default_compare = [first, first_two]
+        else:
+            G0, _, law = _multi_input_law(design, "design.", path, n, m)
+            G0, law, default_compare = np.asarray(G0).tolist(), None, [np.eye(m, n).tolist()]
         T_lo, T_hi = fields.interval(design.get("T_range", [0.01, 0.2]), "design.T_range", path)
         if T_lo <= 0 or T_hi > fields.LIMITS["time"]:
             raise ProblemFileError(f"must lie in (0, {fields.LIMITS['time']:g}] s", path,
                                    "design.T_range")
         box = uncertainty_box(fields.table(design.get("uncertainty", {}),
                                            "design.uncertainty", path), model, params, path)
-        compare = [fields.number_list(h, f"design.compare[{i}]", path, model.ORDER,
-                                      maximum=fields.LIMITS["weight"])
-                   for i, h in enumerate(_list_of(design.get("compare", [first, first_two]),
-                                                  "design.compare", path))]
-        if any(not any(h) for h in compare):
+        compare = []
+        for i, h in enumerate(_list_of(design.get("compare", default_compare), "design.compare",
+                                       path)):
+            key = f"design.compare[{i}]"
+            if m == 1:
+                compare.append(fields.number_list(h, key, path, n,
+                                                  maximum=fields.LIMITS["weight"]))
+            else:
+                compare.append(fields.matrix(h, key, path, (m, n),
+                                             maximum=fields.LIMITS["weight"]))
+                if np.linalg.matrix_rank(np.array(compare[-1])) < m:
+                    raise ProblemFileError(f"must have rank {m} (one independent row per "
+                                           "input)", path, key)
+        if any(not np.any(h) for h in compare):
             raise ProblemFileError("a weighting cannot be all zero", path, "design.compare")
         return {"G0": G0, "law": law, "T_range": (T_lo, T_hi), "uncertainty": box,
                 "gain_limit": fields.number(design.get("gain_limit", 2.0), "design.gain_limit",
@@ -291,7 +304,7 @@ class RobustWeightingKind(KindBase):
         from ..design import robust_weighting as rw
 
         model, params, d = problem.model, problem.model_params, problem.design
-        G0 = np.array([d["G0"]], float)
+        G0 = np.atleast_2d(np.array(d["G0"], float))
         names = list(d["uncertainty"])
         box = [d["T_range"], *d["uncertainty"].values()]
         cap = d["gain_limit"] * float(np.abs(G0).max())
@@ -304,21 +317,23 @@ class RobustWeightingKind(KindBase):
             return Result(status="failed", message=str(exc), **base)
         counts = [13] + [5] * len(names)
         spacing = ["log"] + ["linear"] * len(names)
-        rows = [["robust optimum", *opt.H.tolist(), opt.worst,
+        rows = [["robust optimum", *opt.H.ravel().tolist(), opt.worst,
                  *[opt.worst_case[k] for k in ["T", *names]]]]
         for h in starts:
-            H = h / np.linalg.norm(h)
+            H = h / np.linalg.norm(h) if h.ndim == 1 else rw.wi.orthonormal_rows(h)
             value, point, _ = robust.worst_case_over(
                 rw.scenario_radius(model, params, G0, names, H, cap), box, counts, 3, spacing)
-            label = "H = [" + ", ".join(f"{v:g}" for v in h) + "]"
-            rows.append([label, *H.tolist(), value, *point.tolist()])
+            label = "H = " + _bracketed(h)
+            rows.append([label, *H.ravel().tolist(), value, *point.tolist()])
         checks = [check("worst case over the box (13 log-spaced T x 5 per parameter, + local "
                         "maximisation) equals the scenario-set radius",
                         abs(opt.worst - opt.t) <= robust.EXCHANGE_TOL * opt.t,
                         abs(opt.worst - opt.t) / opt.t, f"{opt.worst:.8g} vs {opt.t:.8g}"),
                   _sampled_weightings_check(rw, model, params, G0, names, box, cap, opt,
                                             d["samples"])]
-        columns = ["design", *(f"h{j}" for j in range(1, G0.shape[1] + 1)), "rho_worst",
+        m, n = G0.shape
+        entries = (matrix_columns("h", m, n) if m > 1 else [f"h{j}" for j in range(1, n + 1)])
+        columns = ["design", *entries, "rho_worst",
                    "worst_T",
                    *[f"worst_{k}" for k in names]]
         value, structure, value_check = _exported_weighting_worst(model, params, G0, names,
@@ -342,6 +357,14 @@ class RobustWeightingKind(KindBase):
             verification=checks, **base)
 
 
+def _bracketed(h):
+    """``[1, 0, 0, 0]`` or ``[[1, 0, 0, 0], [0, 1, 0, 0]]`` (numbers as %g)."""
+    h = np.asarray(h, float)
+    if h.ndim > 1:
+        return "[" + ", ".join(_bracketed(row) for row in h) + "]"
+    return "[" + ", ".join(f"{v:g}" for v in h) + "]"
+
+
 def _exported_weighting_worst(model, params, G0, names, opt):
     """40-digit radius of the exported H at the worst scenario and every active one.
 
@@ -349,7 +372,7 @@ def _exported_weighting_worst(model, params, G0, names, opt):
     (:func:`redesign.design.weighting_polish.weighting_radius`). Returns (value, structure, check).
     """
     from ..design import robust_weighting as rw
-    from ..design.digital import gains_for_weightings, redesign_matrices
+    from ..design.digital import redesign_matrices
     from ..design.weighting_polish import weighting_radius
 
     keys = ["T", *names]
@@ -366,10 +389,10 @@ def _exported_weighting_worst(model, params, G0, names, opt):
     for s in active:
         A, B = model.state_space({**params, **{k: s[k] for k in names}})
         values.append(weighting_radius(A, B, G0, float(s["T"]), opt.H))
+        data = rw.scenario_data(model, params, G0, names, np.array([s[k] for k in keys]))
         mats = redesign_matrices(A, B, G0, float(s["T"]))
-        G_W = gains_for_weightings(mats, opt.H[None, :])[0]
         groups = spectral.leading_root_groups(np.linalg.eigvals(
-            mats["phi"] - mats["theta"] @ G_W[None, :]))
+            mats["phi"] - mats["theta"] @ rw.scenario_gains(data, opt.H)))
         parts.append(", ".join(f"{k} = {s[k]:g}" for k in keys) + ": " + "; ".join(
             f"{g['kind']} x{g['multiplicity']}" for g in groups))
     value = max(values)
@@ -380,13 +403,23 @@ def _exported_weighting_worst(model, params, G0, names, opt):
 
 
 def _scenario_set_worst(datas, Hs, cap):
-    """Worst radius of stacked weightings ``Hs`` (N, n) over a scenario set's
-    ``(L, theta, D)``; inf where a redesigned gain exceeds ``cap``. A lower bound
-    of the worst case over the box."""
+    """Worst radius of stacked weightings ``Hs`` (N, n m: rows of H one after the
+    other) over a scenario set; inf where a redesigned gain exceeds ``cap``. A
+    lower bound of the worst case over the box."""
+    from ..design import weighting_inputs as wi
     from ..design.weighting import radii_for_weightings
 
     Hs = np.atleast_2d(np.asarray(Hs, float))
     lower = np.zeros(len(Hs))
+    if isinstance(datas[0], dict):  # several inputs
+        n, m = datas[0]["theta"].shape
+        stacked = Hs.reshape(len(Hs), m, n)
+        for mats in datas:
+            G = wi.gains(stacked, mats["theta"], mats["D"])
+            rho = wi.radii(G, mats["phi"], mats["theta"])
+            big = ~(np.abs(np.nan_to_num(G, nan=np.inf)).max(axis=(1, 2)) <= cap * (1 + 1e-6))
+            lower = np.maximum(lower, np.where(big | ~np.isfinite(rho), np.inf, rho))
+        return lower
     for L, theta, D in datas:
         lead = Hs @ theta
         Hs = np.where(lead[:, None] < 0, -Hs, Hs)
@@ -409,7 +442,8 @@ def _weighting_sensitivity(rw, model, params, G0, names, box, cap, opt, value):
 
     def refine(H):
         return robust.worst_case_over(
-            rw.scenario_radius(model, params, G0, names, np.asarray(H, float), cap), box,
+            rw.scenario_radius(model, params, G0, names,
+                               np.reshape(np.asarray(H, float), opt.H.shape), cap), box,
             [13] + [5] * len(names), 3, ["log"] + ["linear"] * len(names))[0]
 
     sens = sensitivity_table(lambda Hs: _scenario_set_worst(datas, Hs, cap), opt.H,
@@ -422,20 +456,29 @@ def _sampled_weightings_check(rw, model, params, G0, names, box, cap, opt, sampl
     scenario set (a lower bound of their worst case); any below t is re-checked on the box."""
     datas = [rw.scenario_data(model, params, G0, names,
                               np.array([s[k] for k in ["T", *names]])) for s in opt.scenarios]
-    S = 1.0 / np.maximum(np.linalg.norm(datas[0][0], axis=0), 1e-300)
     rng = np.random.default_rng(3)
-    v0 = opt.H / S
-    v0 /= np.linalg.norm(v0)
-    near = v0 + rng.normal(scale=1e-2, size=(samples // 2, v0.size))
-    far = rng.normal(size=(samples - samples // 2, v0.size))
-    Hs = np.vstack([near, far]) * S
-    Hs /= np.linalg.norm(Hs, axis=1, keepdims=True)
+    if isinstance(datas[0], dict):
+        # several inputs: the frame's coordinates at the reference scenario (the first);
+        # far points are uniform over the weightings admissible there
+        frame = rw.wi.WeightingFrame(datas[0]["theta"], datas[0]["D"])
+        z0 = frame.coordinates(opt.H, datas[0]["theta"])
+        near = z0 + rng.normal(scale=1e-2, size=(samples // 2, z0.size))
+        far, _ = rw.wi.admissible_sample(frame, datas[0], cap, samples - samples // 2, seed=3)
+        Hs = frame.weighting(np.vstack([near, far])).reshape(-1, opt.H.size)
+    else:
+        S = 1.0 / np.maximum(np.linalg.norm(datas[0][0], axis=0), 1e-300)
+        v0 = opt.H / S
+        v0 /= np.linalg.norm(v0)
+        near = v0 + rng.normal(scale=1e-2, size=(samples // 2, v0.size))
+        far = rng.normal(size=(samples - samples // 2, v0.size))
+        Hs = np.vstack([near, far]) * S
+        Hs /= np.linalg.norm(Hs, axis=1, keepdims=True)
     lower = _scenario_set_worst(datas, Hs, cap)
     suspects = np.flatnonzero(lower < opt.t * (1 - 1e-9))
     better = 0
     for i in suspects[np.argsort(lower[suspects])][:5]:
         value, _, _ = robust.worst_case_over(
-            rw.scenario_radius(model, params, G0, names, Hs[i], cap), box,
+            rw.scenario_radius(model, params, G0, names, Hs[i].reshape(opt.H.shape), cap), box,
             [13] + [5] * len(names), 3, ["log"] + ["linear"] * len(names))
         better += value < opt.worst * (1 - 1e-6)
     return check(f"no better weighting among {len(Hs)} random ones", better == 0,

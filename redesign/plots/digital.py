@@ -258,16 +258,16 @@ def plot_robust_weighting(problem, result, plt):
     from ..design import robust_weighting as rw
 
     d = problem.design
-    G0 = np.array([d["G0"]], float)
+    G0 = np.atleast_2d(np.array(d["G0"], float))
     names = list(d["uncertainty"])
     cap = d["gain_limit"] * float(np.abs(G0).max())
     Ts = np.geomspace(*d["T_range"], 120)
     corners = list(itertools.product(*d["uncertainty"].values()))
     tab = result.tables["comparison"]
-    n = G0.shape[1]
+    n = G0.size  # entries of H: one row per input
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     for row in tab["rows"]:
-        H = np.array(row[1:1 + n], float)
+        H = np.array(row[1:1 + n], float).reshape(G0.shape if G0.shape[0] > 1 else (-1,))
         nominal = [problem.model_params[k] for k in names]
         rho_nom = rw.scenario_radius(problem.model, problem.model_params, G0, names, H, cap)(
             np.array([[T, *nominal] for T in Ts]))
