@@ -370,6 +370,9 @@ def _start_sweep(tmp_path):
         time.sleep(0.1)
     assert journal.exists(), "the sweep wrote no row in 60 s"
     workers = _children(process.pid)
+    while time.monotonic() < deadline and not workers:  # listed late on a loaded machine
+        time.sleep(0.05)
+        workers = _children(process.pid)
     return process, output, journal, workers
 
 

@@ -692,13 +692,28 @@ def _polish_radius(mats, L, res, limit, samples):
     from ..design.digital import gains_for_weightings
     from ..design.weighting import exact_min_radius_weighting, radii_for_weightings, sample_weightings
 
+    theta, D = mats["theta"][:, 0], mats["D"]
+    n = L.shape[1]
+    companion = np.zeros((n, n))
+    companion[np.arange(1, n), np.arange(n - 1)] = 1.0
+
     def achieved(h):
-        h = np.asarray(h, float) / np.linalg.norm(h)
-        G = gains_for_weightings(mats, h[None, :])[0]
+        # gains_for_weightings and radii_for_weightings of one h, written out: the
+        # same floating-point operations without the stacking (Nelder-Mead calls this
+        # ~1e5 times per schedule; the stacked calls' overhead was most of its cost)
+        h = (np.asarray(h, float) / np.linalg.norm(h))[None, :]
+        den = (h @ theta)[0]
+        if den == 0.0:
+            return np.inf
+        G = (h @ D)[0] / den
         if not np.all(np.isfinite(G)):
             return np.inf
         excess = max(0.0, float(np.abs(G).max()) / limit - 1.0 - 1e-9)  # as _within
-        return float(radii_for_weightings(L, h[None, :])[0]) + 10.0 * excess
+        c = (h @ L.T)[0]
+        if not abs(c[0]) > 1e-14 * np.abs(c).max():
+            return np.nan
+        companion[0] = -c[1:] / c[:1]
+        return float(np.abs(np.linalg.eigvals(companion)).max()) + 10.0 * excess
 
     Hs, rho_s = sample_weightings(L, samples, seed=1)
     G_s = gains_for_weightings(mats, Hs)
