@@ -137,7 +137,8 @@ def test_robust_gains_of_the_sampled_servo_hold_over_the_motor_constant():
 
 def test_lag_sweep_tables_the_parameters_its_configurations_set():
     """lag-sweep on a user's loop: the table's columns are the parameters the
-    configurations set (on P66: tau_e, delta_d, tau_th), one row per configuration."""
+    configurations set (on P66: tau_e, delta_d, tau_th), one row per configuration,
+    and each row's best gain is verified."""
     problem, _ = solved("dc-motor-delay-radius")
     data = json.loads(json.dumps(problem.source))
     data["name"], data["kind"] = "servo-sweep", "lag-sweep"
@@ -149,5 +150,13 @@ def test_lag_sweep_tables_the_parameters_its_configurations_set():
     tab = result.tables["configurations"]
     assert tab["columns"][:2] == ["label", "k2"]
     assert [row[:2] for row in tab["rows"]] == [["k2 = 2", 2.0], ["k2 = 3.9", 3.9]]
+    # each best k1 is a double real root, polished and verified (the Jury check's
+    # margin at a double root is 1e-5: at 1e-6 its float64 recursion misjudged it)
+    assert result.status == "optimal", result.message
+    rows = [dict(zip(tab["columns"], row)) for row in tab["rows"]]
+    assert all(r["best_active_roots"] == "real root at z = +r x2" for r in rows)
+    # k2 = 3.9 is near the two-gain optimum (k2 = 3.918): its best radius is close above
+    # dc-motor-delay-radius's 0.77169 and below the k2 = 2 row's
+    assert 0.77169 < rows[1]["best_rho"] < rows[0]["best_rho"]
     _, p66 = solved("p66-lag-sweep")
     assert p66.tables["configurations"]["columns"][:4] == ["label", "tau_e", "delta_d", "tau_th"]

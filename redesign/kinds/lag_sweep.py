@@ -4,8 +4,9 @@ plant configurations (Sorensen 1970, Figs. 1-3 and Table 1).
 For each configuration: the root locus on the seed's grid (table ``loci``),
 the exact stable interval of the gain (unit-circle
 crossings, :mod:`redesign.analysis.loci`), the seed's grid reading of it, the
-"best" gain (smallest spectral radius, solved and verified as in
-:mod:`redesign.design.spectral`), and the largest root modulus at probe gains.
+"best" gain (smallest spectral radius, solved, polished onto its root
+coalescence and verified as for ``min-spectral-radius``; ``best_rho`` is the
+40-digit radius of the exported gain), and the largest root modulus at probe gains.
 
 ``[design]`` keys
 -----------------
@@ -104,6 +105,7 @@ def analyse_configuration(model, params, variable, bounds, step, probes):
     """One row of the sweep table (see module docstring) and its checks."""
     from ..analysis.loci import affine_family, stable_intervals
     from ..analysis.stability import is_schur_stable
+    from .spectral import polished_optimum
 
     fixed = {k: v for k, v in params.items() if k != variable}
     a, b = affine_family(lambda k: model.characteristic_polynomial({**fixed, variable: k}))
@@ -117,16 +119,23 @@ def analyse_configuration(model, params, variable, bounds, step, probes):
     rho_grid = np.abs(roots).max(axis=-1)
     first, last, grid_best = grid_reading(grid, is_schur_stable(coeffs), rho_grid)
     opt = spectral.minimise_spectral_radius(model, fixed, [variable], [bounds], 6)
-    x = np.array([opt.x[variable]])
-    checks, _ = spectral.verify_optimum(model, fixed, [variable], [bounds], x, opt.radius,
-                                        [20001])
+    # as min-spectral-radius: polished onto its root coalescence (a double root's
+    # float64 neighbours split by 1e-8, beyond the Jury check's margin without it),
+    # the competitors judged against the exact limit within float64 resolution
+    polished = polished_optimum(model, fixed, [variable], [bounds],
+                                np.array([opt.x[variable]]), opt.radius)
+    x = polished["x"]
+    checks, _ = spectral.verify_optimum(model, fixed, [variable], [bounds], x,
+                                        polished["limit"] or polished["radius"], [20001],
+                                        resolution=polished["resolution"])
+    checks.append(polished["check"])
     _, groups = spectral.leading_radius(model, fixed, [variable], x)
     rho_probes = spectral.spectral_radius_at(model, fixed, [variable],
                                              np.array(probes)[:, None])
     row = {"stable_lower": widest[0], "stable_upper": widest[1],
            "stable_intervals": len(intervals),
            "grid_stable_lower": first, "grid_stable_upper": last,
-           "best": float(x[0]), "best_rho": opt.radius, "grid_best": grid_best,
+           "best": float(x[0]), "best_rho": polished["radius"], "grid_best": grid_best,
            "best_active_roots": "; ".join(f"{g['kind']} x{g['multiplicity']}" for g in groups)}
     row.update({probe_column(p): float(r) for p, r in zip(probes, rho_probes)})
     locus = [[float(k), i, float(z.real), float(z.imag), float(abs(z))]
