@@ -615,9 +615,11 @@ def test_bad_zoh_tables(run_cli, tmp_path, zoh, message):
 
 
 def test_robust_weighting_on_a_users_parametric_plant(tmp_path):
-    """One H for T in [0.05, 0.2] s and a +-5 % motor constant on the servo: verified, and
+    """One H for T in [0.05, 0.1] s and a +-20 % motor constant on the servo: verified, and
     a 13 x 9 grid of the box evaluated here by numpy eigenvalues of phi - theta G_W (not the
-    kind's routes) finds nothing above the reported worst case (1e-9)."""
+    kind's routes) finds nothing above the reported worst case (1e-9) and no gain above
+    the limit 2 max |G0| = 20. The limit is active along a curve of the box here, so the
+    exchange holds the scenario set's gains inside it by a margin (it did not end before)."""
     from scipy.linalg import expm
 
     text = SERVO.replace('kind = "lqr"', 'kind = "robust-weighting"').replace(
@@ -626,7 +628,7 @@ def test_robust_weighting_on_a_users_parametric_plant(tmp_path):
         "[design]", '[model.parameters]\nkt = {default = 2.0, range = [0.5, 5.0], '
                     'unit = "N m/A"}\n[design]').replace(
         "q = [100, 1, 1]", "G0 = [10.0, 4.269657522430364, 0.5899542484322242]\n"
-                           "T_range = [0.05, 0.2]\nuncertainty = {kt = [1.9, 2.1]}\n"
+                           "T_range = [0.05, 0.1]\nuncertainty = {kt = [1.6, 2.4]}\n"
                            "samples = 200")
     result = solve_text(tmp_path, text)
     assert result.status == "optimal", result.message
@@ -634,10 +636,12 @@ def test_robust_weighting_on_a_users_parametric_plant(tmp_path):
     H = np.array(result.gains["H"])
     G0 = np.array([[10.0, 4.269657522430364, 0.5899542484322242]])
     B = np.array([[0], [0], [10.0]])
-    worst = 0.0
-    for kt in np.linspace(1.9, 2.1, 9):
+    exchange = result.tables["exchange"]
+    assert exchange["rows"][-1][exchange["columns"].index("gain_margin")] > 0
+    worst, largest = 0.0, 0.0
+    for kt in np.linspace(1.6, 2.4, 9):
         A = np.array([[0, 1, 0], [0, -0.5, kt], [0, -4.0, -20.0]])
-        for T in np.geomspace(0.05, 0.2, 13):
+        for T in np.geomspace(0.05, 0.1, 13):
             M = np.zeros((4, 4))
             M[:3, :3], M[:3, 3:] = A * T, B * T
             E = expm(M)
@@ -645,4 +649,6 @@ def test_robust_weighting_on_a_users_parametric_plant(tmp_path):
             D = phi - expm((A - B @ G0) * T)
             G_W = (H @ D) / (H @ theta[:, 0])
             worst = max(worst, np.abs(np.linalg.eigvals(phi - theta @ G_W[None, :])).max())
+            largest = max(largest, np.abs(G_W).max())
     assert worst <= result.objective["value"] * (1 + 1e-9)
+    assert largest <= 20.0 * (1 + 1e-6)

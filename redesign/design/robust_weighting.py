@@ -12,7 +12,12 @@ is solved by IPOPT on a finite scenario set and verified over the whole box
 (:func:`redesign.design.robust.worst_case_over`: a grid with log-spaced T,
 then local maximisation); violators join the set until the verified worst
 case equals t. H is searched in coordinates scaled by one reference
-scenario's column norms of L (they differ by orders of magnitude).
+scenario's column norms of L (they differ by orders of magnitude). Where the
+verification finds a gain above the limit between the scenarios (the limit
+is then active along a curve of the box, and violators would be added one by
+one without end), later rounds hold the set's gains inside the limit by a
+relative margin, 1e-5 and tenfold after each such round, at most
+:data:`MAX_GAIN_MARGIN`; the table of rounds shows it (``gain_margin``).
 
 With m > 1 inputs H has m rows and ``G_s = (H theta_s)^-1 H D_s``; each round
 is then :func:`redesign.design.weighting_inputs.minimise_weighting` over the
@@ -136,6 +141,8 @@ def _solve_round(datas, S, gain_cap, starts):
     return best
 
 
+#: Largest relative margin by which the scenario set's gains are held inside the limit.
+MAX_GAIN_MARGIN = 1e-2
 #: Starts from the best points of the reference scenario's admissible sample (m > 1).
 SAMPLED_STARTS = 3
 
@@ -160,12 +167,12 @@ def minimise_worst_weighting(model, params, G0, names, box, gain_cap, starts, gr
     points = [np.array(reference)] + list(corners)
     solve_round = _round_solver(scenario_data(model, params, G0, names, np.array(reference)),
                                 gain_cap, starts)
-    rounds, previous = [], None
+    rounds, previous, margin = [], None, 0.0
     counts = [grid[0]] + [grid[1]] * (len(box) - 1)
     for round_ in range(MAX_ROUNDS):
         datas = [scenario_data(model, params, G0, names, p) for p in points]
         try:
-            H, bound = solve_round(datas, previous)
+            H, bound = solve_round(datas, previous, gain_cap * (1.0 - margin))
         except SolverError as exc:
             raise SolverError(f"exchange round {round_ + 1}: {exc}") from None
         t = max(radius_and_gain(d, H)[0] for d in datas)
@@ -173,7 +180,7 @@ def minimise_worst_weighting(model, params, G0, names, box, gain_cap, starts, gr
         worst, point, _ = worst_case_over(radius_of, box, counts, polish=3,
                                           spacing=["log"] + ["linear"] * (len(box) - 1))
         rounds.append({"round": round_ + 1, "scenarios": len(points), "ipopt_t": bound, "t": t,
-                       "verified_worst": worst,
+                       "gain_margin": margin, "verified_worst": worst,
                        **{f"worst_{k}": v for k, v in zip(["T", *names], point.tolist())}})
         from ..progress import stage
 
@@ -185,12 +192,17 @@ def minimise_worst_weighting(model, params, G0, names, box, gain_cap, starts, gr
                                    rounds)
         previous = H  # the next round also starts from this round's weighting
         points.append(point)
+        if not np.isfinite(worst):
+            # a gain above the limit between scenarios: with the limit active along a
+            # curve of the box, adding violators one by one does not end, so the set's
+            # gains are held a little inside the limit (escalated while violations remain)
+            margin = min(MAX_GAIN_MARGIN, max(10.0 * margin, 1e-5))
     raise SolverError(f"scenario exchange did not close the gap in {MAX_ROUNDS} rounds "
                       f"(t = {t:.6g}, verified worst case {worst:.6g})")
 
 
 def _round_solver(reference, gain_cap, starts):
-    """``solve_round(datas, previous) -> (H, ipopt_t)`` for the inputs of ``reference``.
+    """``solve_round(datas, previous, cap) -> (H, ipopt_t)`` for the inputs of ``reference``.
 
     One input: IPOPT on the unit sphere of scaled H (:func:`_solve_round`), then
     Nelder-Mead on the set's eigenvalue radii (:func:`_polish`): IPOPT meets the
@@ -207,22 +219,22 @@ def _round_solver(reference, gain_cap, starts):
         Z, rho = wi.admissible_sample(frame, reference, gain_cap, 2000, seed=1)
         sampled = [Z[i] for i in np.argsort(rho)[:SAMPLED_STARTS]]
 
-        def solve_round(datas, previous):
+        def solve_round(datas, previous, cap):
             tried = list(starts) + ([previous] if previous is not None else [])
             zs = [frame.coordinates(h, reference["theta"]) for h in tried] + sampled
-            res = wi.minimise_weighting(frame, datas, gain_cap, zs)
+            res = wi.minimise_weighting(frame, datas, cap, zs)
             return wi.orthonormal_rows(res["H"]), res["bound"]
 
         return solve_round
     S = 1.0 / np.maximum(np.linalg.norm(reference[0], axis=0), 1e-300)
 
-    def solve_round(datas, previous):
+    def solve_round(datas, previous, cap):
         extra = [previous] if previous is not None else []
-        z = _solve_round(datas, S, gain_cap, list(starts) + extra)
+        z = _solve_round(datas, S, cap, list(starts) + extra)
         if z is None:
             raise SolverError("IPOPT failed from every start")
         H = z[:-1] * S
-        return _polish(datas, H / np.linalg.norm(H), S, gain_cap), float(z[-1])
+        return _polish(datas, H / np.linalg.norm(H), S, cap), float(z[-1])
 
     return solve_round
 
