@@ -162,7 +162,7 @@ def test_sampled_cycle_tends_to_the_continuous_one():
 
 @pytest.mark.parametrize("override, message", [
     ("model.D=[[0.1]]", "model.D: the sampled loop needs no feedthrough"),
-    ("model.dt=0.1", "model.dt"),
+    ("model.dt=0.1", "design.box.T: the plant is sampled (model.dt): its period is fixed"),
     ("design.n=2", "design.n: must be >= 3"),
     ("design.initial=[1.0, 2.0]", "design.initial needs one order n"),
     ("design.n=[4, 4]", "design.n: orders repeat"),
@@ -182,3 +182,49 @@ def test_a_failed_cross_check_fails_the_sampled_loop(run_cli, monkeypatch):
                         lambda *a, **k: 0.0)
     code, out, _ = run_cli("solve", "mass-spring-sampled-saturation")
     assert code == 1 and out.startswith("mass-spring-sampled-saturation: failed")
+
+
+def _sampled_mass_spring(T, **design):
+    """The mass-spring loop of mass-spring-sampled-saturation, discretised by control.c2d."""
+    import control
+
+    A = np.array([[0, 1, 0], [0, 0, 1], [0, -1, -0.5]])
+    B = np.array([[0], [0], [1.0]])
+    d = control.c2d(control.ss(A, B, [[1, 0, 0]], 0), T, "zoh")
+    return {"name": "ms-dt", "title": "mass-spring, sampled", "kind": "limit-cycle-discrete",
+            "model": {"name": "state-space", "A": np.asarray(d.A).tolist(),
+                      "B": np.asarray(d.B).tolist(), "C": [[1, 0, 0]], "dt": T},
+            "design": {"nonlinearity": {"type": "saturation", "limit": 1.0}, "n": [4],
+                       **design}}
+
+
+def test_plant_with_dt_has_the_phases_and_amplitudes_derived_by_hand():
+    """dt plant at the n = 4 period T = 2.0201896 s of mass-spring-sampled-saturation:
+    the (phi, a) scan finds exactly two period-4T oscillations. phi = 0: N = 1/a and
+    a = -L(T, j) = 2.0607792, that problem's own reference. phi = 45 deg: the samples
+    (a/sqrt 2)[1, -1, -1, 1] all saturate, N = sqrt(2)/a, a = -sqrt(2) L(T, j). Both to
+    1e-9 (the references' brentq tolerance); the degree check passes."""
+    import redesign
+
+    T, a4 = 2.0201895990109313, 2.0607791796010106
+    result = redesign.solve(_sampled_mass_spring(T))
+    assert result.status == "optimal", result.message
+    rows = [dict(zip(result.tables["solutions"]["columns"], r))
+            for r in result.tables["solutions"]["rows"]]
+    assert [round(r["phi_deg"], 6) for r in rows] == [0.0, 45.0]
+    assert rows[0]["amplitude"] == pytest.approx(a4, abs=1e-9)
+    assert rows[1]["amplitude"] == pytest.approx(np.sqrt(2) * a4, abs=1e-9)
+    assert all(r["T"] == T for r in rows)
+    # a Newton start near the second one reaches it
+    start = redesign.solve(_sampled_mass_spring(T, initial=[50.0, 3.0]))
+    assert start.gains["phi_deg"] == pytest.approx(45.0, abs=1e-6)
+
+
+def test_plant_with_dt_refuses_a_given_phase(run_cli, tmp_path):
+    """With dt the sample phase is an unknown: design.phi_deg is refused (exit 2)."""
+    import tomli_w
+
+    path = tmp_path / "ms-dt.toml"
+    path.write_text(tomli_w.dumps(_sampled_mass_spring(1.0, phi_deg=10.0)))
+    code, _, err = run_cli("solve", str(path))
+    assert code == 2 and "design.phi_deg: the plant is sampled" in err, err

@@ -57,6 +57,10 @@ class Balance:
             out[ok] = 1.0 + self.N(X[:, 1]) * self.G(X[:, 0])
         return out
 
+    def grid(self, x, a):
+        """1 + N G on the grid x (rows) by A (columns): shape (len(x), len(a))."""
+        return 1.0 + self.G(x)[:, None] * self.N(a)[None, :]
+
     def jacobian_log(self, Y):
         """d(Re, Im)/d(ln x, ln A) by central differences; shape (k, 2, 2)."""
         Y = np.atleast_2d(Y)
@@ -214,6 +218,10 @@ class Scan:
 def scan(balance, x_box, a_box, points=160):
     """Every solution of 1 + N G = 0 with x in ``x_box`` and A in ``a_box``.
 
+    ``balance`` is a :class:`Balance` or any object with its ``grid``,
+    ``residual_log`` and ``jacobian_log`` (e.g.
+    :class:`redesign.design.nonlinear_loop.PhaseBalance`, where N depends on x).
+
     A ``points`` x ``points`` logarithmic grid brackets the cells where both
     Re and Im change sign; Newton polishes each bracket (and its neighbours'
     centres if the bracket fails); solutions inside the box are kept once
@@ -221,9 +229,7 @@ def scan(balance, x_box, a_box, points=160):
     """
     lx = np.linspace(*np.log(x_box), points)
     la = np.linspace(*np.log(a_box), points)
-    g = balance.G(np.exp(lx))
-    nvals = balance.N(np.exp(la))
-    F = 1.0 + g[:, None] * nvals[None, :]
+    F = balance.grid(np.exp(lx), np.exp(la))
     cells = []
     for part in (F.real, F.imag):
         s = np.sign(part)

@@ -221,17 +221,18 @@ def sequence_describing_function(element, amplitude, phi, n):
     ----------
     amplitude : array_like
         a > 0, in the element's input units.
-    phi : float
-        Phase of the samples, rad.
+    phi : float or array_like
+        Phase of the samples, rad (an array: one per amplitude, broadcast with it).
     n : int
         Samples per period (>= 3).
 
     Returns
     -------
-    complex ndarray, the shape of ``amplitude``
+    complex ndarray, the shape of ``amplitude`` (broadcast with ``phi``)
     """
-    a = np.asarray(amplitude, float)
-    x = a.reshape(-1, 1) * sample_phases(n, phi)
+    a, phase = np.broadcast_arrays(np.asarray(amplitude, float), np.asarray(phi, float))
+    k = np.arange(describing.check_order(n))
+    x = a.reshape(-1, 1) * np.cos(2.0 * np.pi * k / n + phase.reshape(-1, 1))
     return describing.sampled_ratio(element.steady(x), x).reshape(a.shape)
 
 
@@ -278,6 +279,50 @@ def sampled_balance(response, element, n, phi):
     """
     return Balance(lambda a: sequence_describing_function(element, a, phi, n),
                    response.response(n))
+
+
+#: Start of the window of sample phases scanned, as a fraction of N's period 2 pi/n:
+#: an irrational offset keeps the symmetric phases (0, pi/n), where solutions often
+#: lie, off the window's edges.
+PHASE_OFFSET = -0.3819660112501051
+
+
+class PhaseBalance:
+    """1 + N(a, phi, n) L_n = 0 in the unknowns (phi, a), the period fixed.
+
+    For a plant already sampled (period T fixed), L_n = L(e^{j 2 pi/n}) is one
+    number and the unknowns of a period-nT oscillation are the amplitude a and
+    the phase phi of its samples. N repeats when phi grows by 2 pi/n (the
+    samples shift by one), so one window of that width holds every solution;
+    it is scanned as x = 1 + (phi - phi_0) n/(2 pi) in [1, 2], phi_0 =
+    :data:`PHASE_OFFSET` 2 pi/n, so the machinery of
+    :func:`redesign.analysis.harmonic.scan` (log coordinates) applies.
+    """
+
+    def __init__(self, element, n, L_n):
+        self.element, self.n, self.L_n = element, int(n), complex(L_n)
+        self.phi_0 = PHASE_OFFSET * 2.0 * np.pi / self.n
+
+    def phase(self, x):
+        """phi (rad) of the scan coordinate x."""
+        return self.phi_0 + 2.0 * np.pi * (np.asarray(x, float) - 1.0) / self.n
+
+    def grid(self, x, a):
+        rows = [sequence_describing_function(self.element, a, phi, self.n)
+                for phi in self.phase(x)]
+        return 1.0 + self.L_n * np.array(rows)
+
+    def residual_log(self, Y):
+        Y = np.atleast_2d(np.asarray(Y, float))
+        out = np.full(len(Y), np.nan + 0j)
+        ok = np.all(np.isfinite(Y) & (np.abs(Y) < 700.0), axis=1)
+        if ok.any():
+            X = np.exp(Y[ok])
+            out[ok] = 1.0 + self.L_n * sequence_describing_function(
+                self.element, X[:, 1], self.phase(X[:, 0]), self.n)
+        return out
+
+    jacobian_log = Balance.jacobian_log
 
 
 def balance(A, B, C, D, element):

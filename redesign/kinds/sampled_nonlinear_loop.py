@@ -7,6 +7,13 @@ default 4), ``phi_deg`` (phase of the samples, a number or a list, default 0),
 amplitude = [1e-3, 1e3] times the element's size}, ``grid`` (160),
 ``initial`` = [T0, a0] (one n and one phi only).
 
+A plant given in discrete time (``dt``, or ``zoh`` = {T, delay}) has its period
+fixed: then for every n the kind finds the amplitudes a and sample phases phi
+that balance, 1 + N(a, phi, n) L(e^{j 2 pi/n}) = 0
+(:class:`redesign.design.nonlinear_loop.PhaseBalance`: one window of phases,
+2 pi/n wide, holds them all); ``phi_deg`` is then an unknown, ``box`` has only
+``amplitude``, and ``initial`` = [phi0_deg, a0].
+
 The loop is ``u(t) = -n(y(kT))`` held over each period T. For every (n, phi)
 the kind finds each sampling period T at which a period-nT oscillation
 ``y_k = a cos(2 pi k/n + phi)`` balances, 1 + N(a, phi, n) L(T, e^{j 2 pi/n}) =
@@ -20,6 +27,7 @@ period grows; where it has one, the sampled cycle nearest to it.
 
 import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -66,9 +74,15 @@ def validate(design, model, params, path):
     from . import limit_cycle as lck
     from .nonlinear_loop import _loop
 
-    if getattr(model, "sampling_period", lambda p: None)(params) is not None:
-        raise ProblemFileError(f"{KIND} samples a continuous plant at the periods it scans "
-                               "(this one has dt)", path, "model.dt")
+    dt = getattr(model, "sampling_period", lambda p: None)(params)
+    if dt is not None:
+        fixed = "the plant is sampled (model.dt): its period is fixed"
+        if "phi_deg" in design:
+            raise ProblemFileError(f"{fixed}, and the phase of the samples is an unknown "
+                                   "(reported per solution)", path, "design.phi_deg")
+        if isinstance(design.get("box"), dict) and "T" in design["box"]:
+            raise ProblemFileError(f"{fixed}, so the box has only amplitude", path,
+                                   "design.box.T")
     fields.no_unknown(design, {"nonlinearity", "input", "output", "n", "phi_deg", "box", "grid",
                                "initial"}, "design", path)
     out, size, hysteresis = _loop(design, model, path, KIND)
@@ -85,21 +99,30 @@ def validate(design, model, params, path):
         raise ProblemFileError("the sampled loop needs no feedthrough from the input to the "
                                "output (D = 0): the element's output would act on its own "
                                "sample", path, "model.D")
+    amplitudes = [max(1e-3 * size, 1.001 * hysteresis), 1e3 * size]
     out.update({
+        "dt": dt,
         "n": _orders(design.get("n", 4), path),
-        "phi_deg": _phases(design.get("phi_deg", 0.0), path),
+        "phi_deg": None if dt is not None else _phases(design.get("phi_deg", 0.0), path),
         "box": lck.validate_box(design.get("box", {}),
-                                {"T": default_period_box(A),
-                                 "amplitude": [max(1e-3 * size, 1.001 * hysteresis),
-                                               1e3 * size]}, path),
+                                {"amplitude": amplitudes} if dt is not None else
+                                {"T": default_period_box(A), "amplitude": amplitudes}, path),
         "grid": fields.integer(design.get("grid", 160), "design.grid", path, 8, 2000),
-        "initial": (lck.validate_point(design["initial"], "design.initial", path)
-                    if "initial" in design else None)})
-    if out["box"]["T"][1] > fields.LIMITS["time"]:
+        "initial": None})
+    if "initial" in design:
+        if dt is None:
+            out["initial"] = lck.validate_point(design["initial"], "design.initial", path)
+        else:  # [phi0 in degrees (any sign), a0 > 0]
+            phi0, a0 = fields.number_list(design["initial"], "design.initial", path, 2)
+            if a0 <= 0:
+                raise ProblemFileError(f"the amplitude must be > 0; got {a0:g}", path,
+                                       "design.initial[1]")
+            out["initial"] = [phi0, a0]
+    if dt is None and out["box"]["T"][1] > fields.LIMITS["time"]:
         raise ProblemFileError(f"must be <= {fields.LIMITS['time']:g} s", path, "design.box.T")
-    if out["initial"] is not None and len(out["n"]) * len(out["phi_deg"]) > 1:
-        raise ProblemFileError("design.initial needs one order n and one phase phi_deg", path,
-                               "design.initial")
+    if out["initial"] is not None and len(out["n"]) * len(out["phi_deg"] or [0]) > 1:
+        raise ProblemFileError("design.initial needs one order n" + (
+            " and one phase phi_deg" if dt is None else ""), path, "design.initial")
     return out
 
 
@@ -107,45 +130,62 @@ def solve(problem):
     from ..analysis import harmonic
     from . import limit_cycle as lck
     from .nonlinear_loop import loop_matrices, make_element
-    from ..design.nonlinear_loop import sampled_balance, sampled_response
+    from ..analysis.sampling import response_at
+    from ..design.nonlinear_loop import PhaseBalance, sampled_balance, sampled_response
 
     d = problem.design
     base = result_base(problem, KIND)
     t_start = time.perf_counter()
     A, b, c, _ = loop_matrices(problem)
     element = make_element(d["nonlinearity"])
-    response = sampled_response(A, b, c)
-    box = d["box"]
+    box, dt = d["box"], d["dt"]
     found, scans, balances, checks = [], [], [], []
-    for n in d["n"]:
-        for phi_deg in d["phi_deg"]:
-            eq = sampled_balance(response, element, n, math.radians(phi_deg))
-            sc = harmonic.scan(eq, box["T"], box["amplitude"], d["grid"])
-            scans.append((n, phi_deg, sc))
+    if dt is None:
+        response = sampled_response(A, b, c)
+        x_box, unknown = box["T"], "T"
+        for n in d["n"]:
+            for phi_deg in d["phi_deg"]:
+                eq = sampled_balance(response, element, n, math.radians(phi_deg))
+                sc = harmonic.scan(eq, x_box, box["amplitude"], d["grid"])
+                scans.append((n, f"phi {phi_deg:g} deg", sc))
+                balances.append(eq)
+                found += [Solution(n, phi_deg, r.x, r) for r in sc.roots]
+    else:  # the period is the plant's: the phase of the samples is the other unknown
+        x_box, unknown = (1.0, 2.0), "phase coordinate"
+        for n in d["n"]:
+            eq = PhaseBalance(element, n, response_at(A, b, c, np.exp(2j * math.pi / n)))
+            sc = harmonic.scan(eq, x_box, box["amplitude"], d["grid"])
+            scans.append((n, "phase window", sc))
             balances.append(eq)
-            found += [(n, phi_deg, r) for r in sc.roots]
-    found.sort(key=lambda item: (item[2].x, item[0], item[1]))
+            found += [Solution(n, math.degrees(float(eq.phase(r.x))), dt, r) for r in sc.roots]
+    found.sort(key=lambda s: (s.T, s.n, s.phi_deg, s.root.amplitude))
     tables = {"solutions": table(
         ["n", "phi_deg", "T", "amplitude", "frequency_rad_s", "residual"],
-        [[n, p, r.x, r.amplitude, 2 * math.pi / (n * r.x), r.residual] for n, p, r in found])}
+        [[s.n, s.phi_deg, s.T, s.root.amplitude, 2 * math.pi / (s.n * s.T), s.root.residual]
+         for s in found])}
     complete = all(sc.complete for _, _, sc in scans)
-    checks.append(check("for every (n, phi), the signed count of the solutions equals the "
-                        "winding number around the box", complete,
-                        sum(sc.degree for _, _, sc in scans),
-                        "; ".join(f"n {n}, phi {p:g} deg: winding {sc.winding}, "
-                                  f"{len(sc.roots)} solutions" for n, p, sc in scans)))
+    checks.append(check("for every " + ("(n, phi)" if dt is None else "n") + ", the signed "
+                        "count of the solutions equals the winding number around the box",
+                        complete, sum(sc.degree for _, _, sc in scans),
+                        "; ".join(f"n {n}, {what}: winding {sc.winding}, "
+                                  f"{len(sc.roots)} solutions" for n, what, sc in scans)))
     chosen = None
     if d["initial"] is not None:
         sc = scans[0][2]  # validation allows one (n, phi) with design.initial
-        index, start_check = lck.from_initial(balances[0], d["initial"], sc.roots, "T",
-                                              [box["T"], box["amplitude"]])
+        start = list(d["initial"])
+        if dt is not None:  # [phi0_deg, a0] in the scan's coordinates, within the window
+            width = 360.0 / d["n"][0]
+            offset = (start[0] - math.degrees(balances[0].phi_0)) % width
+            start[0] = 1.0 + offset / width
+        index, start_check = lck.from_initial(balances[0], start, sc.roots, unknown,
+                                              [x_box, box["amplitude"]])
         checks.append(start_check)
         if index is not None:
-            chosen = next(i for i, (_, _, r) in enumerate(found) if r is sc.roots[index])
+            chosen = next(i for i, s in enumerate(found) if s.root is sc.roots[index])
     elif found:
         chosen = 0
     if found:
-        checks.append(_cross_check(A, b, c, d["nonlinearity"], found))
+        checks.append(_cross_check(A, b, c, dt, d["nonlinearity"], found))
     solver = {"name": "scan (log grid) + damped Newton; MINPACK hybr cross-check",
               "time_s": time.perf_counter() - t_start,
               "brackets": sum(sc.brackets for _, _, sc in scans)}
@@ -156,42 +196,55 @@ def solve(problem):
                    if found else "no solution found, and the degree check is inconclusive")
         return Result(status=status, message=message, tables=tables, verification=checks,
                       solver=solver, **base)
-    n, phi_deg, root = found[chosen]
+    best = found[chosen]
     return Result(
         **verdict(checks),
-        gains=_gains(n, phi_deg, root),
-        cases=[{"case": f"solution {i} (n = {m}, phi = {p:g} deg)", "T": r.x,
-                "gains": _gains(m, p, r)} for i, (m, p, r) in enumerate(found)],
+        gains=_gains(best),
+        cases=[{"case": f"solution {i} (n = {s.n}, phi = {s.phi_deg:g} deg)", "T": s.T,
+                "gains": _gains(s)} for i, s in enumerate(found)],
         objective={"name": "|1 + N(a, phi, n) L(T, e^{j 2 pi/n})| at the solution",
-                   "value": root.residual},
-        closed_loop={"domain": "z", "n": n, "phi_deg": phi_deg, "solutions": len(found)},
+                   "value": best.root.residual},
+        closed_loop={"domain": "z", "n": best.n, "phi_deg": best.phi_deg,
+                     "solutions": len(found)},
         certificate={"winding_numbers": [sc.winding for _, _, sc in scans],
                      "signed_counts": [sc.degree for _, _, sc in scans]},
         tables=tables, verification=checks,
         solver={**solver, "element": d["nonlinearity"]["type"]}, **base)
 
 
-def _gains(n, phi_deg, root):
-    return {"T": root.x, "amplitude": root.amplitude, "frequency": 2 * math.pi / (n * root.x),
-            "n": n, "phi_deg": phi_deg}
+@dataclass
+class Solution:
+    """One period-nT oscillation: order, sample phase (deg), period (s), scan root."""
+
+    n: int
+    phi_deg: float
+    T: float
+    root: object
 
 
-def _cross_check(A, b, c, spec, found):
-    """Each solution with L from python-control's ZOH discretisation and N from the
-    element stepped through the samples until its output repeats."""
+def _gains(s):
+    return {"T": s.T, "amplitude": s.root.amplitude, "frequency": 2 * math.pi / (s.n * s.T),
+            "n": s.n, "phi_deg": s.phi_deg}
+
+
+def _cross_check(A, b, c, dt, spec, found):
+    """Each solution with L from python-control (the continuous plant discretised by
+    ``c2d`` at its T, or the discrete plant evaluated at z) and N from the element
+    stepped through the samples until its output repeats."""
     import control
 
     from .nonlinear_loop import make_element
     from ..design.nonlinear_loop import stepped_sequence_describing_function
 
-    plant = control.ss(A, b[:, None], c[None, :], 0.0)
+    plant = control.ss(A, b[:, None], c[None, :], 0.0, *([dt] if dt is not None else []))
     worst = 0.0
-    for n, phi_deg, r in found:
-        sysd = control.c2d(plant, r.x, "zoh")
-        L = complex(np.squeeze(sysd(np.exp(2j * math.pi / n))))
-        N = stepped_sequence_describing_function(make_element(spec), r.amplitude,
-                                                 math.radians(phi_deg), n)
+    for s in found:
+        sysd = plant if dt is not None else control.c2d(plant, s.T, "zoh")
+        L = complex(np.squeeze(sysd(np.exp(2j * math.pi / s.n))))
+        N = stepped_sequence_describing_function(make_element(spec), s.root.amplitude,
+                                                 math.radians(s.phi_deg), s.n)
         worst = max(worst, abs(1 + N * L))
-    return check("every solution satisfies 1 + N L = 0 with L from python-control (c2d, zoh) "
+    route = "the discrete plant at z" if dt is not None else "c2d, zoh"
+    return check(f"every solution satisfies 1 + N L = 0 with L from python-control ({route}) "
                  "and N from the element stepped through the samples", worst <= CROSS_TOL,
                  worst, f"max |1 + N L| = {worst:.2e}")
