@@ -244,3 +244,53 @@ def test_lst_optimum_beats_a_dense_line_of_equal_poles():
         values.append(np.inf if value is None else value)
     assert min(values) >= result.objective["value"] * (1 - 1e-9)
     assert not np.all(np.isfinite(values)), "the band has unstable stretches (law B)"
+
+
+def test_two_input_plant_realised_from_its_exported_controller():
+    """The two-input aircraft (aircraft-lateral-optimal-h), outputs yaw rate and bank
+    angle, its LQR law realised with first-order elements (beta = 0.01 s for all four):
+    the 2 x 2 controller exported as JSON (num, den per element), closed around the
+    plant by python-control (each element tf -> ss, feedback), has the closed-loop
+    poles the result reports (1e-6 relative: tf2ss and feedback add rounding); its
+    truncated series keeps the state-feedback poles; and output-feedback finds a
+    stable realisation with a step mismatch below 10 %."""
+    import json
+
+    import control
+
+    import redesign
+
+    problem = redesign.load("aircraft-lateral-optimal-h")
+    A, B = problem.model.state_space(problem.model_params)
+    C = np.array([[0, 0, 1.0, 0], [0, 0, 0, 1.0]])
+    G = np.array(problem.design["laws"][0][0])
+    plant = control.ss(A, B, C, np.zeros((2, 2)))
+    design = {"G": G.tolist(), "outputs": ["y[0]", "y[1]"]}
+    result = redesign.solve(redesign.Problem(kind="dynamic-controller", plant=plant,
+                                             design={**design, "beta": [0.01]}))
+    assert result.status == "optimal", result.message
+    ctl = json.loads(redesign.export_text(result, "json"))["controller"]
+    assert np.shape(ctl["num"])[:2] == (2, 2)  # inputs x outputs
+    # H (2 x 2) assembled from its four SISO elements, u_i = sum_j H_ij y_j
+    # (python-control converts SISO transfer functions only)
+    blocks = [(i, j, control.ss(control.tf(ctl["num"][i][j], ctl["den"][i][j])))
+              for i in range(2) for j in range(2)]
+    k = sum(b.nstates for _, _, b in blocks)
+    Ac, Bc, Cc, Dc, at = np.zeros((k, k)), np.zeros((k, 2)), np.zeros((2, k)), np.zeros((2, 2)), 0
+    for i, j, b in blocks:
+        sl = slice(at, at + b.nstates)
+        Ac[sl, sl], Bc[sl, j], Cc[i, sl] = b.A, np.ravel(b.B), np.ravel(b.C)
+        Dc[i, j] += float(np.ravel(b.D)[0])
+        at += b.nstates
+    loop = control.feedback(plant, control.ss(Ac, Bc, Cc, Dc), sign=-1)
+    poles = np.sort_complex(np.linalg.eigvals(np.asarray(loop.A)))
+    reported = np.sort_complex(np.array(result.closed_loop["poles"], complex))
+    assert np.allclose(poles, reported, rtol=1e-6, atol=1e-9)
+    # the truncated series (derivative feedback) keeps the state-feedback poles exactly;
+    # the realised elements' poles at -100 move them, and the loop stays stable
+    truncated = np.sort_complex(np.array(result.closed_loop["truncated_series_poles"], complex))
+    assert np.allclose(truncated, np.sort_complex(np.linalg.eigvals(A - B @ G)), rtol=1e-9)
+    assert poles.real.max() < 0
+    searched = redesign.solve(redesign.Problem(kind="output-feedback", plant=plant,
+                                               design=design))
+    assert searched.status == "optimal" and searched.objective["value"] < 0.1

@@ -45,6 +45,10 @@ def _validate_common(design, model, path, extra):
         except (ParameterError, DimensionError) as exc:
             raise ProblemFileError(str(exc), path, "design.poles") from None
         out["G"], out["law"] = None, None
+    elif "G" in design and _inputs(model) > 1:  # m rows of n gains
+        out["G"] = fields.matrix(design["G"], "design.G", path, (_inputs(model), model.ORDER),
+                                 maximum=fields.LIMITS["gain"])
+        out["law"], out["poles"] = None, None
     elif "G" in design or hasattr(model, "CONTROL_LAWS"):
         out["G"], out["law"] = gain_from_design(design, path, model=model)
         out["poles"] = None
@@ -65,6 +69,12 @@ def _validate_common(design, model, path, extra):
     out["horizon"] = (fields.number(design["horizon"], "design.horizon", path, 0.0, True,
                                     fields.LIMITS["time"]) if "horizon" in design else None)
     return out
+
+
+def _inputs(model):
+    from .lqr import plant_shape
+
+    return plant_shape(model)[1]
 
 
 def _plant_and_gain(problem):
@@ -276,18 +286,35 @@ def _cascade_check(nG, dG, cascade, num, den):
                  err, f"largest relative difference on s = j[0.01, 1000] rad/s: {err:.1e}")
 
 
-def _betas_field(value, path, outputs):
-    """design.beta: one list (one output) or one list per output."""
+def _betas_field(value, path, outputs, inputs=1):
+    """design.beta as one list per controller element (inputs x outputs).
+
+    Given as one list (every element), one list per output (each input's
+    elements alike), or, with several inputs, a list per input of one list per
+    output.
+    """
     key = "design.beta"
+    r = len(outputs)
     if not isinstance(value, list):
         raise ProblemFileError(f"must be a list of numbers or of lists; got {value!r}", path, key)
-    if all(not isinstance(v, list) for v in value):
-        value = [value]
-    if len(value) != len(outputs):
-        raise ProblemFileError(f"needs one coefficient list per output ({len(outputs)}); got "
-                               f"{len(value)}", path, key)
-    return [[fields.number_list(v, f"{key}[{j}]", path, maximum=fields.LIMITS["pole"])
-             for j, v in enumerate(value)]]
+
+    def coefficients(v, where):
+        return fields.number_list(v, where, path, maximum=fields.LIMITS["pole"])
+
+    if all(not isinstance(v, list) for v in value):  # one list for every element
+        beta = coefficients(value, key)
+        return [[list(beta) for _ in range(r)] for _ in range(inputs)]
+    if all(isinstance(v, list) and all(not isinstance(w, list) for w in v) for v in value):
+        if len(value) != r:
+            raise ProblemFileError(f"needs one coefficient list per output ({r}); got "
+                                   f"{len(value)}", path, key)
+        row = [coefficients(v, f"{key}[{j}]") for j, v in enumerate(value)]
+        return [[list(b) for b in row] for _ in range(inputs)]
+    if len(value) != inputs or any(not isinstance(v, list) or len(v) != r for v in value):
+        raise ProblemFileError(f"as one list per element: {inputs} rows (inputs) of {r} lists "
+                               "(outputs)", path, key)
+    return [[coefficients(w, f"{key}[{i}][{j}]") for j, w in enumerate(v)]
+            for i, v in enumerate(value)]
 
 
 class DynamicControllerKind(KindBase):
@@ -295,8 +322,9 @@ class DynamicControllerKind(KindBase):
 
     ``[design]``: the state feedback as ``poles`` (placed exactly) or ``G``
     (or ``law`` for models with control laws); ``outputs`` (default: the
-    model's first); ``beta`` = [beta_1, ...] (one list per output; the
-    seed's Examples 6-1 and 6-2); optional ``p`` (series terms) and
+    model's first); ``beta`` = [beta_1, ...] (one list for every element,
+    one list per output as in the seed's Examples 6-1 and 6-2, or with m
+    inputs m rows of one list per output); optional ``p`` (series terms) and
     ``horizon`` (s, of the step comparison).
     """
 
@@ -308,7 +336,7 @@ class DynamicControllerKind(KindBase):
         if "beta" not in design:
             raise ProblemFileError("missing: the controller denominator coefficients", path,
                                    "design.beta")
-        out["beta"] = _betas_field(design["beta"], path, out["outputs"])
+        out["beta"] = _betas_field(design["beta"], path, out["outputs"], _inputs(model))
         return out
 
     @staticmethod
