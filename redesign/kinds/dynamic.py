@@ -453,8 +453,10 @@ def _simulated_mismatch(A, B, C, D, G, loop, times):
         scale = scale[0]
         b = np.asarray(b, float)[:, 0] / scale
         c = np.asarray(c, float)[:1] * scale
-        size = np.abs(np.linalg.solve(M, b))
-        atol = 1e-12 * np.where(size > 0, size, size.max())
+        # one absolute tolerance, 1e-12 of the largest steady state (the balanced states
+        # are of one size): per-state tolerances from steady values near zero asked for
+        # 1e-18 and took Radau 1e6 steps on a 3-state servo
+        atol = 1e-12 * float(np.abs(np.linalg.solve(M, b)).max())
         sol = solve_ivp(lambda t, x: M @ x + b, (times[0], times[-1]), np.zeros(M.shape[0]),
                         method="Radau", t_eval=times, jac=M, rtol=1e-10, atol=atol)
         return (c @ sol.y)[0]
