@@ -300,3 +300,25 @@ def test_no_pole_set_in_the_region_beats_the_minimum_norm(pair, seed):
         assume(in_region(poles, *region).all())
         G = np.atleast_2d(control.acker(Ap, Bp, poles))
         assert np.linalg.norm(G) >= best["infimum"] * (1 - 1e-6)
+
+
+def test_minimum_norm_pole_on_the_boundary_is_moved_strictly_inside():
+    """10/(s(s+1)(s+5)) as a transfer function, region Re s <= -0.5, damping >= 0.5,
+    |s| <= 20: the minimum-norm gain puts a double pole exactly on Re s = -0.5. The
+    margin ladder must judge "inside" strictly (the region conditions on the 40-digit
+    coefficients, > 0): judged by float64 poles with tol 0, a pole on the boundary
+    passed, and the kind's own Lienard-Chipart check then failed the result. Now the
+    exported gain's poles are inside by the first margin (1e-6) and its norm is within
+    1e-5 of the infimum."""
+    import control
+
+    import redesign
+
+    result = redesign.solve(redesign.Problem(
+        kind="region-placement", plant=control.tf([10.0], [1, 6, 5, 0]),
+        design={"region": {"alpha": 0.5, "zeta": 0.5, "radius": 20.0}}))
+    assert result.status == "optimal", result.message
+    assert result.objective["margin"] == 1e-6
+    poles = np.array(result.closed_loop["poles"], complex)
+    assert poles.real.max() < -0.5
+    assert result.objective["value"] == pytest.approx(result.objective["limit"], rel=1e-5)

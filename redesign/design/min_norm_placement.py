@@ -319,12 +319,23 @@ def _random_gains(A, B, G_start, region, count, rng):
 
 
 def _poles_inside(A, B, G, region):
-    """40-digit poles of ``A - BG`` and whether all are strictly inside the region."""
-    from ..analysis.extended import feedback_poles
+    """40-digit poles of ``A - BG`` and whether all are strictly inside the region.
 
-    poles = np.array([complex(z) for z in feedback_poles(A, B, G)])
-    # the 40-digit roots are right to far below 1e-20; tol 0 is the strict test
-    return poles, in_region_all(poles, region, tol=0.0)
+    Strictly: every region condition (Lienard-Chipart on the shifted, rotated and
+    scaled polynomials) on the 40-digit coefficients is positive. The poles'
+    float64 values cannot decide it: a double pole 1e-25 inside Re s = -alpha
+    rounds onto the boundary, and one exactly on it passed a test with tol 0.
+    """
+    import mpmath
+
+    from ..analysis.extended import DIGITS, feedback_coefficients, polynomial_roots
+    from ..analysis.stability import region_conditions
+
+    coeffs = feedback_coefficients(A, B, G)
+    poles = np.array([complex(z) for z in polynomial_roots(coeffs)])
+    with mpmath.workdps(DIGITS):
+        values, _ = region_conditions(coeffs, *region)
+        return poles, bool(min(values) > 0)
 
 
 def min_norm_region_gain(A, B, alpha, zeta, radius, G_start, margin=None, seed=0,
