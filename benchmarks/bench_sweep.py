@@ -10,11 +10,20 @@ the vectorised scenario path used by the robust redesign.
    vectorised ``spectral_radius_at`` (stacked closed-loop matrices, one batched
    eigenvalue call) against a Python loop of ``control.ss(F, G, C, D, dt).poles()``.
 
-Run: ``python benchmarks/bench_sweep.py [--side 4] [--jobs 2]``
+3. One p66-best-lag point's CPU time in the main thread, in a fresh thread of
+   the same process, and in a Dask worker's task thread (the sweep's Dask
+   figure is slower than the pool's; this says where the time goes).
+
+Run: ``python benchmarks/bench_sweep.py [--side 4] [--jobs 2] [--write]``; with
+``--write`` the figures replace the section "Sweeps" of docs/performance.md.
 """
 
 import argparse
+import datetime
+import os
+import platform
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -26,6 +35,7 @@ from redesign.models import p66
 
 
 def engine(side, jobs):
+    """Points/s of each executor over a side x side grid; table lines."""
     grid = [f"model.tau_e=0.05:0.3:{side}", f"model.delta_d=0:0.3:{side}"]
     times = {}
     with tempfile.TemporaryDirectory() as tmp:
@@ -36,10 +46,68 @@ def engine(side, jobs):
             times[executor] = time.perf_counter() - t0
             assert all(r["status"] == "optimal" for r in rows), executor
     n = side * side
-    print(f"sweep engine, p66-best-lag, {n} points, {jobs} workers")
-    for executor, t in times.items():
-        print(f"  {executor:6s} {n / t:7.2f} points/s  {times['serial'] / t:5.2f}x serial "
-              f"({t:.1f} s)")
+    names = {"serial": "serial loop (baseline)", "local": f"`--executor local` ({jobs} processes)",
+             "dask": f"`--executor dask`, LocalCluster of {jobs} workers"}
+    lines = [f"p66-best-lag over a {side} x {side} (tau_e, delta_d) grid, {n} points, start-up "
+             "included:", "", "| executor | points/s | vs. serial |", "|---|---:|---:|"]
+    lines += [f"| {names[e]} | {n / t:.1f} | {times['serial'] / t:.2f}x |"
+              for e, t in times.items()]
+    return lines
+
+
+def point_cpu(count=12):
+    """CPU seconds of one p66-best-lag solve in the calling thread (after a warm-up)."""
+    import redesign
+    from redesign.parallel import prepare_process
+
+    prepare_process()
+    redesign.solve("p66-best-lag")
+    t0 = time.thread_time()
+    for i in range(count):
+        redesign.solve("p66-best-lag", overrides={"model.tau_e": 0.1 + 0.01 * i})
+    return (time.thread_time() - t0) / count
+
+
+def _in_fresh_thread():
+    from redesign.parallel import prepare_process
+
+    prepare_process()
+    box = []
+    thread = threading.Thread(target=lambda: box.append(point_cpu()))
+    thread.start()
+    thread.join()
+    return box[0]
+
+
+def threads():
+    """One point's CPU time by where it runs; table lines."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    from dask.distributed import Client, LocalCluster
+
+    out = {}
+    with ProcessPoolExecutor(1) as pool:
+        out["main thread of a pool process (baseline)"] = pool.submit(point_cpu).result()
+    box = []
+    thread = threading.Thread(target=lambda: box.append(point_cpu()))
+    thread.start()
+    thread.join()
+    out["a fresh thread (this process)"] = box[0]
+    cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                           dashboard_address=None)
+    with Client(cluster) as client:
+        out["a Dask task (worker's executor thread)"] = client.submit(point_cpu,
+                                                                      pure=False).result()
+        out["a Dask task, in a thread it starts (as `redesign.sweep.solve_points`)"] = \
+            client.submit(_in_fresh_thread, pure=False).result()
+        out["the Dask worker's main thread (`client.run`)"] = list(
+            client.run(point_cpu).values())[0]
+    cluster.close()
+    base = out["main thread of a pool process (baseline)"]
+    lines = ["One p66-best-lag point's CPU time (thread time, 12 solves after a warm-up):", "",
+             "| where | ms per point | vs. baseline |", "|---|---:|---:|"]
+    lines += [f"| {k} | {1e3 * v:.1f} | {v / base:.2f}x |" for k, v in out.items()]
+    return lines
 
 
 def vectorised(side=41):
@@ -60,18 +128,34 @@ def vectorised(side=41):
     t_loop = time.perf_counter() - t0
     assert np.allclose(rho, ref, rtol=1e-9)
     n = len(mesh)
-    print(f"spectral radius over a {side} x {side} scenario grid ({n} points)")
-    print(f"  python-control loop {n / t_loop:10.0f} points/s  1x")
-    print(f"  vectorised          {n / t_vec:10.0f} points/s  {t_loop / t_vec:.0f}x")
+    return [f"Spectral radius of one design over a {side} x {side} (tau_e, delta_d) scenario "
+            f"grid ({n} points; the two agree to 1e-9):", "",
+            "| route | points/s | vs. baseline |", "|---|---:|---:|",
+            f"| python-control loop of `ss(...).poles()` (baseline) | {n / t_loop:.0f} | 1x |",
+            f"| vectorised `spectral_radius_at` | {n / t_vec:.0f} | {t_loop / t_vec:.0f}x |"]
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--side", type=int, default=4)
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--write", action="store_true", help="update docs/performance.md")
     args = parser.parse_args()
-    engine(args.side, args.jobs)
-    vectorised()
+    import dask
+    import numpy
+    import scipy
+
+    lines = [f"Measured {datetime.date.today().isoformat()} by `python benchmarks/bench_sweep.py "
+             f"--side {args.side} --jobs {args.jobs} --write` on {platform.machine()} with "
+             f"{os.cpu_count()} cores, Python {platform.python_version()}, numpy "
+             f"{numpy.__version__}, scipy {scipy.__version__}, dask {dask.__version__}.", ""]
+    lines += engine(args.side, args.jobs) + [""] + threads() + [""] + vectorised()
+    section = "\n".join(lines)
+    print(section)
+    if args.write:
+        from perfdoc import write_section
+
+        print(f"\nwrote {write_section('bench_sweep', 'Sweeps', section)}")
 
 
 if __name__ == "__main__":

@@ -409,9 +409,9 @@ def main(argv=None):
     previous = _terminate_as_interrupt()
     try:
         if args.func not in (cmd_list,):
-            from .parallel import limit_blas_threads
+            from .parallel import prepare_process
 
-            limit_blas_threads()
+            prepare_process()
         return args.func(args)
     except KeyboardInterrupt:
         return _fail("interrupted", EXIT_INTERRUPTED)

@@ -72,11 +72,50 @@ def limit_blas_threads():
     _limits.append(threadpool_limits(limits=int(threads)))
 
 
+#: glibc malloc: free memory kept before trimming the heap, and padding added when it grows.
+TRIM_THRESHOLD, TOP_PAD = 128 * 2 ** 20, 16 * 2 ** 20
+_tuned = []
+
+
+def tune_allocator():
+    """Stop glibc's malloc from trimming and regrowing its heaps at every solve, once per process.
+
+    A solve makes hundreds of thousands of small allocations (mpmath numbers,
+    CasADi and numpy temporaries). In a thread other than the main one glibc's
+    per-thread heap was shrunk and regrown so often that a p66-best-lag point
+    took 67 ms instead of 51 ms in the main thread; ``mallopt`` with a 128 MiB
+    trim threshold and a 16 MiB top pad, called before the thread starts, brings
+    it to 54 ms. (A Dask task runs in a worker thread that exists before its
+    first task: there the call comes too late, see docs/performance.md.)
+    Elsewhere than glibc, nothing is done.
+    """
+    if _tuned:
+        return
+    _tuned.append(True)
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL("libc.so.6")
+        M_TRIM_THRESHOLD, M_TOP_PAD = -1, -2
+        libc.mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD)
+        libc.mallopt(M_TOP_PAD, TOP_PAD)
+    except (OSError, AttributeError):  # not glibc: its own allocator, left alone
+        pass
+
+
+def prepare_process():
+    """The per-process set-up of the toolkit's work: one BLAS thread, a calm allocator."""
+    limit_blas_threads()
+    tune_allocator()
+
+
 def _worker_init(parent, initializer):
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     _die_with_parent(parent)
-    limit_blas_threads()
+    prepare_process()
     if initializer is not None:
         initializer()
 

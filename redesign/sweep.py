@@ -102,11 +102,11 @@ def solve_point(name, point, base_overrides=()):
 
     from .errors import ProblemFileError, SolverError
     from .export import flat_gains
-    from .parallel import limit_blas_threads
+    from .parallel import prepare_process
     from .problems import load_problem
     from .problems.registry import solve_problem
 
-    limit_blas_threads()  # also in Dask workers, which run no initializer of ours
+    prepare_process()  # also in Dask workers, which run no initializer of ours
     row = dict(point)
     overrides = list(base_overrides) + [f"{path}={value!r}" for path, value in point.items()]
     t0 = time.perf_counter()
@@ -239,8 +239,33 @@ DASK_BATCHES_PER_WORKER = 4
 
 
 def solve_points(tasks):
-    """:func:`solve_point` for a batch of ``(name, point, base_overrides)`` tasks."""
-    return [solve_point(*task) for task in tasks]
+    """:func:`solve_point` for a batch of ``(name, point, base_overrides)`` tasks (a Dask task).
+
+    The batch runs in a thread started here, after the process set-up
+    (:func:`redesign.parallel.prepare_process`): in the Dask worker's own
+    executor thread, whose heap glibc had set up before, a p66-best-lag point
+    took 85 ms of CPU against 54 ms in a fresh thread or a pool process
+    (``benchmarks/bench_sweep.py``).
+    """
+    import threading
+
+    from .parallel import prepare_process
+
+    prepare_process()
+    out = {}
+
+    def run():
+        try:
+            out["rows"] = [solve_point(*task) for task in tasks]
+        except BaseException as exc:  # handed to the caller's thread
+            out["error"] = exc
+
+    thread = threading.Thread(target=run, name="redesign-batch")
+    thread.start()
+    thread.join()
+    if "error" in out:
+        raise out["error"]
+    return out["rows"]
 
 
 def _dask(tasks, jobs, scheduler):

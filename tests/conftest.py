@@ -8,9 +8,9 @@ from redesign.cli import main
 from redesign.problems import load_problem, problem_names
 from redesign.problems.registry import solve_problem
 
-from redesign.parallel import limit_blas_threads
+from redesign.parallel import prepare_process
 
-limit_blas_threads()  # as the CLI does: one BLAS thread for small matrices
+prepare_process()  # as the CLI does: one BLAS thread for small matrices, a calm allocator
 _SOLVED = {}
 
 #: Named problems that take longest, submitted first so that the cores finish together.

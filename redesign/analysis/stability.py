@@ -170,12 +170,19 @@ def radius_brackets(coeffs, steps=24):
     bad = ~np.isfinite(upper)
     upper = np.where(bad, 1.0, upper)
     lower = np.zeros_like(upper)
-    powers = np.arange(n + 1)
+    scaled = c.copy()
     for _ in range(steps):
         mid = 0.5 * (lower + upper)
-        inside = is_schur_stable(c / np.maximum(mid, 1e-300)[:, None] ** powers)
-        upper = np.where(inside, mid, upper)
-        lower = np.where(inside, lower, mid)
+        # a_i / mid^i by running products of 1/mid into one buffer (a power per
+        # entry cost twice the Schur test itself)
+        inv = 1.0 / np.maximum(mid, 1e-300)
+        factor = inv.copy()
+        for i in range(1, n + 1):
+            np.multiply(c[:, i], factor, out=scaled[:, i])
+            factor *= inv
+        inside = is_schur_stable(scaled)
+        np.copyto(upper, mid, where=inside)
+        np.copyto(lower, mid, where=~inside)
     return np.where(bad, np.nan, lower), np.where(bad, np.nan, upper)
 
 
@@ -229,18 +236,44 @@ def bilinear_matrix(n):
 
 
 def _det(rows):
-    """Determinant of a small square matrix given as nested lists of terms."""
+    """Determinant of a square matrix given as nested lists of terms.
+
+    Laplace expansion up to 4 x 4 and for symbols (CasADi); larger numeric
+    matrices by elimination (mpmath for extended-precision numbers, numpy for
+    floats and stacked arrays): the expansion's n! terms took seconds at 9 x 9,
+    the Hurwitz minors of a 5-state plant's damping-cone polynomial.
+    """
     n = len(rows)
     if n == 1:
         return rows[0][0]
     if n == 2:
         return rows[0][0] * rows[1][1] - rows[0][1] * rows[1][0]
+    if n > 4:
+        numeric = _numeric_det(rows)
+        if numeric is not None:
+            return numeric
     total = 0.0
     for j in range(n):  # Laplace expansion: fine for the n <= 5 used here
         minor = [row[:j] + row[j + 1:] for row in rows[1:]]
         term = rows[0][j] * _det(minor)
         total = total + term if j % 2 == 0 else total - term
     return total
+
+
+def _numeric_det(rows):
+    """The determinant by elimination, or None for symbolic entries."""
+    entries = [v for row in rows for v in row]
+    try:
+        import mpmath
+    except ImportError:  # pragma: no cover - mpmath is a dependency
+        mpmath = None
+    if mpmath is not None and any(isinstance(v, mpmath.mpf) for v in entries) and all(
+            isinstance(v, (mpmath.mpf, int, float)) for v in entries):
+        return mpmath.det(mpmath.matrix(rows))
+    if all(isinstance(v, (int, float, np.floating, np.ndarray)) for v in entries):
+        stacked = np.stack(np.broadcast_arrays(*[np.asarray(v, float) for v in entries]), -1)
+        return np.linalg.det(stacked.reshape(stacked.shape[:-1] + (len(rows), len(rows))))
+    return None
 
 
 def hurwitz_determinant(b, k):

@@ -321,21 +321,23 @@ def _random_gains(A, B, G_start, region, count, rng):
 def _poles_inside(A, B, G, region):
     """40-digit poles of ``A - BG`` and whether all are strictly inside the region.
 
-    Strictly: every region condition (Lienard-Chipart on the shifted, rotated and
-    scaled polynomials) on the 40-digit coefficients is positive. The poles'
-    float64 values cannot decide it: a double pole 1e-25 inside Re s = -alpha
-    rounds onto the boundary, and one exactly on it passed a test with tol 0.
+    Strictly, and in 40 digits: Re s < -alpha, -Re s > zeta |s|, |s| < radius for
+    each root of the 40-digit characteristic polynomial. Their float64 values
+    cannot decide it: a double pole 1e-25 inside Re s = -alpha rounds onto the
+    boundary, and one exactly on it passed a float64 test with tol 0. (The
+    kind checks the same by the region conditions, another route.)
     """
     import mpmath
 
     from ..analysis.extended import DIGITS, feedback_coefficients, polynomial_roots
-    from ..analysis.stability import region_conditions
 
-    coeffs = feedback_coefficients(A, B, G)
-    poles = np.array([complex(z) for z in polynomial_roots(coeffs)])
+    alpha, zeta, radius = region
     with mpmath.workdps(DIGITS):
-        values, _ = region_conditions(coeffs, *region)
-        return poles, bool(min(values) > 0)
+        roots = polynomial_roots(feedback_coefficients(A, B, G))
+        inside = all((alpha is None or mpmath.re(z) < -alpha)
+                     and (radius is None or abs(z) < radius)
+                     and (zeta is None or -mpmath.re(z) > zeta * abs(z)) for z in roots)
+    return np.array([complex(z) for z in roots]), bool(inside)
 
 
 def min_norm_region_gain(A, B, alpha, zeta, radius, G_start, margin=None, seed=0,
