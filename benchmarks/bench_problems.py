@@ -25,6 +25,21 @@ VARIANTS = {
 #: Targets of issue 15 (s, one solve with its verification).
 TARGETS = {"lst-optimal-h-weighting": 6.0,
            "p66-min-spectral-radius, 3 variables (+ TAUROD in [0.5, 3] s)": 1.5}
+#: Targets of the CLI's wall time on all cores (s): command -> target.
+CLI_TARGETS = {"solve --all": 20.0, "verify --all": 15.0}
+
+
+def timed_cli(command):
+    """Wall time (s) of ``redesign --quiet <command>`` in a fresh process, all cores."""
+    import subprocess
+    import sys
+    import tempfile
+
+    extra = ["--out", tempfile.mkdtemp()] if command.startswith("solve") else []
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "redesign", "--quiet", *command.split(), *extra],
+                   check=True, stdout=subprocess.DEVNULL)
+    return time.perf_counter() - t0
 
 
 def timed_solves(names):
@@ -82,6 +97,11 @@ def main():
     for name, target in TARGETS.items():
         t = one[name][0]
         lines.append(f"- target `{name}` <= {target:g} s: {t:.2f} s, "
+                     f"{'met' if t <= target else 'not met'}")
+    for command, target in CLI_TARGETS.items():
+        t = timed_cli(command)
+        lines.append(f"- target `redesign {command}` <= {target:g} s (wall, a fresh process on "
+                     f"all {os.cpu_count()} cores, exports included): {t:.1f} s, "
                      f"{'met' if t <= target else 'not met'}")
     section = "\n".join(lines)
     print(section)

@@ -127,6 +127,43 @@ def _write_outputs(result, out_dir):
     return data
 
 
+def _solve_task(name, overrides=(), with_references=False):
+    """Solve ``name``: (name, result, its references' checks or None, seconds), picklable."""
+    t0 = time.perf_counter()
+    problem, result = _solve(name, overrides)
+    refs = _references(problem, result) if with_references else None
+    return name, result, refs, time.perf_counter() - t0
+
+
+def _solved_stream(names, args, bar):
+    """(name, (result, refs, seconds)) in the order of ``names``; several problems are
+    solved in ``--jobs`` worker processes (default: all cores), one alone here."""
+    if len(names) == 1:  # one long solve: its stages are the progress
+        from .progress import stages
+
+        with stages(names[0]):
+            name, *out = _solve_task(names[0], args.set, args.all)
+        bar.step(f"{name}: {out[0].status}")
+        yield name, out
+        return
+    jobs = min(args.jobs or os.cpu_count() or 1, len(names))
+    from .problems.registry import longest_first
+
+    tasks = [(name, tuple(args.set or ()), args.all) for name in longest_first(names)]
+    if jobs > 1:
+        from .parallel import pool_map
+
+        stream = pool_map(_solve_task, tasks, jobs, ordered=False)
+    else:
+        stream = (_solve_task(*task) for task in tasks)
+    done = {}
+    for name, *out in stream:
+        done[name] = out
+        bar.step(f"{name}: {out[0].status}")
+    for name in names:  # the summary and gains.csv in the order asked
+        yield name, done[name]
+
+
 def cmd_solve(args):
     from .problems import problem_names
 
@@ -141,16 +178,7 @@ def cmd_solve(args):
     from .progress import progress
 
     bar = progress(len(names), "solve")
-    for name in names:
-        t0 = time.perf_counter()
-        if len(names) == 1:  # one long solve: its stages are the progress
-            from .progress import stages
-
-            with stages(name):
-                problem, result = _solve(name, args.set)
-        else:
-            problem, result = _solve(name, args.set)
-        refs = _references(problem, result) if args.all else None
+    for name, (result, refs, elapsed) in _solved_stream(names, args, bar):
         if not _verified(result):
             code = EXIT_MISMATCH
         if refs is not None and not all(r["passed"] for r in refs):
@@ -171,9 +199,7 @@ def cmd_solve(args):
         if result.cases:
             gains += (", " if gains else "") + f"{len(result.cases)} cases (in the exports)"
         passed = f"{sum(r['passed'] for r in refs)}/{len(refs)}" if refs is not None else "-"
-        summary.append([name, result.status, objective, passed,
-                        f"{time.perf_counter() - t0:.1f}", gains])
-        bar.step(f"{name}: {result.status}")
+        summary.append([name, result.status, objective, passed, f"{elapsed:.1f}", gains])
     bar.close()
     if args.out and csv_parts:
         from .outputs import write_text
@@ -215,8 +241,9 @@ def cmd_verify(args):
     bar, report = progress(len(names), "verify"), []
     if jobs > 1:
         from .parallel import pool_map
+        from .problems.registry import longest_first
 
-        tasks = [(name, tuple(args.set)) for name in names]
+        tasks = [(name, tuple(args.set)) for name in longest_first(names)]
         stream = pool_map(_verify_one, tasks, jobs, ordered=False)
     else:
         stream = (_verify_one(name, tuple(args.set)) for name in names)
@@ -325,6 +352,8 @@ def build_parser():
     p.add_argument("--all", action="store_true", help="every named problem, with a summary")
     p.add_argument("--out", metavar="DIR", help="also write NAME.json, NAME.toml, gains.csv")
     p.add_argument("--json", action="store_true", help="print the Result JSON")
+    p.add_argument("--jobs", type=int, metavar="N",
+                   help="worker processes for several problems (default: all cores)")
     with_set(p)
     p.set_defaults(func=cmd_solve)
 

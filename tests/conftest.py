@@ -13,9 +13,6 @@ from redesign.parallel import prepare_process
 prepare_process()  # as the CLI does: one BLAS thread for small matrices, a calm allocator
 _SOLVED = {}
 
-#: Named problems that take longest, submitted first so that the cores finish together.
-SLOW_FIRST = ("lst-optimal-h-weighting", "lst-sampling-period", "lst-robust-h-weighting",
-              "lst-simulate", "lst-limit-cycle-discrete", "lst-inverse-lqr")
 
 
 def _solve_named(name):
@@ -38,9 +35,9 @@ def solved(name):
     if not _SOLVED and not XDIST:
         from redesign.parallel import pool_map
 
-        names = sorted(problem_names(), key=lambda n: (n not in SLOW_FIRST,
-                                                       SLOW_FIRST.index(n) if n in SLOW_FIRST
-                                                       else 0, n))
+        from redesign.problems.registry import longest_first
+
+        names = longest_first(sorted(problem_names()))
         _SOLVED.update(pool_map(_solve_named, [(n,) for n in names], os.cpu_count() or 1,
                                 ordered=False))
     if name not in _SOLVED:

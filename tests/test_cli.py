@@ -79,7 +79,8 @@ def test_plot_writes_a_png(run_cli, tmp_path):
 
 
 def test_solve_all_writes_gains_and_summary(cached_cli, run_cli, tmp_path):
-    code, out, _ = run_cli("solve", "--all", "--out", str(tmp_path))
+    # --jobs 1: the cached solves live in this process (workers would solve again)
+    code, out, _ = run_cli("solve", "--all", "--jobs", "1", "--out", str(tmp_path))
     assert code == 0
     from redesign.problems.registry import verified_statuses
 
@@ -388,3 +389,22 @@ def test_one_long_solve_reports_its_stages(run_cli):
                                 "T = 0.25 (")
     code, _, err = run_cli("--quiet", *argv)
     assert code == 0 and err == ""
+
+
+def test_several_problems_solve_in_worker_processes_as_alone(run_cli, tmp_path):
+    """solve NAME NAME --jobs 2: each problem in a worker process, the summary and
+    gains.csv in the order asked, and the exported results equal to those of a
+    serial run (the solves are deterministic)."""
+    names = ["dc-motor-lqr", "cart-pole-lqr", "lst-pole-placement"]
+    outputs = {}
+    for jobs in ("1", "2"):
+        out_dir = tmp_path / jobs
+        code, _, _ = run_cli("solve", *names, "--jobs", jobs, "--out", str(out_dir))
+        assert code == 0
+        outputs[jobs] = {n: json.loads((out_dir / f"{n}.json").read_text()) for n in names}
+        rows = (out_dir / "gains.csv").read_text().splitlines()[1:]
+        assert [r.split(",")[0] for r in rows if r] == sorted(
+            [r.split(",")[0] for r in rows if r], key=names.index)
+    for n in names:
+        assert outputs["1"][n]["gains"] == outputs["2"][n]["gains"]
+        assert outputs["1"][n]["status"] == outputs["2"][n]["status"] == "optimal"

@@ -292,5 +292,5 @@ def test_two_input_plant_realised_from_its_exported_controller():
     assert np.allclose(truncated, np.sort_complex(np.linalg.eigvals(A - B @ G)), rtol=1e-9)
     assert poles.real.max() < 0
     searched = redesign.solve(redesign.Problem(kind="output-feedback", plant=plant,
-                                               design=design))
+                                               design={**design, "samples": 32}))
     assert searched.status == "optimal" and searched.objective["value"] < 0.1

@@ -40,6 +40,9 @@ from .weighting import SPLIT_LIMIT
 DET_MIN = 1e-2
 #: ``H theta`` with a larger condition number gives no gain (NaN).
 COND_MAX = 1e12
+#: IPOPT iterations per start: the runs that converge here take at most ~400
+#: (the aircraft's scenario exchange); the others are better cut short.
+MAX_ITER = 500
 
 
 class WeightingFrame:
@@ -120,20 +123,31 @@ def radii(G, phi, theta):
     return out
 
 
+def stack_scenarios(frame, scenarios):
+    """phi, theta, D of the scenarios stacked, and each ``det(P0 theta_s)`` (the
+    reference of :data:`DET_MIN`), for :func:`worst_radius`."""
+    phi, theta, D = (np.stack([s[k] for s in scenarios]) for k in ("phi", "theta", "D"))
+    return phi, theta, D, np.linalg.det(frame.P0 @ theta)
+
+
 def worst_radius(frame, scenarios, z, cap):
-    """Worst radius over the scenarios at ``z`` and the gain excess ``max |G| / cap - 1``."""
+    """Worst radius over the scenarios at ``z`` and the gain excess ``max |G| / cap - 1``.
+
+    ``scenarios`` is a list of redesign matrices, or their :func:`stack_scenarios`
+    (the optimiser's inner loop: one batched solve and eigenvalue call for all).
+    """
+    if isinstance(scenarios, list):
+        scenarios = stack_scenarios(frame, scenarios)
+    phi, theta, D, det_ref = scenarios
     H = frame.weighting(z)
-    worst, excess = 0.0, -np.inf
-    for s in scenarios:
-        if np.linalg.det(H @ s["theta"]) < DET_MIN * np.linalg.det(frame.P0 @ s["theta"]):
-            return np.inf, np.inf
-        G = gains(H[None], s["theta"], s["D"])
-        rho = float(radii(G, s["phi"], s["theta"])[0])
-        if not np.isfinite(rho):
-            return np.inf, np.inf
-        worst = max(worst, rho)
-        excess = max(excess, float(np.abs(G).max()) / cap - 1.0)
-    return worst, excess
+    Ht = H @ theta
+    if np.any(np.linalg.det(Ht) < DET_MIN * det_ref):
+        return np.inf, np.inf
+    G = np.linalg.solve(Ht, H @ D)
+    if not np.all(np.isfinite(G)):
+        return np.inf, np.inf
+    rho = float(np.abs(np.linalg.eigvals(phi - theta @ G)).max())
+    return rho, float(np.abs(G).max()) / cap - 1.0
 
 
 def gain_map(frame, mats):
@@ -236,7 +250,7 @@ def _nlp(frame, scenarios, cap, objective, r_max, horizon):
             total += float(np.sum(Pk ** 2))
         x, f = z, f / max(total, 1e-300)
     solver = ipopt_solver("weighting_inputs", {"x": x, "f": f, "g": casadi.vertcat(*g)},
-                          max_iter=1000)
+                          max_iter=MAX_ITER)
     return solver, lbg, ubg, (casadi.Function("f", [x], [f]) if objective != "spectral_radius"
                               else None)
 
@@ -286,9 +300,10 @@ def minimise_weighting(frame, scenarios, cap, starts, objective="spectral_radius
 
     solver, lbg, ubg, f_match = _nlp(frame, scenarios, cap, objective, r_max, horizon)
     radius_only = objective == "spectral_radius"
+    stacked = stack_scenarios(frame, scenarios)
     runs = []
     for z0 in starts:
-        rho0, _ = worst_radius(frame, scenarios, z0, cap)
+        rho0, _ = worst_radius(frame, stacked, z0, cap)
         if radius_only:
             t0 = min(1.02 * rho0 + 1e-3, 10.0) if np.isfinite(rho0) else 2.0
             x0, lbx, ubx = np.append(z0, t0), [-1e6] * frame.size + [1e-6], [1e6] * (frame.size
@@ -299,7 +314,7 @@ def minimise_weighting(frame, scenarios, cap, starts, objective="spectral_radius
         stats = solver.stats()
         x = np.asarray(sol["x"]).ravel()
         z = x[:frame.size]
-        rho, excess = worst_radius(frame, scenarios, z, cap)
+        rho, excess = worst_radius(frame, stacked, z, cap)
         within = excess <= 1e-6
         bound = float(x[-1]) if radius_only else None
         if radius_only:
@@ -317,7 +332,7 @@ def minimise_weighting(frame, scenarios, cap, starts, objective="spectral_radius
         # (seen in scenario exchange); an admissible start is then polished alone
         admissible = []
         for z0 in starts:
-            rho0, excess0 = worst_radius(frame, scenarios, z0, cap)
+            rho0, excess0 = worst_radius(frame, stacked, z0, cap)
             if np.isfinite(rho0) and excess0 <= 1e-9 and (radius_only or rho0 <= r_max):
                 admissible.append({"z": np.asarray(z0, float), "rho": rho0, "bound": None,
                                    "value": rho0 if radius_only else float(f_match(z0)),
@@ -330,7 +345,7 @@ def minimise_weighting(frame, scenarios, cap, starts, objective="spectral_radius
     best = dict(confirmed[0])
 
     def penalised(z):
-        rho, excess = worst_radius(frame, scenarios, z, cap)
+        rho, excess = worst_radius(frame, stacked, z, cap)
         if not np.isfinite(rho):
             return 1e3
         if radius_only:
@@ -343,7 +358,7 @@ def minimise_weighting(frame, scenarios, cap, starts, objective="spectral_radius
             res = minimize(penalised, run["z"], method="Nelder-Mead",
                            options={"xatol": 1e-11, "fatol": 1e-13,
                                     "maxiter": 400 * frame.size})
-            rho, excess = worst_radius(frame, scenarios, res.x, cap)
+            rho, excess = worst_radius(frame, stacked, res.x, cap)
             ok = np.isfinite(rho) and excess <= 1e-9 and (radius_only or rho <= r_max)
             value = rho if radius_only else float(f_match(res.x))
             if ok and value < best["value"]:

@@ -31,6 +31,19 @@ _KINDS = {
 }
 
 
+#: Named problems that take longest (docs/performance.md), first in a pool's queue so
+#: that the workers finish together.
+LONGEST_FIRST = ("lst-optimal-h-weighting", "lst-sampling-period", "lst-robust-h-weighting",
+                 "lst-simulate", "aircraft-lateral-region", "dc-motor-delay-radius",
+                 "lst-limit-cycle-discrete", "lst-inverse-lqr")
+
+
+def longest_first(names):
+    """``names`` with the :data:`LONGEST_FIRST` problems at the front, in that order."""
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    return sorted(names, key=lambda n: rank.get(n, len(rank)))
+
+
 def verified_statuses(kind):
     """Statuses that mean a verified answer for ``kind`` (others give exit code 1).
 
