@@ -636,7 +636,7 @@ def _search_inputs(mats, limit, horizon, d):
     theta = mats["theta"]
     m, n = theta.shape[1], theta.shape[0]
     frame = wi.WeightingFrame(theta, mats["D"])
-    H_I = np.eye(m, n)
+    H_I = np.array(OptimalHKind.seed_choices(n, m)[0])
     seed_rho = [float(wi.radii(wi.gains(H_I[None], theta, mats["D"]), mats["phi"], theta)[0])]
     Z, rho = wi.admissible_sample(frame, mats, limit, d["samples"], seed=1)
     fraction = float(np.mean(rho < 1.0)) if len(Z) else 0.0

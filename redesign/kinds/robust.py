@@ -270,7 +270,8 @@ class RobustWeightingKind(KindBase):
             default_compare = [first, first_two]
         else:
             G0, _, law = _multi_input_law(design, "design.", path, n, m)
-            G0, law, default_compare = np.asarray(G0).tolist(), None, [np.eye(m, n).tolist()]
+            G0, law = np.asarray(G0).tolist(), None
+            default_compare = list(OptimalHKind.seed_choices(n, m))
         T_lo, T_hi = fields.interval(design.get("T_range", [0.01, 0.2]), "design.T_range", path)
         if T_lo <= 0 or T_hi > fields.LIMITS["time"]:
             raise ProblemFileError(f"must lie in (0, {fields.LIMITS['time']:g}] s", path,
