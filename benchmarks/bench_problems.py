@@ -100,8 +100,9 @@ def main():
                      f"{'met' if t <= target else 'not met'}")
     for command, target in CLI_TARGETS.items():
         t = timed_cli(command)
+        what = "exports included" if command.startswith("solve") else "references checked"
         lines.append(f"- target `redesign {command}` <= {target:g} s (wall, a fresh process on "
-                     f"all {os.cpu_count()} cores, exports included): {t:.1f} s, "
+                     f"all {os.cpu_count()} cores, {what}): {t:.1f} s, "
                      f"{'met' if t <= target else 'not met'}")
     section = "\n".join(lines)
     print(section)
