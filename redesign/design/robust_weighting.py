@@ -33,7 +33,7 @@ import numpy as np
 from ..analysis.stability import schur_margin_conditions
 from ..errors import SolverError
 from .nlp import ipopt_solver
-from .digital import redesign_matrices
+from .digital import redesign_matrices_stack
 from .robust import EXCHANGE_TOL, MAX_ROUNDS, worst_case_over
 from . import weighting_inputs as wi
 from .weighting import LEAD_FRACTION, characteristic_map, radii_for_weightings
@@ -42,12 +42,20 @@ from .weighting import LEAD_FRACTION, characteristic_map, radii_for_weightings
 def scenario_data(model, params, G0, names, point):
     """Data of one scenario ``point`` = [T, values of ``names``...]: ``(L, theta, D)``
     for one input, the redesign matrices (dict) for several."""
-    p = {**params, **dict(zip(names, point[1:]))}
-    A, B = model.state_space(p)
-    mats = redesign_matrices(A, B, G0, float(point[0]))
-    if mats["theta"].shape[1] > 1:
-        return mats
-    return characteristic_map(mats), mats["theta"][:, 0], mats["D"]
+    return scenario_datas(model, params, G0, names, point[1:], [point[0]])[0]
+
+
+def scenario_datas(model, params, G0, names, values, periods):
+    """:func:`scenario_data` at several periods of one plant (``values`` of ``names``):
+    one stacked ZOH (:func:`redesign.design.digital.redesign_matrices_stack`) for all."""
+    A, B = model.state_space({**params, **dict(zip(names, values))})
+    stack = redesign_matrices_stack(A, B, G0, np.asarray(periods, float))
+    out = []
+    for k in range(len(stack["phi"])):
+        mats = {key: v[k] for key, v in stack.items()}
+        out.append(mats if mats["theta"].shape[1] > 1 else
+                   (characteristic_map(mats), mats["theta"][:, 0], mats["D"]))
+    return out
 
 
 def scenario_gains(data, H):
@@ -79,10 +87,16 @@ def scenario_radius(model, params, G0, names, H, gain_cap):
     """``radius_of(points)`` for :func:`worst_case_over`; inf where |G_W| exceeds the cap."""
 
     def radius_of(points):
+        points = np.atleast_2d(np.asarray(points, float))
         out = np.empty(len(points))
-        for i, point in enumerate(points):
-            rho, gain = radius_and_gain(scenario_data(model, params, G0, names, point), H)
-            out[i] = rho if gain <= gain_cap * (1 + 1e-6) else np.inf
+        # the points of one plant (same parameter values) share a stacked ZOH over T
+        plants = [tuple(p[1:]) for p in points]
+        for values in dict.fromkeys(plants):
+            rows = [i for i, v in enumerate(plants) if v == values]
+            datas = scenario_datas(model, params, G0, names, values, points[rows, 0])
+            for i, data in zip(rows, datas):
+                rho, gain = radius_and_gain(data, H)
+                out[i] = rho if gain <= gain_cap * (1 + 1e-6) else np.inf
         return out
 
     return radius_of
