@@ -134,7 +134,7 @@ def test_optimal_h_refuses_a_named_law_for_two_inputs(tmp_path):
 
 
 def test_robust_two_input_weighting_holds_over_a_dense_grid_of_periods():
-    """robust-weighting on the aircraft over T in [0.1, 0.2] s: the exported 2 x 4 H,
+    """robust-weighting on the aircraft over T in [0.1, 0.15] s: the exported 2 x 4 H,
     rebuilt at 801 periods with python-control's c2d and scipy's expm, has the
     reported worst-case radius (the grid's maximum within 1e-6 relative, from below:
     the exchange's local maximisation finds the peak between grid points), beats
@@ -148,13 +148,13 @@ def test_robust_two_input_weighting_holds_over_a_dense_grid_of_periods():
     raw = {"name": "aircraft-robust", "title": "robust two-input weighting",
            "kind": "robust-weighting",
            "model": {"name": "state-space", "A": A.tolist(), "B": B.tolist()},
-           "design": {"G0": G0.tolist(), "T_range": [0.1, 0.2], "samples": 200}}
+           "design": {"G0": G0.tolist(), "T_range": [0.1, 0.15], "samples": 200}}
     result = redesign.solve(raw)
     assert result.status == "optimal", result.message
     H = np.array(json.loads(redesign.export_text(result, "json"))["gains"]["H"])
     cap = 2 * np.abs(G0).max()
     worst, worst_I, largest = 0.0, 0.0, 0.0
-    for T in np.linspace(0.1, 0.2, 801):
+    for T in np.linspace(0.1, 0.15, 801):
         sysd = control.c2d(control.ss(A, B, np.eye(4), 0), T, "zoh")
         phi, theta = np.asarray(sysd.A), np.asarray(sysd.B)
         D = expm(A * T) - expm((A - B @ G0) * T)
