@@ -315,7 +315,7 @@ def test_digital_redesign_of_a_state_space_plant(tmp_path):
 @pytest.mark.parametrize("override, message", [
     # two inputs need G0 as two rows
     ("model.B=[[0, 1], [0, 0], [10, 0]]", "design.G0: must be a 2 x 3 matrix"),
-    ("model.dt=0.1", "starts from a continuous plant"),
+    ("model.dt=0.1", "model.dt: digital-redesign starts from a continuous plant"),
 ])
 def test_digital_redesign_limits_are_stated(run_cli, tmp_path, override, message):
     text = SERVO.replace('kind = "lqr"', 'kind = "digital-redesign"').replace(

@@ -22,6 +22,18 @@ def _times(value, key, path):
             for i, v in enumerate(values)]
 
 
+def continuous_plant_shape(model, params, path, kind):
+    """(states, inputs) of the continuous plant a digital-redesign kind starts from;
+    a state-space plant given in discrete time (``dt`` or ``zoh``) is an input error."""
+    from .lqr import plant_shape, require_state_space
+
+    require_state_space(model, kind, path)
+    if getattr(model, "sampling_period", lambda p: None)(params) is not None:
+        raise ProblemFileError(f"{kind} starts from a continuous plant and law; this plant is "
+                               "discrete (model.dt or model.zoh)", path, "model.dt")
+    return plant_shape(model)
+
+
 def _law(design, path, model, n):
     """Continuous law (G0, E0, label) from ``law`` or ``G0``/``E0``."""
     if "G0" in design:
@@ -120,13 +132,7 @@ class DigitalRedesignKind(KindBase):
 
     @staticmethod
     def validate_design(design, model, params, path):
-        from .lqr import plant_shape, require_state_space
-
-        require_state_space(model, DigitalRedesignKind.KIND, path)
-        n, m = plant_shape(model)
-        if hasattr(model, "sampling_period") and model.sampling_period(params):
-            raise ProblemFileError("digital redesign starts from a continuous plant; this one "
-                                   "is discrete (model.dt)", path, "model.dt")
+        n, m = continuous_plant_shape(model, params, path, DigitalRedesignKind.KIND)
         if m == 1:
             default_H = [1.0] if n == 1 else [1.0, 1.0] + [0.0] * (n - 2)
         else:  # match the first m states
@@ -399,13 +405,7 @@ class OptimalHKind(KindBase):
 
     @staticmethod
     def validate_design(design, model, params, path):
-        from .lqr import plant_shape, require_state_space
-
-        require_state_space(model, OptimalHKind.KIND, path)
-        n, m = plant_shape(model)
-        if getattr(model, "sampling_period", lambda p: None)(params) is not None:
-            raise ProblemFileError("optimal-h redesigns a continuous law: the plant must be "
-                                   "continuous (no dt)", path, "model.dt")
+        n, m = continuous_plant_shape(model, params, path, OptimalHKind.KIND)
         fields.no_unknown(design, {"law", "G0", "E0", "T", "objective", "r_max", "gain_limit",
                                    "horizon_s", "random_starts", "samples"}, "design", path)
         if m > 1:

@@ -254,14 +254,9 @@ class RobustWeightingKind(KindBase):
     @staticmethod
     def validate_design(design, model, params, path):
         from .common import gain_from_design
-        from .digital import OptimalHKind, _multi_input_law
-        from .lqr import plant_shape, require_state_space
+        from .digital import OptimalHKind, _multi_input_law, continuous_plant_shape
 
-        require_state_space(model, RobustWeightingKind.KIND, path)
-        n, m = plant_shape(model)
-        if getattr(model, "sampling_period", lambda p: None)(params) is not None:
-            raise ProblemFileError("robust-weighting redesigns a continuous law: the plant "
-                                   "must be continuous (no dt or zoh)", path, "model")
+        n, m = continuous_plant_shape(model, params, path, RobustWeightingKind.KIND)
         fields.no_unknown(design, {"law", "G0", "T_range", "uncertainty", "gain_limit",
                                    "compare", "samples"}, "design", path)
         if m == 1:
