@@ -192,7 +192,7 @@ def test_optimal_h_exported_gains_reproduce_the_objective_in_40_digits():
 def test_optimal_h_row_status_follows_its_checks(monkeypatch):
     """A row whose check fails is not 'optimal', and neither is the result."""
     import redesign
-    from redesign.kinds import digital as digital_kinds
+    from redesign.kinds import optimal_h as digital_kinds
 
     real = digital_kinds.check
 

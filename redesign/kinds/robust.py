@@ -254,7 +254,8 @@ class RobustWeightingKind(KindBase):
     @staticmethod
     def validate_design(design, model, params, path):
         from .common import gain_from_design
-        from .digital import OptimalHKind, _multi_input_law, continuous_plant_shape
+        from .digital import _multi_input_law, continuous_plant_shape
+        from .optimal_h import OptimalHKind
 
         n, m = continuous_plant_shape(model, params, path, RobustWeightingKind.KIND)
         fields.no_unknown(design, {"law", "G0", "T_range", "uncertainty", "gain_limit",

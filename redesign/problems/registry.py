@@ -19,7 +19,7 @@ _KINDS = {
     "region-placement": "redesign.kinds.lst:RegionPlacementKind",
     "digital-redesign": "redesign.kinds.digital:DigitalRedesignKind",
     "h-bounds": "redesign.kinds.digital:HBoundsKind",
-    "optimal-h": "redesign.kinds.digital:OptimalHKind",
+    "optimal-h": "redesign.kinds.optimal_h:OptimalHKind",
     "dynamic-controller": "redesign.kinds.dynamic:DynamicControllerKind",
     "output-feedback": "redesign.kinds.dynamic:OutputFeedbackKind",
     "robust-spectral-radius": "redesign.kinds.robust:RobustSpectralKind",
