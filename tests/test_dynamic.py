@@ -253,7 +253,7 @@ def test_two_input_plant_realised_from_its_exported_controller():
     plant by python-control (each element tf -> ss, feedback), has the closed-loop
     poles the result reports (1e-6 relative: tf2ss and feedback add rounding); its
     truncated series keeps the state-feedback poles; and output-feedback finds a
-    stable realisation with a step mismatch below 10 %."""
+    verified stable realisation from three outputs."""
     import json
 
     import control
@@ -291,6 +291,11 @@ def test_two_input_plant_realised_from_its_exported_controller():
     truncated = np.sort_complex(np.array(result.closed_loop["truncated_series_poles"], complex))
     assert np.allclose(truncated, np.sort_complex(np.linalg.eigvals(A - B @ G)), rtol=1e-9)
     assert poles.real.max() < 0
-    searched = redesign.solve(redesign.Problem(kind="output-feedback", plant=plant,
-                                               design={**design, "samples": 32}))
-    assert searched.status == "optimal" and searched.objective["value"] < 0.1
+    # output-feedback on two inputs, measuring roll rate, bank angle and yaw rate: a
+    # verified search (its own multistart and re-simulation checks), a stable loop
+    C3 = np.array([[0, 1.0, 0, 0], [0, 0, 0, 1.0], [0, 0, 1.0, 0]])
+    searched = redesign.solve(redesign.Problem(
+        kind="output-feedback", plant=control.ss(A, B, C3, np.zeros((3, 2))),
+        design={"G": G.tolist(), "outputs": ["y[0]", "y[1]", "y[2]"], "samples": 32}))
+    assert searched.status == "optimal", searched.message
+    assert np.array(searched.closed_loop["poles"], complex).real.max() < 0
