@@ -382,3 +382,20 @@ def test_larger_gamma_scan_is_complete(gamma, omega_stable):
 def test_friction_kinds_bad_input(run_cli, name, override, field):
     code, _, err = run_cli("show", name, "--set", override)
     assert code == 2 and field in err and "Traceback" not in err
+
+
+def test_a_repeated_simulation_is_the_remembered_one(monkeypatch):
+    """The same arguments give the same Simulation without integrating again (a figure
+    after its solve), and a different budget is a different run (a budget test's)."""
+    from redesign.analysis import friction_sim
+    from redesign.models import lst
+
+    params = lst.validate({})
+    G, calls = lst.control_law("A")[0], []
+    real = friction_sim.run
+    monkeypatch.setattr(friction_sim, "run", lambda *a, **k: calls.append(k) or real(*a, **k))
+    first = friction_sim.simulate(params, G, 1.38e7, t_end=0.2, theta_v0=5e-8)
+    again = friction_sim.simulate(dict(params), list(G), 1.38e7, t_end=0.2, theta_v0=5e-8)
+    assert again is first and len(calls) == 1
+    cut = friction_sim.simulate(params, G, 1.38e7, t_end=0.2, theta_v0=5e-8, budget=50)
+    assert cut is not first and len(calls) == 2 and cut.stopped == "budget"

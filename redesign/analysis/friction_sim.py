@@ -18,6 +18,7 @@ Sampler configurations (``samplers``):
   (the model of the discrete describing function, chapter 7.4).
 """
 
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,8 +60,35 @@ class _BudgetExhausted(Exception):
     """Raised inside the right-hand side when the evaluation budget is used up."""
 
 
+#: The most recent simulations by their arguments: a figure drawn after a solve in the
+#: same process (``redesign plot``, which solves first) reuses the solve's runs.
+_RECENT = OrderedDict()
+#: How many are kept (about 0.2 MB each).
+RECENT_RUNS = 64
+
+
 def simulate(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=0.0,
              chi=0.0, points=4001, rtol=1e-9, budget=None):
+    """:func:`run`, remembered: the same arguments (the budget and point count as
+    resolved) give the same :class:`Simulation` object, which callers only read."""
+    budget = BUDGETS["simulation_evaluations"] if budget is None else int(budget)
+    points = min(int(points), BUDGETS["simulation_points"])
+    key = (tuple(sorted((k, repr(v)) for k, v in params.items())),
+           tuple(np.ravel(G).astype(float).tolist()), repr(gamma), samplers, repr(period),
+           repr(t_end), repr(theta_v0), repr(chi), points, repr(rtol), budget)
+    if key in _RECENT:
+        _RECENT.move_to_end(key)
+        return _RECENT[key]
+    sim = run(params, G, gamma, samplers=samplers, period=period, t_end=t_end,
+              theta_v0=theta_v0, chi=chi, points=points, rtol=rtol, budget=budget)
+    _RECENT[key] = sim
+    while len(_RECENT) > RECENT_RUNS:
+        _RECENT.popitem(last=False)
+    return sim
+
+
+def run(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=0.0,
+        chi=0.0, points=4001, rtol=1e-9, budget=None):
     """Simulate the nonlinear loop from rest (except theta_V(0)) under u = chi - G x.
 
     Parameters

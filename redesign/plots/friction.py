@@ -67,7 +67,7 @@ def plot_limit_cycle(problem, result, plt):
         t_end = simulation_length(params, d["G"], d["gamma"], d["simulate"]["t_end"])
         for theta_v0 in d["simulate"]["theta_v0"]:
             sim = friction_sim.simulate(params, d["G"], d["gamma"], t_end=t_end,
-                                        theta_v0=theta_v0)
+                                        theta_v0=theta_v0, points=max(4001, int(200 * t_end)))
             ax.plot(sim.t, sim.signals["theta_g"], lw=0.8, label=f"theta_V(0) = {theta_v0:g}")
         for s in sols:
             ax.axhline(s["amplitude"], color="k", ls="-" if s["stable"] else ":", lw=0.8)
