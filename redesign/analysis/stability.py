@@ -262,12 +262,10 @@ def _det(rows):
 
 def _numeric_det(rows):
     """The determinant by elimination, or None for symbolic entries."""
+    import mpmath
+
     entries = [v for row in rows for v in row]
-    try:
-        import mpmath
-    except ImportError:  # pragma: no cover - mpmath is a dependency
-        mpmath = None
-    if mpmath is not None and any(isinstance(v, mpmath.mpf) for v in entries) and all(
+    if any(isinstance(v, mpmath.mpf) for v in entries) and all(
             isinstance(v, (mpmath.mpf, int, float)) for v in entries):
         return mpmath.det(mpmath.matrix(rows))
     if all(isinstance(v, (int, float, np.floating, np.ndarray)) for v in entries):

@@ -58,21 +58,12 @@ def scenario_datas(model, params, G0, names, values, periods):
     return out
 
 
-def scenario_gains(data, H):
-    """G_W (m, n) of weighting H (a row, m rows, or their n m entries) at one scenario."""
+def radius_and_gain(data, H):
+    """Spectral radius of the redesigned loop and max |G_W| for weighting H (a row, or
+    with several inputs m rows or their n m entries)."""
     if isinstance(data, dict):
         theta = data["theta"]
-        H = np.reshape(H, (theta.shape[1], theta.shape[0]))
-        return wi.gains(H[None], theta, data["D"])[0]
-    _, theta, D = data
-    lead = float(H @ theta)
-    return np.full((1, theta.size), np.inf) if lead == 0 else (H @ D / lead)[None, :]
-
-
-def radius_and_gain(data, H):
-    """Spectral radius of the redesigned loop and max |G_W| for weighting H."""
-    if isinstance(data, dict):
-        G = scenario_gains(data, H)
+        G = wi.gains(np.reshape(H, (theta.shape[1], theta.shape[0]))[None], theta, data["D"])[0]
         if not np.all(np.isfinite(G)):
             return np.inf, np.inf
         return float(wi.radii(G[None], data["phi"], data["theta"])[0]), float(np.abs(G).max())

@@ -301,9 +301,10 @@ def minimise_weighting(frame, scenarios, cap, starts, objective="spectral_radius
     solver, lbg, ubg, f_match = _nlp(frame, scenarios, cap, objective, r_max, horizon)
     radius_only = objective == "spectral_radius"
     stacked = stack_scenarios(frame, scenarios)
-    runs = []
+    runs, at_start = [], []
     for z0 in starts:
-        rho0, _ = worst_radius(frame, stacked, z0, cap)
+        rho0, excess0 = worst_radius(frame, stacked, z0, cap)
+        at_start.append((rho0, excess0))
         if radius_only:
             t0 = min(1.02 * rho0 + 1e-3, 10.0) if np.isfinite(rho0) else 2.0
             x0, lbx, ubx = np.append(z0, t0), [-1e6] * frame.size + [1e-6], [1e6] * (frame.size
@@ -331,8 +332,7 @@ def minimise_weighting(frame, scenarios, cap, starts, objective="spectral_radius
         # IPOPT can fail at a coalesced point, where the conditions' gradients vanish
         # (seen in scenario exchange); an admissible start is then polished alone
         admissible = []
-        for z0 in starts:
-            rho0, excess0 = worst_radius(frame, stacked, z0, cap)
+        for z0, (rho0, excess0) in zip(starts, at_start):
             if np.isfinite(rho0) and excess0 <= 1e-9 and (radius_only or rho0 <= r_max):
                 admissible.append({"z": np.asarray(z0, float), "rho": rho0, "bound": None,
                                    "value": rho0 if radius_only else float(f_match(z0)),

@@ -386,10 +386,10 @@ def _exported_weighting_worst(model, params, G0, names, opt):
     for s in active:
         A, B = model.state_space({**params, **{k: s[k] for k in names}})
         values.append(weighting_radius(A, B, G0, float(s["T"]), opt.H))
-        data = rw.scenario_data(model, params, G0, names, np.array([s[k] for k in keys]))
         mats = redesign_matrices(A, B, G0, float(s["T"]))
+        G_W = rw.wi.gains(np.reshape(opt.H, (B.shape[1], -1))[None], mats["theta"], mats["D"])[0]
         groups = spectral.leading_root_groups(np.linalg.eigvals(
-            mats["phi"] - mats["theta"] @ rw.scenario_gains(data, opt.H)))
+            mats["phi"] - mats["theta"] @ G_W))
         parts.append(", ".join(f"{k} = {s[k]:g}" for k in keys) + ": " + "; ".join(
             f"{g['kind']} x{g['multiplicity']}" for g in groups))
     value = max(values)
