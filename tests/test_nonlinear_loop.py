@@ -228,3 +228,29 @@ def test_plant_with_dt_refuses_a_given_phase(run_cli, tmp_path):
     path.write_text(tomli_w.dumps(_sampled_mass_spring(1.0, phi_deg=10.0)))
     code, _, err = run_cli("solve", str(path))
     assert code == 2 and "design.phi_deg: the plant is sampled" in err, err
+
+
+def test_sampled_response_cache_is_the_direct_evaluation():
+    """The cached response of a scan's long arrays of T is the uncached one, and
+    reading or changing a returned array leaves the cache as it was."""
+    from redesign.analysis.sampling import SampledResponse, response_at, sampled_plant
+
+    A = np.array([[0.0, 1.0], [-2.0, -0.3]])
+    b, c = np.array([0.0, 1.0]), np.array([1.0, 0.0])
+    calls = []
+    matrices = sampled_plant(A, b)
+    loop = SampledResponse(lambda T: (calls.append(len(T)), matrices(T))[1], c)
+    T = np.geomspace(0.01, 2.0, 3 * SampledResponse.WHOLE)
+    direct = {}
+    for n in (3, 4):
+        Phi, g = matrices(T)
+        direct[n] = response_at(Phi, g, c, np.full(len(T), np.exp(2j * np.pi / n)))
+    first = loop.response(3)(T)
+    first[:] = 0.0  # the caller's copy only
+    assert np.array_equal(loop.response(3)(T), direct[3])
+    assert np.array_equal(loop.response(4)(T), direct[4])
+    assert calls == [len(T)]  # the matrices of the array once, for both n
+    short = T[:5]  # short arrays (Newton's points) are evaluated as before
+    Phi, g = matrices(short)
+    assert np.allclose(loop.response(3)(short), response_at(Phi, g, c, np.full(5, np.exp(2j * np.pi / 3))),
+                       rtol=1e-14, atol=0)

@@ -39,7 +39,15 @@ def characteristic_coefficients(A):
 
 
 def polynomial_roots(coeffs, digits=DIGITS):
-    """Roots of a polynomial found in ``digits`` digits (mpmath.polyroots).
+    """Roots of a polynomial, each to ``digits`` digits.
+
+    The roots are isolated in ball arithmetic (python-flint's
+    ``acb_poly.roots``, Arb): every returned root is the centre of a ball
+    proven to hold exactly one root, refined to radius 10^-digits (relative
+    to the largest root). Exact zero roots (trailing zero coefficients) are
+    taken out first. Arb cannot isolate an exact multiple root; there
+    (structural repeats only: coefficients rounded from float64 data split a
+    cluster) mpmath's Durand-Kerner iteration (``mpmath.polyroots``) is used.
 
     Parameters
     ----------
@@ -53,11 +61,44 @@ def polynomial_roots(coeffs, digits=DIGITS):
     mp = _mp()
     with mp.workdps(digits):
         values = [c if isinstance(c, (mp.mpf, mp.mpc)) else mp.mpf(c) for c in coeffs]
-        try:  # mpmath >= 1.4 takes the coefficients lowest power first (asc=True)
-            return list(mp.polyroots(values[::-1], maxsteps=400, extraprec=4 * digits,
-                                     asc=True))
-        except TypeError:
-            return list(mp.polyroots(values, maxsteps=400, extraprec=4 * digits))
+        zeros = 0
+        while len(values) > 1 and values[-1] == 0:
+            values.pop()
+            zeros += 1
+        roots = _isolated_roots(values, digits) if len(values) > 1 else []
+        if roots is None:
+            try:  # mpmath >= 1.4 takes the coefficients lowest power first (asc=True)
+                roots = list(mp.polyroots(values[::-1], maxsteps=400, extraprec=4 * digits,
+                                          asc=True))
+            except TypeError:
+                roots = list(mp.polyroots(values, maxsteps=400, extraprec=4 * digits))
+        return roots + [mp.mpc(0)] * zeros
+
+
+def _isolated_roots(values, digits):
+    """Roots of the polynomial ``values`` (highest power first, mpmath numbers, no zero
+    root) isolated and refined by Arb; None where isolation fails (a multiple root)."""
+    import flint
+
+    mp = _mp()
+    bits = int(digits * 3.33) + 16
+
+    def ball(x):  # exact: an mpf is a binary fraction (man_exp drops the sign)
+        man, exp = x.man_exp
+        return flint.arb(flint.arf((-man if x < 0 else man, exp))) if x else flint.arb(0)
+
+    def number(x):  # the ball's centre, exactly, as an mpf
+        return mp.mpf(tuple(int(v) for v in x.mid().man_exp())) if x.mid() != 0 else mp.mpf(0)
+
+    with flint.ctx.workprec(bits):
+        poly = flint.acb_poly([flint.acb(ball(mp.re(v)), ball(mp.im(v))) for v in values[::-1]])
+        # no root exceeds the Cauchy bound 1 + max |c_k / c_n|; refine to digits relative to it
+        bound = 1 + max(abs(v / values[0]) for v in values[1:])
+        try:
+            balls = poly.roots(tol=float(bound) * 10.0 ** -digits, maxprec=16 * bits)
+        except ValueError:
+            return None
+    return [mp.mpc(number(b.real), number(b.imag)) for b in balls]
 
 
 def polynomial_radius(coeffs, digits=DIGITS):

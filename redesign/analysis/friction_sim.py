@@ -132,6 +132,7 @@ def run(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=0.0,
     if not (np.isfinite(t_end) and t_end > 0):
         raise ParameterError(f"duration must be > 0 s; got {t_end}")
     A, B = lst.friction_plant(params)
+    b_u, b_f = B[:, 0].copy(), B[:, 1].copy()
     L, k_f = lst.friction_feedback(params, G)
     t0 = float(params["t_gfo"])
     G = np.ravel(G).astype(float)
@@ -151,8 +152,10 @@ def run(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=0.0,
         s, torque = y[:5], y[5]
         u = control(y) if u is None else u
         f = torque if f is None else f
-        ds = A @ s + B[:, 0] * u + B[:, 1] * f
-        return np.append(ds, gamma * (t0 - d * torque) ** 2 * s[3])
+        out = np.empty(6)
+        out[:5] = A @ s + b_u * u + b_f * f
+        out[5] = gamma * (t0 - d * torque) ** 2 * s[3]
+        return out
 
     def direction(y, u, f, previous):
         a = rhs(y, 0.0, u, f)[3]

@@ -85,8 +85,9 @@ class SampledResponse:
     """T -> c (zI - Phi(T))^-1 gamma(T) at z = e^{j 2 pi/n}: a sampled loop's response to a
     period-nT oscillation, as a function of the sampling period.
 
-    Scans over many (n, phi) evaluate the same grid and boundary periods; the
-    matrices are computed once per T (stacked) and cached.
+    Scans over many (n, phi) evaluate the same grid and boundary periods: the
+    matrices are computed once per T (stacked) and the responses once per
+    (n, array of T); both are cached.
 
     Parameters
     ----------
@@ -96,12 +97,26 @@ class SampledResponse:
         Output row.
     """
 
+    #: Arrays of periods at least this long have their matrices and responses kept
+    #: whole (a scan's grid and boundary: reused by every (n, phi) of the box).
+    WHOLE = 64
+    #: At most this many whole arrays are kept (oldest dropped).
+    KEPT = 256
+
     def __init__(self, matrices, c):
         self._matrices, self.c = matrices, np.asarray(c, float)
         self._cache = {}
+        self._whole = {}
 
-    def matrices(self, T):
-        T = np.atleast_1d(np.asarray(T, float))
+    def _kept(self, key, make):
+        """``make()``, remembered under ``key`` (bounded, first in first out)."""
+        if key not in self._whole:
+            if len(self._whole) >= self.KEPT:
+                self._whole.pop(next(iter(self._whole)))
+            self._whole[key] = make()
+        return self._whole[key]
+
+    def _computed(self, T):
         missing = np.unique([t for t in T if t not in self._cache])
         if len(missing):
             Phi, g = self._matrices(missing)
@@ -109,15 +124,29 @@ class SampledResponse:
         return (np.stack([self._cache[float(t)][0] for t in T]),
                 np.stack([self._cache[float(t)][1] for t in T]))
 
+    def matrices(self, T):
+        """(Phi, gamma) at the periods ``T`` (s), shapes (k, n, n) and (k, n); read only."""
+        T = np.atleast_1d(np.asarray(T, float))
+        if len(T) < self.WHOLE:
+            return self._computed(T)
+        return self._kept(("matrices", T.tobytes()), lambda: self._matrices(T))
+
     def response(self, n):
         """T (s, array) -> the response at z = e^{j 2 pi/n} (complex array)."""
         from .describing import check_order
 
-        z = np.exp(2j * np.pi / check_order(n))
+        n = check_order(n)
+        z = np.exp(2j * np.pi / n)
 
-        def response(T):
+        def compute(T):
             Phi, g = self.matrices(T)
             return response_at(Phi, g, self.c, np.full(len(Phi), z))
+
+        def response(T):
+            T = np.atleast_1d(np.asarray(T, float))
+            if len(T) < self.WHOLE:
+                return compute(T)
+            return self._kept(("response", n, T.tobytes()), lambda: compute(T)).copy()
         return response
 
 

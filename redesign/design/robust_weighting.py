@@ -103,6 +103,13 @@ class RobustWeighting:
     rounds: list = field(default_factory=list)
 
 
+#: IPOPT iterations per start of a round. The starts that converge take at most 716
+#: on the LST box and 454 on the servo of the tests; the others, given 1500, still failed (they
+#: end at coalesced points where the Schur-Cohn conditions degenerate) and are
+#: dropped like any failed start, so more iterations only cost time.
+ROUND_MAX_ITER = 800
+
+
 def _solve_round(datas, S, gain_cap, starts):
     import casadi
 
@@ -129,7 +136,7 @@ def _solve_round(datas, S, gain_cap, starts):
             lbg.append(0.0)
             ubg.append(np.inf)
     solver = ipopt_solver("robust_h", {"x": casadi.vertcat(h, t), "f": t,
-                                       "g": casadi.vertcat(*g)}, max_iter=1500)
+                                       "g": casadi.vertcat(*g)}, max_iter=ROUND_MAX_ITER)
     best = None
     for H0 in starts:
         h0 = H0 / S

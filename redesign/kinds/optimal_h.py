@@ -339,6 +339,7 @@ def _polish_radius(mats, L, res, limit, samples):
     """
     from scipy.optimize import minimize
 
+    from ..analysis.stability import eigenvalues
     from ..design.digital import gains_for_weightings
     from ..design.weighting import exact_min_radius_weighting, radii_for_weightings, sample_weightings
 
@@ -363,7 +364,7 @@ def _polish_radius(mats, L, res, limit, samples):
         if not abs(c[0]) > 1e-14 * np.abs(c).max():
             return np.nan
         companion[0] = -c[1:] / c[:1]
-        return float(np.abs(np.linalg.eigvals(companion)).max()) + 10.0 * excess
+        return float(np.abs(eigenvalues(companion)).max()) + 10.0 * excess
 
     Hs, rho_s = sample_weightings(L, samples, seed=1)
     G_s = gains_for_weightings(mats, Hs)
