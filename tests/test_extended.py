@@ -79,3 +79,11 @@ def test_single_polynomial_roots_take_the_same_route_as_stacked():
 def test_eigenvalues_reject_non_finite_entries():
     with pytest.raises(np.linalg.LinAlgError):
         eigenvalues(np.array([[1.0, np.nan], [0.0, 1.0]]))
+
+
+def test_real_roots_of_a_real_polynomial_are_real():
+    # three close real roots (1e-7 apart) and a pair: the real ones exactly real, as exported
+    coeffs = np.real(np.poly([-1.0000001, -1.0000002, -3.0, -0.5 + 0.25j, -0.5 - 0.25j]))
+    roots = [complex(z) for z in extended.polynomial_roots(coeffs)]
+    assert sorted(z.imag for z in roots if z.imag != 0) == pytest.approx([-0.25, 0.25], abs=1e-12)
+    assert sum(z.imag == 0 for z in roots) == 3

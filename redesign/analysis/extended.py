@@ -98,7 +98,11 @@ def _isolated_roots(values, digits):
             balls = poly.roots(tol=float(bound) * 10.0 ** -digits, maxprec=16 * bits)
         except ValueError:
             return None
-    return [mp.mpc(number(b.real), number(b.imag)) for b in balls]
+    real = all(mp.im(v) == 0 for v in values)
+    # a real polynomial's root whose ball reaches the real axis is real to the digits
+    # asked (as mpmath.polyroots' clean-up): its imaginary part is set to 0
+    return [mp.mpc(number(b.real), 0 if real and b.imag.contains(0) else number(b.imag))
+            for b in balls]
 
 
 def polynomial_radius(coeffs, digits=DIGITS):
