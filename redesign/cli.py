@@ -139,7 +139,11 @@ def _solved_stream(names, args, bar):
     """(name, (result, refs, seconds)) in the order of ``names``; several problems are
     solved in ``--jobs`` worker processes (default: all cores), one alone here."""
     if len(names) == 1:  # one long solve: its stages are the progress
+        from .parallel import JOBS_ENV
         from .progress import stages
+
+        if args.jobs:  # the processes the solve may use for its parts (a schedule's rows)
+            os.environ[JOBS_ENV] = str(max(1, args.jobs))
 
         with stages(names[0]):
             name, *out = _solve_task(names[0], args.set, args.all)
@@ -353,7 +357,8 @@ def build_parser():
     p.add_argument("--out", metavar="DIR", help="also write NAME.json, NAME.toml, gains.csv")
     p.add_argument("--json", action="store_true", help="print the Result JSON")
     p.add_argument("--jobs", type=int, metavar="N",
-                   help="worker processes for several problems (default: all cores)")
+                   help="worker processes for several problems, or for the independent "
+                        "parts of one (a schedule's rows; default: all cores)")
     with_set(p)
     p.set_defaults(func=cmd_solve)
 

@@ -111,7 +111,33 @@ def prepare_process():
     tune_allocator()
 
 
+#: Environment variable: worker processes one solve may use for its independent parts
+#: (:func:`solve_jobs`); ``redesign solve NAME --jobs N`` sets it, pool workers set 1.
+JOBS_ENV = "REDESIGN_JOBS"
+#: A solve is split only into at least this many parts (a pool's start costs ~0.1 s).
+MIN_PARTS = 8
+
+
+def solve_jobs(parts):
+    """Worker processes one solve may start for ``parts`` independent parts of it.
+
+    ``$REDESIGN_JOBS`` (default: every core), at most one per part; 1 below
+    :data:`MIN_PARTS` parts, inside a pool's worker (its pool already uses the
+    cores: ``solve --all``, ``verify``, ``sweep``) and outside the main thread
+    (a fork there copies the locks other threads hold: Dask tasks, the sweep
+    engine's batch threads).
+    """
+    if parts < MIN_PARTS or threading.current_thread() is not threading.main_thread():
+        return 1
+    try:
+        jobs = int(os.environ.get(JOBS_ENV) or os.cpu_count() or 1)
+    except ValueError:
+        jobs = 1
+    return max(1, min(jobs, parts))
+
+
 def _worker_init(parent, initializer):
+    os.environ[JOBS_ENV] = "1"  # a solve in a worker does not start a pool of its own
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     _die_with_parent(parent)

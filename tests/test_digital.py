@@ -237,3 +237,48 @@ def test_optimal_h_schedule_rows_recommend_a_rounding():
         assert row["rho_recommended"] <= 1.01 * row["rho"]
         if digits > 3:
             assert radius(digits - 1) > 1.01 * row["rho"]
+
+
+def test_optimal_h_schedule_rows_in_parallel_are_the_serial_rows(monkeypatch):
+    """The schedule's rows solved in two worker processes (``REDESIGN_JOBS=2``, the
+    split threshold lowered to two rows) are the serial rows, bitwise and in order."""
+    import redesign
+    from redesign import parallel
+
+    overrides = {"design.law": "C", "design.T": [0.25, 0.1], "design.samples": 500}
+    monkeypatch.setenv(parallel.JOBS_ENV, "1")
+    serial = redesign.solve("lst-optimal-h-weighting", overrides=overrides)
+    monkeypatch.setenv(parallel.JOBS_ENV, "2")
+    monkeypatch.setattr(parallel, "MIN_PARTS", 2)
+    assert parallel.solve_jobs(2) == 2
+    parallel_result = redesign.solve("lst-optimal-h-weighting", overrides=overrides)
+    assert parallel_result.tables["schedule"] == serial.tables["schedule"]
+    assert [r[1] for r in serial.tables["schedule"]["rows"]] == [0.25, 0.1]
+    assert parallel_result.verification == serial.verification
+
+
+def test_solve_jobs_stay_serial_where_a_pool_would_oversubscribe(monkeypatch):
+    """One process outside the main thread (Dask tasks, sweep batches) and below the
+    split threshold; $REDESIGN_JOBS caps it, and pool workers set it to 1."""
+    import threading
+
+    from redesign import parallel
+
+    monkeypatch.setenv(parallel.JOBS_ENV, "3")
+    assert parallel.solve_jobs(parallel.MIN_PARTS) == 3
+    assert parallel.solve_jobs(parallel.MIN_PARTS - 1) == 1
+    seen = []
+    thread = threading.Thread(target=lambda: seen.append(parallel.solve_jobs(100)))
+    thread.start()
+    thread.join()
+    assert seen == [1]
+    workers = list(parallel.pool_map(_jobs_in_a_worker, [()], 1))
+    assert workers == ["1"]
+
+
+def _jobs_in_a_worker():
+    import os
+
+    from redesign import parallel
+
+    return os.environ.get(parallel.JOBS_ENV)

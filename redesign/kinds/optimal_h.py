@@ -90,18 +90,25 @@ class OptimalHKind(KindBase):
         d = problem.design
         base = result_base(problem, OptimalHKind.KIND)
         rows, checks, solved = [], [], []
+        from ..parallel import pool_map, solve_jobs
         from ..progress import stage
 
-        for G0, _, law in d["laws"]:
-            for T in d["T"]:
-                row, row_checks, info = OptimalHKind._one(A, B, np.atleast_2d(G0), law, T, d)
-                stage("schedule", f"law {law}, T = {T:g}", len(d["laws"]) * len(d["T"]))
-                if info is not None:  # each row's status comes from its own checks
-                    failed = [c["name"] for c in row_checks if not c["passed"]]
-                    row[2] = "optimal" if not failed else "failed: " + "; ".join(failed)
-                    solved.append(info)
-                rows.append(row + OptimalHKind._rounding(info, d))
-                checks += row_checks
+        # the rows are independent: with several cores they are solved in parallel
+        tasks = [(A, B, np.atleast_2d(G0), law, T, d) for G0, _, law in d["laws"]
+                 for T in d["T"]]
+        jobs = solve_jobs(len(tasks))
+        if jobs > 1:  # forked workers share what is imported here instead of each importing it
+            import casadi, flint, mpmath, scipy.optimize  # noqa: F401, E401
+
+            from ..design import weighting, weighting_polish, weighting_search  # noqa: F401
+        stream = (pool_map(_schedule_row, tasks, jobs) if jobs > 1
+                  else (_schedule_row(*task) for task in tasks))
+        for (*_, law, T, _), (row, row_checks, info) in zip(tasks, stream):
+            stage("schedule", f"law {law}, T = {T:g}", len(tasks))
+            if info is not None:
+                solved.append(info)
+            rows.append(row)
+            checks += row_checks
         ok = all(c["passed"] for c in checks) and bool(solved)
         single = len(d["T"]) == 1 and len(d["laws"]) == 1 and bool(solved)
         n, m = B.shape
@@ -229,6 +236,18 @@ class OptimalHKind(KindBase):
                              "G_W": np.asarray(G_W).tolist(), "value": value, "rho": rho,
                              "limit": pol["limit"], "structure": pol["structure"],
                              "note": pol["note"], "mats": mats}
+
+
+def _schedule_row(A, B, G0, law, T, d):
+    """One (law, T) of the schedule: (table row, checks, info or None); picklable.
+
+    The row's status comes from its own checks; the rounding columns close it.
+    """
+    row, row_checks, info = OptimalHKind._one(A, B, G0, law, T, d)
+    if info is not None:
+        failed = [c["name"] for c in row_checks if not c["passed"]]
+        row[2] = "optimal" if not failed else "failed: " + "; ".join(failed)
+    return row + OptimalHKind._rounding(info, d), row_checks, info
 
 
 def _shaped(entries, m, n):
