@@ -22,11 +22,11 @@ VARIANTS = {
          "design.bounds": {"lag_over_taurod": [-1.5, 1.5], "tau_th": [0.0, 1.0],
                            "taurod": [0.5, 3.0]}}),
 }
-#: Targets of issue 15 (s, one solve with its verification).
-TARGETS = {"lst-optimal-h-weighting": 6.0,
-           "p66-min-spectral-radius, 3 variables (+ TAUROD in [0.5, 3] s)": 1.5}
+#: Targets of issue 15 (s, one solve with its verification, one process).
+TARGETS = {"p66-min-spectral-radius, 3 variables (+ TAUROD in [0.5, 3] s)": 1.5}
 #: Targets of the CLI's wall time on all cores (s): command -> target.
-CLI_TARGETS = {"solve --all": 20.0, "verify --all": 15.0}
+CLI_TARGETS = {"solve lst-optimal-h-weighting": 6.0, "solve --all": 20.0,
+               "verify --all": 15.0}
 
 
 def timed_cli(command):
@@ -43,11 +43,14 @@ def timed_cli(command):
 
 
 def timed_solves(names):
-    """{label: (s, status)} of each name, or of each label of :data:`VARIANTS`."""
+    """{label: (s, status)} of each name, or of each label of :data:`VARIANTS`, each
+    solve in this one process (``REDESIGN_JOBS=1``: no worker processes for its rows)."""
     from redesign.api import load
+    from redesign.parallel import JOBS_ENV
     from redesign.problems import load_problem
     from redesign.problems.registry import solve_problem
 
+    os.environ[JOBS_ENV] = "1"
     out = {}
     for name in names:
         problem = load(*VARIANTS[name]) if name in VARIANTS else load_problem(name)
@@ -80,7 +83,7 @@ def main():
              f"{' --baseline' if base else ''} --write` on {platform.machine()} with "
              f"{os.cpu_count()} cores, Python {platform.python_version()}, numpy "
              f"{np.__version__}, scipy {scipy.__version__}: wall time of one solve with its "
-             "verification, serial.", ""]
+             "verification, serial in one process (no worker processes).", ""]
     head = "| problem | status | one BLAS thread, s |"
     if base:
         head += " default threads, s (baseline) | ratio |"
@@ -98,6 +101,7 @@ def main():
         t = one[name][0]
         lines.append(f"- target `{name}` <= {target:g} s: {t:.2f} s, "
                      f"{'met' if t <= target else 'not met'}")
+    os.environ.pop("REDESIGN_JOBS", None)  # the CLI as a user runs it: every core
     for command, target in CLI_TARGETS.items():
         t = timed_cli(command)
         what = "exports included" if command.startswith("solve") else "references checked"
