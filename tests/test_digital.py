@@ -282,3 +282,28 @@ def _jobs_in_a_worker():
     from redesign import parallel
 
     return os.environ.get(parallel.JOBS_ENV)
+
+
+def test_optimal_h_without_a_resolved_hyperplane_reports_no_infimum():
+    """At T = 0.02 s the aircraft's aileron loop has a characteristic map whose
+    smallest singular value (1.7e-16 of the largest, column-scaled) float64 cannot
+    resolve: the closed-form infimum is skipped (None) instead of raising, and the
+    reported radius is the radius of the exported G_W by python-control's c2d."""
+    import control
+
+    import redesign
+
+    A = [[-0.254, 0, -1, 0.182], [-15.969, -8.395, 2.19, 0], [4.549, -0.349, -0.76, 0],
+         [0, 1, 0, 0]]
+    B = [[0], [23.09], [-0.05], [0]]
+    plant = control.ss(A, B, np.eye(4), np.zeros((4, 1)))
+    K = control.lqr(plant, np.diag([10, 1, 1, 10]), np.eye(1))[0]
+    result = redesign.solve(redesign.Problem(kind="optimal-h", plant=plant, design={
+        "G0": K.ravel().tolist(), "T": 0.02, "samples": 500}))
+    row = dict(zip(result.tables["schedule"]["columns"], result.tables["schedule"]["rows"][0]))
+    assert row["infimum_rho"] is None
+    assert not any("closed-form infimum" in c["name"] for c in result.verification)
+    sampled = control.c2d(control.ss(A, B, np.eye(4), 0), 0.02)
+    G_W = np.atleast_2d(redesign.gain(result, "G_W"))
+    rho = np.abs(np.linalg.eigvals(sampled.A - sampled.B @ G_W)).max()
+    assert rho == pytest.approx(result.objective["value"], rel=1e-9)

@@ -159,9 +159,8 @@ def optimise_weighting(mats, objective="spectral_radius", r_max=0.99, horizon=20
     solver = ipopt_solver("weighting", {"x": x, "f": f, "g": g}, max_iter=600)
     runs, best = [], None
     starts = _starts(n, seed_choices, random_starts, seed)
-    exact = None
-    if objective == "spectral_radius":
-        exact = exact_min_radius_weighting(L)
+    exact = closed_form_infimum(L) if objective == "spectral_radius" else None
+    if exact is not None:
         He = exact["H"][0]
         G_e = (He @ mats["D"]) / (He @ mats["theta"][:, 0])
         rho_e = float(radii_for_weightings(L, He[None, :])[0])
@@ -232,6 +231,21 @@ def stable_weighting_fraction(L, count=20000, seed=1):
     coeffs = Hs @ L.T
     coeffs *= np.sign(coeffs[:, :1])
     return float(np.mean(is_schur_stable(coeffs)))
+
+
+def closed_form_infimum(L):
+    """:func:`exact_min_radius_weighting`, or None where float64 cannot tell the hyperplane.
+
+    At short sampling periods the smallest singular value of the (column-scaled)
+    map L falls with a high power of T, below float64 resolution (1e-16 at T =
+    0.02 s on a four-state aircraft's aileron loop): the left null space
+    then looks two-dimensional and no single constraint w' c = 0 is known.
+    The search goes on without the closed form and its infimum check.
+    """
+    try:
+        return exact_min_radius_weighting(L)
+    except DimensionError:
+        return None
 
 
 def exact_min_radius_weighting(L):

@@ -259,7 +259,7 @@ def _search_one_input(mats, limit, horizon, d):
     """The single-input search: IPOPT on the hyperplane of L H, the closed-form infimum,
     a sample, walks and Nelder-Mead (:func:`_polish_radius`); verification sample seed 2."""
     from ..design.digital import gains_for_weightings
-    from ..design.weighting import (exact_min_radius_weighting, optimise_weighting,
+    from ..design.weighting import (closed_form_infimum, optimise_weighting,
                                     radii_for_weightings, sample_weightings,
                                     stable_weighting_fraction)
 
@@ -291,7 +291,8 @@ def _search_one_input(mats, limit, horizon, d):
     if res is not None:
         infimum = res.get("infimum")
         if infimum is None:
-            infimum = exact_min_radius_weighting(L)["radius"]
+            exact = closed_form_infimum(L)
+            infimum = None if exact is None else exact["radius"]
     return {"result": res, "failure": failure, "seed_rho": seed_rho, "fraction": fraction,
             "verify": verify, "infimum": infimum}
 
@@ -360,7 +361,7 @@ def _polish_radius(mats, L, res, limit, samples):
 
     from ..analysis.stability import eigenvalues
     from ..design.digital import gains_for_weightings
-    from ..design.weighting import exact_min_radius_weighting, radii_for_weightings, sample_weightings
+    from ..design.weighting import closed_form_infimum, radii_for_weightings, sample_weightings
 
     theta, D = mats["theta"][:, 0], mats["D"]
     n = L.shape[1]
@@ -396,9 +397,10 @@ def _polish_radius(mats, L, res, limit, samples):
         return res
     # the closed-form (unlimited-gain) optimum is usually just outside the gain limit:
     # walk from each candidate towards it as far as the limit allows
-    H_exact = exact_min_radius_weighting(L)["H"][0]
+    exact = closed_form_infimum(L)
+    H_exact = None if exact is None else exact["H"][0]
     walks = []
-    for start in groups[0] + groups[1]:
+    for start in (groups[0] + groups[1]) if H_exact is not None else []:
         lo, hi = 0.0, 1.0
         for _ in range(40):
             mid = 0.5 * (lo + hi)
@@ -410,11 +412,12 @@ def _polish_radius(mats, L, res, limit, samples):
         walks.append((1 - lo) * start + lo * H_exact)
     groups.append(walks)
     search = None
-    if not _within(mats, H_exact, limit):  # the limit binds: search the whole admissible set
+    if H_exact is None or not _within(mats, H_exact, limit):
+        # the limit binds (or the closed form is unknown): search the whole admissible set
         from ..design.weighting_search import limited_weighting_candidates
 
-        search = limited_weighting_candidates(mats, limit,
-                                              gains_for_weightings(mats, H_exact[None, :])[0])
+        search = limited_weighting_candidates(
+            mats, limit, None if H_exact is None else gains_for_weightings(mats, H_exact[None, :])[0])
         groups.append(list(search["H"][:3]))
     # narrow valleys: polish the best candidate of each kind (IPOPT, sample, walk)
     groups = [[c for c in g if _within(mats, c, limit)] for g in groups]
@@ -433,7 +436,7 @@ def _polish_radius(mats, L, res, limit, samples):
     value = float(radii_for_weightings(L, best[None, :])[0])
     if not np.isfinite(value) or not _within(mats, best, limit):
         return res  # the polish left the admissible set: keep IPOPT's answer
-    infimum = exact_min_radius_weighting(L)["radius"]
+    infimum = None if exact is None else exact["radius"]
     return {"H": best[None, :], "value": value, "radius": value, "infimum": infimum,
             "bound": None if res is None else res["bound"],
             "grid_best": None if search is None else search["grid_best"],
