@@ -88,6 +88,41 @@ def jury_conditions(coeffs):
 SCHUR_BLOCK = 1 << 14
 
 
+class _SchurBlocks:
+    """Work arrays of the blocked Schur-Cohn reduction, reused block after block."""
+
+    def __init__(self, n1, size):
+        self.rows = np.empty((n1, size))
+        self.k, self.t, self.u = np.empty(size), np.empty(size), np.empty(size)
+        self.ok, self.test = np.empty(size, bool), np.empty(size, bool)
+
+    def reduce(self, L):
+        """Verdicts of the ``L`` polynomials in ``rows[:, :L]`` (overwritten): a view."""
+        n1 = self.rows.shape[0]
+        b, kk, tt, uu = self.rows[:, :L], self.k[:L], self.t[:L], self.u[:L]
+        good, tm = self.ok[:L], self.test[:L]
+        good[...] = True
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for m in range(n1 - 1, 0, -1):
+                np.divide(b[m], b[0], out=kk)           # k_m = p_m(0) / lead(p_m)
+                np.multiply(kk, kk, out=tt)
+                np.less(tt, 1.0, out=tm)                # NaN compares False: unstable
+                good &= tm
+                if m == 1:
+                    break
+                # p_{m-1, i} = p_i - k p_{m-i}, i = 0 ... m-1, pairs (i, m-i) at once
+                np.multiply(kk, b[m], out=tt)
+                b[0] -= tt
+                for i in range(1, m // 2 + 1):
+                    j = m - i
+                    np.multiply(kk, b[j], out=tt)
+                    if i < j:
+                        np.multiply(kk, b[i], out=uu)
+                        b[j] -= uu
+                    b[i] -= tt
+        return good
+
+
 def is_schur_stable(coeffs):
     """True where every root lies strictly inside the unit circle.
 
@@ -110,33 +145,11 @@ def is_schur_stable(coeffs):
     flat = c.reshape(-1, n1)
     out = np.empty(flat.shape[0], bool)
     size = min(SCHUR_BLOCK, max(flat.shape[0], 1))
-    rows, k, t, u = (np.empty((n1, size)), np.empty(size), np.empty(size), np.empty(size))
-    ok, test = np.empty(size, bool), np.empty(size, bool)
+    work = _SchurBlocks(n1, size)
     for start in range(0, flat.shape[0], size):
         stop = min(start + size, flat.shape[0])
-        L = stop - start
-        b, kk, tt, uu, good, tm = rows[:, :L], k[:L], t[:L], u[:L], ok[:L], test[:L]
-        b[...] = flat[start:stop].T  # the strided copy into the block is the only one
-        good[...] = True
-        with np.errstate(divide="ignore", invalid="ignore"):
-            for m in range(n1 - 1, 0, -1):
-                np.divide(b[m], b[0], out=kk)           # k_m = p_m(0) / lead(p_m)
-                np.multiply(kk, kk, out=tt)
-                np.less(tt, 1.0, out=tm)                # NaN compares False: unstable
-                good &= tm
-                if m == 1:
-                    break
-                # p_{m-1, i} = p_i - k p_{m-i}, i = 0 ... m-1, pairs (i, m-i) at once
-                np.multiply(kk, b[m], out=tt)
-                b[0] -= tt
-                for i in range(1, m // 2 + 1):
-                    j = m - i
-                    np.multiply(kk, b[j], out=tt)
-                    if i < j:
-                        np.multiply(kk, b[i], out=uu)
-                        b[j] -= uu
-                    b[i] -= tt
-        out[start:stop] = good
+        work.rows[:, :stop - start] = flat[start:stop].T  # the only copy of the block
+        out[start:stop] = work.reduce(stop - start)
     return out.reshape(shape)
 
 
@@ -145,12 +158,13 @@ def radius_brackets(coeffs, steps=24):
 
     ``p(r z)`` (coefficients ``a_i r^-i`` after division by ``r^n``) is Schur
     stable iff every root has modulus below ``r``, so each step is one
-    :func:`is_schur_stable` of the whole stack. Starts from ``[0, 1 + max |a_i /
-    a_0|]`` (Cauchy's bound); after ``steps`` halvings the width is that bound
-    times ``2**-steps``. Where the leading root is m-fold the Schur-Cohn
-    reduction cancels digits: its verdict, and so the bracket, is right only to
-    about ``eps**(1/(m+1))`` relative (6e-6 for a double root), as eigenvalues
-    are to ``eps**(1/m)``.
+    Schur-Cohn classification of the whole stack (as :func:`is_schur_stable`,
+    the scaled coefficients written straight into its blocks). Starts from
+    ``[0, 1 + max |a_i / a_0|]`` (Cauchy's bound); after ``steps`` halvings the
+    width is that bound times ``2**-steps``. Where the leading root is m-fold
+    the Schur-Cohn reduction cancels digits: its verdict, and so the bracket,
+    is right only to about ``eps**(1/(m+1))`` relative (6e-6 for a double
+    root), as eigenvalues are to ``eps**(1/m)``.
 
     Parameters
     ----------
@@ -164,23 +178,31 @@ def radius_brackets(coeffs, steps=24):
     """
     c = _as_coefficients(coeffs)
     c = c.reshape(-1, c.shape[-1])
-    n = c.shape[-1] - 1
+    N, n1 = c.shape
     with np.errstate(divide="ignore", invalid="ignore"):
         upper = 1.0 + np.max(np.abs(c[:, 1:] / c[:, :1]), axis=-1)
     bad = ~np.isfinite(upper)
     upper = np.where(bad, 1.0, upper)
     lower = np.zeros_like(upper)
-    scaled = c.copy()
+    rows = np.ascontiguousarray(c.T)  # one coefficient per row, as the blocks hold them
+    size = min(SCHUR_BLOCK, max(N, 1))
+    work = _SchurBlocks(n1, size)
+    inv, factor, inside = np.empty(size), np.empty(size), np.empty(N, bool)
     for _ in range(steps):
         mid = 0.5 * (lower + upper)
-        # a_i / mid^i by running products of 1/mid into one buffer (a power per
-        # entry cost twice the Schur test itself)
-        inv = 1.0 / np.maximum(mid, 1e-300)
-        factor = inv.copy()
-        for i in range(1, n + 1):
-            np.multiply(c[:, i], factor, out=scaled[:, i])
-            factor *= inv
-        inside = is_schur_stable(scaled)
+        for start in range(0, N, size):
+            stop = min(start + size, N)
+            L = stop - start
+            # a_i / mid^i by running products of 1/mid (a power per entry cost
+            # twice the Schur test itself)
+            iv, f = inv[:L], factor[:L]
+            np.divide(1.0, np.maximum(mid[start:stop], 1e-300), out=iv)
+            f[...] = iv
+            work.rows[0, :L] = rows[0, start:stop]
+            for i in range(1, n1):
+                np.multiply(rows[i, start:stop], f, out=work.rows[i, :L])
+                f *= iv
+            inside[start:stop] = work.reduce(L)
         np.copyto(upper, mid, where=inside)
         np.copyto(lower, mid, where=~inside)
     return np.where(bad, np.nan, lower), np.where(bad, np.nan, upper)

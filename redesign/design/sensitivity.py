@@ -22,9 +22,10 @@ def sensitivity_table(radius_of, x, seed=0, refine=None):
     Parameters
     ----------
     radius_of : callable
-        ``radius_of(points)`` -> radii, for stacked gains ``points`` (N, k).
-        Float64 eigenvalues are enough: at the 1 % level that matters here
-        their rounding is irrelevant.
+        ``radius_of(points)`` -> radii, for stacked gains ``points`` (N, k),
+        each row's radius independent of the others (it is called once for the
+        six roundings and once for all perturbations). Float64 eigenvalues are
+        enough: at the 1 % level that matters here their rounding is irrelevant.
     x : array_like, shape (k,)
         The optimal gains (as exported).
     seed : int
@@ -43,18 +44,19 @@ def sensitivity_table(radius_of, x, seed=0, refine=None):
         1 + e u, u uniform in [-1, 1]).
     """
     x = np.asarray(x, float).ravel()
-    exact = refine or (lambda g: float(radius_of(np.asarray(g)[None, :])[0]))
-    rows = []
-    for digits in DIGITS:
-        rounded = np.array([float(f"{v:.{digits}g}") for v in x])
-        rows.append([f"rounded to {digits} significant digits", rounded.tolist(),
-                     exact(rounded)])
+    rounded = np.array([[float(f"{v:.{digits}g}") for v in x] for digits in DIGITS])
+    rho_rounded = [refine(g) for g in rounded] if refine else radius_of(rounded).tolist()
+    rows = [[f"rounded to {digits} significant digits", g.tolist(), float(rho)]
+            for digits, g, rho in zip(DIGITS, rounded, rho_rounded)]
     rng = np.random.default_rng(seed)
-    for e in PERTURBATIONS:
-        points = x[None, :] * (1 + e * rng.uniform(-1, 1, size=(SAMPLE, x.size)))
-        worst = points[int(np.nanargmax(radius_of(points)))]
-        rows.append([f"worst of {SAMPLE} relative perturbations of {e:g}", worst.tolist(),
-                     exact(worst)])
+    samples = np.stack([x[None, :] * (1 + e * rng.uniform(-1, 1, size=(SAMPLE, x.size)))
+                        for e in PERTURBATIONS])
+    radii = np.asarray(radius_of(samples.reshape(-1, x.size))).reshape(len(PERTURBATIONS),
+                                                                      SAMPLE)
+    for e, points, rho in zip(PERTURBATIONS, samples, radii):
+        i = int(np.nanargmax(rho))
+        rows.append([f"worst of {SAMPLE} relative perturbations of {e:g}", points[i].tolist(),
+                     refine(points[i]) if refine else float(rho[i])])
     return table(["change", "gains", "spectral_radius"], rows)
 
 

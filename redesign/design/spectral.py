@@ -150,19 +150,45 @@ def _grid(bounds, counts):
     return axes, np.stack([m.ravel() for m in mesh], axis=-1)
 
 
-def _build_nlp(model, params, variables):
-    import casadi
+#: Built spectral NLPs, newest last: ``key -> (model, solver, condition names)``.
+#: The fixed numeric parameters enter as CasADi parameters, so a sweep over them
+#: (``redesign sweep``, a robust scenario list) builds one NLP per process.
+_NLP_CACHE = {}
+NLP_CACHE_SIZE = 8
 
-    x = casadi.SX.sym("x", len(variables))
-    r = casadi.SX.sym("r")
-    p = dict(params)
-    for j, name in enumerate(variables):
-        p[name] = x[j]
-    coeffs = model.characteristic_coefficients(p, exp=casadi.exp)
-    values, names = schur_margin_conditions(coeffs, r, scale_by_radius=True)
-    g = casadi.vertcat(*values)
-    nlp = {"x": casadi.vertcat(x, r), "f": r, "g": g}
-    return ipopt_solver("spectral", nlp, max_iter=500, constr_viol_tol=1e-11), names
+
+def _nlp_parameters(params):
+    """(names of the fixed parameters that enter as CasADi parameters, their values)."""
+    names = sorted(k for k, v in params.items()
+                   if isinstance(v, (int, float)) and not isinstance(v, bool))
+    return names, np.array([float(params[k]) for k in names])
+
+
+def _build_nlp(model, params, variables):
+    """IPOPT on the epigraph form, and the names of its conditions (cached)."""
+    names, _ = _nlp_parameters(params)
+    others = tuple(sorted((k, repr(v)) for k, v in params.items() if k not in names))
+    key = (id(model), tuple(variables), tuple(names), others)
+    entry = _NLP_CACHE.pop(key, None)
+    if entry is None or entry[0] is not model:  # the model is held: its id stays its own
+        import casadi
+
+        x = casadi.SX.sym("x", len(variables))
+        r = casadi.SX.sym("r")
+        fixed = casadi.SX.sym("p", len(names))
+        p = dict(params)
+        p.update({name: fixed[j] for j, name in enumerate(names)})
+        for j, name in enumerate(variables):
+            p[name] = x[j]
+        coeffs = model.characteristic_coefficients(p, exp=casadi.exp)
+        values, conditions = schur_margin_conditions(coeffs, r, scale_by_radius=True)
+        nlp = {"x": casadi.vertcat(x, r), "p": fixed, "f": r, "g": casadi.vertcat(*values)}
+        entry = (model, ipopt_solver("spectral", nlp, max_iter=500, constr_viol_tol=1e-11),
+                 conditions)
+    _NLP_CACHE[key] = entry
+    while len(_NLP_CACHE) > NLP_CACHE_SIZE:
+        _NLP_CACHE.pop(next(iter(_NLP_CACHE)))
+    return entry[1], entry[2]
 
 
 #: Most lattice starts of an IPOPT multistart: beyond, a Halton sample of this size.
@@ -217,6 +243,7 @@ def minimise_spectral_radius(model, params, variables, bounds, starts_per_axis=4
         If no run ends with a confirmed radius.
     """
     solver, names = _build_nlp(model, params, variables)
+    _, fixed_values = _nlp_parameters(params)
     lo = np.array([b[0] for b in bounds])
     hi = np.array([b[1] for b in bounds])
     lattice = start_lattice(len(variables), starts_per_axis)
@@ -226,8 +253,8 @@ def minimise_spectral_radius(model, params, variables, bounds, starts_per_axis=4
     for x0 in starts:
         rho0 = float(spectral_radius_at(model, params, variables, x0[None, :])[0])
         r0 = min(max(1.02 * rho0 + 1e-3, r_lo), r_hi)
-        sol = solver(x0=np.append(x0, r0), lbx=np.append(lo, r_lo), ubx=np.append(hi, r_hi),
-                     lbg=0.0, ubg=np.inf)
+        sol = solver(x0=np.append(x0, r0), p=fixed_values, lbx=np.append(lo, r_lo),
+                     ubx=np.append(hi, r_hi), lbg=0.0, ubg=np.inf)
         stats = solver.stats()
         z = np.asarray(sol["x"]).ravel()
         r = float(z[-1])
