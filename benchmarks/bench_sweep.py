@@ -1,21 +1,24 @@
-"""Throughput of the sweep engine (serial, local process pool, dask LocalCluster) and of
-the vectorised scenario path used by the robust redesign.
+"""Throughput of the sweep engine (serial, local process pool, Dask) and of the
+vectorised scenario path used by the robust redesign.
 
-1. ``redesign sweep`` engine on p66-best-lag over a tau_e x delta_d grid (each
+1. ``redesign sweep`` engine on p66-best-lag over tau_e x delta_d grids (each
    point a 1-D IPOPT optimisation with its verification): points/s for the
-   serial loop (baseline), the local process pool and a dask LocalCluster with
-   the same number of workers. Start-up of the pool/cluster is included: it is
-   what a user waits for.
+   serial loop (baseline), the local process pool, a Dask LocalCluster with the
+   same number of workers, and an external cluster (``dask scheduler`` and
+   ``dask worker`` processes started before the sweep, as a user runs one).
+   Start-up of the pool or LocalCluster is included: it is what a user waits
+   for; the external workers' first imports are included too.
 2. Spectral radius of one design over a 41 x 41 (tau_e, delta_d) grid: the
    vectorised ``spectral_radius_at`` (stacked closed-loop matrices, one batched
    eigenvalue call) against a Python loop of ``control.ss(F, G, C, D, dt).poles()``.
 
-3. One p66-best-lag point's CPU time in the main thread, in a fresh thread of
-   the same process, and in a Dask worker's task thread (the sweep's Dask
-   figure is slower than the pool's; this says where the time goes).
+3. One p66-best-lag point's CPU time in the main thread of a pool process, in a
+   fresh thread, in a Dask worker's task thread and main thread, and in a Dask
+   task whose allocator is left as the nanny starts it (glibc's mmap threshold
+   at 128 KiB): where the executors' per-point costs differ.
 
-Run: ``python benchmarks/bench_sweep.py [--side 4] [--jobs 2] [--write]``; with
-``--write`` the figures replace the section "Sweeps" of docs/performance.md.
+Run: ``python benchmarks/bench_sweep.py [--shape 16x16 ...] [--jobs 2] [--write]``;
+with ``--write`` the figures replace the section "Sweeps" of docs/performance.md.
 """
 
 import argparse
@@ -34,24 +37,62 @@ from redesign.design.spectral import spectral_radius_at
 from redesign.models import p66
 
 
-def engine(side, jobs):
-    """Points/s of each executor over a side x side grid; table lines."""
-    grid = [f"model.tau_e=0.05:0.3:{side}", f"model.delta_d=0:0.3:{side}"]
+class ExternalCluster:
+    """``dask scheduler`` and ``dask worker --nworkers JOBS --nthreads 1`` processes."""
+
+    def __init__(self, jobs, tmp):
+        import subprocess
+        import sys
+
+        from dask.distributed import Client
+
+        bin_dir = Path(sys.executable).parent
+        self.file = Path(tmp) / "scheduler.json"
+        quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+        self.procs = [subprocess.Popen([str(bin_dir / "dask"), "scheduler", "--no-dashboard",
+                                        "--scheduler-file", str(self.file)], **quiet)]
+        while not self.file.exists():
+            time.sleep(0.05)
+        self.procs.append(subprocess.Popen(
+            [str(bin_dir / "dask"), "worker", "--scheduler-file", str(self.file), "--nworkers",
+             str(jobs), "--nthreads", "1", "--no-dashboard"], **quiet))
+        with Client(scheduler_file=str(self.file)) as client:
+            client.wait_for_workers(jobs, timeout=60)
+            self.address = client.scheduler.address
+
+    def close(self):
+        for proc in reversed(self.procs):
+            proc.terminate()
+            proc.wait(timeout=30)
+
+
+def engine(shape, jobs):
+    """Points/s of each executor over a rows x columns (tau_e, delta_d) grid; table lines."""
+    rows_n, cols_n = shape
+    grid = [f"model.tau_e=0.05:0.3:{rows_n}", f"model.delta_d=0:0.3:{cols_n}"]
     times = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for executor in ("serial", "local", "dask"):
+        for executor in ("serial", "local", "dask", "external"):
+            scheduler = None
+            if executor == "external":
+                cluster = ExternalCluster(jobs, tmp)
+                scheduler = cluster.address
             t0 = time.perf_counter()
             rows = sweep.run_sweep("p66-best-lag", grid, Path(tmp) / f"{executor}.csv",
-                                   executor=executor, jobs=jobs)
+                                   executor="dask" if scheduler else executor,
+                                   scheduler=scheduler, jobs=jobs)
             times[executor] = time.perf_counter() - t0
+            if scheduler:
+                cluster.close()
             assert all(r["status"] == "optimal" for r in rows), executor
-    n = side * side
+    n = rows_n * cols_n
     names = {"serial": "serial loop (baseline)", "local": f"`--executor local` ({jobs} processes)",
-             "dask": f"`--executor dask`, LocalCluster of {jobs} workers"}
-    lines = [f"p66-best-lag over a {side} x {side} (tau_e, delta_d) grid, {n} points, start-up "
-             "included:", "", "| executor | points/s | vs. serial |", "|---|---:|---:|"]
-    lines += [f"| {names[e]} | {n / t:.1f} | {times['serial'] / t:.2f}x |"
-              for e, t in times.items()]
+             "dask": f"`--executor dask`, LocalCluster of {jobs} workers",
+             "external": f"`--executor dask --scheduler ADDRESS`, {jobs} external workers"}
+    lines = [f"p66-best-lag over a {rows_n} x {cols_n} (tau_e, delta_d) grid, {n} points:", "",
+             "| executor | points/s | vs. serial | vs. local |", "|---|---:|---:|---:|"]
+    lines += [f"| {names[e]} | {n / t:.1f} | {times['serial'] / t:.2f}x | "
+              f"{times['local'] / t:.2f} |" for e, t in times.items()]
     return lines
 
 
@@ -68,15 +109,16 @@ def point_cpu(count=12):
     return (time.thread_time() - t0) / count
 
 
-def _in_fresh_thread():
+def _untuned_mmap():
+    """point_cpu with glibc's mmap threshold back at 128 KiB, as a Dask nanny's
+    ``MALLOC_TRIM_THRESHOLD_`` leaves it without :func:`redesign.parallel.tune_allocator`."""
+    import ctypes
+
     from redesign.parallel import prepare_process
 
     prepare_process()
-    box = []
-    thread = threading.Thread(target=lambda: box.append(point_cpu()))
-    thread.start()
-    thread.join()
-    return box[0]
+    ctypes.CDLL("libc.so.6").mallopt(-3, 128 * 1024)  # M_MMAP_THRESHOLD
+    return point_cpu()
 
 
 def threads():
@@ -98,10 +140,10 @@ def threads():
     with Client(cluster) as client:
         out["a Dask task (worker's executor thread)"] = client.submit(point_cpu,
                                                                       pure=False).result()
-        out["a Dask task, in a thread it starts (as `redesign.sweep.solve_points`)"] = \
-            client.submit(_in_fresh_thread, pure=False).result()
         out["the Dask worker's main thread (`client.run`)"] = list(
             client.run(point_cpu).values())[0]
+        out["a Dask task, mmap threshold left at 128 KiB"] = client.submit(
+            _untuned_mmap, pure=False).result()
     cluster.close()
     base = out["main thread of a pool process (baseline)"]
     lines = ["One p66-best-lag point's CPU time (thread time, 12 solves after a warm-up):", "",
@@ -137,7 +179,8 @@ def vectorised(side=41):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--side", type=int, default=4)
+    parser.add_argument("--shape", nargs="+", default=["4x4"],
+                        help="sweep grids, ROWSxCOLUMNS (tau_e x delta_d)")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--write", action="store_true", help="update docs/performance.md")
     args = parser.parse_args()
@@ -145,11 +188,14 @@ def main():
     import numpy
     import scipy
 
+    shapes = [tuple(int(v) for v in text.lower().split("x")) for text in args.shape]
     lines = [f"Measured {datetime.date.today().isoformat()} by `python benchmarks/bench_sweep.py "
-             f"--side {args.side} --jobs {args.jobs} --write` on {platform.machine()} with "
+             f"--shape {' '.join(args.shape)} --jobs {args.jobs} --write` on {platform.machine()} with "
              f"{os.cpu_count()} cores, Python {platform.python_version()}, numpy "
              f"{numpy.__version__}, scipy {scipy.__version__}, dask {dask.__version__}.", ""]
-    lines += engine(args.side, args.jobs) + [""] + threads() + [""] + vectorised()
+    for shape in shapes:
+        lines += engine(shape, args.jobs) + [""]
+    lines += threads() + [""] + vectorised()
     section = "\n".join(lines)
     print(section)
     if args.write:

@@ -72,8 +72,9 @@ def limit_blas_threads():
     _limits.append(threadpool_limits(limits=int(threads)))
 
 
-#: glibc malloc: free memory kept before trimming the heap, and padding added when it grows.
-TRIM_THRESHOLD, TOP_PAD = 128 * 2 ** 20, 16 * 2 ** 20
+#: glibc malloc: free memory kept before trimming the heap, padding added when it grows,
+#: and the size from which a block is mapped on its own instead of taken from the heap.
+TRIM_THRESHOLD, TOP_PAD, MMAP_THRESHOLD = 128 * 2 ** 20, 16 * 2 ** 20, 32 * 2 ** 20
 _tuned = []
 
 
@@ -85,9 +86,16 @@ def tune_allocator():
     per-thread heap was shrunk and regrown so often that a p66-best-lag point
     took 67 ms instead of 51 ms in the main thread; ``mallopt`` with a 128 MiB
     trim threshold and a 16 MiB top pad, called before the thread starts, brings
-    it to 54 ms. (A Dask task runs in a worker thread that exists before its
-    first task: there the call comes too late, see docs/performance.md.)
-    Elsewhere than glibc, nothing is done.
+    it to 54 ms.
+
+    Fixing the trim threshold also fixes glibc's mmap threshold, which it
+    otherwise raises as large blocks are freed: every array above 128 KiB (a
+    20 001-point grid's temporaries) would then be mapped, zero-filled page by
+    page and unmapped again. A Dask worker starts that way
+    (``MALLOC_TRIM_THRESHOLD_`` is set by its nanny), and there a point cost
+    50-60 ms against 38-46 ms with the threshold at 32 MiB
+    (``benchmarks/bench_sweep.py``), so it is set too. Elsewhere than glibc,
+    nothing is done.
     """
     if _tuned:
         return
@@ -98,9 +106,10 @@ def tune_allocator():
         import ctypes
 
         libc = ctypes.CDLL("libc.so.6")
-        M_TRIM_THRESHOLD, M_TOP_PAD = -1, -2
+        M_TRIM_THRESHOLD, M_TOP_PAD, M_MMAP_THRESHOLD = -1, -2, -3
         libc.mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD)
         libc.mallopt(M_TOP_PAD, TOP_PAD)
+        libc.mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD)
     except (OSError, AttributeError):  # not glibc: its own allocator, left alone
         pass
 

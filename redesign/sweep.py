@@ -239,33 +239,8 @@ DASK_BATCHES_PER_WORKER = 4
 
 
 def solve_points(tasks):
-    """:func:`solve_point` for a batch of ``(name, point, base_overrides)`` tasks (a Dask task).
-
-    The batch runs in a thread started here, after the process set-up
-    (:func:`redesign.parallel.prepare_process`): in the Dask worker's own
-    executor thread, whose heap glibc had set up before, a p66-best-lag point
-    took 85 ms of CPU against 54 ms in a fresh thread or a pool process
-    (``benchmarks/bench_sweep.py``).
-    """
-    import threading
-
-    from .parallel import prepare_process
-
-    prepare_process()
-    out = {}
-
-    def run():
-        try:
-            out["rows"] = [solve_point(*task) for task in tasks]
-        except BaseException as exc:  # handed to the caller's thread
-            out["error"] = exc
-
-    thread = threading.Thread(target=run, name="redesign-batch")
-    thread.start()
-    thread.join()
-    if "error" in out:
-        raise out["error"]
-    return out["rows"]
+    """:func:`solve_point` for a batch of ``(name, point, base_overrides)`` tasks (a Dask task)."""
+    return [solve_point(*task) for task in tasks]
 
 
 def _dask(tasks, jobs, scheduler):

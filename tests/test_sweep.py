@@ -96,24 +96,12 @@ def test_cli_sweep_exit_code_reports_failed_points(run_cli, tmp_path):
     assert code == 1 and "1 invalid" in stdout and "1 optimal" in stdout
 
 
-def test_a_batch_runs_in_its_own_thread_and_hands_back_errors(monkeypatch):
-    """solve_points (a Dask task) runs the batch in a thread it starts, returns the rows
-    in order, and re-raises an error of that thread in the caller."""
-    import threading
-
+def test_a_batch_returns_its_rows_in_order(monkeypatch):
+    """solve_points (a Dask task) solves its batch in order; solve_point itself never raises."""
     from redesign import sweep
 
-    seen = []
-
-    def fake(name, point, base):
-        seen.append(threading.current_thread().name)
-        if point.get("x") == 3:
-            raise RuntimeError("point 3 broke")
-        return {"x": point["x"]}
-
-    monkeypatch.setattr(sweep, "solve_point", fake)
-    rows = sweep.solve_points([("p", {"x": i}, ()) for i in range(3)])
-    assert rows == [{"x": 0}, {"x": 1}, {"x": 2}]
-    assert set(seen) == {"redesign-batch"} and threading.current_thread().name not in seen
-    with pytest.raises(RuntimeError, match="point 3 broke"):
-        sweep.solve_points([("p", {"x": 3}, ())])
+    monkeypatch.setattr(sweep, "solve_point", lambda name, point, base: {"x": point["x"],
+                                                                         "base": base})
+    rows = sweep.solve_points([("p", {"x": i}, ("a=1",)) for i in (2, 0, 1)])
+    assert rows == [{"x": 2, "base": ("a=1",)}, {"x": 0, "base": ("a=1",)},
+                    {"x": 1, "base": ("a=1",)}]
