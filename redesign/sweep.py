@@ -234,8 +234,11 @@ def _local(tasks, jobs):
     yield from pool_map(solve_point, tasks, jobs, ordered=False)
 
 
-#: Batches per dask worker (each a list of points solved in one task).
+#: Batches per dask worker (each a list of points solved in one task), at least ...
 DASK_BATCHES_PER_WORKER = 4
+#: ... and at most this many points per batch: long batches leave a worker idle at the
+#: end of a sweep while another finishes its last one.
+DASK_BATCH_MAX = 16
 
 
 def solve_points(tasks):
@@ -257,9 +260,9 @@ def _dask(tasks, jobs, scheduler):
                                dashboard_address=None)
         client = Client(cluster)
     try:
-        # a few batches per worker: one task per point spends more on scheduling and
-        # transfer than on the ~0.1 s solves; a few per worker still balance the load
-        size = max(1, len(tasks) // (DASK_BATCHES_PER_WORKER * jobs))
+        # batches of points: one task per point spends more on scheduling and transfer
+        # than on the ~0.05 s solves; short batches still balance the load
+        size = max(1, min(DASK_BATCH_MAX, len(tasks) // (DASK_BATCHES_PER_WORKER * jobs)))
         batches = [tasks[i:i + size] for i in range(0, len(tasks), size)]
         futures = [client.submit(solve_points, batch, pure=False) for batch in batches]
         for future in as_completed(futures):
