@@ -87,3 +87,31 @@ def test_real_roots_of_a_real_polynomial_are_real():
     roots = [complex(z) for z in extended.polynomial_roots(coeffs)]
     assert sorted(z.imag for z in roots if z.imag != 0) == pytest.approx([-0.25, 0.25], abs=1e-12)
     assert sum(z.imag == 0 for z in roots) == 3
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(1, 6), st.integers(0, 2 ** 32 - 1), st.floats(0.01, 8.0))
+def test_arb_matrix_exponential_is_mpmaths(n, seed, scale):
+    # random n x n matrices of norm up to ~8 at 50 digits: Arb's e^M and mpmath's agree
+    # to 1e-45 relative to the largest entry (both carry ~50 digits; 1e-45 leaves room
+    # for the growth of e^M's entries)
+    M = np.random.default_rng(seed).normal(size=(n, n)) * scale / np.sqrt(n)
+    with mpmath.workdps(50):
+        ours = extended.expm([[mpmath.mpf(v) for v in row] for row in M])
+        reference = mpmath.expm(mpmath.matrix(M.tolist()))
+        size = max(abs(reference[i, j]) for i in range(n) for j in range(n))
+        error = max(abs(ours[i][j] - reference[i, j]) for i in range(n) for j in range(n))
+        assert error <= mpmath.mpf("1e-45") * size
+
+
+def test_zoh_in_extended_precision_matches_float64_zoh():
+    # the 50-digit ZOH of a lightly damped oscillator and its float64 counterpart
+    # (scipy's expm on the same Van Loan block) agree to float64 rounding (1e-14)
+    from redesign.analysis.sampling import zoh
+
+    A = np.array([[0.0, 1.0], [-4.0, -0.1]])
+    B = np.array([[0.0], [1.0]])
+    phi, theta = extended.zoh(A, B, 0.3, 50)
+    phi_f, theta_f = zoh(A, B, 0.3)
+    assert np.allclose(np.array(phi, float), phi_f, rtol=0, atol=1e-14)
+    assert np.allclose(np.array(theta, float), theta_f, rtol=0, atol=1e-14)

@@ -139,11 +139,11 @@ def numpy_expm(M):
 
 
 def mpmath_expm(M):
-    """Matrix exponential at mpmath's working precision."""
-    import mpmath
+    """Matrix exponential of mpmath numbers at mpmath's working precision (by Arb:
+    :func:`redesign.analysis.extended.expm`)."""
+    from .extended import expm
 
-    E = mpmath.expm(mpmath.matrix(M))
-    return [[E[i, j] for j in range(E.cols)] for i in range(E.rows)]
+    return expm(M)
 
 
 #: Taylor order of :func:`casadi_expm`: with ||X||_1 <= 1/4 the remainder is below

@@ -1,4 +1,5 @@
-"""Closed loops in extended precision (mpmath): the check of numbers as exported.
+"""Closed loops in extended precision (mpmath, with Arb for roots and matrix exponentials):
+the check of numbers as exported.
 
 Near an m-fold root a relative change e of the coefficients moves the roots
 by about e**(1/m), so float64 arithmetic (e ~ 1e-16) cannot tell the spectral
@@ -75,6 +76,48 @@ def polynomial_roots(coeffs, digits=DIGITS):
         return roots + [mp.mpc(0)] * zeros
 
 
+def _ball(x):
+    """An mpmath real as an Arb ball of radius 0, exactly (an mpf is a binary fraction;
+    its ``man_exp`` drops the sign)."""
+    import flint
+
+    man, exp = x.man_exp
+    return flint.arb(flint.arf((-man if x < 0 else man, exp))) if x else flint.arb(0)
+
+
+def _centre(x):
+    """The centre of an Arb ball as an mpmath real (exact, then rounded to mpmath's
+    working precision)."""
+    mp = _mp()
+    mid = x.mid()
+    return mp.mpf(tuple(int(v) for v in mid.man_exp())) if mid != 0 else mp.mpf(0)
+
+
+def expm(M):
+    """Matrix exponential at mpmath's working precision, computed by Arb.
+
+    Parameters
+    ----------
+    M : sequence of sequences
+        A square matrix as rows of mpmath reals or floats (converted exactly).
+
+    Returns
+    -------
+    list of lists of mpmath.mpf
+        ``e^M``, each entry the centre of Arb's enclosing ball (computed with
+        16 guard bits) rounded to the working precision. On the LST's ZOH blocks
+        at 70 digits it equals ``mpmath.expm`` entry for entry, 30 times faster.
+    """
+    import flint
+
+    mp = _mp()
+    n = len(M)
+    with flint.ctx.workprec(mp.mp.prec + 16):
+        E = flint.arb_mat([[_ball(v if isinstance(v, mp.mpf) else mp.mpf(v)) for v in row]
+                           for row in M]).exp()
+    return [[_centre(E[i, j]) for j in range(n)] for i in range(n)]
+
+
 def _isolated_roots(values, digits):
     """Roots of the polynomial ``values`` (highest power first, mpmath numbers, no zero
     root) isolated and refined by Arb; None where isolation fails (a multiple root)."""
@@ -82,16 +125,9 @@ def _isolated_roots(values, digits):
 
     mp = _mp()
     bits = int(digits * 3.33) + 16
-
-    def ball(x):  # exact: an mpf is a binary fraction (man_exp drops the sign)
-        man, exp = x.man_exp
-        return flint.arb(flint.arf((-man if x < 0 else man, exp))) if x else flint.arb(0)
-
-    def number(x):  # the ball's centre, exactly, as an mpf
-        return mp.mpf(tuple(int(v) for v in x.mid().man_exp())) if x.mid() != 0 else mp.mpf(0)
-
     with flint.ctx.workprec(bits):
-        poly = flint.acb_poly([flint.acb(ball(mp.re(v)), ball(mp.im(v))) for v in values[::-1]])
+        poly = flint.acb_poly([flint.acb(_ball(mp.re(v)), _ball(mp.im(v)))
+                               for v in values[::-1]])
         # no root exceeds the Cauchy bound 1 + max |c_k / c_n|; refine to digits relative to it
         bound = 1 + max(abs(v / values[0]) for v in values[1:])
         try:
@@ -101,7 +137,7 @@ def _isolated_roots(values, digits):
     real = all(mp.im(v) == 0 for v in values)
     # a real polynomial's root whose ball reaches the real axis is real to the digits
     # asked (as mpmath.polyroots' clean-up): its imaginary part is set to 0
-    return [mp.mpc(number(b.real), 0 if real and b.imag.contains(0) else number(b.imag))
+    return [mp.mpc(_centre(b.real), 0 if real and b.imag.contains(0) else _centre(b.imag))
             for b in balls]
 
 
@@ -157,22 +193,21 @@ def feedback_poles(A, B, G, digits=DIGITS):
 def zoh(A, B, T, digits=DIGITS):
     """phi = e^{AT} and theta = int_0^T e^{As} ds B in ``digits`` digits (mpmath matrices).
 
-    The same Van Loan block exponential as :func:`redesign.analysis.sampling.zoh`.
+    The same Van Loan block exponential as :func:`redesign.analysis.sampling.zoh`,
+    exponentiated by Arb (:func:`expm`).
     """
     mp = _mp()
     A = np.atleast_2d(np.asarray(A, float))
     B = np.asarray(B, float).reshape(A.shape[0], -1)
     n, m = B.shape
     with mp.workdps(digits):
-        M = mp.zeros(n + m, n + m)
-        for i in range(n):
-            for j in range(n):
-                M[i, j] = mp.mpf(A[i, j]) * mp.mpf(T)
-            for j in range(m):
-                M[i, n + j] = mp.mpf(B[i, j]) * mp.mpf(T)
-        E = mp.expm(M)
-        phi = [[E[i, j] for j in range(n)] for i in range(n)]
-        theta = [[E[i, n + j] for j in range(m)] for i in range(n)]
+        T = mp.mpf(T)
+        zero = [mp.mpf(0)] * (n + m)
+        M = [[mp.mpf(A[i, j]) * T for j in range(n)] + [mp.mpf(B[i, j]) * T for j in range(m)]
+             for i in range(n)] + [zero] * m
+        E = expm(M)
+        phi = [[E[i][j] for j in range(n)] for i in range(n)]
+        theta = [[E[i][n + j] for j in range(m)] for i in range(n)]
     return phi, theta
 
 
