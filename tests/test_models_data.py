@@ -652,3 +652,28 @@ def test_robust_weighting_on_a_users_parametric_plant(tmp_path):
             largest = max(largest, np.abs(G_W).max())
     assert worst <= result.objective["value"] * (1 + 1e-9)
     assert largest <= 20.0 * (1 + 1e-6)
+
+
+def test_sampled_plant_cache_serves_only_the_same_a_and_b(tmp_path):
+    """The delayed ZOH of a data model is kept by the values of A and B: alternating
+    parameter values give each its own sampled loop (equal to a fresh model's, bitwise),
+    and a caller editing the returned rows does not change the next answer."""
+    text = SERVO.replace(
+        "A = [[0, 1, 0], [0, -0.5, 2.0], [0, -4.0, -20.0]]",
+        'A = [[0, 1, 0], [0, -0.5, "kt"], [0, -4.0, -20.0]]').replace(
+        "[design]", 'zoh = {T = 0.05, delay = 0.02}\nfeedback = [["k1", 1.0, 0]]\n'
+                    '[model.parameters]\nk1 = {default = 5.0, range = [0, 50]}\n'
+                    'kt = {default = 2.0, range = [0.5, 5.0], unit = "N m/A"}\n[design]').replace(
+        "q = [100, 1, 1]", "q = [100, 1, 1, 0]")
+    path = problem_file(tmp_path, text)
+    model = load_problem(path).model
+    first = {kt: model.closed_loop_matrices({**model.params, "kt": kt})[0] for kt in (1.5, 3.0)}
+    for kt in (1.5, 3.0, 1.5):
+        again = model.closed_loop_matrices({**model.params, "kt": kt})[0]
+        fresh = load_problem(path).model.closed_loop_matrices({**model.params, "kt": kt})[0]
+        np.testing.assert_array_equal(again, first[kt])
+        np.testing.assert_array_equal(again, fresh)
+    assert not np.array_equal(first[1.5], first[3.0])
+    rows, _ = model._sampled([[1.0]], [[1.0]], "numpy")
+    rows[0][0] = -99.0
+    assert model._sampled([[1.0]], [[1.0]], "numpy")[0][0][0] != -99.0

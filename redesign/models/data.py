@@ -376,6 +376,7 @@ class DataModel:
         self.OUTPUTS = tuple(params["outputs"])
         self.UNITS = dict(params["units"])
         self._zoh = params.get("zoh")
+        self._sampled_cache = {}
         if self._zoh:  # the input registers of the delay are states of the sampled plant
             from ..analysis.delay import delay_registers
 
@@ -497,15 +498,41 @@ class DataModel:
         A = self._symbolic("A", params, functions)
         B = self._symbolic("B", params, functions)
         if self._zoh:
-            expm = {"numpy": delay.numpy_expm, "mpmath": delay.mpmath_expm}.get(backend) or \
-                delay.casadi_expm(self._expm_bound())
-            A, B = delay.zoh_delayed_terms(A, B, self._zoh["T"], self._zoh["delay"], expm)
+            A, B = self._sampled(A, B, backend)
         if "feedback" not in self._entries:
             return A, B
         K = self._symbolic("feedback", params, functions)
         K = [row + [0.0] * (len(A) - len(row)) for row in K]
         GK = delay.matmul(B, K)
         return [[A[i][j] - GK[i][j] for j in range(len(A))] for i in range(len(A))], B
+
+    #: Sampled plants kept per model (numbers only): local searches over the feedback
+    #: gains evaluate the loop thousands of times at one (A, B).
+    SAMPLED_CACHE = 8
+
+    def _sampled(self, A, B, backend):
+        """The delayed ZOH of (A, B) (:func:`redesign.analysis.delay.zoh_delayed_terms`).
+
+        In numpy, for scalar entries, the result is kept by the entries' values: where
+        only the feedback is tuned, A and B do not change from one evaluation to the
+        next, and their matrix exponentials were nine tenths of each one.
+        """
+        from ..analysis import delay
+
+        expm = {"numpy": delay.numpy_expm, "mpmath": delay.mpmath_expm}.get(backend) or \
+            delay.casadi_expm(self._expm_bound())
+        key = None
+        if backend == "numpy" and all(np.size(x) == 1 for row in A + B for x in row):
+            key = tuple(float(x) for row in A + B for x in row)
+            cached = self._sampled_cache.get(key)
+            if cached is not None:
+                return [list(row) for row in cached[0]], [list(row) for row in cached[1]]
+        F, G = delay.zoh_delayed_terms(A, B, self._zoh["T"], self._zoh["delay"], expm)
+        if key is not None:
+            if len(self._sampled_cache) >= self.SAMPLED_CACHE:
+                self._sampled_cache.pop(next(iter(self._sampled_cache)))
+            self._sampled_cache[key] = ([list(row) for row in F], [list(row) for row in G])
+        return F, G
 
     def _expm_bound(self):
         """An upper bound of ||[[A, B], [0, 0]] T||_1 over the parameters' ranges, for the
