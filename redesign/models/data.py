@@ -523,7 +523,8 @@ class DataModel:
             delay.casadi_expm(self._expm_bound())
         key = None
         if backend == "numpy" and all(np.size(x) == 1 for row in A + B for x in row):
-            key = tuple(float(x) for row in A + B for x in row)
+            key = tuple((np.shape(x), np.asarray(x, float).tobytes()) for row in A + B
+                        for x in row)
             cached = self._sampled_cache.get(key)
             if cached is not None:
                 return [list(row) for row in cached[0]], [list(row) for row in cached[1]]
