@@ -172,3 +172,31 @@ def test_three_variable_optimum_survives_the_verification():
     _, two = solved("p66-min-spectral-radius")
     assert three.status == "optimal", three.message
     assert three.objective["value"] <= two.objective["value"] * (1 + 1e-9)
+
+
+def test_coalescence_jacobian_is_the_numerical_one():
+    """The polish's Jacobian (exact in r and the angles, differences of the coefficients in
+    x) equals mpmath's forward-difference Jacobian of the same conditions at an arbitrary
+    point of the P66 loop: a double complex pair, a real root, an extra condition, two free
+    variables. Tolerance 1e-20 relative: both carry the O(h) = 1e-25 error of the step."""
+    import mpmath
+
+    from redesign.design.polish import CoalescenceConditions
+    from redesign.kinds.spectral import mp_coefficients
+    from redesign.models import p66
+
+    fixed = {k: v for k, v in p66.validate({}).items() if k not in ("lag_over_taurod", "tau_th")}
+    variables = ["lag_over_taurod", "tau_th"]
+    groups = [{"kind": "complex pair on |z| = r", "multiplicity": 2, "root": [0.3, 0.4]},
+              {"kind": "real root at z = -r", "multiplicity": 1, "root": [-0.5, 0.0]}]
+    with mpmath.workdps(50):
+        system = CoalescenceConditions(
+            lambda point: mp_coefficients(p66, fixed, variables, point), groups, [0, 1],
+            [mpmath.mpf("0.2"), mpmath.mpf("0.1")], extra=[lambda point: point[0] ** 2 - 0.04])
+        u = [mpmath.mpf("0.21"), mpmath.mpf("0.12"), mpmath.mpf("0.55"), mpmath.mpf("0.9")]
+        ours = system.jacobian(*u)
+        reference = mpmath.jacobian(lambda *v: system.equations(*v), u)
+        assert (ours.rows, ours.cols) == (reference.rows, reference.cols) == (6, 4)
+        scale = max(abs(reference[i, j]) for i in range(6) for j in range(4))
+        error = max(abs(ours[i, j] - reference[i, j]) for i in range(6) for j in range(4))
+        assert error <= mpmath.mpf("1e-20") * scale
