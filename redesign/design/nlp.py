@@ -26,8 +26,10 @@ def ipopt_solver(name, nlp, tol=1e-12, max_iter=500, constr_viol_tol=None):
     """
     import casadi
 
+    # calc_lam_p: the multipliers of the parameters are never used, and computing them
+    # after every solve costs a Jacobian (and prints a warning where it is not finite)
     options = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-               "ipopt.tol": tol, "ipopt.max_iter": max_iter,
+               "ipopt.tol": tol, "ipopt.max_iter": max_iter, "calc_lam_p": False,
                "show_eval_warnings": bool(os.environ.get(VERBOSE_ENV))}
     if constr_viol_tol is not None:
         options["ipopt.constr_viol_tol"] = constr_viol_tol

@@ -250,8 +250,8 @@ def minimise_spectral_radius(model, params, variables, bounds, starts_per_axis=4
     starts = list(lo + lattice * (hi - lo)) + [np.asarray(s, float) for s in extra_starts]
     r_lo, r_hi = radius_bounds
     runs, best, t0 = [], None, time.perf_counter()
-    for x0 in starts:
-        rho0 = float(spectral_radius_at(model, params, variables, x0[None, :])[0])
+    rho_starts = spectral_radius_at(model, params, variables, np.array(starts))
+    for x0, rho0 in zip(starts, rho_starts.tolist()):
         r0 = min(max(1.02 * rho0 + 1e-3, r_lo), r_hi)
         sol = solver(x0=np.append(x0, r0), p=fixed_values, lbx=np.append(lo, r_lo),
                      ubx=np.append(hi, r_hi), lbg=0.0, ubg=np.inf)
