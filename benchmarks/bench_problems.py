@@ -5,7 +5,13 @@ ratio says what limiting the threads buys on this machine. Prints a table and
 with ``--write`` replaces the section "Named problems" of docs/performance.md
 (machine, versions, date), so that the figures there come from this script.
 
-Run: ``python benchmarks/bench_problems.py [--write] [--baseline]``
+Every solve and every CLI target is timed ``--repeat`` times (default 3) and the
+fastest run is reported, the usual way to read a benchmark on a machine whose
+speed varies (this one's: a fixed pure-Python loop, :func:`machine_speed`, took
+0.24 to 0.40 s within one hour); the loop's time before and after is printed
+with the figures, and the CLI targets' slowest run beside the fastest.
+
+Run: ``python benchmarks/bench_problems.py [--write] [--baseline] [--repeat N]``
 """
 
 import argparse
@@ -27,6 +33,19 @@ TARGETS = {"p66-min-spectral-radius, 3 variables (+ TAUROD in [0.5, 3] s)": 1.5}
 #: Targets of the CLI's wall time on all cores (s): command -> target.
 CLI_TARGETS = {"solve lst-optimal-h-weighting": 6.0, "solve --all": 20.0,
                "verify --all": 15.0}
+
+
+def machine_speed(repeat=5):
+    """Seconds of a fixed pure-Python loop (3e6 multiply-adds), the fastest of ``repeat``:
+    how fast this machine is at the moment of the figures."""
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        total = 0
+        for i in range(3_000_000):
+            total += i * i
+        best = min(best, time.perf_counter() - t0)
+    return best
 
 
 def timed_cli(command):
@@ -65,6 +84,8 @@ def main():
     parser.add_argument("--write", action="store_true", help="update docs/performance.md")
     parser.add_argument("--baseline", action="store_true",
                         help="also time every solve with the default BLAS threads")
+    parser.add_argument("--repeat", type=int, default=3,
+                        help="runs of each solve and CLI target (the fastest is reported)")
     args = parser.parse_args()
     import numpy as np
     import scipy
@@ -74,16 +95,24 @@ def main():
 
     names = problem_names() + list(VARIANTS)
     timed_solves(names[:1])  # first imports outside the figures
+    speed_before = machine_speed()
+    repeat = max(1, args.repeat)
+
+    def fastest(runs):
+        return {name: min((run[name] for run in runs), key=lambda item: item[0])
+                for name in names}
+
     base = None
     if args.baseline:
-        base = timed_solves(names)
+        base = fastest([timed_solves(names) for _ in range(repeat)])
     with threadpool_limits(limits=1):
-        one = timed_solves(names)
+        one = fastest([timed_solves(names) for _ in range(repeat)])
     lines = [f"Measured {datetime.date.today().isoformat()} by `python benchmarks/bench_problems.py"
              f"{' --baseline' if base else ''} --write` on {platform.machine()} with "
              f"{os.cpu_count()} cores, Python {platform.python_version()}, numpy "
              f"{np.__version__}, scipy {scipy.__version__}: wall time of one solve with its "
-             "verification, serial in one process (no worker processes).", ""]
+             f"verification, serial in one process (no worker processes), the fastest of "
+             f"{repeat} runs.", ""]
     head = "| problem | status | one BLAS thread, s |"
     if base:
         head += " default threads, s (baseline) | ratio |"
@@ -103,11 +132,15 @@ def main():
                      f"{'met' if t <= target else 'not met'}")
     os.environ.pop("REDESIGN_JOBS", None)  # the CLI as a user runs it: every core
     for command, target in CLI_TARGETS.items():
-        t = timed_cli(command)
+        runs = [timed_cli(command) for _ in range(max(1, args.repeat))]
+        t = min(runs)
         what = "exports included" if command.startswith("solve") else "references checked"
         lines.append(f"- target `redesign {command}` <= {target:g} s (wall, a fresh process on "
-                     f"all {os.cpu_count()} cores, {what}): {t:.1f} s, "
-                     f"{'met' if t <= target else 'not met'}")
+                     f"all {os.cpu_count()} cores, {what}): {t:.1f} s (fastest of {len(runs)}; "
+                     f"slowest {max(runs):.1f} s), {'met' if t <= target else 'not met'}")
+    lines += ["", f"Machine speed (`machine_speed`, a fixed pure-Python loop): "
+              f"{speed_before:.3f} s before the solves, {machine_speed():.3f} s after the CLI "
+              "runs."]
     section = "\n".join(lines)
     print(section)
     if args.write:

@@ -17,7 +17,8 @@ vectorised scenario path used by the robust redesign.
    task whose allocator is left as the nanny starts it (glibc's mmap threshold
    at 128 KiB): where the executors' per-point costs differ.
 
-Run: ``python benchmarks/bench_sweep.py [--shape 16x16 ...] [--jobs 2] [--write]``;
+Run: ``python benchmarks/bench_sweep.py [--shape 16x16 ...] [--jobs 2] [--repeat N]
+[--write]``;
 with ``--write`` the figures replace the section "Sweeps" of docs/performance.md.
 """
 
@@ -66,25 +67,29 @@ class ExternalCluster:
             proc.wait(timeout=30)
 
 
-def engine(shape, jobs):
-    """Points/s of each executor over a rows x columns (tau_e, delta_d) grid; table lines."""
+def engine(shape, jobs, repeat=1):
+    """Points/s of each executor over a rows x columns (tau_e, delta_d) grid, the fastest
+    of ``repeat`` rounds (each round runs every executor once, in turn); table lines."""
     rows_n, cols_n = shape
     grid = [f"model.tau_e=0.05:0.3:{rows_n}", f"model.delta_d=0:0.3:{cols_n}"]
     times = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for executor in ("serial", "local", "dask", "external"):
-            scheduler = None
-            if executor == "external":
-                cluster = ExternalCluster(jobs, tmp)
-                scheduler = cluster.address
-            t0 = time.perf_counter()
-            rows = sweep.run_sweep("p66-best-lag", grid, Path(tmp) / f"{executor}.csv",
-                                   executor="dask" if scheduler else executor,
-                                   scheduler=scheduler, jobs=jobs)
-            times[executor] = time.perf_counter() - t0
-            if scheduler:
-                cluster.close()
-            assert all(r["status"] == "optimal" for r in rows), executor
+        for round_ in range(repeat):
+            for executor in ("serial", "local", "dask", "external"):
+                scheduler = None
+                if executor == "external":  # a fresh cluster: its workers' imports count
+                    cluster = ExternalCluster(jobs, tmp)
+                    scheduler = cluster.address
+                t0 = time.perf_counter()
+                rows = sweep.run_sweep("p66-best-lag", grid,
+                                       Path(tmp) / f"{executor}-{round_}.csv",
+                                       executor="dask" if scheduler else executor,
+                                       scheduler=scheduler, jobs=jobs)
+                elapsed = time.perf_counter() - t0
+                times[executor] = min(times.get(executor, elapsed), elapsed)
+                if scheduler:
+                    cluster.close()
+                assert all(r["status"] == "optimal" for r in rows), executor
     n = rows_n * cols_n
     names = {"serial": "serial loop (baseline)", "local": f"`--executor local` ({jobs} processes)",
              "dask": f"`--executor dask`, LocalCluster of {jobs} workers",
@@ -96,17 +101,21 @@ def engine(shape, jobs):
     return lines
 
 
-def point_cpu(count=12):
-    """CPU seconds of one p66-best-lag solve in the calling thread (after a warm-up)."""
+def point_cpu(count=12, rounds=3):
+    """CPU seconds of one p66-best-lag solve in the calling thread (after a warm-up): the
+    mean over ``count`` solves, the fastest of ``rounds``."""
     import redesign
     from redesign.parallel import prepare_process
 
     prepare_process()
     redesign.solve("p66-best-lag")
-    t0 = time.thread_time()
-    for i in range(count):
-        redesign.solve("p66-best-lag", overrides={"model.tau_e": 0.1 + 0.01 * i})
-    return (time.thread_time() - t0) / count
+    best = float("inf")
+    for _ in range(rounds):
+        t0 = time.thread_time()
+        for i in range(count):
+            redesign.solve("p66-best-lag", overrides={"model.tau_e": 0.1 + 0.01 * i})
+        best = min(best, (time.thread_time() - t0) / count)
+    return best
 
 
 def _untuned_mmap():
@@ -146,7 +155,8 @@ def threads():
             _untuned_mmap, pure=False).result()
     cluster.close()
     base = out["main thread of a pool process (baseline)"]
-    lines = ["One p66-best-lag point's CPU time (thread time, 12 solves after a warm-up):", "",
+    lines = ["One p66-best-lag point's CPU time (thread time, the mean of 12 solves after a "
+             "warm-up, the fastest of 3 rounds):", "",
              "| where | ms per point | vs. baseline |", "|---|---:|---:|"]
     lines += [f"| {k} | {1e3 * v:.1f} | {v / base:.2f}x |" for k, v in out.items()]
     return lines
@@ -182,6 +192,8 @@ def main():
     parser.add_argument("--shape", nargs="+", default=["4x4"],
                         help="sweep grids, ROWSxCOLUMNS (tau_e x delta_d)")
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--repeat", type=int, default=1,
+                        help="rounds of every executor (the fastest is reported)")
     parser.add_argument("--write", action="store_true", help="update docs/performance.md")
     args = parser.parse_args()
     import dask
@@ -190,12 +202,18 @@ def main():
 
     shapes = [tuple(int(v) for v in text.lower().split("x")) for text in args.shape]
     lines = [f"Measured {datetime.date.today().isoformat()} by `python benchmarks/bench_sweep.py "
-             f"--shape {' '.join(args.shape)} --jobs {args.jobs} --write` on {platform.machine()} with "
+             f"--shape {' '.join(args.shape)} --jobs {args.jobs} --repeat {args.repeat} "
+             f"--write` on {platform.machine()} with "
              f"{os.cpu_count()} cores, Python {platform.python_version()}, numpy "
              f"{numpy.__version__}, scipy {scipy.__version__}, dask {dask.__version__}.", ""]
+    from bench_problems import machine_speed
+
+    speed = machine_speed()
     for shape in shapes:
-        lines += engine(shape, args.jobs) + [""]
+        lines += engine(shape, args.jobs, max(1, args.repeat)) + [""]
     lines += threads() + [""] + vectorised()
+    lines += ["", f"Machine speed (`bench_problems.machine_speed`, a fixed pure-Python loop): "
+              f"{speed:.3f} s before the sweeps, {machine_speed():.3f} s after."]
     section = "\n".join(lines)
     print(section)
     if args.write:
