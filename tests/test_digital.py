@@ -287,8 +287,11 @@ def _jobs_in_a_worker():
 def test_optimal_h_without_a_resolved_hyperplane_reports_no_infimum():
     """At T = 0.02 s the aircraft's aileron loop has a characteristic map whose
     smallest singular value (1.7e-16 of the largest, column-scaled) float64 cannot
-    resolve: the closed-form infimum is skipped (None) instead of raising, and the
-    reported radius is the radius of the exported G_W by python-control's c2d."""
+    resolve: the closed-form infimum is skipped (None) instead of raising, the search
+    scores its candidates by the loop's eigenvalues (radii from the map were 0.015
+    too small where Nelder-Mead led, and the row failed at 0.9895 against a sampled
+    0.9885), and the reported radius is the radius of the exported G_W by
+    python-control's c2d, below the best sampled and the seed weightings' radii."""
     import control
 
     import redesign
@@ -307,3 +310,6 @@ def test_optimal_h_without_a_resolved_hyperplane_reports_no_infimum():
     G_W = np.atleast_2d(redesign.gain(result, "G_W"))
     rho = np.abs(np.linalg.eigvals(sampled.A - sampled.B @ G_W)).max()
     assert rho == pytest.approx(result.objective["value"], rel=1e-9)
+    assert result.status == "optimal", result.message
+    seeds = [row[k] for k in row if k.startswith("rho_H_")]
+    assert rho < row["sample_best"] and rho < min(seeds)

@@ -216,12 +216,14 @@ def optimise_weighting(mats, objective="spectral_radius", r_max=0.99, horizon=20
             "infimum": exact["radius"] if exact else None}
 
 
-def sample_weightings(L, count=20000, seed=1):
-    """Spectral radii of ``count`` random unit weightings (verification sample)."""
+def sample_weightings(L, count=20000, seed=1, radii=None):
+    """Spectral radii of ``count`` random unit weightings (verification sample).
+
+    ``radii(Hs)`` scores them (default: :func:`radii_for_weightings` of ``L``)."""
     rng = np.random.default_rng(seed)
     Hs = rng.normal(size=(count, L.shape[1]))
     Hs /= np.linalg.norm(Hs, axis=1)[:, None]
-    return Hs, radii_for_weightings(L, Hs)
+    return Hs, (radii_for_weightings(L, Hs) if radii is None else radii(Hs))
 
 
 def stable_weighting_fraction(L, count=20000, seed=1):

@@ -257,16 +257,25 @@ def _shaped(entries, m, n):
 
 def _search_one_input(mats, limit, horizon, d):
     """The single-input search: IPOPT on the hyperplane of L H, the closed-form infimum,
-    a sample, walks and Nelder-Mead (:func:`_polish_radius`); verification sample seed 2."""
+    a sample, walks and Nelder-Mead (:func:`_polish_radius`); verification sample seed 2.
+
+    Where float64 cannot resolve the characteristic map L (its closed form is then
+    unavailable, :func:`redesign.design.weighting.closed_form_infimum`), radii from
+    ``L H`` can be wrong by far more than their differences (0.975 against 0.989 on
+    the aileron loop of a lateral aircraft at T = 0.02 s, found by Nelder-Mead
+    exploiting the error): there every radius the search and its verification rank
+    comes from the eigenvalues of phi - theta G_W instead (:func:`_radii_function`).
+    """
     from ..design.digital import gains_for_weightings
     from ..design.weighting import (closed_form_infimum, optimise_weighting,
-                                    radii_for_weightings, sample_weightings,
-                                    stable_weighting_fraction)
+                                    sample_weightings, stable_weighting_fraction)
 
     L = _map(mats)
     n = L.shape[1]
+    exact = closed_form_infimum(L)
+    radii_of = _radii_function(mats, L, exact is not None)
     seeds = list({tuple(h): h for h in OptimalHKind.seed_choices(n)}.values())
-    seed_rho = [float(radii_for_weightings(L, np.array([h]))[0]) for h in seeds]
+    seed_rho = [float(radii_of(np.array([h]))[0]) for h in seeds]
     fraction = stable_weighting_fraction(L, d["samples"])
     res, failure = None, ""
     try:
@@ -275,26 +284,35 @@ def _search_one_input(mats, limit, horizon, d):
     except RedesignError as exc:
         failure = str(exc)
     if d["objective"] == "spectral_radius":
-        res = _polish_radius(mats, L, res, limit, d["samples"])
+        res = _polish_radius(mats, L, res, limit, d["samples"], exact, radii_of)
     elif res is not None:
         res["G_W"] = gains_for_weightings(mats, res["H"])[0]
 
     def verify():
         # verification sample: a different seed from the search's
-        Hs, rho_s = sample_weightings(L, d["samples"], seed=2)
+        Hs, rho_s = sample_weightings(L, d["samples"], seed=2, radii=radii_of)
         admissible = (np.all(np.abs(gains_for_weightings(mats, Hs)) <= limit, axis=1)
                       & np.isfinite(rho_s))
         return (float(np.nanmin(np.where(admissible, rho_s, np.nan)))
                 if admissible.any() else float("nan"))
 
-    infimum = None
-    if res is not None:
-        infimum = res.get("infimum")
-        if infimum is None:
-            exact = closed_form_infimum(L)
-            infimum = None if exact is None else exact["radius"]
+    infimum = None if exact is None else exact["radius"]
     return {"result": res, "failure": failure, "seed_rho": seed_rho, "fraction": fraction,
-            "verify": verify, "infimum": infimum}
+            "verify": verify, "infimum": infimum if res is not None else None}
+
+
+def _radii_function(mats, L, resolved):
+    """Radii of stacked unit weightings (N, n): from the map L (one matrix product and
+    companion eigenvalues) where float64 resolves it, else from the eigenvalues of
+    phi - theta G_W (:func:`redesign.design.weighting_inputs.radii`)."""
+    from ..design.digital import gains_for_weightings
+    from ..design.weighting import radii_for_weightings
+    from ..design.weighting_inputs import radii
+
+    if resolved:
+        return lambda Hs: radii_for_weightings(L, Hs)
+    return lambda Hs: radii(gains_for_weightings(mats, Hs)[:, None, :], mats["phi"],
+                            mats["theta"])
 
 
 def _search_inputs(mats, limit, horizon, d):
@@ -347,31 +365,36 @@ def _within(mats, h, limit):
     return bool(np.all(np.isfinite(G)) and np.abs(G).max() <= limit * (1 + 1e-9))
 
 
-def _polish_radius(mats, L, res, limit, samples):
+def _polish_radius(mats, L, res, limit, samples, exact, radii_of):
     """Best achieved spectral radius among IPOPT's answer, a sample, and a direct search.
 
     The epigraph optimum is a coalesced root that floating point splits, so the H
     IPOPT returns can achieve less than its bound promises; the smallest radius a
-    weighting *achieves* (roots of L H) is what is delivered. Search sample: seed 1
-    (the verification uses seed 2). Where the gain limit excludes the closed-form
-    optimum, a grid over the whole admissible set adds its best points
-    (:mod:`redesign.design.weighting_search`). Nelder-Mead on the sphere polishes the best.
+    weighting *achieves* is what is delivered: from the roots of L H, or where
+    ``exact`` (the closed form, :func:`redesign.design.weighting.closed_form_infimum`)
+    is None because float64 cannot resolve L, from the eigenvalues of phi - theta G_W
+    (as ``radii_of``). Search sample: seed 1 (the verification uses seed 2). Where
+    the gain limit excludes the closed-form optimum, a grid over the whole admissible
+    set adds its best points (:mod:`redesign.design.weighting_search`). Nelder-Mead on
+    the sphere polishes the best.
     """
     from scipy.optimize import minimize
 
     from ..analysis.stability import eigenvalues
     from ..design.digital import gains_for_weightings
-    from ..design.weighting import closed_form_infimum, radii_for_weightings, sample_weightings
+    from ..design.weighting import sample_weightings
 
     theta, D = mats["theta"][:, 0], mats["D"]
     n = L.shape[1]
     companion = np.zeros((n, n))
     companion[np.arange(1, n), np.arange(n - 1)] = 1.0
+    by_map = exact is not None
 
     def achieved(h):
-        # gains_for_weightings and radii_for_weightings of one h, written out: the
-        # same floating-point operations without the stacking (Nelder-Mead calls this
-        # ~1e5 times per schedule; the stacked calls' overhead was most of its cost)
+        # gains_for_weightings and radii_for_weightings (or weighting_inputs.radii) of
+        # one h, written out: the same floating-point operations without the stacking
+        # (Nelder-Mead calls this ~1e5 times per schedule; the stacked calls' overhead
+        # was most of its cost)
         h = (np.asarray(h, float) / np.linalg.norm(h))[None, :]
         den = (h @ theta)[0]
         if den == 0.0:
@@ -380,13 +403,16 @@ def _polish_radius(mats, L, res, limit, samples):
         if not np.all(np.isfinite(G)):
             return np.inf
         excess = max(0.0, float(np.abs(G).max()) / limit - 1.0 - 1e-9)  # as _within
+        if not by_map:
+            M = mats["phi"] - np.outer(theta, G)
+            return float(np.abs(eigenvalues(M)).max()) + 10.0 * excess
         c = (h @ L.T)[0]
         if not abs(c[0]) > 1e-14 * np.abs(c).max():
             return np.nan
         companion[0] = -c[1:] / c[:1]
         return float(np.abs(eigenvalues(companion)).max()) + 10.0 * excess
 
-    Hs, rho_s = sample_weightings(L, samples, seed=1)
+    Hs, rho_s = sample_weightings(L, samples, seed=1, radii=radii_of)
     G_s = gains_for_weightings(mats, Hs)
     ok = np.all(np.abs(G_s) <= limit, axis=1) & np.isfinite(rho_s)
     groups = [[] if res is None else [res["H"][0]], []]
@@ -397,7 +423,6 @@ def _polish_radius(mats, L, res, limit, samples):
         return res
     # the closed-form (unlimited-gain) optimum is usually just outside the gain limit:
     # walk from each candidate towards it as far as the limit allows
-    exact = closed_form_infimum(L)
     H_exact = None if exact is None else exact["H"][0]
     walks = []
     for start in (groups[0] + groups[1]) if H_exact is not None else []:
@@ -433,7 +458,7 @@ def _polish_radius(mats, L, res, limit, samples):
         if polished.fun < achieved(best) and _within(mats, polished.x, limit):
             best = polished.x
     best = best / np.linalg.norm(best)
-    value = float(radii_for_weightings(L, best[None, :])[0])
+    value = float(radii_of(best[None, :])[0])
     if not np.isfinite(value) or not _within(mats, best, limit):
         return res  # the polish left the admissible set: keep IPOPT's answer
     infimum = None if exact is None else exact["radius"]
