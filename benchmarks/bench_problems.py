@@ -61,6 +61,18 @@ def timed_cli(command):
     return time.perf_counter() - t0
 
 
+def timed_round(names, one_thread):
+    """:func:`timed_solves` of ``names`` in a fresh interpreter: its caches (remembered
+    simulations, sampled responses, built NLPs) start empty, as in a user's process."""
+    import json
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, __file__, "--round", "one" if one_thread else "default",
+                          *names], check=True, capture_output=True, text=True).stdout
+    return {name: tuple(value) for name, value in json.loads(out.splitlines()[-1]).items()}
+
+
 def timed_solves(names):
     """{label: (s, status)} of each name, or of each label of :data:`VARIANTS`, each
     solve in this one process (``REDESIGN_JOBS=1``: no worker processes for its rows)."""
@@ -86,15 +98,24 @@ def main():
                         help="also time every solve with the default BLAS threads")
     parser.add_argument("--repeat", type=int, default=3,
                         help="runs of each solve and CLI target (the fastest is reported)")
+    parser.add_argument("--round", choices=["one", "default"], help=argparse.SUPPRESS)
+    parser.add_argument("names", nargs="*", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.round:  # one round of solves in this fresh process (see timed_round)
+        import json
+
+        from threadpoolctl import threadpool_limits
+
+        timed_solves(args.names[:1])  # first imports outside the figures
+        with threadpool_limits(limits=1 if args.round == "one" else None):
+            print(json.dumps(timed_solves(args.names)))
+        return
     import numpy as np
     import scipy
-    from threadpoolctl import threadpool_limits
 
     from redesign.problems import problem_names
 
     names = problem_names() + list(VARIANTS)
-    timed_solves(names[:1])  # first imports outside the figures
     speed_before = machine_speed()
     repeat = max(1, args.repeat)
 
@@ -104,15 +125,14 @@ def main():
 
     base = None
     if args.baseline:
-        base = fastest([timed_solves(names) for _ in range(repeat)])
-    with threadpool_limits(limits=1):
-        one = fastest([timed_solves(names) for _ in range(repeat)])
+        base = fastest([timed_round(names, False) for _ in range(repeat)])
+    one = fastest([timed_round(names, True) for _ in range(repeat)])
     lines = [f"Measured {datetime.date.today().isoformat()} by `python benchmarks/bench_problems.py"
              f"{' --baseline' if base else ''} --write` on {platform.machine()} with "
              f"{os.cpu_count()} cores, Python {platform.python_version()}, numpy "
              f"{np.__version__}, scipy {scipy.__version__}: wall time of one solve with its "
              f"verification, serial in one process (no worker processes), the fastest of "
-             f"{repeat} runs.", ""]
+             f"{repeat} rounds, each round in a fresh process.", ""]
     head = "| problem | status | one BLAS thread, s |"
     if base:
         head += " default threads, s (baseline) | ratio |"

@@ -89,13 +89,13 @@ def tune_allocator():
     it to 54 ms.
 
     Fixing the trim threshold also fixes glibc's mmap threshold, which it
-    otherwise raises as large blocks are freed: every array above 128 KiB (a
-    20 001-point grid's temporaries) would then be mapped, zero-filled page by
-    page and unmapped again. A Dask worker starts that way
-    (``MALLOC_TRIM_THRESHOLD_`` is set by its nanny), and there a point cost
-    50-60 ms against 38-46 ms with the threshold at 32 MiB
-    (``benchmarks/bench_sweep.py``), so it is set too. Elsewhere than glibc,
-    nothing is done.
+    otherwise raises as large blocks are freed: in a thread's heap, arrays above
+    128 KiB (a 20 001-point grid's temporaries) were then mapped, zero-filled
+    page by page and unmapped again. A Dask worker starts that way
+    (``MALLOC_TRIM_THRESHOLD_`` is set by its nanny): with every P66 point
+    building its NLP, a point in its executor thread took 76 ms, and 54 ms with
+    the mmap threshold at 32 MiB (49 ms in a pool process), so it is set too.
+    Elsewhere than glibc, nothing is done.
     """
     if _tuned:
         return

@@ -200,3 +200,35 @@ def test_coalescence_jacobian_is_the_numerical_one():
         scale = max(abs(reference[i, j]) for i in range(6) for j in range(4))
         error = max(abs(ours[i, j] - reference[i, j]) for i in range(6) for j in range(4))
         assert error <= mpmath.mpf("1e-20") * scale
+
+
+def test_spectral_nlp_is_built_once_and_serves_other_parameter_values():
+    """The epigraph NLP is cached per (thread, model, variables): a second P66 point with
+    another tau_e reuses it (the fixed values are CasADi parameters) and gets bitwise the
+    optimum of a freshly built NLP; another thread builds its own."""
+    import threading
+
+    from redesign.design import spectral
+    from redesign.models import p66
+
+    def point(tau_e):
+        params = {k: v for k, v in p66.validate({"tau_e": tau_e}).items()
+                  if k != "lag_over_taurod"}
+        return spectral.minimise_spectral_radius(p66, params, ["lag_over_taurod"],
+                                                 [(-1.5, 1.5)])
+
+    spectral._NLP_CACHE.clear()
+    point(0.1)
+    reused = point(0.2)
+    assert len(spectral._NLP_CACHE) == 1
+    spectral._NLP_CACHE.clear()
+    fresh = point(0.2)
+    assert reused.radius == fresh.radius and reused.x == fresh.x
+    params = {k: v for k, v in p66.validate({}).items() if k != "lag_over_taurod"}
+    here = spectral._build_nlp(p66, params, ["lag_over_taurod"])[0]
+    there = []
+    thread = threading.Thread(target=lambda: there.append(
+        spectral._build_nlp(p66, params, ["lag_over_taurod"])[0]))
+    thread.start()
+    thread.join()
+    assert there[0] is not here and spectral._build_nlp(p66, params, ["lag_over_taurod"])[0] is here

@@ -26,6 +26,7 @@ Every optimum is then checked outside the solver (:func:`verify_optimum`):
 """
 
 from dataclasses import dataclass, field
+import threading
 import time
 
 import numpy as np
@@ -152,7 +153,8 @@ def _grid(bounds, counts):
 
 #: Built spectral NLPs, newest last: ``key -> (model, solver, condition names)``.
 #: The fixed numeric parameters enter as CasADi parameters, so a sweep over them
-#: (``redesign sweep``, a robust scenario list) builds one NLP per process.
+#: (``redesign sweep``, a robust scenario list) builds one NLP per process and
+#: thread (a CasADi function's work buffers are not to be shared between threads).
 _NLP_CACHE = {}
 NLP_CACHE_SIZE = 8
 
@@ -168,7 +170,7 @@ def _build_nlp(model, params, variables):
     """IPOPT on the epigraph form, and the names of its conditions (cached)."""
     names, _ = _nlp_parameters(params)
     others = tuple(sorted((k, repr(v)) for k, v in params.items() if k not in names))
-    key = (id(model), tuple(variables), tuple(names), others)
+    key = (threading.get_ident(), id(model), tuple(variables), tuple(names), others)
     entry = _NLP_CACHE.pop(key, None)
     if entry is None or entry[0] is not model:  # the model is held: its id stays its own
         import casadi
