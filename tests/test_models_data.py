@@ -677,3 +677,54 @@ def test_sampled_plant_cache_serves_only_the_same_a_and_b(tmp_path):
     rows, _ = model._sampled([[1.0]], [[1.0]], "numpy")
     rows[0][0] = -99.0
     assert model._sampled([[1.0]], [[1.0]], "numpy")[0][0][0] != -99.0
+
+
+def test_extended_precision_loop_rounds_nothing_to_float64():
+    """The 40-digit radius of a sampled data model is the radius of its float64 numbers
+    under exact arithmetic: here dc-motor-delay-radius at its exported optimum (a
+    triple root, where a 1e-18 rounding of one product A_ij T moves the radius by
+    ~1e-6), against the loop rebuilt independently with mpmath's own expm and
+    eigenvalues from the same float64 data (1e-12 relative; the two agreed only to
+    8.5e-7 while the products were formed in float64). Constants of an expression are
+    mpmath numbers too: "0.1*3" is not float64's 0.30000000000000004."""
+    import mpmath
+
+    import redesign
+    from redesign.design.polish import mp_functions
+    from redesign.kinds.spectral import extended_radius_at
+    from redesign.models import expressions as ex
+
+    result = redesign.solve("dc-motor-delay-radius")
+    k1, k2 = result.gains["k1"], result.gains["k2"]
+    problem = redesign.load("dc-motor-delay-radius")
+    params = {**problem.model_params, "k1": k1, "k2": k2}
+    ours = extended_radius_at(problem.model, params, ["k1", "k2"], [k1, k2])
+    with mpmath.workdps(40):
+        A = mpmath.matrix([[0, 1, 0], [0, -0.5, 2.0], [0, -4.0, -20.0]])
+        B = mpmath.matrix([[0], [0], [10.0]])
+
+        def blocks(t):  # e^{[[A, B], [0, 0]] t} = [[phi, gamma], [0, 1]]
+            M = mpmath.zeros(4, 4)
+            for i in range(3):
+                for j in range(3):
+                    M[i, j] = A[i, j] * t
+                M[i, 3] = B[i, 0] * t
+            E = mpmath.expm(M)
+            return E[0:3, 0:3], E[0:3, 3]
+
+        late, early = mpmath.mpf(0.05) - mpmath.mpf(0.02), mpmath.mpf(0.02)
+        phi_a, gamma_a = blocks(late)
+        phi_b, gamma_b = blocks(early)
+        K = mpmath.matrix([[k1, k2, 0]])
+        top, held = phi_a * phi_b - gamma_a * K, phi_a * gamma_b
+        F = mpmath.zeros(4, 4)
+        for i in range(3):
+            for j in range(3):
+                F[i, j] = top[i, j]
+            F[i, 3] = held[i]
+        for j in range(3):
+            F[3, j] = -K[0, j]
+        reference = max(abs(v) for v in mpmath.eig(F)[0])
+        assert abs(ours - reference) <= 1e-12 * reference
+        three_tenths = ex.parse("0.1*3", [], "A[0][0]")({}, mp_functions())
+        assert three_tenths == mpmath.mpf(0.1) * 3 != mpmath.mpf(0.1 * 3)

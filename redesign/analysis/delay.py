@@ -53,7 +53,7 @@ def zoh_delayed(A, B, T, delay=0.0):
     return np.array(F, float), np.array(G, float)
 
 
-def zoh_delayed_terms(A, B, T, delay, expm):
+def zoh_delayed_terms(A, B, T, delay, expm, number=float):
     """:func:`zoh_delayed` on matrices of terms: numbers, stacked arrays, CasADi or mpmath.
 
     Parameters
@@ -66,6 +66,10 @@ def zoh_delayed_terms(A, B, T, delay, expm):
     expm : callable
         Matrix exponential on lists of lists of such terms (:func:`numpy_expm`,
         :func:`casadi_expm`, :func:`mpmath_expm`).
+    number : callable
+        The number type the durations T - s and s are formed in (``mpmath.mpf`` for
+        the extended-precision loop: in float64 their rounding, 1e-19 s, would move
+        a triple root by its cube root).
 
     Returns
     -------
@@ -73,6 +77,8 @@ def zoh_delayed_terms(A, B, T, delay, expm):
     """
     n, m = len(A), len(B[0])
     l, s, q = delay_registers(T, delay)
+    if s > 0:
+        s = number(delay) - l * number(T)
 
     def sampled(tau):  # expm([[A, B], [0, 0]] tau) = [[phi, gamma], [0, I]] (Van Loan)
         M = ([[A[i][j] * tau for j in range(n)] + [B[i][j] * tau for j in range(m)]
@@ -81,7 +87,7 @@ def zoh_delayed_terms(A, B, T, delay, expm):
         return [row[:n] for row in E[:n]], [row[n:n + m] for row in E[:n]]
 
     if s > 0:
-        phi_a, gamma_0 = sampled(T - s)
+        phi_a, gamma_0 = sampled(number(T) - s)
         phi_b, gamma_b = sampled(s)
         phi, gamma_1 = matmul(phi_a, phi_b), matmul(phi_a, gamma_b)
     else:

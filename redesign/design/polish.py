@@ -38,9 +38,12 @@ def _mp():
 
 
 def mp_functions():
-    """The expression functions of :mod:`redesign.models.expressions`, from mpmath."""
+    """The expression functions of :mod:`redesign.models.expressions`, from mpmath, and
+    ``number`` (mpmath.mpf): the numbers of a model's matrices become mpmath numbers
+    exactly, so that no product of two of them is rounded to float64."""
     mp = _mp()
-    return {"exp": mp.exp, "log": mp.log, "sqrt": mp.sqrt, "sin": mp.sin, "cos": mp.cos}
+    return {"exp": mp.exp, "log": mp.log, "sqrt": mp.sqrt, "sin": mp.sin, "cos": mp.cos,
+            "number": mp.mpf}
 
 
 def _derivatives(coeffs, order):

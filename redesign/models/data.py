@@ -422,8 +422,9 @@ class DataModel:
     def _symbolic(self, key, params, functions):
         """Entries of matrix ``key`` as nested lists of terms (floats, arrays or symbols)."""
         values = self._values(params, functions)
-        return [[f(values, functions) if callable(f) else f for f in row]
-                for row in self._entries[key]]
+        number = functions.get("number")  # extended precision: numbers as mpmath numbers
+        return [[f(values, functions) if callable(f) else (number(f) if number else f)
+                 for f in row] for row in self._entries[key]]
 
     def _numeric(self, key, params):
         if self._entries is None:
@@ -498,7 +499,7 @@ class DataModel:
         A = self._symbolic("A", params, functions)
         B = self._symbolic("B", params, functions)
         if self._zoh:
-            A, B = self._sampled(A, B, backend)
+            A, B = self._sampled(A, B, backend, functions.get("number", float))
         if "feedback" not in self._entries:
             return A, B
         K = self._symbolic("feedback", params, functions)
@@ -510,7 +511,7 @@ class DataModel:
     #: gains evaluate the loop thousands of times at one (A, B).
     SAMPLED_CACHE = 8
 
-    def _sampled(self, A, B, backend):
+    def _sampled(self, A, B, backend, number=float):
         """The delayed ZOH of (A, B) (:func:`redesign.analysis.delay.zoh_delayed_terms`).
 
         In numpy, for scalar entries, the result is kept by the entries' values: where
@@ -528,7 +529,8 @@ class DataModel:
             cached = self._sampled_cache.get(key)
             if cached is not None:
                 return [list(row) for row in cached[0]], [list(row) for row in cached[1]]
-        F, G = delay.zoh_delayed_terms(A, B, self._zoh["T"], self._zoh["delay"], expm)
+        F, G = delay.zoh_delayed_terms(A, B, self._zoh["T"], self._zoh["delay"], expm,
+                                       number)
         if key is not None:
             if len(self._sampled_cache) >= self.SAMPLED_CACHE:
                 self._sampled_cache.pop(next(iter(self._sampled_cache)))

@@ -71,7 +71,10 @@ def _build(node, names, key, text):
     if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)) \
             and not isinstance(node.value, bool):
         value = float(node.value)
-        return lambda values, functions: value
+        # in extended precision the namespace converts numbers (exactly), so that
+        # products of constants are not rounded to float64 first
+        return lambda values, functions: functions["number"](value) if "number" in functions \
+            else value
     if isinstance(node, ast.Name):
         if node.id not in names:
             known = ", ".join(sorted(names)) or "none declared"
