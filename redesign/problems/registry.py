@@ -31,11 +31,14 @@ _KINDS = {
 }
 
 
-#: Named problems that take longest (docs/performance.md), first in a pool's queue so
-#: that the workers finish together.
-LONGEST_FIRST = ("lst-optimal-h-weighting", "lst-sampling-period", "lst-robust-h-weighting",
-                 "lst-simulate", "aircraft-lateral-region", "dc-motor-delay-radius",
-                 "lst-limit-cycle-discrete", "lst-inverse-lqr")
+#: Named problems that take longest, in the order of their times in docs/performance.md,
+#: first in a pool's queue so that the workers finish together (longest processing time
+#: first: on those times, 16.2 s for two workers against 16.6 s in the earlier order).
+LONGEST_FIRST = ("lst-optimal-h-weighting", "lst-robust-h-weighting", "lst-sampling-period",
+                 "lst-simulate", "aircraft-lateral-region", "lst-limit-cycle-discrete",
+                 "p66-robust-redesign", "lst-output-feedback", "lst-limit-cycle",
+                 "dc-motor-delay-radius", "dc-motor-optimal-h", "aircraft-lateral-optimal-h",
+                 "lst-region-placement", "p66-min-spectral-radius", "lst-inverse-lqr")
 
 
 def longest_first(names):
