@@ -193,22 +193,18 @@ def feedback_poles(A, B, G, digits=DIGITS):
 def zoh(A, B, T, digits=DIGITS):
     """phi = e^{AT} and theta = int_0^T e^{As} ds B in ``digits`` digits (mpmath matrices).
 
-    The same Van Loan block exponential as :func:`redesign.analysis.sampling.zoh`,
-    exponentiated by Arb (:func:`expm`).
+    The Van Loan block exponential of :func:`redesign.analysis.delay.zoh_delayed_terms`
+    (no delay) on the float64 data taken exactly, exponentiated by Arb (:func:`expm`).
     """
+    from .delay import zoh_delayed_terms
+
     mp = _mp()
     A = np.atleast_2d(np.asarray(A, float))
     B = np.asarray(B, float).reshape(A.shape[0], -1)
-    n, m = B.shape
     with mp.workdps(digits):
-        T = mp.mpf(T)
-        zero = [mp.mpf(0)] * (n + m)
-        M = [[mp.mpf(A[i, j]) * T for j in range(n)] + [mp.mpf(B[i, j]) * T for j in range(m)]
-             for i in range(n)] + [zero] * m
-        E = expm(M)
-        phi = [[E[i][j] for j in range(n)] for i in range(n)]
-        theta = [[E[i][n + j] for j in range(m)] for i in range(n)]
-    return phi, theta
+        return zoh_delayed_terms([[mp.mpf(v) for v in row] for row in A],
+                                 [[mp.mpf(v) for v in row] for row in B], T, 0.0, expm,
+                                 mp.mpf)
 
 
 def sampled_loop_radius(A, B, T, G, digits=DIGITS):

@@ -167,8 +167,9 @@ def _nlp_parameters(params):
 
 
 def _build_nlp(model, params, variables):
-    """IPOPT on the epigraph form, and the names of its conditions (cached)."""
-    names, _ = _nlp_parameters(params)
+    """IPOPT on the epigraph form (cached), the names of its conditions, and the values
+    of its CasADi parameters at ``params``."""
+    names, fixed_values = _nlp_parameters(params)
     others = tuple(sorted((k, repr(v)) for k, v in params.items() if k not in names))
     key = (threading.get_ident(), id(model), tuple(variables), tuple(names), others)
     entry = _NLP_CACHE.pop(key, None)
@@ -190,7 +191,7 @@ def _build_nlp(model, params, variables):
     _NLP_CACHE[key] = entry
     while len(_NLP_CACHE) > NLP_CACHE_SIZE:
         _NLP_CACHE.pop(next(iter(_NLP_CACHE)))
-    return entry[1], entry[2]
+    return entry[1], entry[2], fixed_values
 
 
 #: Most lattice starts of an IPOPT multistart: beyond, a Halton sample of this size.
@@ -244,8 +245,7 @@ def minimise_spectral_radius(model, params, variables, bounds, starts_per_axis=4
     SolverError
         If no run ends with a confirmed radius.
     """
-    solver, names = _build_nlp(model, params, variables)
-    _, fixed_values = _nlp_parameters(params)
+    solver, names, fixed_values = _build_nlp(model, params, variables)
     lo = np.array([b[0] for b in bounds])
     hi = np.array([b[1] for b in bounds])
     lattice = start_lattice(len(variables), starts_per_axis)
