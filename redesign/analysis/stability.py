@@ -83,53 +83,12 @@ def jury_conditions(coeffs):
     return values
 
 
-#: Polynomials per block of the stability classification: 16384 x 8 bytes per coefficient
-#: row keeps a block's working rows in the L2 cache (measured best of 4096 ... 32768).
-SCHUR_BLOCK = 1 << 14
-
-
-class _SchurBlocks:
-    """Work arrays of the blocked Schur-Cohn reduction, reused block after block."""
-
-    def __init__(self, n1, size):
-        self.rows = np.empty((n1, size))
-        self.k, self.t, self.u = np.empty(size), np.empty(size), np.empty(size)
-        self.ok, self.test = np.empty(size, bool), np.empty(size, bool)
-
-    def reduce(self, L):
-        """Verdicts of the ``L`` polynomials in ``rows[:, :L]`` (overwritten): a view."""
-        n1 = self.rows.shape[0]
-        b, kk, tt, uu = self.rows[:, :L], self.k[:L], self.t[:L], self.u[:L]
-        good, tm = self.ok[:L], self.test[:L]
-        good[...] = True
-        with np.errstate(divide="ignore", invalid="ignore"):
-            for m in range(n1 - 1, 0, -1):
-                np.divide(b[m], b[0], out=kk)           # k_m = p_m(0) / lead(p_m)
-                np.multiply(kk, kk, out=tt)
-                np.less(tt, 1.0, out=tm)                # NaN compares False: unstable
-                good &= tm
-                if m == 1:
-                    break
-                # p_{m-1, i} = p_i - k p_{m-i}, i = 0 ... m-1, pairs (i, m-i) at once
-                np.multiply(kk, b[m], out=tt)
-                b[0] -= tt
-                for i in range(1, m // 2 + 1):
-                    j = m - i
-                    np.multiply(kk, b[j], out=tt)
-                    if i < j:
-                        np.multiply(kk, b[i], out=uu)
-                        b[j] -= uu
-                    b[i] -= tt
-        return good
-
-
 def is_schur_stable(coeffs):
     """True where every root lies strictly inside the unit circle.
 
-    The Schur-Cohn reduction of :func:`jury_conditions`, in blocks of
-    :data:`SCHUR_BLOCK` polynomials held one coefficient per row, updated in
-    place (no temporaries leave the cache), and stopped at the verdict: no
-    values are kept, only whether every ``|k_m| < 1``.
+    The Schur-Cohn reduction of :func:`jury_conditions`, stopped at the
+    verdict (only whether every ``|k_m| < 1``, no values kept), compiled
+    (:func:`redesign.analysis.schur_kernel.schur_verdicts`).
 
     Parameters
     ----------
@@ -140,17 +99,13 @@ def is_schur_stable(coeffs):
     -------
     ndarray of bool, shape (...)
     """
+    from .schur_kernel import schur_verdicts
+
     c = _as_coefficients(coeffs)
-    shape, n1 = c.shape[:-1], c.shape[-1]
-    flat = c.reshape(-1, n1)
+    flat = np.ascontiguousarray(c.reshape(-1, c.shape[-1]))
     out = np.empty(flat.shape[0], bool)
-    size = min(SCHUR_BLOCK, max(flat.shape[0], 1))
-    work = _SchurBlocks(n1, size)
-    for start in range(0, flat.shape[0], size):
-        stop = min(start + size, flat.shape[0])
-        work.rows[:, :stop - start] = flat[start:stop].T  # the only copy of the block
-        out[start:stop] = work.reduce(stop - start)
-    return out.reshape(shape)
+    schur_verdicts(flat, out)
+    return out.reshape(c.shape[:-1])
 
 
 def radius_brackets(coeffs, steps=24):
@@ -158,8 +113,8 @@ def radius_brackets(coeffs, steps=24):
 
     ``p(r z)`` (coefficients ``a_i r^-i`` after division by ``r^n``) is Schur
     stable iff every root has modulus below ``r``, so each step is one
-    Schur-Cohn classification of the whole stack (as :func:`is_schur_stable`,
-    the scaled coefficients written straight into its blocks). Starts from
+    Schur-Cohn classification of the whole stack (compiled,
+    :func:`redesign.analysis.schur_kernel.bisect_radii`). Starts from
     ``[0, 1 + max |a_i / a_0|]`` (Cauchy's bound); after ``steps`` halvings the
     width is that bound times ``2**-steps``. Where the leading root is m-fold
     the Schur-Cohn reduction cancels digits: its verdict, and so the bracket,
@@ -176,35 +131,16 @@ def radius_brackets(coeffs, steps=24):
     lower, upper : ndarray, shape (N,)
         NaN rows (non-finite coefficients or a zero leading one) give NaN.
     """
+    from .schur_kernel import bisect_radii
+
     c = _as_coefficients(coeffs)
-    c = c.reshape(-1, c.shape[-1])
-    N, n1 = c.shape
+    c = np.ascontiguousarray(c.reshape(-1, c.shape[-1]))
     with np.errstate(divide="ignore", invalid="ignore"):
         upper = 1.0 + np.max(np.abs(c[:, 1:] / c[:, :1]), axis=-1)
     bad = ~np.isfinite(upper)
     upper = np.where(bad, 1.0, upper)
     lower = np.zeros_like(upper)
-    rows = np.ascontiguousarray(c.T)  # one coefficient per row, as the blocks hold them
-    size = min(SCHUR_BLOCK, max(N, 1))
-    work = _SchurBlocks(n1, size)
-    inv, factor, inside = np.empty(size), np.empty(size), np.empty(N, bool)
-    for _ in range(steps):
-        mid = 0.5 * (lower + upper)
-        for start in range(0, N, size):
-            stop = min(start + size, N)
-            L = stop - start
-            # a_i / mid^i by running products of 1/mid (a power per entry cost
-            # twice the Schur test itself)
-            iv, f = inv[:L], factor[:L]
-            np.divide(1.0, np.maximum(mid[start:stop], 1e-300), out=iv)
-            f[...] = iv
-            work.rows[0, :L] = rows[0, start:stop]
-            for i in range(1, n1):
-                np.multiply(rows[i, start:stop], f, out=work.rows[i, :L])
-                f *= iv
-            inside[start:stop] = work.reduce(L)
-        np.copyto(upper, mid, where=inside)
-        np.copyto(lower, mid, where=~inside)
+    bisect_radii(c, lower, upper, int(steps))
     return np.where(bad, np.nan, lower), np.where(bad, np.nan, upper)
 
 
