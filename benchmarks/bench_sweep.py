@@ -6,8 +6,10 @@ vectorised scenario path used by the robust redesign.
    serial loop (baseline), the local process pool, a Dask LocalCluster with the
    same number of workers, and an external cluster (``dask scheduler`` and
    ``dask worker`` processes started before the sweep, as a user runs one).
-   Start-up of the pool or LocalCluster is included: it is what a user waits
-   for; the external workers' first imports are included too.
+   Each sweep is a fresh ``redesign sweep`` process, timed from its launch to
+   its exit: the interpreter, the imports of the parent and of every worker,
+   and the start of the pool or LocalCluster are included, as a user waits for
+   them; so are the external workers' first imports (a fresh cluster per round).
 2. Spectral radius of one design over a 41 x 41 (tau_e, delta_d) grid: the
    vectorised ``spectral_radius_at`` (stacked closed-loop matrices, one batched
    eigenvalue call) against a Python loop of ``control.ss(F, G, C, D, dt).poles()``.
@@ -67,9 +69,31 @@ class ExternalCluster:
             proc.wait(timeout=30)
 
 
+def timed_sweep(grid, output, executor, jobs, scheduler=None):
+    """Wall time (s) of ``redesign --quiet sweep p66-best-lag`` in a fresh process, as a
+    user runs it (interpreter start, imports and pool or cluster start included)."""
+    import subprocess
+    import sys
+
+    command = [str(Path(sys.executable).parent / "redesign"), "--quiet", "sweep",
+               "p66-best-lag", "-o", str(output), "--jobs", str(jobs),
+               "--executor", "dask" if executor in ("dask", "external") else "local"]
+    for axis in grid:
+        command += ["--grid", axis]
+    if scheduler:
+        command += ["--scheduler", scheduler]
+    t0 = time.perf_counter()
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
+    elapsed = time.perf_counter() - t0
+    rows = sweep.read_rows(output)
+    assert rows and all(r["status"] == "optimal" for r in rows), executor
+    return elapsed
+
+
 def engine(shape, jobs, repeat=1):
     """Points/s of each executor over a rows x columns (tau_e, delta_d) grid, the fastest
-    of ``repeat`` rounds (each round runs every executor once, in turn); table lines."""
+    of ``repeat`` rounds (each round runs every executor once, in turn, each sweep a fresh
+    ``redesign sweep`` process); table lines."""
     rows_n, cols_n = shape
     grid = [f"model.tau_e=0.05:0.3:{rows_n}", f"model.delta_d=0:0.3:{cols_n}"]
     times = {}
@@ -80,18 +104,16 @@ def engine(shape, jobs, repeat=1):
                 if executor == "external":  # a fresh cluster: its workers' imports count
                     cluster = ExternalCluster(jobs, tmp)
                     scheduler = cluster.address
-                t0 = time.perf_counter()
-                rows = sweep.run_sweep("p66-best-lag", grid,
-                                       Path(tmp) / f"{executor}-{round_}.csv",
-                                       executor="dask" if scheduler else executor,
-                                       scheduler=scheduler, jobs=jobs)
-                elapsed = time.perf_counter() - t0
+                try:
+                    elapsed = timed_sweep(grid, Path(tmp) / f"{executor}-{round_}.csv",
+                                          executor, 1 if executor == "serial" else jobs,
+                                          scheduler)
+                finally:
+                    if scheduler:
+                        cluster.close()
                 times[executor] = min(times.get(executor, elapsed), elapsed)
-                if scheduler:
-                    cluster.close()
-                assert all(r["status"] == "optimal" for r in rows), executor
     n = rows_n * cols_n
-    names = {"serial": "serial loop (baseline)", "local": f"`--executor local` ({jobs} processes)",
+    names = {"serial": "`--jobs 1`, one process (baseline)", "local": f"`--executor local` ({jobs} processes)",
              "dask": f"`--executor dask`, LocalCluster of {jobs} workers",
              "external": f"`--executor dask --scheduler ADDRESS`, {jobs} external workers"}
     lines = [f"p66-best-lag over a {rows_n} x {cols_n} (tau_e, delta_d) grid, {n} points:", "",

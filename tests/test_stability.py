@@ -82,11 +82,12 @@ def test_boundary_conditions_name_the_root():
 
 
 @settings(max_examples=30, deadline=None)
-@given(st.integers(1, 8), st.integers(1, 3 * 16384), st.integers(0, 2 ** 31 - 1))
-def test_blocked_classification_is_the_schur_cohn_verdict(degree, count, seed):
-    """The blocked in-place recurrence of is_schur_stable against the unblocked values of
-    jury_conditions: the same verdict for every polynomial, across block boundaries,
-    with zero leading coefficients and NaNs (both unstable)."""
+@given(st.integers(1, 8), st.integers(1, 3000), st.integers(0, 2 ** 31 - 1))
+def test_compiled_classification_is_the_schur_cohn_verdict(degree, count, seed):
+    """The compiled kernel of is_schur_stable (32 polynomials side by side) against the
+    numpy values of jury_conditions: the same verdict for every polynomial, whatever
+    the count (a last, partly filled group of 32), with zero leading coefficients and
+    NaNs (both unstable)."""
     rng = np.random.default_rng(seed)
     coeffs = rng.normal(size=(count, degree + 1)) * np.r_[1.0, np.full(degree, 0.6)]
     coeffs[::89, 0] = 0.0
@@ -117,3 +118,38 @@ def test_radius_brackets_contain_the_largest_root(case):
     assert lower[0] - 1e-9 * bound <= rho <= upper[0] + 1e-9 * bound
     # the width is halved exactly but for the rounding of each midpoint (1e-16 of r)
     assert upper[0] - lower[0] <= bound * 2.0 ** -24 + 1e-15 * bound
+
+
+def _reference_brackets(coeffs, steps):
+    """radius_brackets written plainly in numpy: each step's verdicts from jury_conditions."""
+    upper = 1.0 + np.max(np.abs(coeffs[:, 1:] / coeffs[:, :1]), axis=-1)
+    lower = np.zeros_like(upper)
+    for _ in range(steps):
+        mid = 0.5 * (lower + upper)
+        inv = 1.0 / np.maximum(mid, 1e-300)
+        scaled, factor = coeffs.copy(), inv.copy()
+        for i in range(1, coeffs.shape[1]):
+            scaled[:, i] = coeffs[:, i] * factor
+            factor = factor * inv
+        inside = np.all(jury_conditions(scaled) > 0.0, axis=-1)
+        upper = np.where(inside, mid, upper)
+        lower = np.where(inside, lower, mid)
+    return lower, upper
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(1, 7), st.integers(1, 200), st.integers(1, 30), st.integers(0, 2 ** 31 - 1))
+def test_compiled_bisection_is_the_numpy_bisection(degree, count, steps, seed):
+    """The compiled radius bisection against the same bisection in numpy with the
+    verdicts of jury_conditions: every bracket bitwise equal. The two reductions
+    round differently (jury_conditions divides by the leading coefficient first), so
+    a verdict could differ only where a midpoint lies within ~1e-15 of a root modulus;
+    random coefficients put none there."""
+    from redesign.analysis.stability import radius_brackets
+
+    rng = np.random.default_rng(seed)
+    coeffs = rng.normal(size=(count, degree + 1))
+    lower, upper = radius_brackets(coeffs, steps=steps)
+    ref_lower, ref_upper = _reference_brackets(coeffs, steps)
+    np.testing.assert_array_equal(lower, ref_lower)
+    np.testing.assert_array_equal(upper, ref_upper)
