@@ -232,3 +232,24 @@ def test_spectral_nlp_is_built_once_and_serves_other_parameter_values():
     thread.start()
     thread.join()
     assert there[0] is not here and spectral._build_nlp(p66, params, ["lag_over_taurod"])[0] is here
+
+
+@pytest.mark.parametrize("overrides", [[], ["model.tau_e=0.3", "model.delta_d=0.1",
+                                            "model.tau_th=0.0"]])
+def test_one_variable_starts_ipopt_at_the_dense_grids_minima(overrides):
+    """With one variable IPOPT starts from the dense grid's best local minima (at most
+    starts_per_axis of them): as many runs as the grid has minima (one for the seed's
+    configuration, four bracket-level ones on the flat floor of tau_th = 0), and an
+    optimum no worse than the best grid point (whose radius is a bisection bracket's
+    midpoint, 1e-7 of Cauchy's bound from the truth)."""
+    import redesign
+
+    problem = redesign.load("p66-best-lag", overrides)
+    fixed = {k: v for k, v in problem.model_params.items() if k != "lag_over_taurod"}
+    points, rho, _ = spectral.grid_radii(p66, fixed, ["lag_over_taurod"], [(-1.5, 1.5)],
+                                         problem.design["grid"])
+    expected = len(spectral.grid_minima(rho, problem.design["starts_per_axis"]))
+    result = redesign.solve(problem)
+    assert result.status == "optimal"
+    assert result.solver["starts"] == expected == (4 if overrides else 1)
+    assert result.objective["value"] <= rho.min() + 1e-6

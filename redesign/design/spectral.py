@@ -202,6 +202,8 @@ def start_lattice(dimension, per_axis):
     """Starting points in the unit cube: the lattice of ``per_axis`` cell centres per
     axis, or, where that exceeds :data:`MAX_LATTICE` points (3 variables at 4 per axis
     make 64 IPOPT runs), the first :data:`MAX_LATTICE` points of a Halton sequence."""
+    if per_axis == 0:
+        return np.empty((0, dimension))
     if per_axis ** dimension <= MAX_LATTICE:
         frac = (np.arange(per_axis) + 0.5) / per_axis
         return np.stack([m.ravel() for m in np.meshgrid(*([frac] * dimension),
@@ -228,7 +230,8 @@ def minimise_spectral_radius(model, params, variables, bounds, starts_per_axis=4
         Box for each variable (same order).
     starts_per_axis : int
         Lattice of ``starts_per_axis ** len(variables)`` interior starts, at
-        most :data:`MAX_LATTICE` (:func:`start_lattice`).
+        most :data:`MAX_LATTICE` (:func:`start_lattice`); 0 for none (the
+        ``extra_starts`` only).
     radius_bounds : (float, float)
         Bounds on the radius variable ``r``.
     extra_starts : sequence of array_like
@@ -311,36 +314,56 @@ def _radius_function(model, params, variables):
     return radius
 
 
-def _grid_radii(model, params, variables, points, level):
-    """Spectral radii on a grid, and whether no grid point lies below ``level``.
+def grid_radii(model, params, variables, bounds, counts):
+    """Spectral radii over the dense grid of a box: ``(points, rho, coeffs)``.
 
-    With a closed-form characteristic polynomial: the radii by bisection on
-    Schur tests (:func:`redesign.analysis.stability.radius_brackets`, to
-    ~1e-7 of Cauchy's bound: they rank the grid's minima), and the verdict by
-    one exact Schur test of every ``p(level z)``. Else eigenvalues of F.
+    With a closed-form characteristic polynomial (``characteristic_polynomial``)
+    the radii come from bisection on Schur tests
+    (:func:`redesign.analysis.stability.radius_brackets`, to ~1e-7 of Cauchy's
+    bound: they rank the grid's minima) and ``coeffs`` are the grid's
+    polynomials; else from eigenvalues of F, and ``coeffs`` is None.
     """
+    _, points = _grid(bounds, counts)
     poly = getattr(model, "characteristic_polynomial", None)
     if poly is None:
-        rho = spectral_radius_at(model, params, variables, points)
-        return rho, bool(np.nanmin(rho) >= level)
+        return points, spectral_radius_at(model, params, variables, points), None
     from ..analysis.stability import radius_brackets
 
     p = dict(params)
     p.update({v: points[:, j] for j, v in enumerate(variables)})
     coeffs = np.asarray(poly(p), float).reshape(len(points), -1)
     lower, upper = radius_brackets(coeffs)
-    rho = 0.5 * (lower + upper)
+    rho = np.where(np.all(np.isfinite(coeffs), axis=-1), 0.5 * (lower + upper), np.inf)
+    return points, rho, coeffs
+
+
+def _nothing_below(model, params, variables, grid, level):
+    """Whether no point of ``grid`` (from :func:`grid_radii`) has a radius below ``level``,
+    and the grid's radii with every point found below confirmed by eigenvalues.
+
+    With coefficients: one exact Schur test of every ``p(level z)``, and any point
+    it flags re-checked by eigenvalues (a Schur verdict near coalescing roots can
+    err); else the eigenvalue radii themselves.
+    """
+    points, rho, coeffs = grid
+    if coeffs is None or level <= 0:
+        return bool(level <= 0 or np.nanmin(rho) >= level), rho
     finite = np.all(np.isfinite(coeffs), axis=-1)
-    rho = np.where(finite, rho, np.inf)
-    if level <= 0:
-        return rho, True
     below = np.zeros(len(points), bool)
     below[finite] = is_schur_stable(coeffs[finite] / level ** np.arange(coeffs.shape[-1]))
-    if below.any():  # a Schur verdict near coalescing roots is confirmed by eigenvalues
+    rho = rho.copy()
+    if below.any():
         exact = spectral_radius_at(model, params, variables, points[below])
         rho[below] = exact
         below[below] = exact < level
-    return rho, not bool(below.any())
+    return not bool(below.any()), rho
+
+
+def grid_minima(rho, count):
+    """Indices of the ``count`` best local minima of 1-D grid radii, best first."""
+    inner = np.r_[True, rho[1:] <= rho[:-1]] & np.r_[rho[:-1] <= rho[1:], True]
+    minima = np.flatnonzero(inner & np.isfinite(rho))
+    return minima[np.argsort(rho[minima], kind="stable")][:count]
 
 
 def _refine_grid_minima(radius_at, grid, rho_grid, count=5):
@@ -348,10 +371,7 @@ def _refine_grid_minima(radius_at, grid, rho_grid, count=5):
     between its two neighbours: (best radius, its point, check name)."""
     from scipy.optimize import minimize_scalar
 
-    inner = np.r_[True, rho_grid[1:] <= rho_grid[:-1]] & np.r_[rho_grid[:-1] <= rho_grid[1:],
-                                                                True]
-    minima = np.flatnonzero(inner & np.isfinite(rho_grid))
-    minima = minima[np.argsort(rho_grid[minima])][:count]
+    minima = grid_minima(rho_grid, count)
     best, best_x = np.inf, grid[int(np.nanargmin(rho_grid))]
     for i in minima:
         a, b = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
@@ -367,7 +387,7 @@ def _refine_grid_minima(radius_at, grid, rho_grid, count=5):
 
 
 def verify_optimum(model, params, variables, bounds, x_opt, radius, grid_counts,
-                   random_starts=6, seed=0, tol=1e-7, resolution=0.0):
+                   random_starts=6, seed=0, tol=1e-7, resolution=0.0, grid=None):
     """Independent checks of a spectral-radius optimum.
 
     Parameters
@@ -396,6 +416,9 @@ def verify_optimum(model, params, variables, bounds, x_opt, radius, grid_counts,
         precision splits by about ``(2.2e-16)**(1/m)`` of r, so float64
         parameters near the coalescence have radii spread over that much
         (6e-6 for a triple root). It widens ``tol`` and the Jury margin.
+    grid : tuple, optional
+        The dense grid's :func:`grid_radii` over ``bounds`` and ``grid_counts``,
+        where the caller has it already (a 1-D solve starts IPOPT from its minima).
 
     Returns
     -------
@@ -439,8 +462,9 @@ def verify_optimum(model, params, variables, bounds, x_opt, radius, grid_counts,
                    "detail": f"rho = {rho_max:.8f}"})
     tol = max(tol, resolution * radius)
 
-    _, points = _grid(bounds, grid_counts)
-    rho_grid, nothing_below = _grid_radii(model, params, variables, points, radius - tol)
+    grid = grid or grid_radii(model, params, variables, bounds, grid_counts)
+    points = grid[0]
+    nothing_below, rho_grid = _nothing_below(model, params, variables, grid, radius - tol)
     i_best = int(np.nanargmin(rho_grid))
     checks.append({"name": f"dense grid ({'x'.join(map(str, grid_counts))} points) finds "
                    "nothing better", "value": float(rho_grid[i_best]),

@@ -9,7 +9,8 @@ bounds : table
     ``{name = [low, high]}`` for every variable.
 starts_per_axis : int, default 4
     IPOPT starts per variable (a lattice in the box); beyond 16 starts in
-    all, 16 points of a Halton sequence instead.
+    all, 16 points of a Halton sequence instead. With one variable, IPOPT
+    starts from the best ``starts_per_axis`` local minima of the dense grid.
 grid : list of int, default 20001 (one variable) or 301 per axis
     Dense verification grid.
 random_starts : int, default 6
@@ -231,11 +232,18 @@ def solve(problem):
     fixed = {k: v for k, v in params.items() if k not in variables}
     base = result_base(problem, KIND)
     t0 = time.perf_counter()
+    lattice, starts, grid = design["starts_per_axis"], [], None
+    if len(variables) == 1:
+        # the dense grid brackets every minimum the verification will look at: IPOPT
+        # starts from its best local minima instead of a lattice's cell centres
+        grid = spectral.grid_radii(model, fixed, variables, bounds, design["grid"])
+        starts = list(grid[0][spectral.grid_minima(grid[1], lattice)])
+        lattice = 0
     extra = []
     for attempt in range(2):
         try:
             opt = spectral.minimise_spectral_radius(
-                model, fixed, variables, bounds, design["starts_per_axis"], extra_starts=extra)
+                model, fixed, variables, bounds, lattice, extra_starts=starts + extra)
         except SolverError as exc:
             return Result(status="failed", message=str(exc), **base)
         x = np.array([opt.x[v] for v in variables])
@@ -245,7 +253,8 @@ def solve(problem):
         # coalescence value where there is one: they evaluate float64 points by eig
         checks, better = spectral.verify_optimum(
             model, fixed, variables, bounds, x, polished["limit"] or polished["radius"],
-            design["grid"], design["random_starts"], resolution=polished["resolution"])
+            design["grid"], design["random_starts"], resolution=polished["resolution"],
+            grid=grid)
         checks.append(polished["check"])
         if all(c["passed"] for c in checks) or attempt == 1:
             break
