@@ -12,7 +12,8 @@ smooth epigraph form is solved instead::
 where the root condition is :func:`~redesign.analysis.stability.schur_margin_conditions`
 (the Lienard-Chipart conditions of the bilinear image of ``p(r z)``), each a
 polynomial in ``r`` and the coefficients. CasADi builds the exact derivatives
-and IPOPT solves from a lattice of starts in the box.
+and IPOPT solves from a lattice of starts in the box (with one variable, from
+the dense grid's best local minima: :func:`grid_radii`, :func:`grid_minima`).
 
 Every optimum is then checked outside the solver (:func:`verify_optimum`):
 
