@@ -86,22 +86,31 @@ def schur_verdicts(coeffs, out):
 @numba.njit("void(float64[:, ::1], float64[::1], float64[::1], int64)", cache=True,
             nogil=True, error_model="numpy")
 def bisect_radii(coeffs, lower, upper, steps):
-    """Halve every bracket ``[lower[j], upper[j]]`` of the largest root modulus ``steps`` times.
+    """Brackets ``[lower[j], upper[j]]`` of the largest root modulus of every polynomial.
 
-    A step tests ``p(mid z)``, the coefficients ``a_i mid**-i`` formed by running
-    products of ``1 / mid``: Schur stable means every root is below ``mid``
-    (``upper = mid``), else ``lower = mid``. Both arrays are updated in place.
+    Each starts as ``[0, 1 + max_i |a_i / a_0|]`` (Cauchy's bound) and is halved
+    ``steps`` times: a step tests ``p(mid z)``, the coefficients ``a_i mid**-i``
+    formed by running products of ``1 / mid``; Schur stable means every root is
+    below ``mid`` (``upper = mid``), else ``lower = mid``. A polynomial whose
+    bound is not finite (a NaN or infinite coefficient, a zero leading one) gets
+    NaN for both.
     """
     N, n1 = coeffs.shape
     a, b = np.empty((n1, LANES)), np.empty((n1, LANES))
     lo, hi = np.empty(LANES), np.empty(LANES)
     mid, inv, factor, k = np.empty(LANES), np.empty(LANES), np.empty(LANES), np.empty(LANES)
-    good = np.empty(LANES, np.bool_)
+    good, finite = np.empty(LANES, np.bool_), np.empty(LANES, np.bool_)
     for start in range(0, N, LANES):
         _load(coeffs, start, a)
         for lane in range(LANES):
-            row = start + lane if start + lane < N else start
-            lo[lane], hi[lane] = lower[row], upper[row]
+            bound, finite[lane] = 0.0, True
+            for i in range(1, n1):
+                ratio = abs(a[i, lane] / a[0, lane])
+                if not np.isfinite(ratio):
+                    finite[lane] = False
+                elif ratio > bound:
+                    bound = ratio
+            lo[lane], hi[lane] = 0.0, (1.0 + bound if finite[lane] else 1.0)
         for _ in range(steps):
             for lane in range(LANES):
                 mid[lane] = 0.5 * (lo[lane] + hi[lane])
@@ -119,4 +128,7 @@ def bisect_radii(coeffs, lower, upper, steps):
                 else:
                     lo[lane] = mid[lane]
         for lane in range(min(LANES, N - start)):
-            lower[start + lane], upper[start + lane] = lo[lane], hi[lane]
+            if finite[lane]:
+                lower[start + lane], upper[start + lane] = lo[lane], hi[lane]
+            else:
+                lower[start + lane] = upper[start + lane] = np.nan

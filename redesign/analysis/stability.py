@@ -135,13 +135,9 @@ def radius_brackets(coeffs, steps=24):
 
     c = _as_coefficients(coeffs)
     c = np.ascontiguousarray(c.reshape(-1, c.shape[-1]))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        upper = 1.0 + np.max(np.abs(c[:, 1:] / c[:, :1]), axis=-1)
-    bad = ~np.isfinite(upper)
-    upper = np.where(bad, 1.0, upper)
-    lower = np.zeros_like(upper)
+    lower, upper = np.empty(len(c)), np.empty(len(c))
     bisect_radii(c, lower, upper, int(steps))
-    return np.where(bad, np.nan, lower), np.where(bad, np.nan, upper)
+    return lower, upper
 
 
 def spectral_radius(coeffs):
