@@ -8,7 +8,8 @@ p66-min-spectral-radius box, three ways:
 2. Jury classification (stable / unstable) on the same coefficients: the
    compiled kernel of ``is_schur_stable`` (coefficients prebuilt, and with
    their construction; loading the kernel, once per process, is timed apart),
-   and the numpy recursion of ``jury_conditions``;
+   its numpy route (blocks updated in place), and the numpy recursion of
+   ``jury_conditions``;
 3. baseline: a Python loop building ``control.ss(F, G, C, D, dt)`` and calling
    ``.poles()`` per point, on a sample (it is too slow for 1e6 points).
 
@@ -30,6 +31,7 @@ import time
 
 import numpy as np
 
+from redesign.analysis import stability
 from redesign.analysis.stability import is_schur_stable, jury_conditions, spectral_radius
 from redesign.models import p66
 
@@ -50,11 +52,18 @@ def measure(base, K2, TH, sample):
     times["radius"] = time.perf_counter() - t0 + times["coefficients"]
 
     t0 = time.perf_counter()
+    stable_numpy = np.empty(n, bool)
+    stability._verdicts_numpy(coeffs, stable_numpy)  # the route of a process's first work
+    times["numpy blocks"] = time.perf_counter() - t0
+
+    stability.use_compiled_kernel()
+    t0 = time.perf_counter()
     is_schur_stable(coeffs[:1])  # imports numba and loads the compiled kernel (once)
     times["load"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     stable = is_schur_stable(coeffs)
     times["classification"] = time.perf_counter() - t0
+    assert np.array_equal(stable_numpy, stable)
     times["coefficients + classification"] = times["classification"] + times["coefficients"]
 
     t0 = time.perf_counter()
@@ -114,8 +123,10 @@ def main():
              "eigenvalues)", t["radius"]),
             ("Jury classification of prebuilt coefficients (`is_schur_stable`, compiled "
              "kernel)", t["classification"]),
-            ("the same by numpy (`jury_conditions`: the whole array per step, with "
-             "temporaries)", t["numpy"]),
+            ("the same in numpy, blocks of 16 384 updated in place (the route until a "
+             "process has done `KERNEL_AFTER` tests)", t["numpy blocks"]),
+            ("the same in numpy, unblocked (`jury_conditions`: the whole array per step, "
+             "with temporaries)", t["numpy"]),
             ("coefficients (`p66.characteristic_polynomial`) + classification",
              t["coefficients + classification"])]
     lines = [f"Measured {datetime.date.today().isoformat()} by `python "
@@ -130,7 +141,7 @@ def main():
     lines += ["", f"Loading the compiled kernel (importing numba, once per process): "
               f"{t['load']:.2f} s. Agreement on the sample: spectral radius to 1e-6 at "
               f"{check['rho']:.4f} of the points, every stability verdict the same: "
-              f"{check['verdicts']}; the compiled and numpy classifications agree on all "
+              f"{check['verdicts']}; the three classifications agree on all "
               f"{n:,} points; {check['stable']:.4f} of the box is stable."]
     section = "\n".join(lines)
     print(section)

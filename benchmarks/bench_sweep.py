@@ -127,9 +127,11 @@ def point_cpu(count=12, rounds=3):
     """CPU seconds of one p66-best-lag solve in the calling thread (after a warm-up): the
     mean over ``count`` solves, the fastest of ``rounds``."""
     import redesign
+    from redesign.analysis.stability import use_compiled_kernel
     from redesign.parallel import prepare_process
 
     prepare_process()
+    use_compiled_kernel()  # as a sweep's worker (redesign.sweep.solve_point)
     redesign.solve("p66-best-lag")
     best = float("inf")
     for _ in range(rounds):

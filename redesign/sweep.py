@@ -100,6 +100,7 @@ def solve_point(name, point, base_overrides=()):
     """Solve one grid point; always returns a flat row (see the module notes)."""
     import warnings
 
+    from .analysis.stability import use_compiled_kernel
     from .errors import ProblemFileError, SolverError
     from .export import flat_gains
     from .parallel import prepare_process
@@ -107,6 +108,7 @@ def solve_point(name, point, base_overrides=()):
     from .problems.registry import solve_problem
 
     prepare_process()  # also in Dask workers, which run no initializer of ours
+    use_compiled_kernel()  # a worker solves many points: the Schur kernel pays at once
     row = dict(point)
     overrides = list(base_overrides) + [f"{path}={value!r}" for path, value in point.items()]
     t0 = time.perf_counter()

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings, strategies as st
+from hypothesis import HealthCheck, assume, given, settings, strategies as st
 
 from redesign.analysis.stability import (bilinear_matrix, is_schur_stable, jury_conditions,
                                          schur_margin_conditions, spectral_radius)
@@ -81,13 +81,25 @@ def test_boundary_conditions_name_the_root():
         assert zero == [expected]
 
 
-@settings(max_examples=30, deadline=None)
-@given(st.integers(1, 8), st.integers(1, 3000), st.integers(0, 2 ** 31 - 1))
-def test_compiled_classification_is_the_schur_cohn_verdict(degree, count, seed):
-    """The compiled kernel of is_schur_stable (32 polynomials side by side) against the
-    numpy values of jury_conditions: the same verdict for every polynomial, whatever
-    the count (a last, partly filled group of 32), with zero leading coefficients and
-    NaNs (both unstable)."""
+@pytest.fixture(params=["numpy", "compiled"])
+def route(request, monkeypatch):
+    """Every Schur test of the test through one route: the numpy blocks or the kernel."""
+    from redesign.analysis import stability
+
+    monkeypatch.setitem(stability._route, "compiled", request.param == "compiled")
+    monkeypatch.setitem(stability._route, "numpy_work", -np.inf)  # never switches
+    return request.param
+
+
+@settings(max_examples=30, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])  # fixed for all examples
+@given(degree=st.integers(1, 8), count=st.integers(1, 3 * 16384),
+       seed=st.integers(0, 2 ** 31 - 1))
+def test_classification_is_the_schur_cohn_verdict(route, degree, count, seed):
+    """Both routes of is_schur_stable (numpy blocks of 16384, the compiled kernel's
+    groups of 32) against the unblocked numpy values of jury_conditions: the same
+    verdict for every polynomial, across block boundaries, with zero leading
+    coefficients and NaNs (both unstable)."""
     rng = np.random.default_rng(seed)
     coeffs = rng.normal(size=(count, degree + 1)) * np.r_[1.0, np.full(degree, 0.6)]
     coeffs[::89, 0] = 0.0
@@ -120,36 +132,46 @@ def test_radius_brackets_contain_the_largest_root(case):
     assert upper[0] - lower[0] <= bound * 2.0 ** -24 + 1e-15 * bound
 
 
-def _reference_brackets(coeffs, steps):
-    """radius_brackets written plainly in numpy: each step's verdicts from jury_conditions."""
-    upper = 1.0 + np.max(np.abs(coeffs[:, 1:] / coeffs[:, :1]), axis=-1)
-    lower = np.zeros_like(upper)
-    for _ in range(steps):
-        mid = 0.5 * (lower + upper)
-        inv = 1.0 / np.maximum(mid, 1e-300)
-        scaled, factor = coeffs.copy(), inv.copy()
-        for i in range(1, coeffs.shape[1]):
-            scaled[:, i] = coeffs[:, i] * factor
-            factor = factor * inv
-        inside = np.all(jury_conditions(scaled) > 0.0, axis=-1)
-        upper = np.where(inside, mid, upper)
-        lower = np.where(inside, lower, mid)
-    return lower, upper
-
 
 @settings(max_examples=40, deadline=None)
-@given(st.integers(1, 7), st.integers(1, 200), st.integers(1, 30), st.integers(0, 2 ** 31 - 1))
-def test_compiled_bisection_is_the_numpy_bisection(degree, count, steps, seed):
-    """The compiled radius bisection against the same bisection in numpy with the
-    verdicts of jury_conditions: every bracket bitwise equal. The two reductions
-    round differently (jury_conditions divides by the leading coefficient first), so
-    a verdict could differ only where a midpoint lies within ~1e-15 of a root modulus;
-    random coefficients put none there."""
-    from redesign.analysis.stability import radius_brackets
+@given(st.integers(1, 9), st.integers(1, 300), st.integers(0, 30), st.integers(0, 2 ** 31 - 1))
+def test_compiled_kernel_is_bitwise_the_numpy_recursion(degree, count, steps, seed):
+    """The compiled kernel performs the numpy recursion's operations in its order: every
+    verdict and every bracket bitwise equal, with NaN, infinite and zero-leading rows,
+    and counts that leave the kernel's last group of 32 part-filled."""
+    from redesign.analysis import stability
 
     rng = np.random.default_rng(seed)
     coeffs = rng.normal(size=(count, degree + 1))
-    lower, upper = radius_brackets(coeffs, steps=steps)
-    ref_lower, ref_upper = _reference_brackets(coeffs, steps)
-    np.testing.assert_array_equal(lower, ref_lower)
-    np.testing.assert_array_equal(upper, ref_upper)
+    coeffs[::7, 0] = 0.0
+    coeffs[::11, -1] = np.nan
+    coeffs[::13, 0] = np.inf
+    out, saved = {}, dict(stability._route)
+    try:
+        for compiled in (False, True):
+            stability._route.update(compiled=compiled, numpy_work=-np.inf)
+            out[compiled] = (is_schur_stable(coeffs), *stability.radius_brackets(coeffs, steps))
+    finally:
+        stability._route.update(saved)
+    for numpy_part, compiled_part in zip(out[False], out[True]):
+        np.testing.assert_array_equal(numpy_part, compiled_part)
+
+
+def test_a_process_loads_the_kernel_only_after_enough_work(monkeypatch):
+    """Small work stays in numpy (no 0.5 s numba import for a one-off solve); past
+    KERNEL_AFTER polynomial-tests, and after use_compiled_kernel(), the kernel serves."""
+    from redesign.analysis import stability
+
+    monkeypatch.setattr(stability, "KERNEL_AFTER", 1000)
+    monkeypatch.setitem(stability._route, "compiled", False)
+    monkeypatch.setitem(stability._route, "numpy_work", 0.0)
+    coeffs = np.random.default_rng(0).normal(size=(30, 5))
+    stability.radius_brackets(coeffs, steps=20)  # 600 polynomial-tests
+    is_schur_stable(coeffs)                      # 630
+    assert not stability._route["compiled"]
+    stability.radius_brackets(coeffs, steps=20)  # 1230: the kernel from now on
+    assert stability._route["compiled"]
+    monkeypatch.setitem(stability._route, "compiled", False)
+    monkeypatch.setitem(stability._route, "numpy_work", 0.0)
+    stability.use_compiled_kernel()
+    assert stability._route["compiled"]

@@ -11,9 +11,10 @@ over stacked rows, without fused multiply-adds, so the verdicts are the same
 bit for bit.
 
 Compiled by numba for their one signature (C-contiguous float64 arrays) when
-this module is imported, and cached on disk (``cache=True``: next to this
-file, else in numba's user cache directory): an installation compiles them
-once (about 1 s), later processes load them. Import this module only where a
+this module is imported, and cached on disk (next to this file, else in
+numba's user cache directory, or ``$NUMBA_CACHE_DIR``): an installation
+compiles them once (about 1 s), later processes load them; where no cache
+directory can be written, every process compiles them. Import this module only where a
 kernel is called: importing numba costs about 0.3 s.
 """
 
@@ -25,10 +26,21 @@ import numpy as np
 #: 8 and 16 lanes take twice as long, 64 the same.
 LANES = 32
 
-_jit = numba.njit(cache=True, nogil=True, error_model="numpy")  # helpers, inlined by callers
 
 
-@_jit
+def _compiled(signature=None):
+    """``numba.njit`` with the kernels' options (no GIL held, IEEE division), cached on
+    disk where numba finds a writable cache directory, else compiled in each process."""
+    def decorate(func):
+        options = {"nogil": True, "error_model": "numpy"}
+        try:
+            return numba.njit(signature, cache=True, **options)(func)
+        except RuntimeError:  # "cannot cache function ...: no locator available"
+            return numba.njit(signature, **options)(func)
+    return decorate
+
+
+@_compiled()
 def _reduce(b, good, k):
     """Schur-Cohn reduction of the ``LANES`` polynomials in ``b`` (rows: coefficients).
 
@@ -58,7 +70,7 @@ def _reduce(b, good, k):
                     b[i, lane] -= k[lane] * b[j, lane]
 
 
-@_jit
+@_compiled()
 def _load(coeffs, start, a):
     """Copy polynomials ``start ...`` of ``coeffs`` (N, n+1) into the columns of ``a``;
     columns past the end repeat polynomial ``start`` (their verdicts are not used)."""
@@ -69,7 +81,7 @@ def _load(coeffs, start, a):
             a[i, lane] = coeffs[row, i]
 
 
-@numba.njit("void(float64[:, ::1], boolean[::1])", cache=True, nogil=True, error_model="numpy")
+@_compiled("void(float64[:, ::1], boolean[::1])")
 def schur_verdicts(coeffs, out):
     """``out[j]`` = every root of polynomial ``j`` of ``coeffs`` (N, n+1) has modulus < 1."""
     N, n1 = coeffs.shape
@@ -83,8 +95,7 @@ def schur_verdicts(coeffs, out):
             out[start + lane] = good[lane]
 
 
-@numba.njit("void(float64[:, ::1], float64[::1], float64[::1], int64)", cache=True,
-            nogil=True, error_model="numpy")
+@_compiled("void(float64[:, ::1], float64[::1], float64[::1], int64)")
 def bisect_radii(coeffs, lower, upper, steps):
     """Brackets ``[lower[j], upper[j]]`` of the largest root modulus of every polynomial.
 

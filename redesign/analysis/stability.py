@@ -83,12 +83,119 @@ def jury_conditions(coeffs):
     return values
 
 
+#: Polynomials per block of the numpy classification: 16384 x 8 bytes per coefficient
+#: row keeps a block's working rows in the L2 cache (measured best of 4096 ... 32768).
+SCHUR_BLOCK = 1 << 14
+#: Polynomial-tests (polynomials x Schur tests) a process does in numpy before it loads
+#: the compiled kernel: about 0.5 s of numpy work, what importing numba and loading the
+#: kernel cost, so that a one-off solve never pays more than twice the cheaper route.
+KERNEL_AFTER = 2e7
+_route = {"numpy_work": 0.0, "compiled": False}
+
+
+def use_compiled_kernel():
+    """Send this process's later Schur tests to the compiled kernel at once.
+
+    For processes that will classify many grids (a sweep's workers): they
+    would reach :data:`KERNEL_AFTER` within their first points anyway.
+    """
+    _route["compiled"] = True
+
+
+def _compiled(work):
+    """Whether a call of ``work`` polynomial-tests goes to the compiled kernel
+    (:mod:`redesign.analysis.schur_kernel`) rather than the numpy recursion;
+    the two give bitwise the same verdicts and brackets."""
+    if not _route["compiled"]:
+        _route["numpy_work"] += work
+        _route["compiled"] = _route["numpy_work"] > KERNEL_AFTER
+    return _route["compiled"]
+
+
+class _SchurBlocks:
+    """Work arrays of the blocked numpy Schur-Cohn reduction, reused block after block."""
+
+    def __init__(self, n1, size):
+        self.rows = np.empty((n1, size))
+        self.k, self.t, self.u = np.empty(size), np.empty(size), np.empty(size)
+        self.ok, self.test = np.empty(size, bool), np.empty(size, bool)
+
+    def reduce(self, L):
+        """Verdicts of the ``L`` polynomials in ``rows[:, :L]`` (overwritten): a view."""
+        n1 = self.rows.shape[0]
+        b, kk, tt, uu = self.rows[:, :L], self.k[:L], self.t[:L], self.u[:L]
+        good, tm = self.ok[:L], self.test[:L]
+        good[...] = True
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            for m in range(n1 - 1, 0, -1):
+                np.divide(b[m], b[0], out=kk)           # k_m = p_m(0) / lead(p_m)
+                np.multiply(kk, kk, out=tt)
+                np.less(tt, 1.0, out=tm)                # NaN compares False: unstable
+                good &= tm
+                if m == 1:
+                    break
+                # p_{m-1, i} = p_i - k p_{m-i}, i = 0 ... m-1, pairs (i, m-i) at once
+                np.multiply(kk, b[m], out=tt)
+                b[0] -= tt
+                for i in range(1, m // 2 + 1):
+                    j = m - i
+                    np.multiply(kk, b[j], out=tt)
+                    if i < j:
+                        np.multiply(kk, b[i], out=uu)
+                        b[j] -= uu
+                    b[i] -= tt
+        return good
+
+
+def _verdicts_numpy(flat, out):
+    size = min(SCHUR_BLOCK, max(flat.shape[0], 1))
+    work = _SchurBlocks(flat.shape[1], size)
+    for start in range(0, flat.shape[0], size):
+        stop = min(start + size, flat.shape[0])
+        work.rows[:, :stop - start] = flat[start:stop].T  # the only copy of the block
+        out[start:stop] = work.reduce(stop - start)
+
+
+def _brackets_numpy(c, lower, upper, steps):
+    N, n1 = c.shape
+    with np.errstate(divide="ignore", invalid="ignore"):
+        upper[...] = 1.0 + np.max(np.abs(c[:, 1:] / c[:, :1]), axis=-1)
+    bad = ~np.isfinite(upper)
+    upper[bad] = 1.0
+    lower[...] = 0.0
+    rows = np.ascontiguousarray(c.T)  # one coefficient per row, as the blocks hold them
+    size = min(SCHUR_BLOCK, max(N, 1))
+    work = _SchurBlocks(n1, size)
+    inv, factor, inside = np.empty(size), np.empty(size), np.empty(N, bool)
+    for _ in range(steps):
+        mid = 0.5 * (lower + upper)
+        for start in range(0, N, size):
+            stop = min(start + size, N)
+            L = stop - start
+            # a_i / mid^i by running products of 1/mid (a power per entry cost
+            # twice the Schur test itself)
+            iv, f = inv[:L], factor[:L]
+            np.divide(1.0, np.maximum(mid[start:stop], 1e-300), out=iv)
+            f[...] = iv
+            work.rows[0, :L] = rows[0, start:stop]
+            for i in range(1, n1):
+                np.multiply(rows[i, start:stop], f, out=work.rows[i, :L])
+                f *= iv
+            inside[start:stop] = work.reduce(L)
+        np.copyto(upper, mid, where=inside)
+        np.copyto(lower, mid, where=~inside)
+    lower[bad] = upper[bad] = np.nan
+
+
 def is_schur_stable(coeffs):
     """True where every root lies strictly inside the unit circle.
 
     The Schur-Cohn reduction of :func:`jury_conditions`, stopped at the
-    verdict (only whether every ``|k_m| < 1``, no values kept), compiled
-    (:func:`redesign.analysis.schur_kernel.schur_verdicts`).
+    verdict (only whether every ``|k_m| < 1``, no values kept): in numpy, in
+    blocks of :data:`SCHUR_BLOCK` polynomials held one coefficient per row and
+    updated in place, or, once the process has done :data:`KERNEL_AFTER`
+    polynomial-tests, by the compiled kernel
+    (:func:`redesign.analysis.schur_kernel.schur_verdicts`), bitwise the same.
 
     Parameters
     ----------
@@ -99,12 +206,15 @@ def is_schur_stable(coeffs):
     -------
     ndarray of bool, shape (...)
     """
-    from .schur_kernel import schur_verdicts
-
     c = _as_coefficients(coeffs)
     flat = np.ascontiguousarray(c.reshape(-1, c.shape[-1]))
     out = np.empty(flat.shape[0], bool)
-    schur_verdicts(flat, out)
+    if _compiled(flat.shape[0]):
+        from .schur_kernel import schur_verdicts
+
+        schur_verdicts(flat, out)
+    else:
+        _verdicts_numpy(flat, out)
     return out.reshape(c.shape[:-1])
 
 
@@ -113,13 +223,13 @@ def radius_brackets(coeffs, steps=24):
 
     ``p(r z)`` (coefficients ``a_i r^-i`` after division by ``r^n``) is Schur
     stable iff every root has modulus below ``r``, so each step is one
-    Schur-Cohn classification of the whole stack (compiled,
-    :func:`redesign.analysis.schur_kernel.bisect_radii`). Starts from
-    ``[0, 1 + max |a_i / a_0|]`` (Cauchy's bound); after ``steps`` halvings the
-    width is that bound times ``2**-steps``. Where the leading root is m-fold
-    the Schur-Cohn reduction cancels digits: its verdict, and so the bracket,
-    is right only to about ``eps**(1/(m+1))`` relative (6e-6 for a double
-    root), as eigenvalues are to ``eps**(1/m)``.
+    Schur-Cohn classification of the whole stack (as :func:`is_schur_stable`,
+    numpy or compiled: :func:`redesign.analysis.schur_kernel.bisect_radii`).
+    Starts from ``[0, 1 + max |a_i / a_0|]`` (Cauchy's bound); after ``steps``
+    halvings the width is that bound times ``2**-steps``. Where the leading
+    root is m-fold the Schur-Cohn reduction cancels digits: its verdict, and
+    so the bracket, is right only to about ``eps**(1/(m+1))`` relative (6e-6
+    for a double root), as eigenvalues are to ``eps**(1/m)``.
 
     Parameters
     ----------
@@ -131,12 +241,15 @@ def radius_brackets(coeffs, steps=24):
     lower, upper : ndarray, shape (N,)
         NaN rows (non-finite coefficients or a zero leading one) give NaN.
     """
-    from .schur_kernel import bisect_radii
-
     c = _as_coefficients(coeffs)
     c = np.ascontiguousarray(c.reshape(-1, c.shape[-1]))
     lower, upper = np.empty(len(c)), np.empty(len(c))
-    bisect_radii(c, lower, upper, int(steps))
+    if _compiled(len(c) * int(steps)):
+        from .schur_kernel import bisect_radii
+
+        bisect_radii(c, lower, upper, int(steps))
+    else:
+        _brackets_numpy(c, lower, upper, int(steps))
     return lower, upper
 
 
