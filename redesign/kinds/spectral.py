@@ -238,7 +238,7 @@ def solve(problem):
         # starts from its best local minima instead of a lattice's cell centres
         grid = spectral.grid_radii(model, fixed, variables, bounds, design["grid"])
         starts = list(grid[0][spectral.grid_minima(grid[1], lattice)])
-        lattice = 0
+        lattice = 0 if starts else lattice  # no finite radius on the grid: the lattice
     extra = []
     for attempt in range(2):
         try:
