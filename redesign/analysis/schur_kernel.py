@@ -14,8 +14,10 @@ Compiled by numba for their one signature (C-contiguous float64 arrays) when
 this module is imported, and cached on disk (next to this file, else in
 numba's user cache directory, or ``$NUMBA_CACHE_DIR``): an installation
 compiles them once (about 1 s), later processes load them; where no cache
-directory can be written, every process compiles them. Import this module only where a
-kernel is called: importing numba costs about 0.3 s.
+directory can be written, every process compiles them. Import this module
+only where a kernel is called: importing numba and loading the kernels cost
+about 0.5 s (:func:`redesign.analysis.stability.is_schur_stable` decides when
+that pays).
 """
 
 import numba
@@ -25,7 +27,6 @@ import numpy as np
 #: 512-bit vector registers). Measured on 20 001 quartics x 24 bisection steps:
 #: 8 and 16 lanes take twice as long, 64 the same.
 LANES = 32
-
 
 
 def _compiled(signature=None):

@@ -102,7 +102,7 @@ def use_compiled_kernel():
     _route["compiled"] = True
 
 
-def _compiled(work):
+def _kernel_serves(work):
     """Whether a call of ``work`` polynomial-tests goes to the compiled kernel
     (:mod:`redesign.analysis.schur_kernel`) rather than the numpy recursion;
     the two give bitwise the same verdicts and brackets."""
@@ -148,6 +148,7 @@ class _SchurBlocks:
 
 
 def _verdicts_numpy(flat, out):
+    """Schur verdicts of the rows of ``flat`` (N, n+1) into ``out``, in numpy blocks."""
     size = min(SCHUR_BLOCK, max(flat.shape[0], 1))
     work = _SchurBlocks(flat.shape[1], size)
     for start in range(0, flat.shape[0], size):
@@ -157,6 +158,7 @@ def _verdicts_numpy(flat, out):
 
 
 def _brackets_numpy(c, lower, upper, steps):
+    """:func:`radius_brackets` of the rows of ``c`` into ``lower``, ``upper``, in numpy."""
     N, n1 = c.shape
     with np.errstate(divide="ignore", invalid="ignore"):
         upper[...] = 1.0 + np.max(np.abs(c[:, 1:] / c[:, :1]), axis=-1)
@@ -209,7 +211,7 @@ def is_schur_stable(coeffs):
     c = _as_coefficients(coeffs)
     flat = np.ascontiguousarray(c.reshape(-1, c.shape[-1]))
     out = np.empty(flat.shape[0], bool)
-    if _compiled(flat.shape[0]):
+    if _kernel_serves(flat.shape[0]):
         from .schur_kernel import schur_verdicts
 
         schur_verdicts(flat, out)
@@ -244,7 +246,7 @@ def radius_brackets(coeffs, steps=24):
     c = _as_coefficients(coeffs)
     c = np.ascontiguousarray(c.reshape(-1, c.shape[-1]))
     lower, upper = np.empty(len(c)), np.empty(len(c))
-    if _compiled(len(c) * int(steps)):
+    if _kernel_serves(len(c) * int(steps)):
         from .schur_kernel import bisect_radii
 
         bisect_radii(c, lower, upper, int(steps))

@@ -463,7 +463,8 @@ def verify_optimum(model, params, variables, bounds, x_opt, radius, grid_counts,
                    "detail": f"rho = {rho_max:.8f}"})
     tol = max(tol, resolution * radius)
 
-    grid = grid or grid_radii(model, params, variables, bounds, grid_counts)
+    if grid is None:
+        grid = grid_radii(model, params, variables, bounds, grid_counts)
     points = grid[0]
     nothing_below, rho_grid = _nothing_below(model, params, variables, grid, radius - tol)
     i_best = int(np.nanargmin(rho_grid))
