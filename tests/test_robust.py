@@ -41,6 +41,18 @@ def test_robust_optimum_beats_every_compared_design():
     assert apollo[col] > 1.0  # the flown constants are unstable somewhere in the box
 
 
+def test_nominal_row_is_the_exported_nominal_optimum():
+    """The comparison's nominal optimum is what p66-min-spectral-radius (the same nominal
+    plant and box) exports: polished onto its coalescence, the same float64 numbers."""
+    problem, result = solved("p66-robust-redesign")
+    _, nominal = solved("p66-min-spectral-radius")
+    assert problem.model_params["tau_e"] == 0.075 and problem.model_params["delta_d"] == 0.3
+    tab = result.tables["comparison"]
+    row = next(r for r in tab["rows"] if r[0] == "nominal optimum")
+    for name, value in nominal.gains.items():
+        assert row[tab["columns"].index(name)] == value
+
+
 def test_robust_optimum_is_locally_optimal():
     """Moving the design 1e-3 in any of eight directions raises the worst case (dense grid)."""
     _, result = solved("p66-robust-redesign")

@@ -19,7 +19,7 @@ from ..problems import fields
 from ..problems.result import Result, table
 from ..design import robust, spectral
 from .common import KindBase, check, matrix_columns, result_base, verdict
-from .spectral import validate_design as _validate_spectral
+from .spectral import polished_optimum, validate_design as _validate_spectral
 
 KIND = "robust-spectral-radius"
 
@@ -104,11 +104,15 @@ class RobustSpectralKind(KindBase):
             x = {v: item["values"].get(v, params[v]) for v in variables}
             rows.append(_compare_row(item["label"], x, model, params, variables, uncertain,
                                      box, d["grid"]))
-        nominal = spectral.minimise_spectral_radius(model, {k: v for k, v in params.items()
-                                                            if k not in variables},
-                                                    variables, bounds, d["starts_per_axis"])
-        rows.append(_compare_row("nominal optimum", nominal.x, model, params, variables,
-                                 uncertain, box, d["grid"]))
+        fixed = {k: v for k, v in params.items() if k not in variables}
+        nominal = spectral.minimise_spectral_radius(model, fixed, variables, bounds,
+                                                    d["starts_per_axis"])
+        # polished onto its coalescence, as min-spectral-radius exports it
+        x_nominal = polished_optimum(model, fixed, variables, bounds,
+                                     np.array([nominal.x[v] for v in variables]),
+                                     nominal.radius)["x"]
+        rows.append(_compare_row("nominal optimum", dict(zip(variables, x_nominal.tolist())),
+                                 model, params, variables, uncertain, box, d["grid"]))
         columns = ["design", *variables, "rho_nominal", "rho_worst",
                    *[f"worst_{k}" for k in uncertain]]
         exported = _exported_worst(model, params, variables, uncertain, box, opt, d)
