@@ -367,6 +367,15 @@ def grid_minima(rho, count):
     return minima[np.argsort(rho[minima], kind="stable")][:count]
 
 
+def grid_starts(model, params, variable, bounds, count, points=20001):
+    """One variable: the dense grid (:func:`grid_radii`) and the starts at its ``count``
+    best local minima, for :func:`minimise_spectral_radius` and then
+    :func:`verify_optimum` on the same grid. ``(grid, starts)``; no starts where no
+    grid radius is finite."""
+    grid = grid_radii(model, params, [variable], [bounds], [points])
+    return grid, list(grid[0][grid_minima(grid[1], count)])
+
+
 def _refine_grid_minima(radius_at, grid, rho_grid, count=5):
     """The ``count`` best local minima of a 1-D grid, each refined by bounded Brent
     between its two neighbours: (best radius, its point, check name)."""

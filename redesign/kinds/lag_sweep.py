@@ -29,6 +29,8 @@ from ..design import spectral
 
 KIND = "lag-sweep"
 MODEL_NEEDS = ("characteristic_coefficients", "closed_loop_matrices")
+#: IPOPT starts per configuration: the dense grid's best local minima (at most this many).
+IPOPT_STARTS = 6
 KEYS = {"variable", "range", "step", "probes", "configurations"}
 
 
@@ -118,7 +120,10 @@ def analyse_configuration(model, params, variable, bounds, step, probes):
         model.closed_loop_matrices({**fixed, variable: grid})[0]))
     rho_grid = np.abs(roots).max(axis=-1)
     first, last, grid_best = grid_reading(grid, is_schur_stable(coeffs), rho_grid)
-    opt = spectral.minimise_spectral_radius(model, fixed, [variable], [bounds], 6)
+    # IPOPT from the dense verification grid's best minima, as min-spectral-radius does
+    dense, starts = spectral.grid_starts(model, fixed, variable, bounds, IPOPT_STARTS)
+    opt = spectral.minimise_spectral_radius(model, fixed, [variable], [bounds],
+                                            0 if starts else IPOPT_STARTS, extra_starts=starts)
     # as min-spectral-radius: polished onto its root coalescence (a double root's
     # float64 neighbours split by 1e-8, beyond the Jury check's margin without it),
     # the competitors judged against the exact limit within float64 resolution
@@ -127,7 +132,7 @@ def analyse_configuration(model, params, variable, bounds, step, probes):
     x = polished["x"]
     checks, _ = spectral.verify_optimum(model, fixed, [variable], [bounds], x,
                                         polished["limit"] or polished["radius"], [20001],
-                                        resolution=polished["resolution"])
+                                        resolution=polished["resolution"], grid=dense)
     checks.append(polished["check"])
     _, groups = spectral.leading_radius(model, fixed, [variable], x)
     rho_probes = spectral.spectral_radius_at(model, fixed, [variable],

@@ -236,8 +236,8 @@ def solve(problem):
     if len(variables) == 1:
         # the dense grid brackets every minimum the verification will look at: IPOPT
         # starts from its best local minima instead of a lattice's cell centres
-        grid = spectral.grid_radii(model, fixed, variables, bounds, design["grid"])
-        starts = list(grid[0][spectral.grid_minima(grid[1], lattice)])
+        grid, starts = spectral.grid_starts(model, fixed, variables[0], bounds[0], lattice,
+                                            design["grid"][0])
         lattice = 0 if starts else lattice  # no finite radius on the grid: the lattice
     extra = []
     for attempt in range(2):
