@@ -3,7 +3,7 @@ vectorised scenario path used by the robust redesign.
 
 1. ``redesign sweep`` engine on p66-best-lag over tau_e x delta_d grids (each
    point a 1-D IPOPT optimisation with its verification): points/s for the
-   serial loop (baseline), the local process pool, a Dask LocalCluster with the
+   single process (``--jobs 1``, baseline), the local process pool, a Dask LocalCluster with the
    same number of workers, and an external cluster (``dask scheduler`` and
    ``dask worker`` processes started before the sweep, as a user runs one).
    Each sweep is a fresh ``redesign sweep`` process, timed from its launch to
@@ -113,7 +113,8 @@ def engine(shape, jobs, repeat=1):
                         cluster.close()
                 times[executor] = min(times.get(executor, elapsed), elapsed)
     n = rows_n * cols_n
-    names = {"serial": "`--jobs 1`, one process (baseline)", "local": f"`--executor local` ({jobs} processes)",
+    names = {"serial": "`--jobs 1`, one process (baseline)",
+             "local": f"`--executor local` ({jobs} processes)",
              "dask": f"`--executor dask`, LocalCluster of {jobs} workers",
              "external": f"`--executor dask --scheduler ADDRESS`, {jobs} external workers"}
     lines = [f"p66-best-lag over a {rows_n} x {cols_n} (tau_e, delta_d) grid, {n} points:", "",
