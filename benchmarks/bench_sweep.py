@@ -2,9 +2,9 @@
 vectorised scenario path used by the robust redesign.
 
 1. ``redesign sweep`` engine on p66-best-lag over tau_e x delta_d grids (each
-   point a 1-D IPOPT optimisation with its verification): points/s for the
-   single process (``--jobs 1``, baseline), the local process pool, a Dask LocalCluster with the
-   same number of workers, and an external cluster (``dask scheduler`` and
+   point a 1-D IPOPT optimisation with its verification): points/s for a
+   single process (``--jobs 1``, baseline), the local process pool, a Dask
+   LocalCluster with the same number of workers, and an external cluster (``dask scheduler`` and
    ``dask worker`` processes started before the sweep, as a user runs one).
    Each sweep is a fresh ``redesign sweep`` process, timed from its launch to
    its exit: the interpreter, the imports of the parent and of every worker,
