@@ -367,7 +367,7 @@ def grid_minima(rho, count):
     return minima[np.argsort(rho[minima], kind="stable")][:count]
 
 
-def grid_starts(model, params, variable, bounds, count, points=20001):
+def grid_starts(model, params, variable, bounds, count, points):
     """One variable: the dense grid (:func:`grid_radii`) and the starts at its ``count``
     best local minima, for :func:`minimise_spectral_radius` and then
     :func:`verify_optimum` on the same grid. ``(grid, starts)``; no starts where no

@@ -31,6 +31,8 @@ KIND = "lag-sweep"
 MODEL_NEEDS = ("characteristic_coefficients", "closed_loop_matrices")
 #: IPOPT starts per configuration: the dense grid's best local minima (at most this many).
 IPOPT_STARTS = 6
+#: Points of each configuration's dense grid (IPOPT's starts and the verification).
+GRID = 20001
 KEYS = {"variable", "range", "step", "probes", "configurations"}
 
 
@@ -121,7 +123,7 @@ def analyse_configuration(model, params, variable, bounds, step, probes):
     rho_grid = np.abs(roots).max(axis=-1)
     first, last, grid_best = grid_reading(grid, is_schur_stable(coeffs), rho_grid)
     # IPOPT from the dense verification grid's best minima, as min-spectral-radius does
-    dense, starts = spectral.grid_starts(model, fixed, variable, bounds, IPOPT_STARTS)
+    dense, starts = spectral.grid_starts(model, fixed, variable, bounds, IPOPT_STARTS, GRID)
     opt = spectral.minimise_spectral_radius(model, fixed, [variable], [bounds],
                                             0 if starts else IPOPT_STARTS, extra_starts=starts)
     # as min-spectral-radius: polished onto its root coalescence (a double root's
@@ -131,7 +133,7 @@ def analyse_configuration(model, params, variable, bounds, step, probes):
                                 np.array([opt.x[variable]]), opt.radius)
     x = polished["x"]
     checks, _ = spectral.verify_optimum(model, fixed, [variable], [bounds], x,
-                                        polished["limit"] or polished["radius"], [20001],
+                                        polished["limit"] or polished["radius"], [GRID],
                                         resolution=polished["resolution"], grid=dense)
     checks.append(polished["check"])
     _, groups = spectral.leading_radius(model, fixed, [variable], x)
