@@ -614,6 +614,17 @@ def test_bad_zoh_tables(run_cli, tmp_path, zoh, message):
     assert code == 2 and message in err, err
 
 
+#: The servo with a +-20 % motor constant: one weighting H for T in [0.05, 0.1] s.
+ROBUST_SERVO = SERVO.replace('kind = "lqr"', 'kind = "robust-weighting"').replace(
+    "A = [[0, 1, 0], [0, -0.5, 2.0], [0, -4.0, -20.0]]",
+    'A = [[0, 1, 0], [0, -0.5, "kt"], [0, -4.0, -20.0]]').replace(
+    "[design]", '[model.parameters]\nkt = {default = 2.0, range = [0.5, 5.0], '
+                'unit = "N m/A"}\n[design]').replace(
+    "q = [100, 1, 1]", "G0 = [10.0, 4.269657522430364, 0.5899542484322242]\n"
+                       "T_range = [0.05, 0.1]\nuncertainty = {kt = [1.6, 2.4]}\n"
+                       "samples = 200")
+
+
 def test_robust_weighting_on_a_users_parametric_plant(tmp_path):
     """One H for T in [0.05, 0.1] s and a +-20 % motor constant on the servo: verified, and
     a 13 x 9 grid of the box evaluated here by numpy eigenvalues of phi - theta G_W (not the
@@ -622,15 +633,7 @@ def test_robust_weighting_on_a_users_parametric_plant(tmp_path):
     exchange holds the scenario set's gains inside it by a margin (it did not end before)."""
     from scipy.linalg import expm
 
-    text = SERVO.replace('kind = "lqr"', 'kind = "robust-weighting"').replace(
-        "A = [[0, 1, 0], [0, -0.5, 2.0], [0, -4.0, -20.0]]",
-        'A = [[0, 1, 0], [0, -0.5, "kt"], [0, -4.0, -20.0]]').replace(
-        "[design]", '[model.parameters]\nkt = {default = 2.0, range = [0.5, 5.0], '
-                    'unit = "N m/A"}\n[design]').replace(
-        "q = [100, 1, 1]", "G0 = [10.0, 4.269657522430364, 0.5899542484322242]\n"
-                           "T_range = [0.05, 0.1]\nuncertainty = {kt = [1.6, 2.4]}\n"
-                           "samples = 200")
-    result = solve_text(tmp_path, text)
+    result = solve_text(tmp_path, ROBUST_SERVO)
     assert result.status == "optimal", result.message
     assert result.tables["comparison"]["columns"][1:4] == ["h1", "h2", "h3"]
     H = np.array(result.gains["H"])
@@ -652,6 +655,33 @@ def test_robust_weighting_on_a_users_parametric_plant(tmp_path):
             largest = max(largest, np.abs(G_W).max())
     assert worst <= result.objective["value"] * (1 + 1e-9)
     assert largest <= 20.0 * (1 + 1e-6)
+
+
+def test_robust_weighting_goes_on_when_ipopt_fails_in_a_round(tmp_path, monkeypatch):
+    """A round in which IPOPT fails from every start (as the LST's second round does with
+    some BLAS kernels) polishes from the last converged IPOPT point instead of failing,
+    and reports its bound as NaN; with no converged point yet it fails. IPOPT is
+    replaced here by its outcomes (a point, then none) on the servo's scenarios."""
+    from redesign.design import robust_weighting as rw
+    from redesign.errors import SolverError
+
+    problem = load_problem(problem_file(tmp_path, ROBUST_SERVO))
+    G0 = np.array([problem.design["G0"]], float)
+    datas = [rw.scenario_data(problem.model, problem.model_params, G0, ["kt"],
+                              np.array([T, kt])) for T in (0.05, 0.1) for kt in (1.6, 2.4)]
+    S = 1.0 / np.linalg.norm(datas[0][0], axis=0)
+    H0 = np.array([1.0, 1.0, 0.0])
+    outcomes = [np.append(H0 / S, 0.9), None, None]
+    monkeypatch.setattr(rw, "_solve_round", lambda *args: outcomes.pop(0))
+    solve_round = rw._round_solver(datas[0], 20.0, [H0])
+    H1, bound1 = solve_round(datas, None, 20.0)
+    H2, bound2 = solve_round(datas, H1, 20.0)
+    assert bound1 == 0.9 and np.isnan(bound2)
+    # the failed round polished from the same IPOPT point, on the same set: the same H
+    np.testing.assert_array_equal(H1, H2)
+    first_round = rw._round_solver(datas[0], 20.0, [H0])
+    with pytest.raises(SolverError, match="IPOPT failed from every start"):
+        first_round(datas, None, 20.0)
 
 
 def test_sampled_plant_cache_serves_only_the_same_a_and_b(tmp_path):

@@ -220,7 +220,11 @@ def _round_solver(reference, gain_cap, starts):
     Nelder-Mead on the set's eigenvalue radii (:func:`_polish`): IPOPT meets the
     Schur-Cohn conditions to its tolerance, which coalesced roots magnify (a
     root of multiplicity m moves by tol^(1/m)), and the polish gives the value
-    the set really attains. Several inputs:
+    the set really attains. A round in which IPOPT fails from every start (its
+    800 iterations can end far from feasible when a short-T scenario joins the
+    set; where that happens depends on the last bits of the BLAS in use) polishes
+    from IPOPT's point of the latest round that converged, and reports its bound
+    as NaN; the verification over the box judges the result as in any round. Several inputs:
     :func:`redesign.design.weighting_inputs.minimise_weighting` (which polishes
     alike), H returned with orthonormal rows.
     """
@@ -239,14 +243,18 @@ def _round_solver(reference, gain_cap, starts):
 
         return solve_round
     S = 1.0 / np.maximum(np.linalg.norm(reference[0], axis=0), 1e-300)
+    converged = []  # IPOPT's point of the latest round in which a start converged
 
     def solve_round(datas, previous, cap):
         extra = [previous] if previous is not None else []
         z = _solve_round(datas, S, cap, list(starts) + extra)
-        if z is None:
+        if z is not None:
+            converged[:] = [z]
+        elif not converged:
             raise SolverError("IPOPT failed from every start")
-        H = z[:-1] * S
-        return _polish(datas, H / np.linalg.norm(H), S, cap), float(z[-1])
+        H = converged[0][:-1] * S
+        bound = float(z[-1]) if z is not None else float("nan")
+        return _polish(datas, H / np.linalg.norm(H), S, cap), bound
 
     return solve_round
 
