@@ -38,8 +38,9 @@ class Simulation:
     ``reversals`` counts the gimbal-rate reversals handled as events. ``stopped``
     says why a run ended before ``t_end`` (``t`` then ends there): ``"diverged"``
     (theta_V beyond 1e6 times its initial or commanded size), ``"decayed"``
-    (with no command, the motion below 1e-6 of its start where the integrator
-    can no longer locate a rate reversal: what is left is rounding) or ``"budget"`` (the work budget
+    (with no command, the motion below 1e-6 of its start at a rate reversal, or
+    where the integrator can no longer locate one: what is left is rounding, whose
+    reversals scipy finds or not depending on the last bits) or ``"budget"`` (the work budget
     ``BUDGETS["simulation_evaluations"]`` was used up, e.g. by chattering).
     """
 
@@ -157,6 +158,11 @@ def run(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=0.0,
         out[5] = gamma * (t0 - d * torque) ** 2 * s[3]
         return out
 
+    def at_rest(y):
+        # The motion is 1e-6 of its start and the event function rounding noise;
+        # the friction torque may stay, held by the stuck gimbal.
+        return not chi and bool(np.all(np.abs(y[:4]) <= 1e3 * atol[:4]))
+
     def direction(y, u, f, previous):
         a = rhs(y, 0.0, u, f)[3]
         if abs(a) > 1e-14 * (abs(y[3]) + scale):
@@ -204,9 +210,7 @@ def run(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=0.0,
             stopped = "budget"
             break
         except ValueError as exc:  # scipy's event location found no sign change
-            if not chi and np.all(np.abs(y[:4]) <= 1e3 * atol[:4]):
-                # The motion is 1e-6 of its start and the event function rounding noise;
-                # the friction torque may stay, held by the stuck gimbal.
+            if at_rest(y):
                 stopped = "decayed"
                 break
             raise ParameterError(f"integration failed at t = {t:.6g} s: {exc}") from None
@@ -224,6 +228,11 @@ def run(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=0.0,
         if sol.status == 1:
             reversals += 1
             y[3] = 0.0
+            if at_rest(y):
+                # reversals of rounding noise: depending on the last bits, scipy either
+                # stops finding them or finds one per step until the budget is spent
+                stopped = "decayed"
+                break
             try:
                 d = direction(y, u_hold, f_hold, dd)
             except _BudgetExhausted:
