@@ -45,6 +45,21 @@ def solved(name):
     return _SOLVED[name]
 
 
+def assert_same_roots(ours, theirs, rtol, atol=0.0):
+    """Two root sets equal as multisets, each root of ``ours`` paired with its nearest.
+
+    Sorting is not a pairing: ``np.sort_complex`` orders a conjugate pair by its
+    real parts, which differ in the last bit from one BLAS to another.
+    """
+    import numpy as np
+    from scipy.optimize import linear_sum_assignment
+
+    ours, theirs = np.asarray(ours, complex), np.asarray(theirs, complex)
+    assert ours.shape == theirs.shape
+    rows, cols = linear_sum_assignment(np.abs(ours[:, None] - theirs[None, :]))
+    np.testing.assert_allclose(ours[rows], theirs[cols], rtol=rtol, atol=atol)
+
+
 def p66_radius_40(params):
     """Spectral radius of the P66 loop (Appendix B) at float64 ``params``, in 40 digits.
 

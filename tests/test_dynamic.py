@@ -8,7 +8,7 @@ from redesign.design import dynamic as dy
 from redesign.errors import DimensionError, ParameterError
 from redesign.models import examples, lst
 
-from conftest import solved
+from conftest import assert_same_roots, solved
 
 EX61 = examples.TripleLag.state_space({"a": 1.0})
 C61, D61 = np.array([[1.0, 0.0, 0.0]]), np.zeros((1, 1))
@@ -283,13 +283,12 @@ def test_two_input_plant_realised_from_its_exported_controller():
         Dc[i, j] += float(np.ravel(b.D)[0])
         at += b.nstates
     loop = control.feedback(plant, control.ss(Ac, Bc, Cc, Dc), sign=-1)
-    poles = np.sort_complex(np.linalg.eigvals(np.asarray(loop.A)))
-    reported = np.sort_complex(np.array(result.closed_loop["poles"], complex))
-    assert np.allclose(poles, reported, rtol=1e-6, atol=1e-9)
+    poles = np.linalg.eigvals(np.asarray(loop.A))
+    assert_same_roots(poles, result.closed_loop["poles"], rtol=1e-6, atol=1e-9)
     # the truncated series (derivative feedback) keeps the state-feedback poles exactly;
     # the realised elements' poles at -100 move them, and the loop stays stable
-    truncated = np.sort_complex(np.array(result.closed_loop["truncated_series_poles"], complex))
-    assert np.allclose(truncated, np.sort_complex(np.linalg.eigvals(A - B @ G)), rtol=1e-9)
+    assert_same_roots(result.closed_loop["truncated_series_poles"],
+                      np.linalg.eigvals(A - B @ G), rtol=1e-9)
     assert poles.real.max() < 0
     # output-feedback on two inputs, measuring roll rate, bank angle and yaw rate: a
     # verified search (its own multistart and re-simulation checks), a stable loop

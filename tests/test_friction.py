@@ -16,7 +16,7 @@ from redesign.design import limit_cycle as lc
 from redesign.errors import ParameterError
 from redesign.models import lst
 
-from conftest import solved
+from conftest import assert_same_roots, solved
 
 PARAMS = lst.validate({})
 LAW_A = [5758.35, 1371.02, 0.0, 0.0]
@@ -225,8 +225,7 @@ def test_momentum_is_conserved_and_left_out():
     reduced = lc.linearised_poles(PARAMS, LAW_A, 1.38e5)
     assert np.min(np.abs(full)) < 1e-9  # the conserved mode
     kept = sorted(full, key=abs)[1:]
-    np.testing.assert_allclose(np.sort_complex(np.array(kept)), np.sort_complex(reduced),
-                               rtol=1e-9)
+    assert_same_roots(kept, reduced, rtol=1e-9)
 
 
 def test_sampled_loop_tends_to_the_continuous_one():

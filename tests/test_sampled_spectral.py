@@ -151,7 +151,8 @@ def test_lag_sweep_tables_the_parameters_its_configurations_set():
     assert tab["columns"][:2] == ["label", "k2"]
     assert [row[:2] for row in tab["rows"]] == [["k2 = 2", 2.0], ["k2 = 3.9", 3.9]]
     # each best k1 is a double real root, polished and verified (the Jury check's
-    # margin at a double root is 1e-5: at 1e-6 its float64 recursion misjudged it)
+    # margin at a double root is 1e-4: at 1e-6, and at 1e-5 with some BLAS kernels, its
+    # float64 recursion misjudged it)
     assert result.status == "optimal", result.message
     rows = [dict(zip(tab["columns"], row)) for row in tab["rows"]]
     assert all(r["best_active_roots"] == "real root at z = +r x2" for r in rows)

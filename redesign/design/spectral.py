@@ -44,7 +44,9 @@ RADIUS_TOL = 1e-6
 
 #: Relative noise of the float64 Jury recursion: the margin of its check at an
 #: m-fold leading root is at least this to the power 1/m (see verify_optimum).
-JURY_NOISE = 1e-10
+#: 1e-10 was too little: with OpenBLAS's Haswell kernels a double root at
+#: 1 - 1e-5 (a servo of tests/test_sampled_spectral.py) was judged unstable.
+JURY_NOISE = 1e-8
 
 #: Roots closer than this fraction of the radius form one cluster. A root of
 #: multiplicity m perturbed by e splits by about e**(1/m): 1e-11**(1/3) is
@@ -460,8 +462,9 @@ def verify_optimum(model, params, variables, bounds, x_opt, radius, grid_counts,
     rho_max = float(np.abs(np.linalg.eigvals(F)).max())
     n = coeffs.size - 1
     # The Jury determinants of an m-fold root at eps from the circle scale like
-    # eps**m, and their float64 recursion carries ~1e-10 of relative noise: a double
-    # root at 1e-6 was judged unstable (the servo of tests/test_sampled_spectral.py)
+    # eps**m, and their float64 recursion carries up to ~1e-10 of relative noise: a
+    # double root at 1e-5 was judged unstable (the servo of tests/test_sampled_spectral.py),
+    # so the margin keeps the determinants 100 times above it (JURY_NOISE)
     multiplicity = max((g["multiplicity"] for g in groups), default=1)
     eps = max(1e-6, 2.0 * resolution, JURY_NOISE ** (1.0 / multiplicity))
     scaled = [coeffs / (rho_max * s) ** np.arange(n + 1) for s in (1 + eps, 1 - eps)]
