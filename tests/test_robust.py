@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import assume, given, settings, strategies as st
 
 from redesign.design import robust
 from redesign.design.spectral import spectral_radius_at
@@ -107,6 +107,39 @@ def test_robust_weighting_reverified_on_a_denser_box():
     col = result.tables["comparison"]["columns"].index("rho_worst")
     robust_row, *seed_rows = result.tables["comparison"]["rows"]
     assert all(robust_row[col] < row[col] for row in seed_rows)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4),
+       st.floats(0.01, 0.2), st.floats(80000.0, 120000.0))
+def test_stacked_scenarios_score_as_one_at_a_time(h, T, j_v):
+    """radii_and_gains over a stacked scenario set gives, bitwise, each scenario's
+    radius_and_gain, and the radius is that of numpy's eigenvalues of phi - theta G_W
+    formed from the redesign matrices (1e-9: another rounding of the same loop)."""
+    from redesign.design import robust_weighting as rw
+    from redesign.design.digital import redesign_matrices_stack
+    from redesign.models import lst
+    from redesign.problems import load_problem
+
+    H = np.array(h) * [1.0, 1e-2, 1e-4, 1e-6]  # the LST's useful scales
+    assume(np.linalg.norm(H) > 1e-3)
+    H = H / np.linalg.norm(H)
+    problem = load_problem("lst-robust-h-weighting")
+    G0 = np.array([problem.design["G0"]], float)
+    periods = [T, 0.01, 0.05, 0.2]
+    datas = rw.scenario_datas(lst, problem.model_params, G0, ["j_v"], [j_v], periods)
+    rho, gain = rw.radii_and_gains(rw.stack_scenarios(datas), H)
+    one = [rw.radius_and_gain(data, H) for data in datas]
+    assert rho.tolist() == [r for r, _ in one] and gain.tolist() == [g for _, g in one]
+    A, B = lst.state_space({**problem.model_params, "j_v": j_v})
+    stack = redesign_matrices_stack(A, B, G0, np.array(periods))
+    for k in range(len(periods)):
+        theta = stack["theta"][k]
+        lead = H @ theta[:, 0]
+        G_W = (H @ stack["D"][k]) / lead
+        M = stack["phi"][k] - theta @ G_W[None, :]
+        assert gain[k] == pytest.approx(np.abs(G_W).max(), rel=1e-9)
+        assert rho[k] == pytest.approx(np.abs(np.linalg.eigvals(M)).max(), rel=1e-9)
 
 
 def test_robust_weighting_sensitivity_rows_hold_at_the_worst_scenario():

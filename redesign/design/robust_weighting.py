@@ -30,13 +30,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..analysis.stability import schur_margin_conditions
+from ..analysis.stability import polynomial_roots, schur_margin_conditions
 from ..errors import SolverError
 from .nlp import ipopt_solver
 from .digital import redesign_matrices_stack
 from .robust import EXCHANGE_TOL, MAX_ROUNDS, worst_case_over
 from . import weighting_inputs as wi
-from .weighting import LEAD_FRACTION, characteristic_map, radii_for_weightings
+from .weighting import LEAD_FRACTION, characteristic_map
 
 
 def scenario_data(model, params, G0, names, point):
@@ -61,17 +61,53 @@ def scenario_datas(model, params, G0, names, values, periods):
 def radius_and_gain(data, H):
     """Spectral radius of the redesigned loop and max |G_W| for weighting H (a row, or
     with several inputs m rows or their n m entries)."""
-    if isinstance(data, dict):
-        theta = data["theta"]
-        G = wi.gains(np.reshape(H, (theta.shape[1], theta.shape[0]))[None], theta, data["D"])[0]
-        if not np.all(np.isfinite(G)):
-            return np.inf, np.inf
-        return float(wi.radii(G[None], data["phi"], data["theta"])[0]), float(np.abs(G).max())
-    L, theta, D = data
-    lead = float(H @ theta)
-    if lead == 0:
+    rho, gain = radii_and_gains(stack_scenarios([data]), H)
+    return float(rho[0]), float(gain[0])
+
+
+def stack_scenarios(datas):
+    """Scenario data for :func:`radii_and_gains`: one input's ``(L, theta, D)`` stacked
+    into ``(L', theta, D)`` arrays over the scenarios; several inputs' dicts as a list."""
+    if isinstance(datas[0], dict):
+        return list(datas)
+    L = np.stack([data[0] for data in datas])
+    return (L.transpose(0, 2, 1), np.stack([data[1] for data in datas])[:, :, None],
+            np.stack([data[2] for data in datas]))
+
+
+def radii_and_gains(stacked, H):
+    """Spectral radius and max |G_W| at each scenario of ``stacked``
+    (:func:`stack_scenarios`) for one weighting H; inf for both where H theta = 0.
+
+    One input: the products and the companion matrices' eigenvalues for all
+    scenarios at once, bitwise the values of one scenario at a time (checked on
+    the LST's scenario sets); a local search scoring a scenario set runs several
+    times faster this way.
+    """
+    if isinstance(stacked, list):
+        pairs = [_radius_and_gain_inputs(mats, H) for mats in stacked]
+        return np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
+    LT, theta, D = stacked
+    row = np.asarray(H, float)[None, None, :]
+    lead = np.matmul(row, theta)[:, 0, 0]
+    coeffs = np.matmul(row, LT)[:, 0]
+    rho = np.full(len(lead), np.nan)
+    gain = np.full(len(lead), np.inf)
+    live = lead != 0
+    gain[live] = np.abs(np.matmul(row, D[live])[:, 0] / lead[live, None]).max(axis=1)
+    ok = live & (np.abs(coeffs[:, 0]) > 1e-14 * np.abs(coeffs).max(axis=1))
+    rho[ok] = np.abs(polynomial_roots(coeffs[ok])).max(axis=-1)
+    rho[~live] = np.inf
+    return rho, gain
+
+
+def _radius_and_gain_inputs(mats, H):
+    """:func:`radius_and_gain` with several inputs (``mats`` the redesign matrices)."""
+    theta = mats["theta"]
+    G = wi.gains(np.reshape(H, (theta.shape[1], theta.shape[0]))[None], theta, mats["D"])[0]
+    if not np.all(np.isfinite(G)):
         return np.inf, np.inf
-    return float(radii_for_weightings(L, H[None, :])[0]), float(np.abs(H @ D / lead).max())
+    return float(wi.radii(G[None], mats["phi"], mats["theta"])[0]), float(np.abs(G).max())
 
 
 def scenario_radius(model, params, G0, names, H, gain_cap):
@@ -85,9 +121,8 @@ def scenario_radius(model, params, G0, names, H, gain_cap):
         for values in dict.fromkeys(plants):
             rows = [i for i, v in enumerate(plants) if v == values]
             datas = scenario_datas(model, params, G0, names, values, points[rows, 0])
-            for i, data in zip(rows, datas):
-                rho, gain = radius_and_gain(data, H)
-                out[i] = rho if gain <= gain_cap * (1 + 1e-6) else np.inf
+            rho, gain = radii_and_gains(stack_scenarios(datas), H)
+            out[rows] = np.where(gain <= gain_cap * (1 + 1e-6), rho, np.inf)
         return out
 
     return radius_of
@@ -263,6 +298,8 @@ def _polish(datas, H, S, gain_cap):
     """Nelder-Mead on the unit sphere (scaled coordinates): max eigenvalue radius of the set."""
     from scipy.optimize import minimize
 
+    stacked = stack_scenarios(datas)
+
     def f(v):
         Hv = v * S
         norm = np.linalg.norm(Hv)
@@ -271,13 +308,10 @@ def _polish(datas, H, S, gain_cap):
         Hv = Hv / norm
         if Hv @ datas[0][1] < 0:
             Hv = -Hv
-        worst = 0.0
-        for data in datas:
-            rho, gain = radius_and_gain(data, Hv)
-            if gain > gain_cap or not np.isfinite(rho):
-                return 1e3
-            worst = max(worst, rho)
-        return worst
+        rho, gain = radii_and_gains(stacked, Hv)
+        if np.any(gain > gain_cap) or not np.all(np.isfinite(rho)):
+            return 1e3
+        return float(rho.max())
 
     v0 = H / S
     res = minimize(f, v0 / np.linalg.norm(v0), method="Nelder-Mead",
