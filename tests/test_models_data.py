@@ -627,9 +627,10 @@ ROBUST_SERVO = SERVO.replace('kind = "lqr"', 'kind = "robust-weighting"').replac
 
 def test_robust_weighting_on_a_users_parametric_plant(tmp_path):
     """One H for T in [0.05, 0.1] s and a +-20 % motor constant on the servo: verified, and
-    a 13 x 9 grid of the box evaluated here by numpy eigenvalues of phi - theta G_W (not the
+    a 61 x 41 grid of the box evaluated here by numpy eigenvalues of phi - theta G_W (not the
     kind's routes) finds nothing above the reported worst case (1e-9) and no gain above
-    the limit 2 max |G0| = 20. The limit is active along a curve of the box here, so the
+    the limit 2 max |G0| = 20. (It found 1.8e-6 more at T = 0.05 s, k_t = 1.62 when the
+    verification maximised only from the largest grid values, all round one peak.) The limit is active along a curve of the box here, so the
     exchange holds the scenario set's gains inside it by a margin (it did not end before)."""
     from scipy.linalg import expm
 
@@ -642,9 +643,9 @@ def test_robust_weighting_on_a_users_parametric_plant(tmp_path):
     exchange = result.tables["exchange"]
     assert exchange["rows"][-1][exchange["columns"].index("gain_margin")] > 0
     worst, largest = 0.0, 0.0
-    for kt in np.linspace(1.6, 2.4, 9):
+    for kt in np.linspace(1.6, 2.4, 41):
         A = np.array([[0, 1, 0], [0, -0.5, kt], [0, -4.0, -20.0]])
-        for T in np.geomspace(0.05, 0.1, 13):
+        for T in np.geomspace(0.05, 0.1, 61):
             M = np.zeros((4, 4))
             M[:3, :3], M[:3, 3:] = A * T, B * T
             E = expm(M)

@@ -109,6 +109,25 @@ def test_robust_weighting_reverified_on_a_denser_box():
     assert all(robust_row[col] < row[col] for row in seed_rows)
 
 
+def test_worst_case_search_climbs_every_peak_of_the_grid():
+    """Two peaks, the lower one narrow and off the grid: the three largest grid values all
+    sit round the broad peak, so the local maximisation starts from the grid's local
+    maxima first and finds the true maximum on the narrow one."""
+    def bumps(points):
+        p = np.atleast_2d(points)
+        broad = 1.0 * np.exp(-np.sum((p - [0.23, 0.18]) ** 2, axis=1) / 0.3)
+        narrow = 1.01 * np.exp(-np.sum((p - [0.83, 0.77]) ** 2, axis=1) / 0.005)
+        return np.maximum(broad, narrow)
+
+    box = [(0.0, 1.0), (0.0, 1.0)]
+    grid_values = bumps(np.stack([m.ravel() for m in np.meshgrid(
+        np.linspace(0, 1, 6), np.linspace(0, 1, 6), indexing="ij")], -1))
+    assert grid_values.max() < 1.0  # the grid alone misses both tops
+    value, point, _ = robust.worst_case_over(bumps, box, grid=6, polish=3)
+    assert value == pytest.approx(1.01, rel=1e-8)
+    np.testing.assert_allclose(point, [0.83, 0.77], atol=1e-4)
+
+
 @settings(max_examples=25, deadline=None)
 @given(st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4),
        st.floats(0.01, 0.2), st.floats(80000.0, 120000.0))

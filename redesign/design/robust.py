@@ -42,7 +42,8 @@ def worst_case_over(radius_of, box, grid=41, polish=4, spacing=None):
     grid : int or list of int
         Grid points per axis.
     polish : int
-        Bounded Nelder-Mead maximisations started from the worst grid points.
+        Bounded Nelder-Mead maximisations, started from the grid's local maxima,
+        largest first (then from the largest other points).
     spacing : list of {"linear", "log"}, optional
         Grid spacing per axis (default linear).
 
@@ -69,12 +70,24 @@ def worst_case_over(radius_of, box, grid=41, polish=4, spacing=None):
         return -value if np.isfinite(value) else -np.inf
 
     if np.isfinite(best_value):
-        for index in np.argsort(-safe)[:polish]:
+        for index in _polish_starts(safe.reshape(counts), polish):
             res = minimize(negative, mesh[index], method="Nelder-Mead",
                            bounds=list(zip(lo, hi)), options={"xatol": 1e-9, "fatol": 1e-13})
             if -res.fun > best_value:
                 best_value, best_point = float(-res.fun), np.clip(res.x, lo, hi)
     return best_value, best_point, radii.reshape(counts)
+
+
+def _polish_starts(values, count):
+    """Flat indices of at most ``count`` grid points to maximise from: the grid's local
+    maxima (no larger value among the 3^d - 1 neighbours), largest first, then the
+    largest other points. The largest values alone cluster round one peak, and a
+    minimax optimum leaves several peaks of nearly the same height."""
+    from scipy.ndimage import maximum_filter
+
+    order = np.argsort(-values, axis=None, kind="stable")
+    peak = (values == maximum_filter(values, size=3, mode="nearest")).ravel()
+    return np.concatenate([order[peak[order]], order[~peak[order]]])[:count]
 
 
 def worst_case(model, params, x, uncertain, box, grid=41, polish=4):
