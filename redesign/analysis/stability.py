@@ -282,6 +282,9 @@ def polynomial_roots(coeffs):
     return np.linalg.eigvals(companion)
 
 
+_dgeev = None  # scipy's LAPACK dgeev, imported on first use (scipy loads slowly)
+
+
 def eigenvalues(M):
     """Eigenvalues of one real square matrix (complex array).
 
@@ -291,12 +294,15 @@ def eigenvalues(M):
     4 x 4, which matters in local searches that score one matrix at a time.
     Non-finite entries go to numpy, which raises ``LinAlgError``.
     """
-    from scipy.linalg import lapack
+    global _dgeev
+    if _dgeev is None:
+        from scipy.linalg import lapack
 
+        _dgeev = lapack.dgeev
     M = np.asarray(M, float)
-    if not np.all(np.isfinite(M)):
+    if not np.isfinite(M).all():
         return np.linalg.eigvals(M).astype(complex)
-    wr, wi, _, _, info = lapack.dgeev(M, compute_vl=0, compute_vr=0)
+    wr, wi, _, _, info = _dgeev(M, compute_vl=0, compute_vr=0)
     if info != 0:
         raise np.linalg.LinAlgError("eigenvalues did not converge")
     return wr + 1j * wi
