@@ -630,8 +630,9 @@ def test_robust_weighting_on_a_users_parametric_plant(tmp_path):
     a 61 x 41 grid of the box evaluated here by numpy eigenvalues of phi - theta G_W (not the
     kind's routes) finds nothing above the reported worst case (1e-9) and no gain above
     the limit 2 max |G0| = 20. (It found 1.8e-6 more at T = 0.05 s, k_t = 1.62 when the
-    verification maximised only from the largest grid values, all round one peak.) The limit is active along a curve of the box here, so the
-    exchange holds the scenario set's gains inside it by a margin (it did not end before)."""
+    verification maximised only from the largest grid values, all round one peak.) The
+    limit is active along a curve of the box here, so the exchange holds the scenario
+    set's gains inside it by a margin (it did not end before)."""
     from scipy.linalg import expm
 
     result = solve_text(tmp_path, ROBUST_SERVO)

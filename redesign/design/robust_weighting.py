@@ -30,13 +30,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..analysis.stability import polynomial_roots, schur_margin_conditions
+from ..analysis.stability import schur_margin_conditions
 from ..errors import SolverError
 from .nlp import ipopt_solver
 from .digital import redesign_matrices_stack
 from .robust import EXCHANGE_TOL, MAX_ROUNDS, worst_case_over
 from . import weighting_inputs as wi
-from .weighting import LEAD_FRACTION, characteristic_map
+from .weighting import LEAD_FRACTION, characteristic_map, radii_of_coefficients
 
 
 def scenario_data(model, params, G0, names, point):
@@ -91,13 +91,11 @@ def radii_and_gains(stacked, H):
     row = np.asarray(H, float)[None, None, :]
     lead = np.matmul(row, theta)[:, 0, 0]
     coeffs = np.matmul(row, LT)[:, 0]
-    rho = np.full(len(lead), np.nan)
     gain = np.full(len(lead), np.inf)
     live = lead != 0
     gain[live] = np.abs(np.matmul(row, D[live])[:, 0] / lead[live, None]).max(axis=1)
-    ok = live & (np.abs(coeffs[:, 0]) > 1e-14 * np.abs(coeffs).max(axis=1))
-    rho[ok] = np.abs(polynomial_roots(coeffs[ok])).max(axis=-1)
-    rho[~live] = np.inf
+    rho = np.full(len(lead), np.inf)
+    rho[live] = radii_of_coefficients(coeffs[live])
     return rho, gain
 
 
@@ -259,9 +257,9 @@ def _round_solver(reference, gain_cap, starts):
     800 iterations can end far from feasible when a short-T scenario joins the
     set; where that happens depends on the last bits of the BLAS in use) polishes
     from IPOPT's point of the latest round that converged, and reports its bound
-    as NaN; the verification over the box judges the result as in any round. Several inputs:
-    :func:`redesign.design.weighting_inputs.minimise_weighting` (which polishes
-    alike), H returned with orthonormal rows.
+    as NaN; the verification over the box judges the result as in any round.
+    Several inputs: :func:`redesign.design.weighting_inputs.minimise_weighting`
+    (which polishes alike), H returned with orthonormal rows.
     """
     if isinstance(reference, dict):
         frame = wi.WeightingFrame(reference["theta"], reference["D"])

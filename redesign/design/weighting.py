@@ -53,7 +53,12 @@ def characteristic_map(mats):
 
 def radii_for_weightings(L, Hs):
     """Spectral radius of ``M(h)`` for stacked weightings, from the linear map."""
-    coeffs = np.atleast_2d(Hs) @ L.T
+    return radii_of_coefficients(np.atleast_2d(Hs) @ L.T)
+
+
+def radii_of_coefficients(coeffs):
+    """Largest root modulus of each row of ``(h theta) |zI - M(h)|`` coefficients; NaN
+    where the leading coefficient vanishes (H theta = 0 to rounding: no loop)."""
     out = np.full(coeffs.shape[0], np.nan)
     ok = np.abs(coeffs[:, 0]) > 1e-14 * np.abs(coeffs).max(axis=1)
     out[ok] = np.abs(polynomial_roots(coeffs[ok])).max(axis=-1)
