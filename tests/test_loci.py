@@ -53,9 +53,15 @@ def test_random_families_against_a_grid(a, b):
     b = np.array([0.0] + b[:n - 1])
     intervals = stable_intervals(a, b, -3.0, 3.0)
     grid = np.linspace(-3, 3, 1201)
-    for k in grid:
+    # the roots of a + k b at every grid point: numpy's eigenvalues of the companion
+    # matrices (what np.roots does one polynomial at a time; the leading coefficient is 1)
+    family = a[None, :] + grid[:, None] * b[None, :]
+    companion = np.zeros((len(grid), n - 1, n - 1))
+    companion[:, 0, :] = -family[:, 1:]
+    companion[:, np.arange(1, n - 1), np.arange(n - 2)] = 1.0
+    radii = np.abs(np.linalg.eigvals(companion)).max(axis=1)
+    for k, rho in zip(grid, radii):
         inside = any(lo < k < hi for lo, hi in intervals)
-        rho = np.abs(np.roots(a + k * b)).max()
         if abs(rho - 1.0) > 1e-6:  # skip points on the boundary itself
             near_end = any(min(abs(k - lo), abs(k - hi)) < 1e-9 for lo, hi in intervals)
             assert inside == (rho < 1.0) or near_end
