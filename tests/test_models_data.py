@@ -622,7 +622,7 @@ ROBUST_SERVO = SERVO.replace('kind = "lqr"', 'kind = "robust-weighting"').replac
                 'unit = "N m/A"}\n[design]').replace(
     "q = [100, 1, 1]", "G0 = [10.0, 4.269657522430364, 0.5899542484322242]\n"
                        "T_range = [0.05, 0.1]\nuncertainty = {kt = [1.6, 2.4]}\n"
-                       "samples = 200")
+                       "samples = 1000")
 
 
 def test_robust_weighting_on_a_users_parametric_plant(tmp_path):
@@ -632,7 +632,9 @@ def test_robust_weighting_on_a_users_parametric_plant(tmp_path):
     the limit 2 max |G0| = 20. (It found 1.8e-6 more at T = 0.05 s, k_t = 1.62 when the
     verification maximised only from the largest grid values, all round one peak.) The
     limit is active along a curve of the box here, so the exchange holds the scenario
-    set's gains inside it by a margin (it did not end before)."""
+    set's gains inside it by a margin (it did not end before). Its minimax is local:
+    1000 random weightings hold one better over the box, and the exchange continued from
+    it (rows with no IPOPT bound) ends 8e-5 lower, with nothing better among the samples."""
     from scipy.linalg import expm
 
     result = solve_text(tmp_path, ROBUST_SERVO)
@@ -642,7 +644,12 @@ def test_robust_weighting_on_a_users_parametric_plant(tmp_path):
     G0 = np.array([[10.0, 4.269657522430364, 0.5899542484322242]])
     B = np.array([[0], [0], [10.0]])
     exchange = result.tables["exchange"]
-    assert exchange["rows"][-1][exchange["columns"].index("gain_margin")] > 0
+    column = {name: i for i, name in enumerate(exchange["columns"])}
+    bounds = [row[column["ipopt_t"]] for row in exchange["rows"]]
+    first = [i for i, b in enumerate(bounds) if np.isnan(b)][0]  # the continuation's rows
+    assert exchange["rows"][first - 1][column["gain_margin"]] > 0
+    assert (result.objective["value"]
+            < exchange["rows"][first - 1][column["verified_worst"]] * (1 - 1e-5))
     worst, largest = 0.0, 0.0
     for kt in np.linspace(1.6, 2.4, 41):
         A = np.array([[0, 1, 0], [0, -0.5, kt], [0, -4.0, -20.0]])

@@ -24,6 +24,10 @@ is then :func:`redesign.design.weighting_inputs.minimise_weighting` over the
 scenario set, in the coordinates of the weightings with ``H theta = I`` at
 the reference scenario. A scenario's data is ``(L, theta, D)`` for one input
 and the redesign matrices (a dict) for several.
+
+The exchange's answer is a local minimax. Where a weighting found otherwise
+is better over the box (the kind's sampled check), :func:`continue_from` runs
+the exchange again from it on the same scenario set.
 """
 
 from dataclasses import dataclass, field
@@ -212,6 +216,32 @@ def minimise_worst_weighting(model, params, G0, names, box, gain_cap, starts, gr
     points = [np.array(reference)] + list(corners)
     solve_round = _round_solver(scenario_data(model, params, G0, names, np.array(reference)),
                                 gain_cap, starts)
+    return _exchange(model, params, G0, names, box, gain_cap, points, solve_round, grid)
+
+
+def continue_from(model, params, G0, names, box, gain_cap, opt, H, grid=(13, 5)):
+    """The exchange again, one input, from weighting ``H`` on the scenario set of ``opt``
+    (a :class:`RobustWeighting`): each round polishes from ``H``, then from the
+    previous round's weighting, without IPOPT (``ipopt_t`` NaN); rounds are numbered
+    on from ``opt``'s. For a weighting that a check found better over the box than
+    ``opt``: the polish from IPOPT's point ends in a local minimax, and another
+    start can reach a lower one."""
+    names_T = ["T", *names]
+    points = [np.array([s[k] for k in names_T]) for s in opt.scenarios]
+    S = 1.0 / np.maximum(np.linalg.norm(scenario_data(model, params, G0, names,
+                                                      points[0])[0], axis=0), 1e-300)
+
+    def solve_round(datas, previous, cap):
+        return _polish(datas, H if previous is None else previous, S, cap), float("nan")
+
+    return _exchange(model, params, G0, names, box, gain_cap, points, solve_round, grid,
+                     first_round=len(opt.rounds) + 1)
+
+
+def _exchange(model, params, G0, names, box, gain_cap, points, solve_round, grid,
+              first_round=1):
+    """Rounds of ``solve_round(datas, previous, cap) -> (H, bound)`` on the scenario set
+    ``points``, each verified over the box, until its worst case is the set's."""
     rounds, previous, margin = [], None, 0.0
     counts = [grid[0]] + [grid[1]] * (len(box) - 1)
     for round_ in range(MAX_ROUNDS):
@@ -219,18 +249,18 @@ def minimise_worst_weighting(model, params, G0, names, box, gain_cap, starts, gr
         try:
             H, bound = solve_round(datas, previous, gain_cap * (1.0 - margin))
         except SolverError as exc:
-            raise SolverError(f"exchange round {round_ + 1}: {exc}") from None
+            raise SolverError(f"exchange round {first_round + round_}: {exc}") from None
         t = max(radius_and_gain(d, H)[0] for d in datas)
         radius_of = scenario_radius(model, params, G0, names, H, gain_cap)
         worst, point, _ = worst_case_over(radius_of, box, counts, polish=3,
                                           spacing=["log"] + ["linear"] * (len(box) - 1))
-        rounds.append({"round": round_ + 1, "scenarios": len(points), "ipopt_t": bound, "t": t,
-                       "gain_margin": margin, "verified_worst": worst,
+        rounds.append({"round": first_round + round_, "scenarios": len(points),
+                       "ipopt_t": bound, "t": t, "gain_margin": margin, "verified_worst": worst,
                        **{f"worst_{k}": v for k, v in zip(["T", *names], point.tolist())}})
         from ..progress import stage
 
-        stage("scenario exchange (rounds, at most)", f"round {round_ + 1}: t = {t:.6g}",
-              MAX_ROUNDS)
+        stage("scenario exchange (rounds, at most)", f"round {first_round + round_}: t = {t:.6g}",
+              first_round - 1 + MAX_ROUNDS)
         if worst <= t * (1 + EXCHANGE_TOL):
             return RobustWeighting(H, t, worst, dict(zip(["T", *names], point.tolist())),
                                    [dict(zip(["T", *names], p.tolist())) for p in points],

@@ -318,6 +318,22 @@ class RobustWeightingKind(KindBase):
             return Result(status="failed", message=str(exc), **base)
         counts = [13] + [5] * len(names)
         spacing = ["log"] + ["linear"] * len(names)
+        sampled, better = _sampled_weightings_check(rw, model, params, G0, names, box, cap, opt,
+                                                    d["samples"])
+        for _ in range(CONTINUATIONS):
+            # a sampled weighting beat the exchange's local minimax: continue from it
+            if better is None or opt.H.ndim > 1:
+                break
+            try:
+                again = rw.continue_from(model, params, G0, names, box, cap, opt, better)
+            except SolverError:
+                break
+            if not again.worst < opt.worst:
+                break
+            again.rounds = opt.rounds + again.rounds
+            opt = again
+            sampled, better = _sampled_weightings_check(rw, model, params, G0, names, box, cap,
+                                                        opt, d["samples"])
         rows = [["robust optimum", *opt.H.ravel().tolist(), opt.worst,
                  *[opt.worst_case[k] for k in ["T", *names]]]]
         for h in starts:
@@ -330,8 +346,7 @@ class RobustWeightingKind(KindBase):
                         "maximisation) equals the scenario-set radius",
                         abs(opt.worst - opt.t) <= robust.EXCHANGE_TOL * opt.t,
                         abs(opt.worst - opt.t) / opt.t, f"{opt.worst:.8g} vs {opt.t:.8g}"),
-                  _sampled_weightings_check(rw, model, params, G0, names, box, cap, opt,
-                                            d["samples"])]
+                  sampled]
         m, n = G0.shape
         entries = (matrix_columns("h", m, n) if m > 1 else [f"h{j}" for j in range(1, n + 1)])
         columns = ["design", *entries, "rho_worst",
@@ -452,9 +467,16 @@ def _weighting_sensitivity(rw, model, params, G0, names, box, cap, opt, value):
     return sens, recommended_rounding(sens, value)
 
 
+#: Continuations of the exchange from a sampled weighting better than its result (one
+#: input): on the servo of the tests with 1000 samples, one continuation lowers the worst
+#: case by 8e-5 and the next check finds nothing better.
+CONTINUATIONS = 2
+
+
 def _sampled_weightings_check(rw, model, params, G0, names, box, cap, opt, samples):
     """Random unit weightings around and far from the optimum, screened on the final
-    scenario set (a lower bound of their worst case); any below t is re-checked on the box."""
+    scenario set (a lower bound of their worst case); any below t is re-checked on the box.
+    Returns the check and the best weighting confirmed better on the box (or None)."""
     datas = [rw.scenario_data(model, params, G0, names,
                               np.array([s[k] for k in ["T", *names]])) for s in opt.scenarios]
     rng = np.random.default_rng(3)
@@ -476,12 +498,17 @@ def _sampled_weightings_check(rw, model, params, G0, names, box, cap, opt, sampl
         Hs /= np.linalg.norm(Hs, axis=1, keepdims=True)
     lower = _scenario_set_worst(datas, Hs, cap)
     suspects = np.flatnonzero(lower < opt.t * (1 - 1e-9))
-    better = 0
+    better, best = 0, None
     for i in suspects[np.argsort(lower[suspects])][:5]:
+        H = Hs[i].reshape(opt.H.shape)
         value, _, _ = robust.worst_case_over(
-            rw.scenario_radius(model, params, G0, names, Hs[i].reshape(opt.H.shape), cap), box,
+            rw.scenario_radius(model, params, G0, names, H, cap), box,
             [13] + [5] * len(names), 3, ["log"] + ["linear"] * len(names))
-        better += value < opt.worst * (1 - 1e-6)
-    return check(f"no better weighting among {len(Hs)} random ones", better == 0,
-                 float(lower.min()), f"{len(suspects)} below t on the scenario set, "
-                 f"{better} confirmed better on the box")
+        if value < opt.worst * (1 - 1e-6):
+            better += 1
+            if best is None or value < best[0]:
+                best = (value, H)
+    return (check(f"no better weighting among {len(Hs)} random ones", better == 0,
+                  float(lower.min()), f"{len(suspects)} below t on the scenario set, "
+                  f"{better} confirmed better on the box"),
+            None if best is None else best[1])
