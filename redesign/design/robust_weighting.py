@@ -40,7 +40,7 @@ from .nlp import ipopt_solver
 from .digital import redesign_matrices_stack
 from .robust import EXCHANGE_TOL, MAX_ROUNDS, worst_case_over
 from . import weighting_inputs as wi
-from .weighting import LEAD_FRACTION, characteristic_map, radii_of_coefficients
+from .weighting import LEAD_FRACTION, characteristic_map, column_scaling, radii_of_coefficients
 
 
 def scenario_data(model, params, G0, names, point):
@@ -226,10 +226,8 @@ def continue_from(model, params, G0, names, box, gain_cap, opt, H, grid=(13, 5))
     on from ``opt``'s. For a weighting that a check found better over the box than
     ``opt``: the polish from IPOPT's point ends in a local minimax, and another
     start can reach a lower one."""
-    names_T = ["T", *names]
-    points = [np.array([s[k] for k in names_T]) for s in opt.scenarios]
-    S = 1.0 / np.maximum(np.linalg.norm(scenario_data(model, params, G0, names,
-                                                      points[0])[0], axis=0), 1e-300)
+    points = [np.array([s[k] for k in ["T", *names]]) for s in opt.scenarios]
+    S = column_scaling(scenario_data(model, params, G0, names, points[0])[0])
 
     def solve_round(datas, previous, cap):
         return _polish(datas, H if previous is None else previous, S, cap), float("nan")
@@ -305,7 +303,7 @@ def _round_solver(reference, gain_cap, starts):
             return wi.orthonormal_rows(res["H"]), res["bound"]
 
         return solve_round
-    S = 1.0 / np.maximum(np.linalg.norm(reference[0], axis=0), 1e-300)
+    S = column_scaling(reference[0])
     converged = []  # IPOPT's point of the latest round in which a start converged
 
     def solve_round(datas, previous, cap):

@@ -51,6 +51,13 @@ def characteristic_map(mats):
     return L
 
 
+def column_scaling(L):
+    """``S`` with ``S_j = 1 / ||column j of L||`` (1e300 for a zero column): a weighting
+    H = S h is searched through h, on whose unit sphere the columns weigh alike (those
+    of the LST's L differ by five orders of magnitude)."""
+    return 1.0 / np.maximum(np.linalg.norm(L, axis=0), 1e-300)
+
+
 def radii_for_weightings(L, Hs):
     """Spectral radius of ``M(h)`` for stacked weightings, from the linear map."""
     return radii_of_coefficients(np.atleast_2d(Hs) @ L.T)
@@ -124,7 +131,7 @@ def optimise_weighting(mats, objective="spectral_radius", r_max=0.99, horizon=20
     # Only the direction of H matters (G_W is invariant to scaling H). The columns
     # of L differ by five orders of magnitude for the LST, so the search runs on
     # the unit sphere of hs with H = S hs, S = diag(1 / ||L column||).
-    S = 1.0 / np.maximum(np.linalg.norm(L, axis=0), 1e-300)
+    S = column_scaling(L)
     Ls = L * S[None, :]
     h = casadi.SX.sym("h", n)
     r = casadi.SX.sym("r")
@@ -282,7 +289,7 @@ def exact_min_radius_weighting(L):
     from scipy.linalg import null_space
 
     n = L.shape[1]
-    S = 1.0 / np.maximum(np.linalg.norm(L, axis=0), 1e-300)
+    S = column_scaling(L)
     Ls = L * S[None, :]
     w = null_space(Ls.T)
     if w.shape[1] != 1:

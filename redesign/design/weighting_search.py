@@ -30,6 +30,7 @@ from math import comb
 import numpy as np
 
 from ..analysis.stability import polynomial_roots
+from .weighting import column_scaling
 
 #: Grid points of the search (split evenly over the n - 1 axes).
 POINTS = 40 ** 3
@@ -161,7 +162,7 @@ def _weighting(L, c):
     """A weighting H whose loop has the monic coefficients ``c``: ``L H = (theta' H) [1, c]``,
     i.e. the null vector of ``L[1:] - c theta'`` (no inverse of the near-singular D)."""
     M = L[1:] - np.outer(c, L[0])
-    S = 1.0 / np.maximum(np.linalg.norm(M, axis=0), 1e-300)
+    S = column_scaling(M)
     _, _, vt = np.linalg.svd(M * S[None, :])
     h = vt[-1] * S
     return h / np.linalg.norm(h)

@@ -489,7 +489,7 @@ def _sampled_weightings_check(rw, model, params, G0, names, box, cap, opt, sampl
         far, _ = rw.wi.admissible_sample(frame, datas[0], cap, samples - samples // 2, seed=3)
         Hs = frame.weighting(np.vstack([near, far])).reshape(-1, opt.H.size)
     else:
-        S = 1.0 / np.maximum(np.linalg.norm(datas[0][0], axis=0), 1e-300)
+        S = rw.column_scaling(datas[0][0])
         v0 = opt.H / S
         v0 /= np.linalg.norm(v0)
         near = v0 + rng.normal(scale=1e-2, size=(samples // 2, v0.size))
