@@ -316,8 +316,6 @@ class RobustWeightingKind(KindBase):
             opt = rw.minimise_worst_weighting(model, params, G0, names, box, cap, starts)
         except SolverError as exc:
             return Result(status="failed", message=str(exc), **base)
-        counts = [13] + [5] * len(names)
-        spacing = ["log"] + ["linear"] * len(names)
         sampled, better = _sampled_weightings_check(rw, model, params, G0, names, box, cap, opt,
                                                     d["samples"])
         for _ in range(CONTINUATIONS):
@@ -338,8 +336,7 @@ class RobustWeightingKind(KindBase):
                  *[opt.worst_case[k] for k in ["T", *names]]]]
         for h in starts:
             H = h / np.linalg.norm(h) if h.ndim == 1 else rw.wi.orthonormal_rows(h)
-            value, point, _ = robust.worst_case_over(
-                rw.scenario_radius(model, params, G0, names, H, cap), box, counts, 3, spacing)
+            value, point, _ = _box_worst(rw, model, params, G0, names, box, cap, H)
             label = "H = " + _bracketed(h)
             rows.append([label, *H.ravel().tolist(), value, *point.tolist()])
         checks = [check("worst case over the box (13 log-spaced T x 5 per parameter, + local "
@@ -457,14 +454,21 @@ def _weighting_sensitivity(rw, model, params, G0, names, box, cap, opt, value):
                               np.array([s[k] for k in ["T", *names]])) for s in opt.scenarios]
 
     def refine(H):
-        return robust.worst_case_over(
-            rw.scenario_radius(model, params, G0, names,
-                               np.reshape(np.asarray(H, float), opt.H.shape), cap), box,
-            [13] + [5] * len(names), 3, ["log"] + ["linear"] * len(names))[0]
+        return _box_worst(rw, model, params, G0, names, box, cap,
+                          np.reshape(np.asarray(H, float), opt.H.shape))[0]
 
     sens = sensitivity_table(lambda Hs: _scenario_set_worst(datas, Hs, cap), opt.H,
                              refine=refine)
     return sens, recommended_rounding(sens, value)
+
+
+def _box_worst(rw, model, params, G0, names, box, cap, H):
+    """Worst case of weighting H over the box as the exchange verifies it
+    (:func:`redesign.design.robust.worst_case_over`: 13 log-spaced T x 5 per parameter,
+    3 local maximisations): (value, point, grid values)."""
+    return robust.worst_case_over(
+        rw.scenario_radius(model, params, G0, names, H, cap), box,
+        [13] + [5] * len(names), 3, ["log"] + ["linear"] * len(names))
 
 
 #: Continuations of the exchange from a sampled weighting better than its result (one
@@ -501,9 +505,7 @@ def _sampled_weightings_check(rw, model, params, G0, names, box, cap, opt, sampl
     better, best = 0, None
     for i in suspects[np.argsort(lower[suspects])][:5]:
         H = Hs[i].reshape(opt.H.shape)
-        value, _, _ = robust.worst_case_over(
-            rw.scenario_radius(model, params, G0, names, H, cap), box,
-            [13] + [5] * len(names), 3, ["log"] + ["linear"] * len(names))
+        value, _, _ = _box_worst(rw, model, params, G0, names, box, cap, H)
         if value < opt.worst * (1 - 1e-6):
             better += 1
             if best is None or value < best[0]:
