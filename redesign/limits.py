@@ -17,9 +17,12 @@ LIMITS = {"time": 1e4, "weight": 1e15, "gain": 1e12, "pole": 1e9}
 #: ``sweep_points``: grid points of one ``redesign sweep``;
 #: ``simulation_evaluations``: right-hand-side evaluations of one nonlinear
 #: simulation, and ``simulation_segments``: integrator restarts (sampling instants
-#: and gimbal-rate reversals) of one simulation, together about 5 s of CPU (the
-#: named problems need under 5e4 and 2e3); ``simulation_points``: samples kept per
-#: signal; ``locus_points``: parameter values of one root-locus table (a row per root each).
+#: and gimbal-rate reversals) of one simulation, together about 4 s of CPU (the
+#: named problems need under 1.5e5 and 500); ``reference_evaluations``: those of the
+#: Radau run that checks a simulation (interpreted Python, about 5 s);
+#: ``simulation_points``: samples kept per signal; ``locus_points``: parameter values
+#: of one root-locus table (a row per root each).
 BUDGETS = {"grid_points": 2_000_000, "sweep_points": 100_000, "list_items": 1000,
-           "simulation_evaluations": 200_000, "simulation_segments": 10_000,
-           "simulation_points": 400_001, "locus_points": 20_001}
+           "simulation_evaluations": 5_000_000, "simulation_segments": 50_000,
+           "reference_evaluations": 200_000, "simulation_points": 400_001,
+           "locus_points": 20_001}

@@ -8,7 +8,9 @@ direction d = sgn(omega_G) is frozen, so the right-hand side is smooth::
 
 a terminal event at omega_G = 0 (crossing against d) ends the segment, and the
 new direction is the sign of the first non-zero derivative of omega_G there. The
-solver never steps across the kink of the Dahl law.
+solver never steps across the kink of the Dahl law. Each segment is integrated by
+the compiled :func:`redesign.analysis.friction_kernel.segment` (Dormand-Prince 5(4),
+the output grid and the events read from a quintic Hermite interpolant).
 
 Sampler configurations (``samplers``):
 
@@ -38,10 +40,10 @@ class Simulation:
     ``reversals`` counts the gimbal-rate reversals handled as events. ``stopped``
     says why a run ended before ``t_end`` (``t`` then ends there): ``"diverged"``
     (theta_V beyond 1e6 times its initial or commanded size), ``"decayed"``
-    (with no command, the motion below 1e-6 of its start at a rate reversal, or
-    where the integrator can no longer locate one: what is left is rounding, whose
-    reversals scipy finds or not depending on the last bits) or ``"budget"`` (the work budget
-    ``BUDGETS["simulation_evaluations"]`` was used up, e.g. by chattering).
+    (with no command, the motion below 1e-6 of its start at a rate reversal: what is
+    left is rounding, whose reversals would go on until the budget is spent) or
+    ``"budget"`` (the work budget ``BUDGETS["simulation_evaluations"]`` or
+    ``BUDGETS["simulation_segments"]`` was used up, e.g. by chattering).
     """
 
     t: np.ndarray
@@ -122,7 +124,7 @@ def run(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=0.0,
     -------
     Simulation
     """
-    from scipy.integrate import solve_ivp
+    from . import friction_kernel as kernel
 
     if not (np.isfinite(gamma) and gamma > 0):
         raise ParameterError(f"gamma must be > 0; got {gamma}")
@@ -135,7 +137,7 @@ def run(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=0.0,
     A, B = lst.friction_plant(params)
     b_u, b_f = B[:, 0].copy(), B[:, 1].copy()
     L, k_f = lst.friction_feedback(params, G)
-    t0 = float(params["t_gfo"])
+    t0, gamma = float(params["t_gfo"]), float(gamma)
     G = np.ravel(G).astype(float)
     scale, atol = _tolerances(theta_v0, chi, G, rtol)
     budget = BUDGETS["simulation_evaluations"] if budget is None else int(budget)
@@ -145,42 +147,48 @@ def run(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=0.0,
     def control(y):
         return chi - L @ y[:5] + k_f * y[5]
 
-    def rhs(y, d, u, f):
-        nonlocal evaluations
-        evaluations += 1
-        if evaluations > budget:
-            raise _BudgetExhausted
-        s, torque = y[:5], y[5]
-        u = control(y) if u is None else u
-        f = torque if f is None else f
-        out = np.empty(6)
-        out[:5] = A @ s + b_u * u + b_f * f
-        out[5] = gamma * (t0 - d * torque) ** 2 * s[3]
-        return out
+    def affine(u, f):
+        """(P, q) of y[:5]' = P y + q with the input u and the torque f the plant sees
+        (None: the continuous feedback, the state's own T_GF)."""
+        P = np.zeros((5, 6))
+        P[:, :5] = A
+        if u is None:
+            P[:, :5] -= np.outer(b_u, L)
+            P[:, 5] = b_u * k_f
+            q = b_u * chi
+        else:
+            q = b_u * u
+        if f is None:
+            P[:, 5] += b_f
+        else:
+            q = q + b_f * f
+        return P, q
 
     def at_rest(y):
         # The motion is 1e-6 of its start and the event function rounding noise;
         # the friction torque may stay, held by the stuck gimbal.
         return not chi and bool(np.all(np.abs(y[:4]) <= 1e3 * atol[:4]))
 
-    def direction(y, u, f, previous):
-        a = rhs(y, 0.0, u, f)[3]
+    def direction(y, P, q, previous):
+        ydot = np.empty(6)
+        kernel.derivative(y, P, q, gamma, t0, 0.0, ydot)
+        a = ydot[3]
         if abs(a) > 1e-14 * (abs(y[3]) + scale):
             return float(np.sign(a))
         # omega_G' = 0 as well: the sign of omega_G'' decides.
-        ydot = rhs(y, 0.0, u, f)
-        h = 1e-6
-        b = rhs(y + h * ydot, 0.0, u, f)[3]
+        h, moved = 1e-6, np.empty(6)
+        kernel.derivative(y + h * ydot, P, q, gamma, t0, 0.0, moved)
+        b = moved[3]
         return float(np.sign(b)) if b != 0 else -previous
 
     grid = np.linspace(0.0, t_end, points)
     y = np.zeros(6)
     y[0] = theta_v0
     times, states = [], []
-    d, reversals, t, stopped = 1.0, 0, 0.0, None
-    u_hold = f_hold = None
+    reversals, t, stopped = 0, 0.0, None
     next_sample = 0.0 if samplers else np.inf
-    d = direction(y, None if not samplers else control(y), None if samplers < 2 else 0.0, -1.0)
+    P, q = affine(None if not samplers else control(y), None if samplers < 2 else 0.0)
+    d = direction(y, P, q, -1.0)
     segments = 0
     while t < t_end - 1e-12 * t_end:
         segments += 1
@@ -188,56 +196,40 @@ def run(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=0.0,
             stopped = "budget"
             break
         if samplers and t >= next_sample - 1e-12 * period:
-            u_hold = control(y)
-            f_hold = y[5] if samplers == 2 else None
+            P, q = affine(control(y), y[5] if samplers == 2 else None)
             next_sample += period
         t1 = min(next_sample, t_end)
         if t1 - t <= 1e-12 * max(t1, 1.0):
             # A reversal within rounding of a sampling instant: nothing left to integrate.
             t = t1
             continue
-        dd = d
-
-        def event(_, yy, dd=dd):
-            return dd * yy[3]
-        event.terminal, event.direction = True, -1
         inside = grid[(grid > t) & (grid <= t1)]
-        try:
-            sol = solve_ivp(lambda _, yy: rhs(yy, dd, u_hold, f_hold), (t, t1), y,
-                            method="LSODA", rtol=rtol, atol=atol, events=event,
-                            dense_output=True)
-        except _BudgetExhausted:
+        out = np.empty((len(inside), 6))
+        status, t, filled, used = kernel.segment(y, t, t1, d, P, q, gamma, t0, rtol, atol,
+                                                 1e6 * scale, inside, out,
+                                                 budget - evaluations)
+        evaluations += used
+        if filled:
+            times.append(inside[:filled])
+            states.append(out[:filled])
+        if status == kernel.BUDGET:
             stopped = "budget"
             break
-        except ValueError as exc:  # scipy's event location found no sign change
-            if at_rest(y):
-                stopped = "decayed"
-                break
-            raise ParameterError(f"integration failed at t = {t:.6g} s: {exc}") from None
-        if not sol.success:
-            raise ParameterError(f"integration failed at t = {t:.6g} s: {sol.message}")
-        if not np.all(np.isfinite(sol.y)) or np.abs(sol.y[0]).max() > 1e6 * scale:
+        if status == kernel.DIVERGED:
             stopped = "diverged"
             break
-        t_stop = sol.t[-1]
-        keep = inside[inside <= t_stop]
-        if len(keep):
-            times.append(keep)
-            states.append(sol.sol(keep).T)
-        y, t = sol.y[:, -1].copy(), t_stop
-        if sol.status == 1:
+        if status == kernel.STEP_TOO_SMALL:
+            raise ParameterError(f"integration failed at t = {t:.6g} s: the step size "
+                                 "fell below the rounding of t")
+        if status == kernel.EVENT:
             reversals += 1
             y[3] = 0.0
             if at_rest(y):
-                # reversals of rounding noise: depending on the last bits, scipy either
-                # stops finding them or finds one per step until the budget is spent
+                # reversals of rounding noise, one per step until the budget is spent
                 stopped = "decayed"
                 break
-            try:
-                d = direction(y, u_hold, f_hold, dd)
-            except _BudgetExhausted:
-                stopped = "budget"
-                break
+            evaluations += 2
+            d = direction(y, P, q, d)
     if stopped is None:
         times.append([t_end])
         states.append(y[None, :])
@@ -335,7 +327,7 @@ def reference_response(params, G, gamma, t_end, theta_v0, chi, t_eval, rtol=1e-1
 
     An independent integration of :func:`simulate`'s continuous case, slower and only
     for checking it. Returns ``None`` when it needs more than ``budget``
-    right-hand-side evaluations (default ``BUDGETS["simulation_evaluations"]``).
+    right-hand-side evaluations (default ``BUDGETS["reference_evaluations"]``).
     """
     from scipy.integrate import solve_ivp
 
@@ -343,7 +335,7 @@ def reference_response(params, G, gamma, t_end, theta_v0, chi, t_eval, rtol=1e-1
     L, k_f = lst.friction_feedback(params, G)
     t0 = float(params["t_gfo"])
 
-    budget = BUDGETS["simulation_evaluations"] if budget is None else int(budget)
+    budget = BUDGETS["reference_evaluations"] if budget is None else int(budget)
     evaluations = 0
 
     def rhs(_, y):

@@ -11,17 +11,16 @@ over stacked rows, without fused multiply-adds, so the verdicts are the same
 bit for bit.
 
 Compiled by numba for their one signature (C-contiguous float64 arrays) when
-this module is imported, and cached on disk (next to this file, else in
-numba's user cache directory, or ``$NUMBA_CACHE_DIR``): an installation
-compiles them once (about 1 s), later processes load them; where no cache
-directory can be written, every process compiles them. Import this module
+this module is imported, and cached on disk (:mod:`redesign.analysis.compiled`):
+an installation compiles them once (about 1 s). Import this module
 only where a kernel is called: importing numba and loading the kernels cost
 about 0.5 s (:func:`redesign.analysis.stability.is_schur_stable` decides when
 that pays).
 """
 
-import numba
 import numpy as np
+
+from .compiled import compiled
 
 #: Polynomials reduced side by side (one coefficient row of 32 doubles is four
 #: 512-bit vector registers). Measured on 20 001 quartics x 24 bisection steps:
@@ -29,19 +28,7 @@ import numpy as np
 LANES = 32
 
 
-def _compiled(signature=None):
-    """``numba.njit`` with the kernels' options (no GIL held, IEEE division), cached on
-    disk where numba finds a writable cache directory, else compiled in each process."""
-    def decorate(func):
-        options = {"nogil": True, "error_model": "numpy"}
-        try:
-            return numba.njit(signature, cache=True, **options)(func)
-        except RuntimeError:  # "cannot cache function ...: no locator available"
-            return numba.njit(signature, **options)(func)
-    return decorate
-
-
-@_compiled()
+@compiled()
 def _reduce(b, good, k):
     """Schur-Cohn reduction of the ``LANES`` polynomials in ``b`` (rows: coefficients).
 
@@ -71,7 +58,7 @@ def _reduce(b, good, k):
                     b[i, lane] -= k[lane] * b[j, lane]
 
 
-@_compiled()
+@compiled()
 def _load(coeffs, start, a):
     """Copy polynomials ``start ...`` of ``coeffs`` (N, n+1) into the columns of ``a``;
     columns past the end repeat polynomial ``start`` (their verdicts are not used)."""
@@ -82,7 +69,7 @@ def _load(coeffs, start, a):
             a[i, lane] = coeffs[row, i]
 
 
-@_compiled("void(float64[:, ::1], boolean[::1])")
+@compiled("void(float64[:, ::1], boolean[::1])")
 def schur_verdicts(coeffs, out):
     """``out[j]`` = every root of polynomial ``j`` of ``coeffs`` (N, n+1) has modulus < 1."""
     N, n1 = coeffs.shape
@@ -96,7 +83,7 @@ def schur_verdicts(coeffs, out):
             out[start + lane] = good[lane]
 
 
-@_compiled("void(float64[:, ::1], float64[::1], float64[::1], int64)")
+@compiled("void(float64[:, ::1], float64[::1], float64[::1], int64)")
 def bisect_radii(coeffs, lower, upper, steps):
     """Brackets ``[lower[j], upper[j]]`` of the largest root modulus of every polynomial.
 

@@ -172,8 +172,8 @@ class FrictionSimulationKind(KindBase):
                         "; ".join(cut) or "all ran to t_end")] + _checks(d["cases"], params)
         return Result(**verdict(checks), gains={}, cases=cases,
                       tables={"responses": table(COLUMNS, rows)},
-                      solver={"name": "LSODA with gimbal-rate reversal events",
-                              "time_s": time.perf_counter() - t0},
+                      solver={"name": "Dormand-Prince 5(4), compiled, with gimbal-rate "
+                                      "reversal events", "time_s": time.perf_counter() - t0},
                       verification=checks, **base)
 
 
