@@ -112,8 +112,8 @@ def limited_weighting_candidates(mats, limit, free_gains=None, points=POINTS,
         ``grid_points`` (admissible points evaluated).
     """
     from scipy.linalg import lstsq, null_space
-    from scipy.optimize import minimize
 
+    from ..analysis import search_kernel
     from .weighting import characteristic_map, radii_for_weightings
 
     c_ol, Qi, w, w0 = _affine_family(mats)
@@ -131,13 +131,8 @@ def limited_weighting_candidates(mats, limit, free_gains=None, points=POINTS,
             y0 = lstsq(Ag[j][None, :], [np.sign(g) * limit - bg[j]])[0]
             grids.append((y0, null_space(Ag[j][None, :])))
     L = characteristic_map(mats)
-
-    def radius(y):
-        return float(np.abs(polynomial_roots(np.r_[1.0, c0 + N @ y])).max())
-
-    def excess(y):
-        return max(0.0, float(np.abs(Ag @ y + bg).max()) / limit - 1.0)
-
+    companion = np.zeros((n, n))
+    companion[np.arange(1, n), np.arange(n - 1)] = 1.0
     found, best, count = [], np.inf, 0
     for y0, P in grids:
         Z = _polytope_grid(A_ub @ P, b_ub - A_ub @ y0, _thinnest_first(Ag @ P), points)
@@ -146,11 +141,15 @@ def limited_weighting_candidates(mats, limit, free_gains=None, points=POINTS,
         C = c0 + (y0 + Z @ P.T) @ N.T
         rho = np.abs(polynomial_roots(np.hstack([np.ones((len(C), 1)), C]))).max(axis=1)
         best, count = min(best, float(rho.min())), count + len(Z)
+        # the root radius on the face plus 10x the relative gain excess, by the compiled
+        # Nelder-Mead (search_kernel.face_radius)
+        vectors = tuple(np.ascontiguousarray(a, float) for a in (y0, c0, bg))
+        matrices = tuple(np.ascontiguousarray(a, float) for a in (P, N, Ag)) + (companion,)
         for k in np.argsort(rho)[:refined]:
-            res = minimize(lambda z: radius(y0 + P @ z) + 10.0 * excess(y0 + P @ z), Z[k],
-                           method="Nelder-Mead",
-                           options={"xatol": 1e-11, "fatol": 1e-13, "maxiter": 3000})
-            H = _weighting(L, c0 + N @ (y0 + P @ res.x))
+            x, _, _, _ = search_kernel.nelder_mead(search_kernel.FACE, vectors, matrices,
+                                                   float(limit), np.array(Z[k], float), 1e-11,
+                                                   1e-13, 3000)
+            H = _weighting(L, c0 + N @ (y0 + P @ x))
             found.append((float(radii_for_weightings(L, H[None, :])[0]), H))
     found.sort(key=lambda item: item[0])
     return {"H": np.array([h for _, h in found]).reshape(len(found), n),

@@ -100,6 +100,7 @@ class OptimalHKind(KindBase):
         if jobs > 1:  # forked workers share what is imported here instead of each importing it
             import casadi, flint, mpmath, scipy.optimize  # noqa: F401, E401
 
+            from ..analysis import search_kernel  # noqa: F401
             from ..design import weighting, weighting_polish, weighting_search  # noqa: F401
         stream = (pool_map(_schedule_row, tasks, jobs) if jobs > 1
                   else (_schedule_row(*task) for task in tasks))
@@ -378,39 +379,26 @@ def _polish_radius(mats, L, res, limit, samples, exact, radii_of):
     set adds its best points (:mod:`redesign.design.weighting_search`). Nelder-Mead on
     the sphere polishes the best.
     """
-    from scipy.optimize import minimize
-
-    from ..analysis.stability import eigenvalues
+    from ..analysis import search_kernel
     from ..design.digital import gains_for_weightings
     from ..design.weighting import sample_weightings
 
-    theta, D = mats["theta"][:, 0], mats["D"]
+    theta = np.ascontiguousarray(mats["theta"][:, 0], float)
     n = L.shape[1]
     companion = np.zeros((n, n))
     companion[np.arange(1, n), np.arange(n - 1)] = 1.0
     by_map = exact is not None
+    mode = search_kernel.BY_MAP if by_map else search_kernel.PHI
+    vectors = (theta, theta, theta)
+    matrices = tuple(np.ascontiguousarray(a, float) for a in (mats["D"], mats["phi"], L))
+    matrices += (companion,)
 
     def achieved(h):
-        # gains_for_weightings and radii_for_weightings (or weighting_inputs.radii) of
-        # one h, written out: the same floating-point operations without the stacking
-        # (Nelder-Mead calls this ~1e5 times per schedule; the stacked calls' overhead
-        # was most of its cost)
-        h = (np.asarray(h, float) / np.linalg.norm(h))[None, :]
-        den = (h @ theta)[0]
-        if den == 0.0:
-            return np.inf
-        G = (h @ D)[0] / den
-        if not np.all(np.isfinite(G)):
-            return np.inf
-        excess = max(0.0, float(np.abs(G).max()) / limit - 1.0 - 1e-9)  # as _within
-        if not by_map:
-            M = mats["phi"] - np.outer(theta, G)
-            return float(np.abs(eigenvalues(M)).max()) + 10.0 * excess
-        c = (h @ L.T)[0]
-        if not abs(c[0]) > 1e-14 * np.abs(c).max():
-            return np.nan
-        companion[0] = -c[1:] / c[:1]
-        return float(np.abs(eigenvalues(companion)).max()) + 10.0 * excess
+        # the radius of radii_for_weightings (by_map) or weighting_inputs.radii of one h
+        # plus the gain-excess penalty, compiled with the Nelder-Mead that calls it ~1e5
+        # times per schedule (search_kernel.weighting_radius)
+        return search_kernel.objective(mode, np.array(h, float).ravel(), vectors, matrices,
+                                       float(limit))
 
     Hs, rho_s = sample_weightings(L, samples, seed=1, radii=radii_of)
     G_s = gains_for_weightings(mats, Hs)
@@ -453,10 +441,11 @@ def _polish_radius(mats, L, res, limit, samples, exact, radii_of):
     # LST schedule, 3 of the DC motor's), and each polish is ~1000 radius evaluations
     starts = sorted((min(g, key=achieved) for g in groups if g), key=achieved)[:2]
     for start in starts:
-        polished = minimize(achieved, start, method="Nelder-Mead",
-                            options={"xatol": 1e-10, "fatol": 1e-12, "maxiter": 500})
-        if polished.fun < achieved(best) and _within(mats, polished.x, limit):
-            best = polished.x
+        x, fun, _, _ = search_kernel.nelder_mead(mode, vectors, matrices, float(limit),
+                                                 np.array(start, float).ravel(), 1e-10, 1e-12,
+                                                 500)
+        if fun < achieved(best) and _within(mats, x, limit):
+            best = x
     best = best / np.linalg.norm(best)
     value = float(radii_of(best[None, :])[0])
     if not np.isfinite(value) or not _within(mats, best, limit):

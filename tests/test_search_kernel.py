@@ -1,0 +1,128 @@
+"""The compiled Nelder-Mead and its objectives (redesign.analysis.search_kernel)."""
+
+import numpy as np
+import pytest
+from hypothesis import example, given, settings, strategies as st
+from scipy.optimize import minimize
+
+from redesign.analysis import search_kernel as sk
+from redesign.analysis.stability import eigenvalues, polynomial_roots
+
+
+def _radius(M):
+    e = eigenvalues(M)
+    return float(np.hypot(e.real, e.imag).max())
+
+
+def _python_weighting_radius(h, theta, D, phi, limit):
+    """weighting_radius (mode PHI) in Python floats, operation for operation."""
+    n, m = len(h), D.shape[1]
+    norm = 0.0
+    for i in range(n):
+        norm += h[i] * h[i]
+    norm = np.sqrt(norm)
+    u = [h[i] / norm for i in range(n)]
+    den = 0.0
+    for i in range(n):
+        den += u[i] * theta[i]
+    if den == 0.0:
+        return np.inf
+    G, worst = np.empty(m), 0.0
+    for j in range(m):
+        acc = 0.0
+        for i in range(n):
+            acc += u[i] * D[i, j]
+        G[j] = acc / den
+        worst = max(worst, abs(G[j]))
+    excess = max(0.0, worst / limit - 1.0 - 1e-9)
+    M = np.empty((m, m))
+    for i in range(m):
+        for j in range(m):
+            M[i, j] = phi[i, j] - theta[i] * G[j]
+    return _radius(M) + 10.0 * excess
+
+
+def _loop(seed):
+    rng = np.random.default_rng(seed)
+    phi = rng.normal(size=(4, 4)) * 0.5
+    theta, D = rng.normal(size=4), rng.normal(size=(4, 4))
+    return phi, theta, D
+
+
+def test_matrix_radius_is_the_numpy_route_bit_for_bit():
+    """dgeev through numba and through scipy's wrapper give the same eigenvalues, and the
+    same hypot of them, on 2000 random and companion matrices of order 2 to 6."""
+    rng = np.random.default_rng(3)
+    for trial in range(2000):
+        n = int(rng.integers(2, 7))
+        M = rng.normal(size=(n, n)) * 10.0 ** rng.uniform(-3, 3)
+        if trial % 2:
+            M = np.zeros((n, n))
+            M[np.arange(1, n), np.arange(n - 1)] = 1.0
+            M[0] = rng.normal(size=n)
+        assert sk.matrix_radius(M) == _radius(M)
+    assert sk.matrix_radius(np.array([[np.nan, 0.0], [0.0, 1.0]])) == np.inf
+
+
+@settings(max_examples=3, deadline=None)
+@given(seed=st.integers(0, 10_000), limit=st.sampled_from([0.5, 2.0, 1e6]))
+@example(seed=3, limit=2.0)  # about 90 shrinks in 500 iterations
+@example(seed=15, limit=0.5)
+def test_nelder_mead_is_scipys_step_for_step(seed, limit):
+    """On an objective computed bit for bit alike in Python and compiled code, scipy's
+    Nelder-Mead and the compiled one visit the same vertices: the same end point, value,
+    iteration and evaluation counts (exact equality; a gain limit that binds, or not;
+    the two examples shrink the simplex often)."""
+    phi, theta, D = _loop(seed)
+    x0 = np.random.default_rng(seed + 1).normal(size=4)
+    vectors = (theta, theta, theta)
+    matrices = (D, phi, np.zeros((5, 4)), np.zeros((4, 4)))
+    x, fun, nit, nfev = sk.nelder_mead(sk.PHI, vectors, matrices, limit, x0, 1e-10, 1e-12, 500)
+    res = minimize(_python_weighting_radius, x0, args=(theta, D, phi, limit),
+                   method="Nelder-Mead", options={"xatol": 1e-10, "fatol": 1e-12, "maxiter": 500})
+    assert np.array_equal(x, res.x) and fun == res.fun
+    assert (nit, nfev) == (res.nit, res.nfev)
+
+
+def test_objectives_are_the_numpy_routes():
+    """weighting_radius against gains_for_weightings and eigenvalues (PHI) and against the
+    roots of L h (BY_MAP); face_radius against polynomial_roots; 1e-12 relative (sums in
+    another order; simple roots)."""
+    from redesign.design.digital import gains_for_weightings
+
+    rng = np.random.default_rng(5)
+    phi, theta, D = _loop(5)
+    mats = {"phi": phi, "theta": theta[:, None], "D": D}
+    L = rng.normal(size=(5, 4))
+    companion = np.zeros((4, 4))
+    companion[np.arange(1, 4), np.arange(3)] = 1.0
+    vectors, matrices = (theta, theta, theta), (D, phi, L, companion)
+    for _ in range(200):
+        h = rng.normal(size=4)
+        G = gains_for_weightings(mats, (h / np.linalg.norm(h))[None, :])[0]
+        excess = max(0.0, np.abs(G).max() / 3.0 - 1.0 - 1e-9)
+        by_phi = _radius(phi - np.outer(theta, G)) + 10 * excess
+        assert sk.objective(sk.PHI, h, vectors, matrices, 3.0) == pytest.approx(by_phi, rel=1e-12)
+        c = L @ (h / np.linalg.norm(h))
+        by_map = np.abs(polynomial_roots(c)).max() + 10 * excess
+        assert sk.objective(sk.BY_MAP, h, vectors, matrices, 3.0) == pytest.approx(by_map,
+                                                                                   rel=1e-12)
+    y0, c0, bg = rng.normal(size=3), rng.normal(size=4) * 0.3, rng.normal(size=2)
+    P, N, Ag = rng.normal(size=(3, 2)), rng.normal(size=(4, 3)) * 0.3, rng.normal(size=(2, 3))
+    for _ in range(200):
+        z = rng.normal(size=2)
+        y = y0 + P @ z
+        expected = (np.abs(polynomial_roots(np.r_[1.0, c0 + N @ y])).max()
+                    + 10 * max(0.0, np.abs(Ag @ y + bg).max() / 1.5 - 1.0))
+        got = sk.objective(sk.FACE, z, (y0, c0, bg), (P, N, Ag, companion.copy()), 1.5)
+        assert got == pytest.approx(expected, rel=1e-12)
+
+
+def test_nan_and_ties_are_sorted_as_numpy_sorts_them():
+    """A vertex whose value is NaN sorts last and makes the reported value NaN, as scipy's
+    np.min over the simplex does; equal values keep their order."""
+    sim = np.array([[3.0], [1.0], [2.0], [4.0]])
+    fsim = np.array([np.nan, 1.0, 1.0, 0.5])
+    sk._sort(sim, fsim, np.empty(1))
+    assert np.array_equal(sim[:, 0], [4.0, 1.0, 2.0, 3.0])
+    assert fsim[:3].tolist() == [0.5, 1.0, 1.0] and np.isnan(fsim[3])
