@@ -18,7 +18,6 @@ docs/performance.md.
 Run: ``python benchmarks/bench_friction.py [--repeat 3] [--write]``
 """
 
-import argparse
 import datetime
 import os
 import platform
@@ -178,18 +177,10 @@ def report(rows, start, repeat):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--write", action="store_true", help="update docs/performance.md")
-    args = parser.parse_args()
-    rows, start = measure(args.repeat)
-    section = report(rows, start, args.repeat)
-    print(section)
-    if args.write:
-        from perfdoc import write_section
+    from perfdoc import command_line
 
-        print(f"\nwrote {write_section('bench_friction', 'Friction simulations', section)}")
-
+    command_line(__doc__.splitlines()[0], "bench_friction", "Friction simulations",
+                 lambda args: report(*measure(args.repeat), args.repeat), repeat=3)
 
 if __name__ == "__main__":
     main()

@@ -18,7 +18,6 @@ replaces the section "Nelder-Mead polish" of docs/performance.md.
 Run: ``python benchmarks/bench_search.py [--repeat 3] [--write]``
 """
 
-import argparse
 import datetime
 import os
 import platform
@@ -122,17 +121,10 @@ def report(rows, repeat):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--write", action="store_true", help="update docs/performance.md")
-    args = parser.parse_args()
-    section = report(measure(args.repeat), args.repeat)
-    print(section)
-    if args.write:
-        from perfdoc import write_section
+    from perfdoc import command_line
 
-        print(f"\nwrote {write_section('bench_search', 'Nelder-Mead polish', section)}")
-
+    command_line(__doc__.splitlines()[0], "bench_search", "Nelder-Mead polish",
+                 lambda args: report(measure(args.repeat), args.repeat), repeat=3)
 
 if __name__ == "__main__":
     main()

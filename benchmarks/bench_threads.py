@@ -13,7 +13,6 @@ Prints the figures and ratios, and with ``--write`` replaces the section
 Run: ``python benchmarks/bench_threads.py [--calls 2000] [--write]``
 """
 
-import argparse
 import datetime
 import multiprocessing
 import os
@@ -87,18 +86,10 @@ def report(default_threads, out, calls):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--calls", type=int, default=2000)
-    parser.add_argument("--write", action="store_true", help="update docs/performance.md")
-    args = parser.parse_args()
-    threads, out = measure(args.calls)
-    section = report(threads, out, args.calls)
-    print(section)
-    if args.write:
-        from perfdoc import write_section
+    from perfdoc import command_line
 
-        print(f"\nwrote {write_section('bench_threads', 'BLAS threads', section)}")
-
+    command_line(__doc__.splitlines()[0], "bench_threads", "BLAS threads",
+                 lambda args: report(*measure(args.calls), args.calls), calls=2000)
 
 if __name__ == "__main__":
     main()

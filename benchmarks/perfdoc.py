@@ -20,3 +20,19 @@ def write_section(key, heading, section):
         text = text.rstrip() + f"\n\n## {heading}\n\n" + block + "\n"
     DOC.write_text(text)
     return DOC
+
+
+def command_line(description, key, heading, section, **defaults):
+    """A benchmark's command line: an integer option per ``defaults`` (name -> default)
+    and ``--write``. Prints ``section(args)`` and, with ``--write``, puts it in its block."""
+    import argparse
+
+    parser = argparse.ArgumentParser(description=description)
+    for name, default in defaults.items():
+        parser.add_argument(f"--{name}", type=int, default=default)
+    parser.add_argument("--write", action="store_true", help="update docs/performance.md")
+    args = parser.parse_args()
+    text = section(args)
+    print(text)
+    if args.write:
+        print(f"\nwrote {write_section(key, heading, text)}")
