@@ -14,7 +14,10 @@ without bounds or adaptive coefficients (reflection 1, expansion 2, contraction
 after ``maxiter`` iterations), step for step: the same vertices in the same
 order, ties and NaN sorted as numpy's ``argsort`` sorts them (stable, NaN last).
 The eigenvalues are LAPACK's ``dgeev`` through numba, the routine that
-:func:`redesign.analysis.stability.eigenvalues` calls; the objectives' sums and
+:func:`redesign.analysis.stability.eigenvalues` calls (by numba's internal
+binding, the one behind its ``np.linalg.eigvals``, which for real input
+refuses complex eigenvalues with numpy < 2.5; ``tests/test_search_kernel.py``
+checks the values against scipy's bit for bit); the objectives' sums and
 products are written out in a fixed order, so they may differ from numpy's
 BLAS-backed ones in the last bit. Compiled on first use and cached on disk
 (:mod:`redesign.analysis.compiled`).
