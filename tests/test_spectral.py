@@ -160,6 +160,16 @@ def test_start_lattice_is_capped_by_a_halton_sample():
     assert np.all((cube < 0.5).any(axis=0) & (cube > 0.5).any(axis=0))
 
 
+@pytest.mark.parametrize("dimension", [1, 3, 6])
+def test_halton_is_scipys_unscrambled_sequence_bit_for_bit(dimension):
+    """spectral.halton against scipy.stats.qmc.Halton(scramble=False) over 4097 points
+    (exact equality: the start points, and so the IPOPT runs, stay those of scipy's)."""
+    from scipy.stats import qmc
+
+    expected = qmc.Halton(dimension, scramble=False).random(4097)
+    assert np.array_equal(spectral.halton(dimension, 4097), expected)
+
+
 def test_three_variable_optimum_survives_the_verification():
     """Lag/TAUROD, tau_th and TAUROD together: verified optimal, and its radius no larger
     than the two-variable optimum at TAUROD = 1.5 s (a superset of the designs, 1e-9)."""

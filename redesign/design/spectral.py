@@ -211,9 +211,31 @@ def start_lattice(dimension, per_axis):
         frac = (np.arange(per_axis) + 0.5) / per_axis
         return np.stack([m.ravel() for m in np.meshgrid(*([frac] * dimension),
                                                         indexing="ij")], -1)
-    from scipy.stats import qmc
+    return halton(dimension, MAX_LATTICE + 1)[1:]  # skip 0
 
-    return qmc.Halton(dimension, scramble=False).random(MAX_LATTICE + 1)[1:]  # skip 0
+
+def halton(dimension, count):
+    """The first ``count`` points of the unscrambled Halton sequence: the radical
+    inverses of 0, 1, ... in the first ``dimension`` primes.
+
+    Bit for bit ``scipy.stats.qmc.Halton(dimension, scramble=False).random(count)``
+    (the same digit sums in the same order), without importing ``scipy.stats``,
+    which takes longer than a P66 solve (1.2 s on a 2-core machine).
+    """
+    primes, k = [], 2
+    while len(primes) < dimension:
+        if all(k % p for p in primes):
+            primes.append(k)
+        k += 1
+    points = np.zeros((count, dimension))
+    for j, base in enumerate(primes):
+        q = np.arange(count)
+        weight = 1.0 / base
+        while q.any():
+            points[:, j] += (q % base) * weight
+            weight /= base
+            q //= base
+    return points
 
 
 def minimise_spectral_radius(model, params, variables, bounds, starts_per_axis=4,
