@@ -59,8 +59,7 @@ def compiled_polish(mats, L, limit, x0):
     from redesign.analysis import search_kernel as sk
 
     n = L.shape[1]
-    companion = np.zeros((n, n))
-    companion[np.arange(1, n), np.arange(n - 1)] = 1.0
+    companion = sk.companion_workspace(n)
     theta = np.ascontiguousarray(mats["theta"][:, 0])
     matrices = (np.ascontiguousarray(mats["D"]), np.ascontiguousarray(mats["phi"]),
                 np.ascontiguousarray(L), companion)

@@ -165,6 +165,14 @@ def face_radius(z, vectors, matrices, limit):
     return matrix_radius(companion) + 10.0 * max(0.0, worst / limit - 1.0)
 
 
+def companion_workspace(n):
+    """The n x n companion matrix whose first row the ``BY_MAP`` and ``FACE`` objectives
+    fill (ones on the subdiagonal), passed as the last of their ``matrices``."""
+    companion = np.zeros((n, n))
+    companion[np.arange(1, n), np.arange(n - 1)] = 1.0
+    return companion
+
+
 #: Objectives of :func:`nelder_mead` (``mode``).
 PHI, BY_MAP, FACE = 0, 1, 2
 

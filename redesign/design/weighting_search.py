@@ -131,8 +131,7 @@ def limited_weighting_candidates(mats, limit, free_gains=None, points=POINTS,
             y0 = lstsq(Ag[j][None, :], [np.sign(g) * limit - bg[j]])[0]
             grids.append((y0, null_space(Ag[j][None, :])))
     L = characteristic_map(mats)
-    companion = np.zeros((n, n))
-    companion[np.arange(1, n), np.arange(n - 1)] = 1.0
+    companion = search_kernel.companion_workspace(n)
     found, best, count = [], np.inf, 0
     for y0, P in grids:
         Z = _polytope_grid(A_ub @ P, b_ub - A_ub @ y0, _thinnest_first(Ag @ P), points)

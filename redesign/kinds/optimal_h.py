@@ -385,8 +385,7 @@ def _polish_radius(mats, L, res, limit, samples, exact, radii_of):
 
     theta = np.ascontiguousarray(mats["theta"][:, 0], float)
     n = L.shape[1]
-    companion = np.zeros((n, n))
-    companion[np.arange(1, n), np.arange(n - 1)] = 1.0
+    companion = search_kernel.companion_workspace(n)
     by_map = exact is not None
     mode = search_kernel.BY_MAP if by_map else search_kernel.PHI
     vectors = (theta, theta, theta)
