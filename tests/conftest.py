@@ -13,6 +13,17 @@ from redesign.parallel import prepare_process
 prepare_process()  # as the CLI does: one BLAS thread for small matrices, a calm allocator
 _SOLVED = {}
 
+#: Set in the workers of pytest-xdist: there the cores are the workers'.
+XDIST = bool(os.environ.get("PYTEST_XDIST_WORKER"))
+if XDIST:
+    # a solve in a test worker does not start a pool of its own (the tests that test
+    # the pool set $REDESIGN_JOBS themselves)
+    os.environ.setdefault("REDESIGN_JOBS", "1")
+
+#: Directory in which the xdist workers of one run share their solved problems.
+_SHARED = []
+#: Longest wait for a problem another worker is solving (s); the longest takes ~15 s.
+SHARED_WAIT_S = 900.0
 
 
 def _solve_named(name):
@@ -20,19 +31,83 @@ def _solve_named(name):
     return name, (problem, solve_problem(problem))
 
 
-#: Set in the workers of pytest-xdist: there the cores are the workers'.
-XDIST = bool(os.environ.get("PYTEST_XDIST_WORKER"))
+@pytest.fixture(scope="session", autouse=True)
+def _shared_solutions(tmp_path_factory):
+    """Under pytest-xdist: the run's shared directory (the parent of every worker's
+    temporary directory, as pytest-xdist documents for fixtures run once)."""
+    if XDIST:
+        folder = tmp_path_factory.getbasetemp().parent / "solved-named-problems"
+        folder.mkdir(exist_ok=True)
+        _SHARED[:] = [folder]
+
+
+def _claim(name):
+    """True for the one worker that creates ``name``'s claim file (an atomic create)."""
+    try:
+        os.close(os.open(_SHARED[0] / f"{name}.claim", os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+    except FileExistsError:
+        return False
+    return True
+
+
+def _publish(name, value):
+    import pickle
+
+    partial = _SHARED[0] / f"{name}.{os.getpid()}.partial"
+    partial.write_bytes(pickle.dumps(value))
+    os.replace(partial, _SHARED[0] / f"{name}.pickle")  # readers never see half a file
+
+
+def _fetch(name):
+    import pickle
+    import time
+
+    path = _SHARED[0] / f"{name}.pickle"
+    deadline = time.monotonic() + SHARED_WAIT_S
+    while not path.exists():
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"{name}: no solved result from the worker that claimed it "
+                               f"within {SHARED_WAIT_S:g} s")
+        time.sleep(0.02)
+    value = pickle.loads(path.read_bytes())
+    if isinstance(value, BaseException):
+        raise RuntimeError(f"{name}: solving it failed in another worker: {value!r}")
+    return value
+
+
+def _solve_shared():
+    """Every named problem solved once among the xdist workers: each worker claims the
+    next unclaimed problem (longest first), solves and publishes it, until none is left."""
+    from redesign.problems.registry import longest_first
+
+    for name in longest_first(sorted(problem_names())):
+        if name in _SOLVED or not _claim(name):
+            continue
+        try:
+            _SOLVED[name] = _solve_named(name)[1]
+        except Exception as exc:  # the waiting worker reports it too
+            _publish(name, exc)
+            raise
+        _publish(name, _SOLVED[name])
 
 
 def solved(name):
     """(problem, result) of a named problem, solved once per test session.
 
     Alone, the first call solves every named problem at once on all cores
-    (the same ``solve_problem`` the CLI calls). Under pytest-xdist the tests
-    that read solved problems share one worker (group ``solved``, see below)
-    and solve there on demand, while the other worker runs the rest.
+    (the same ``solve_problem`` the CLI calls). Under pytest-xdist the workers
+    share the solving: the first call in each worker takes unclaimed problems
+    one by one until all are claimed, and a problem another worker solved is
+    read from the file it published.
     """
-    if not _SOLVED and not XDIST:
+    if name in _SOLVED:
+        return _SOLVED[name]
+    if XDIST:
+        _solve_shared()
+        if name not in _SOLVED:
+            _SOLVED[name] = _fetch(name)
+        return _SOLVED[name]
+    if not _SOLVED:
         from redesign.parallel import pool_map
 
         from redesign.problems.registry import longest_first
@@ -79,26 +154,6 @@ def p66_radius_40(params):
                            [0, 0, 0, 1],
                            [-t["d"], t["K3"], -t["C1"] * t["d"], -t["e"]]])
         return float(max(abs(z) for z in mpmath.eig(F, left=False, right=False)))
-
-
-def _reads_solved(item):
-    import inspect
-
-    if "cached_cli" in getattr(item, "fixturenames", ()):
-        return True
-    try:
-        return "solved(" in inspect.getsource(item.function)
-    except (OSError, TypeError, AttributeError):
-        return False
-
-
-@pytest.hookimpl(tryfirst=True)
-def pytest_collection_modifyitems(session, config, items):
-    """Under pytest-xdist (``--dist loadgroup``): the tests that read solved named
-    problems share one worker, so that each problem is solved once."""
-    for item in items:
-        if _reads_solved(item):
-            item.add_marker(pytest.mark.xdist_group(name="solved"))
 
 
 @pytest.fixture
