@@ -14,6 +14,17 @@ def family(**values):
     return affine_family(lambda k: p66.characteristic_polynomial({**base, "lag_over_taurod": k}))
 
 
+def radii_on_grid(a, b, grid):
+    """Spectral radius of a + k b at every k of ``grid``: numpy's eigenvalues of the stacked
+    companion matrices (what ``np.roots`` does one polynomial at a time)."""
+    family = a[None, :] + grid[:, None] * b[None, :]
+    n = family.shape[1] - 1
+    companion = np.zeros((len(grid), n, n))
+    companion[:, 0, :] = -family[:, 1:] / family[:, :1]
+    companion[:, np.arange(1, n), np.arange(n - 1)] = 1.0
+    return np.abs(np.linalg.eigvals(companion)).max(axis=1)
+
+
 @pytest.mark.parametrize("values", [
     {"tau_e": 0.075, "delta_d": 0.3}, {"tau_e": 0.3}, {"tau_e": 0.075, "tau_th": 0.0},
     {"tau_e": 0.075, "delta_d": 0.0},
@@ -39,7 +50,7 @@ def test_interval_ends_are_the_stability_boundary(values):
         assert rho(end + inward * 1e-7) < 1.0 < rho(end - inward * 1e-7)
     # and a dense grid agrees to its step
     grid = np.linspace(-1.5, 1.5, 30001)
-    stable = grid[np.abs(np.array([np.roots(a + k * b) for k in grid])).max(1) < 1]
+    stable = grid[radii_on_grid(a, b, grid) < 1]
     assert stable.min() == pytest.approx(lo, abs=1e-4)
     assert stable.max() == pytest.approx(hi, abs=1e-4)
 
@@ -53,13 +64,7 @@ def test_random_families_against_a_grid(a, b):
     b = np.array([0.0] + b[:n - 1])
     intervals = stable_intervals(a, b, -3.0, 3.0)
     grid = np.linspace(-3, 3, 1201)
-    # the roots of a + k b at every grid point: numpy's eigenvalues of the companion
-    # matrices (what np.roots does one polynomial at a time; the leading coefficient is 1)
-    family = a[None, :] + grid[:, None] * b[None, :]
-    companion = np.zeros((len(grid), n - 1, n - 1))
-    companion[:, 0, :] = -family[:, 1:]
-    companion[:, np.arange(1, n - 1), np.arange(n - 2)] = 1.0
-    radii = np.abs(np.linalg.eigvals(companion)).max(axis=1)
+    radii = radii_on_grid(a, b, grid)
     for k, rho in zip(grid, radii):
         inside = any(lo < k < hi for lo, hi in intervals)
         if abs(rho - 1.0) > 1e-6:  # skip points on the boundary itself
