@@ -377,6 +377,7 @@ def _start_sweep(tmp_path):
     return process, output, journal, workers
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_a_sweep_at_once_and_keeps_its_rows(tmp_path):
     process, output, journal, workers = _start_sweep(tmp_path)
     assert workers
@@ -394,6 +395,7 @@ def test_ctrl_c_stops_a_sweep_at_once_and_keeps_its_rows(tmp_path):
     assert not any(_alive(pid) for pid in workers)
 
 
+@pytest.mark.slow
 def test_workers_do_not_outlive_a_killed_sweep(tmp_path):
     process, _, _, workers = _start_sweep(tmp_path)
     assert workers

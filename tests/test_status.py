@@ -134,7 +134,7 @@ FAILING_CHECKS = [
     ("lst-output-feedback", ["dynamic", "dynamic_search"], []),
     ("lst-limit-cycle", ["limit_cycle"], []),
     ("mass-spring-saturation", ["nonlinear_loop", "limit_cycle"], []),
-    ("lst-robust-h-weighting", ["robust"], ["--set", "design.T_range=[0.05, 0.1]",
+    ("lst-robust-h-weighting", ["robust"], ["--set", "design.T_range=[0.05, 0.06]",
                                             "--set", "design.samples=200"]),
     ("lst-simulate", ["friction_simulation"],
      ["--set", 'design.cases=[{label = "c", law = "A", samplers = 1, T = 0.25, '

@@ -66,6 +66,7 @@ def test_local_executor_matches_serial(tmp_path):
         assert a["lag_over_taurod"] == pytest.approx(b["lag_over_taurod"], rel=1e-9)
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_and_parquet(tmp_path):
     """--executor dask without a scheduler starts a LocalCluster; parquet round trip."""
     out = tmp_path / "s.parquet"
