@@ -352,6 +352,23 @@ def test_parametric_p66_is_the_builtin_loop(k2, tau_th, tau_e, delta_d):
                                p66.characteristic_polynomial(builtin), rtol=0, atol=1e-11)
 
 
+def test_one_plant_of_a_parametric_model_is_its_stacked_evaluation():
+    """state_space at scalar parameters (one plant: the matrices built directly, without
+    broadcasting) equals the stacked evaluation at arrays of the same values, bit for
+    bit, on the expressions of Appendix B (exponentials included)."""
+    problem = load_problem(str(P66_PARAM))
+    model, params = problem.model, problem.model_params
+    rng = np.random.default_rng(4)
+    values = {"k2": rng.uniform(-1.5, 1.5, 9), "tau_e": rng.uniform(0.02, 0.5, 9),
+              "delta_d": rng.uniform(0.0, 0.9, 9)}
+    A_all, B_all = model.state_space({**params, **values})
+    assert A_all.shape == (9, 4, 4)
+    for i in range(9):
+        A, B = model.state_space({**params, **{k: float(v[i]) for k, v in values.items()}})
+        assert A.shape == (4, 4) and np.array_equal(A, A_all[i])
+        assert np.array_equal(B, np.broadcast_to(B_all, (9, *B.shape))[i])
+
+
 def test_parametric_p66_reaches_the_builtin_optimum():
     """min-spectral-radius on the parametric file: the optimum of p66-min-spectral-radius.
 

@@ -152,6 +152,10 @@ def test_stacked_scenarios_score_as_one_at_a_time(h, T, j_v):
     assert rho.tolist() == [r for r, _ in one] and gain.tolist() == [g for _, g in one]
     A, B = lst.state_space({**problem.model_params, "j_v": j_v})
     stack = redesign_matrices_stack(A, B, G0, np.array(periods))
+    # the scenario data leave out the closed loop (one exponential fewer), nothing else
+    plant = redesign_matrices_stack(A, B, G0, np.array(periods), closed_loop=False)
+    assert sorted(plant) == ["D", "phi", "theta"]
+    assert all(np.array_equal(plant[key], stack[key]) for key in plant)
     for k in range(len(periods)):
         theta = stack["theta"][k]
         lead = H @ theta[:, 0]

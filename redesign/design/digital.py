@@ -50,11 +50,13 @@ def redesign_matrices(A, B, G0, T):
     return {k: v[0] for k, v in redesign_matrices_stack(A, B, G0, [T]).items()}
 
 
-def redesign_matrices_stack(A, B, G0, periods):
+def redesign_matrices_stack(A, B, G0, periods, closed_loop=True):
     """:func:`redesign_matrices` at many sampling periods, stacked along the first axis.
 
     Three stacked matrix exponentials in all (plant, closed loop, Van Loan
-    block), whatever the number of periods.
+    block), whatever the number of periods; two with ``closed_loop=False``,
+    which leaves out ``phi_c`` and ``theta_c`` (a local search that needs only
+    phi, theta and D saves the third).
     """
     A = np.asarray(A, float)
     B = np.asarray(B, float)
@@ -63,10 +65,12 @@ def redesign_matrices_stack(A, B, G0, periods):
         raise DimensionError(f"G0 must be {B.shape[1]}x{A.shape[0]}; got {G0.shape}")
     periods = np.asarray(periods, float).ravel()
     phi, theta = zoh_stack(A, B, periods)
-    phi_c, theta_c = zoh_stack(A - B @ G0, B, periods)
     # D by its integral form: the difference phi - phi_c loses digits to cancellation
     # at small T (the two exponentials agree to O(T)); the subtraction is kept as a check
     D = _van_loan_stack(A, B, G0, periods)
+    if not closed_loop:
+        return {"phi": phi, "theta": theta, "D": D}
+    phi_c, theta_c = zoh_stack(A - B @ G0, B, periods)
     return {"phi": phi, "theta": theta, "D": D, "theta_c": theta_c, "phi_c": phi_c}
 
 

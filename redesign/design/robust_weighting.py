@@ -51,9 +51,11 @@ def scenario_data(model, params, G0, names, point):
 
 def scenario_datas(model, params, G0, names, values, periods):
     """:func:`scenario_data` at several periods of one plant (``values`` of ``names``):
-    one stacked ZOH (:func:`redesign.design.digital.redesign_matrices_stack`) for all."""
+    one stacked ZOH (:func:`redesign.design.digital.redesign_matrices_stack`) for all;
+    one input needs no closed-loop matrices (phi_c, theta_c)."""
     A, B = model.state_space({**params, **dict(zip(names, values))})
-    stack = redesign_matrices_stack(A, B, G0, np.asarray(periods, float))
+    stack = redesign_matrices_stack(A, B, G0, np.asarray(periods, float),
+                                    closed_loop=np.shape(B)[-1] > 1)
     out = []
     for k in range(len(stack["phi"])):
         mats = {key: v[k] for key, v in stack.items()}

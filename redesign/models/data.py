@@ -434,6 +434,8 @@ class DataModel:
         p = {k: np.asarray(v, float) if k in self.PARAMETERS else v for k, v in params.items()}
         with np.errstate(all="ignore"):
             rows = self._symbolic(key, p, ex.numpy_functions())
+        if all(p[k].ndim == 0 for k in self.PARAMETERS):  # one plant: no broadcasting
+            return np.array([[float(x) for x in row] for row in rows])
         shape = np.broadcast_shapes(*(np.shape(x) for row in rows for x in row))
         return np.stack([np.stack([np.broadcast_to(np.asarray(x, float), shape) for x in row],
                                   -1) for row in rows], -2)
