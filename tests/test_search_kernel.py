@@ -126,3 +126,61 @@ def test_nan_and_ties_are_sorted_as_numpy_sorts_them():
     sk._sort(sim, fsim, np.empty(1))
     assert np.array_equal(sim[:, 0], [4.0, 1.0, 2.0, 3.0])
     assert fsim[:3].tolist() == [0.5, 1.0, 1.0] and np.isnan(fsim[3])
+
+
+#: P66 box of the three-variable solve (Lag/TAUROD, tau_th, TAUROD), and its parameters.
+P66_VARIABLES = ["lag_over_taurod", "tau_th", "taurod"]
+P66_LO, P66_HI = np.array([-1.5, 0.0, 0.5]), np.array([1.5, 1.0, 3.0])
+
+
+def _p66_objectives(tau_e, delta_d):
+    """verify_optimum's Python objective and the compiled one's data, at one engine."""
+    from redesign.design import spectral
+    from redesign.models import p66
+
+    params = {k: v for k, v in p66.validate({"tau_e": tau_e, "delta_d": delta_d}).items()
+              if k not in P66_VARIABLES}
+    python = spectral.penalised_radius(spectral._radius_function(p66, params, P66_VARIABLES),
+                                       P66_LO, P66_HI)
+    return python, sk.p66_search_data(params, P66_VARIABLES, P66_LO, P66_HI)
+
+
+def test_compiled_exp_is_numpys():
+    """The P66 objective's exponentials: the compiled math.exp and numpy's exp of a float
+    agree bit for bit here (where they do not, the two routes differ in the last bit)."""
+    from redesign.analysis.compiled import compiled
+
+    exp = compiled()(lambda x: np.exp(x))
+    x = np.random.default_rng(2).uniform(-40.0, 5.0, 20_000)
+    assert all(exp(v) == np.exp(v) for v in x)
+
+
+def test_p66_objective_is_the_python_one_bit_for_bit():
+    """p66_radius equals verify_optimum's objective exactly, inside the box and outside it
+    (the penalty), on 3000 points over two engines, and is inf where the loop is not
+    defined (dt = 0 gives no finite coefficients)."""
+    rng = np.random.default_rng(7)
+    for tau_e, delta_d in ((0.075, 0.3), (0.3, 0.0)):
+        python, (vectors, matrices) = _p66_objectives(tau_e, delta_d)
+        for x in P66_LO - 0.5 + rng.random((1500, 3)) * (P66_HI - P66_LO + 1.0):
+            assert sk.objective(sk.P66, x, vectors, matrices, 1.0) == python(x)
+    vectors, matrices = _p66_objectives(0.075, 0.3)[1]
+    base = vectors[0].copy()
+    base[sk.P66_INPUTS.index("dt")] = 0.0
+    assert sk.objective(sk.P66, np.array([0.2, 0.1, 1.5]), (base, *vectors[1:]), matrices,
+                        1.0) == np.inf
+
+
+@settings(max_examples=4, deadline=None)
+@given(seed=st.integers(0, 10_000), engine=st.sampled_from([(0.075, 0.3), (0.3, 0.0)]))
+def test_p66_nelder_mead_is_scipys(seed, engine):
+    """From random starts in and around the box, the compiled Nelder-Mead on the P66
+    objective ends where scipy's ends on verify_optimum's objective, exactly, with the
+    same iteration and evaluation counts (verify_optimum's options)."""
+    python, (vectors, matrices) = _p66_objectives(*engine)
+    x0 = P66_LO - 0.2 + np.random.default_rng(seed).random(3) * (P66_HI - P66_LO + 0.4)
+    x, fun, nit, nfev = sk.nelder_mead(sk.P66, vectors, matrices, 1.0, x0, 1e-9, 1e-8, 4000)
+    res = minimize(python, x0, method="Nelder-Mead",
+                   options={"xatol": 1e-9, "fatol": 1e-8, "maxiter": 4000})
+    assert np.array_equal(x, res.x) and fun == res.fun
+    assert (nit, nfev) == (res.nit, res.nfev)

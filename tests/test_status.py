@@ -3,6 +3,8 @@
 import numpy as np
 import pytest
 
+from conftest import solved
+
 N2 = ["lst-limit-cycle-discrete", "--set", "design.n=2", "--set", "design.continuation=[]",
       "--set", "design.curves={n_phi=[3, 4], phi_points=2, n_zero=[10, 11]}"]
 
@@ -95,8 +97,8 @@ REGION = ["lst-region-placement"]
 
 def test_region_placement_is_optimal_only_if_the_multistart_finds_nothing_better(
         run_cli, monkeypatch):
-    code, out, _ = run_cli("solve", *REGION)
-    assert code == 0 and out.startswith("lst-region-placement: optimal")
+    problem, result = solved(*REGION)  # as solved, unmodified
+    assert result.status == "optimal"
     from redesign.design import min_norm_placement as mnp
 
     # a verification that counts points up to 1 % worse as better must refute it

@@ -30,6 +30,7 @@ from numba.extending import overload
 from numba.np.linalg import _LAPACK, _copy_to_fortran_order, _dummy_liveness_func
 from numba.np.linalg import ensure_lapack, get_blas_kind
 
+from ..models import p66
 from .compiled import compiled
 
 NONZDELT, ZDELT = 0.05, 0.00025  # scipy's initial simplex
@@ -173,16 +174,69 @@ def companion_workspace(n):
     return companion
 
 
+# The P66 loop's arithmetic, compiled as it is written in the model (one source).
+_p66_exponents = compiled()(p66.exponents)
+_p66_terms = compiled()(p66.terms)
+_p66_coefficients = compiled()(p66.coefficients)
+#: The P66 loop inputs, in the order of :func:`p66_search_data`'s parameter vector.
+P66_INPUTS = ("tau_e", "delta_d", "dt", "tau_th", "taurod", "lag_over_taurod")
+
+
+def p66_search_data(params, variables, lo, hi):
+    """``(vectors, matrices)`` of the ``P66`` objective: the P66 parameters ``params``
+    (:data:`P66_INPUTS` but the variables, floats) with ``variables`` (a subset of
+    them) set from x, clipped to the box [lo, hi]."""
+    base = np.array([0.0 if k in variables else float(params[k]) for k in P66_INPUTS])
+    where = np.array([[float(P66_INPUTS.index(v)) for v in variables]])
+    unused = np.zeros((1, 1))
+    return ((base, np.asarray(lo, float), np.asarray(hi, float)),
+            (where, unused, unused, companion_workspace(4)))
+
+
+@compiled()
+def p66_radius(x, vectors, matrices):
+    """Spectral radius of the P66 loop (Appendix B, eq. 3) at x clipped to the box, plus
+    10x the distance (1-norm) of x outside it: ``objective`` of
+    :func:`redesign.design.spectral.verify_optimum`, with the same operations.
+
+    ``vectors = (base, lo, hi)``, ``matrices = (where, -, -, companion)``: the
+    parameters :data:`P66_INPUTS`, the box, the row of parameter indices of the
+    variables, the 4 x 4 companion work matrix.
+    """
+    base, lo, hi = vectors
+    where, companion = matrices[0], matrices[3]
+    p = base.copy()
+    penalty = 0.0
+    for i in range(x.shape[0]):
+        inside = min(max(x[i], lo[i]), hi[i])
+        penalty += abs(x[i] - inside)
+        p[int(where[0, i])] = inside
+    tau_e, dd, dt = p[0], p[1], p[2]
+    a_late, a_early = _p66_exponents(tau_e, dd, dt)
+    K1, K2, K3, C1, C2, d, e = _p66_terms(tau_e, dd, dt, p[3], p[4], p[5],
+                                          math.exp(a_late), math.exp(a_early))
+    c = _p66_coefficients(C1, C2, K3, d, e, dt)
+    radius = np.inf
+    if np.isfinite(c[0]) and np.isfinite(c[1]) and np.isfinite(c[2]) and \
+            np.isfinite(c[3]) and np.isfinite(c[4]) and c[0] != 0.0:
+        for k in range(4):
+            companion[0, k] = -c[k + 1] / c[0]
+        radius = matrix_radius(companion)
+    return radius + 10.0 * penalty
+
+
 #: Objectives of :func:`nelder_mead` (``mode``).
-PHI, BY_MAP, FACE = 0, 1, 2
+PHI, BY_MAP, FACE, P66 = 0, 1, 2, 3
 
 
 @compiled()
 def objective(mode, x, vectors, matrices, limit):
     """:func:`weighting_radius` (``PHI``: from phi - theta G, ``BY_MAP``: from the roots
-    of L h) or :func:`face_radius` (``FACE``) at x."""
+    of L h), :func:`face_radius` (``FACE``) or :func:`p66_radius` (``P66``) at x."""
     if mode == FACE:
         return face_radius(x, vectors, matrices, limit)
+    if mode == P66:
+        return p66_radius(x, vectors, matrices)
     return weighting_radius(x, vectors, matrices, limit, mode == BY_MAP)
 
 

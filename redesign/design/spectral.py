@@ -335,8 +335,53 @@ def _radius_function(model, params, variables):
         companion = np.zeros((n, n))
         companion[0] = -c[1:] / c[0]
         companion[np.arange(1, n), np.arange(n - 1)] = 1.0
-        return float(np.abs(np.linalg.eigvals(companion)).max())
+        # hypot of the parts (the C library's), not numpy's vectorised complex abs: the
+        # compiled route (search_kernel.matrix_radius) takes the same moduli
+        e = np.linalg.eigvals(companion)
+        return float(np.hypot(e.real, e.imag).max())
     return radius
+
+
+def penalised_radius(radius_at, lo, hi):
+    """``x -> radius_at(x clipped to [lo, hi]) + 10 * ||x - clipped||_1``: the objective
+    of :func:`verify_optimum`'s Nelder-Mead, defined on all of R^n."""
+    def objective(x):
+        inside_box = np.clip(x, lo, hi)
+        return radius_at(inside_box) + 10.0 * np.abs(x - inside_box).sum()
+    return objective
+
+
+#: Variables from which the P66 verification's Nelder-Mead is compiled even in a process
+#: that has not imported numba: with two, importing it and loading the kernel (about
+#: 0.7 s here) costs what the 11 runs save; with three the runs cost 1.3 s in Python.
+COMPILED_SEARCH_FROM = 3
+
+
+def _compiled_search(model, params, variables, lo, hi):
+    """The compiled Nelder-Mead's data for ``verify_optimum``'s objective on the P66
+    loop (:func:`redesign.analysis.search_kernel.p66_radius`: the same operations as
+    the objective there, about 30 times cheaper), or None for another model.
+
+    With fewer than :data:`COMPILED_SEARCH_FROM` variables only where numba is
+    already imported. The two routes agree bit for bit where numpy's ``exp`` of a
+    float is the C library's (``tests/test_search_kernel.py`` checks it here); a
+    numpy build with its own vectorised exp may differ in the last bit.
+    """
+    import sys
+
+    from ..models import p66
+
+    if getattr(model, "characteristic_coefficients", None) is not p66.characteristic_coefficients:
+        return None
+    if len(variables) < COMPILED_SEARCH_FROM and "numba" not in sys.modules:
+        return None  # importing numba and loading the kernel would cost what it saves
+    from ..analysis import search_kernel
+
+    inputs = search_kernel.P66_INPUTS
+    if not set(variables) <= set(inputs) or \
+            not all(k in params or k in variables for k in inputs):
+        return None
+    return search_kernel.p66_search_data(params, variables, lo, hi)
 
 
 def grid_radii(model, params, variables, bounds, counts):
@@ -511,22 +556,28 @@ def verify_optimum(model, params, variables, bounds, x_opt, radius, grid_counts,
     if len(variables) == 1:
         best_nm, best_x, name = _refine_grid_minima(radius_at, points[:, 0], rho_grid)
     else:
-        def objective(x):
-            inside_box = np.clip(x, lo, hi)
-            return radius_at(inside_box) + 10.0 * np.abs(x - inside_box).sum()
-
+        objective = penalised_radius(radius_at, lo, hi)
         order = np.argsort(rho_grid)
         seeds = [points[i] for i in order[:5]]
         rng = np.random.default_rng(seed)
         seeds += list(lo + rng.random((random_starts, len(variables))) * (hi - lo))
         best_nm, best_x = np.inf, x_opt
+        search = _compiled_search(model, params, variables, lo, hi)
         # converged once the radius is known to a tenth of the margin a competitor
         # must beat (tol): finer tolerances only prolong the runs around a kink
         for x0 in seeds:
-            res = minimize(objective, x0, method="Nelder-Mead",
-                           options={"xatol": 1e-9, "fatol": 0.1 * tol, "maxiter": 4000})
-            if res.fun < best_nm:
-                best_nm, best_x = float(res.fun), np.clip(res.x, lo, hi)
+            if search is None:
+                res = minimize(objective, x0, method="Nelder-Mead",
+                               options={"xatol": 1e-9, "fatol": 0.1 * tol, "maxiter": 4000})
+                x_end, f_end = res.x, res.fun
+            else:
+                from ..analysis import search_kernel
+
+                x_end, f_end, _, _ = search_kernel.nelder_mead(
+                    search_kernel.P66, *search, 1.0, np.array(x0, float), 1e-9, 0.1 * tol,
+                    4000)
+            if f_end < best_nm:
+                best_nm, best_x = float(f_end), np.clip(x_end, lo, hi)
         name = f"Nelder-Mead multistart ({len(seeds)} starts) finds nothing better"
     checks.append({"name": name,
                    "value": best_nm, "passed": bool(best_nm >= radius - tol),

@@ -114,15 +114,44 @@ def loop_terms(params, exp=np.exp):
         ``K1, K2, K3, C1, C2, d, e`` (eq. B.14, B.18, B.19).
     """
     tau_e, dd, dt = params["tau_e"], params["delta_d"], params["dt"]
-    K1 = (dd + params["tau_th"]) / dt
-    K2 = params["lag_over_taurod"]
-    K3 = 1.0 / params["taurod"]
-    late = exp(-(dt - dd) / tau_e)
-    C1 = 1.0 + tau_e / dt * (exp(-(2.0 * dt - dd) / tau_e) - late)
+    late, early = (exp(a) for a in exponents(tau_e, dd, dt))
+    K1, K2, K3, C1, C2, d, e = terms(tau_e, dd, dt, params["tau_th"], params["taurod"],
+                                     params["lag_over_taurod"], late, early)
+    return {"K1": K1, "K2": K2, "K3": K3, "C1": C1, "C2": C2, "d": d, "e": e}
+
+
+# The arithmetic of the loop terms and the coefficients, for any value type (floats,
+# numpy arrays, CasADi symbols) and compiled as it is by numba for the P66
+# verification's Nelder-Mead (:mod:`redesign.analysis.search_kernel`), so both routes
+# do the same operations in the same order.
+
+def exponents(tau_e, dd, dt):
+    """The arguments of the two exponentials of C1 and C2 (B.14): -(dt - dd)/tau_e, then
+    -(2 dt - dd)/tau_e."""
+    return -(dt - dd) / tau_e, -(2.0 * dt - dd) / tau_e
+
+
+def terms(tau_e, dd, dt, tau_th, taurod, lag_over_taurod, late, early):
+    """(K1, K2, K3, C1, C2, d, e) of :func:`loop_terms`, given ``late`` and ``early``, the
+    exponentials of :func:`exponents`."""
+    K1 = (dd + tau_th) / dt
+    K2 = lag_over_taurod
+    K3 = 1.0 / taurod
+    C1 = 1.0 + tau_e / dt * (early - late)
     C2 = 1.0 - dd / dt + tau_e / dt * (late - 1.0)
     d = 1.0 + K2 + K3 * dt
     e = C2 * d + K1 * (1.0 + K2)
-    return {"K1": K1, "K2": K2, "K3": K3, "C1": C1, "C2": C2, "d": d, "e": e}
+    return K1, K2, K3, C1, C2, d, e
+
+
+def coefficients(C1, C2, K3, d, e, dt):
+    """``[1, c1, c2, c3, c4]`` of :func:`characteristic_coefficients` from the terms."""
+    k3h = K3 * dt
+    return (1.0 + 0.0 * e,
+            e - 2.0,
+            1.0 - 2.0 * e + C1 * d + C2 * k3h,
+            e + d - 2.0 * C1 * d + (C1 - C2) * k3h,
+            C1 * d - d + (1.0 - C1) * k3h)
 
 
 def closed_loop_matrices(params):
@@ -178,15 +207,7 @@ def characteristic_coefficients(params, exp=np.exp):
         the last axis, as :func:`characteristic_polynomial` does.
     """
     t = loop_terms(params, exp)
-    C1, C2, K3, d, e = t["C1"], t["C2"], t["K3"], t["d"], t["e"]
-    k3h = K3 * params["dt"]
-    return [
-        1.0 + 0.0 * e,
-        e - 2.0,
-        1.0 - 2.0 * e + C1 * d + C2 * k3h,
-        e + d - 2.0 * C1 * d + (C1 - C2) * k3h,
-        C1 * d - d + (1.0 - C1) * k3h,
-    ]
+    return list(coefficients(t["C1"], t["C2"], t["K3"], t["d"], t["e"], params["dt"]))
 
 
 def characteristic_polynomial(params):
