@@ -2,9 +2,14 @@
 
 The weighting searches (``lst-optimal-h-weighting``'s schedule, the
 limited-gain search) polish the spectral radius of a small closed loop by
-Nelder-Mead, about 1e5 evaluations per schedule. In Python each evaluation
-costs the interpreter's overhead several times over the 4 x 4 eigenvalue
-problem it solves; here the method and the objective are compiled together.
+Nelder-Mead, about 1e5 evaluations per schedule, and the P66 verification
+runs 11 Nelder-Mead searches of the loop's radius (about 8000 evaluations with
+three variables). In Python each evaluation costs the interpreter's overhead
+several times over the 4 x 4 eigenvalue problem it solves; here the method and
+the objective are compiled together. The P66 objective compiles the model's
+own arithmetic (:func:`redesign.models.p66.terms` and its neighbours) and is
+the Python objective bit for bit where numpy's ``exp`` of a float is the C
+library's.
 
 :func:`nelder_mead` is the method of ``scipy.optimize.minimize(method="Nelder-Mead")``
 without bounds or adaptive coefficients (reflection 1, expansion 2, contraction
