@@ -358,13 +358,20 @@ def _alive(pid):
     return state != "Z"
 
 
+def _default_interrupt():
+    """SIGINT as a terminal's foreground job has it: a test run started in the background
+    by a shell (``cmd &``) ignores SIGINT, its children inherit that, and Python then
+    keeps ignoring it."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start_sweep(tmp_path):
     output = tmp_path / "s.csv"
     process = subprocess.Popen(
         [PYTHON, "-m", "redesign", "sweep", "p66-best-lag", "--grid",
          "model.tau_e=0.05:0.3:41", "--grid", "model.delta_d=0:0.3:31", "--jobs", "2",
          "-o", str(output)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        start_new_session=True)
+        start_new_session=True, preexec_fn=_default_interrupt)
     journal = Path(str(output) + ".journal.jsonl")
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and not (journal.exists() and journal.stat().st_size):
