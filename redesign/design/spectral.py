@@ -360,7 +360,7 @@ COMPILED_SEARCH_FROM = 3
 def _compiled_search(model, params, variables, lo, hi):
     """The compiled Nelder-Mead's data for ``verify_optimum``'s objective on the P66
     loop (:func:`redesign.analysis.search_kernel.p66_radius`: the same operations as
-    the objective there, about 30 times cheaper), or None for another model.
+    the objective there, about 20 times cheaper), or None for another model.
 
     With fewer than :data:`COMPILED_SEARCH_FROM` variables only where numba is
     already imported. The two routes agree bit for bit where numpy's ``exp`` of a
