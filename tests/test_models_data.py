@@ -644,42 +644,48 @@ ROBUST_SERVO = SERVO.replace('kind = "lqr"', 'kind = "robust-weighting"').replac
 
 def test_robust_weighting_on_a_users_parametric_plant(tmp_path):
     """One H for T in [0.05, 0.1] s and a +-20 % motor constant on the servo: verified, and
-    a 61 x 41 grid of the box evaluated here by numpy eigenvalues of phi - theta G_W (not the
-    kind's routes) finds nothing above the reported worst case (1e-9) and no gain above
-    the limit 2 max |G0| = 20. (It found 1.8e-6 more at T = 0.05 s, k_t = 1.62 when the
-    verification maximised only from the largest grid values, all round one peak.) The
-    limit is active along a curve of the box here, so the exchange holds the scenario
-    set's gains inside it by a margin (it did not end before). Its minimax is local:
-    1000 random weightings hold one better over the box, and the exchange continued from
-    it (rows with no IPOPT bound) ends 8e-5 lower, with nothing better among the samples."""
+    an 81 x 161 grid of the box evaluated here by numpy eigenvalues of phi - theta G_W (not
+    the kind's routes) finds nothing above the reported worst case beyond the exchange's
+    tolerance (1e-6) and no gain above the limit 2 max |G0| = 20.
+
+    The worst case runs along a ridge at the short end of T near k_t = 1.6 to 1.63, which
+    the exchange's own check (13 x 5 points) missed by 1.4e-5 (so did a 41 x 61 grid
+    here): the kind's denser final check (41 x 21) finds it, and the exchange goes on
+    with that point and that grid. The limit is active along a curve of the box too, so
+    the exchange holds the scenario set's gains inside it by a margin. Its minimax is
+    local: 1000 random weightings hold one better over the box, and the exchange
+    continued from it (rows with no IPOPT bound) ends lower than the IPOPT rounds."""
     from scipy.linalg import expm
 
     result = solve_text(tmp_path, ROBUST_SERVO)
     assert result.status == "optimal", result.message
     assert result.tables["comparison"]["columns"][1:4] == ["h1", "h2", "h3"]
+    checks = {c["name"].split(" (")[0]: c for c in result.verification}
+    assert checks["worst case over a denser grid"]["passed"]
     H = np.array(result.gains["H"])
     G0 = np.array([[10.0, 4.269657522430364, 0.5899542484322242]])
     B = np.array([[0], [0], [10.0]])
     exchange = result.tables["exchange"]
     column = {name: i for i, name in enumerate(exchange["columns"])}
     bounds = [row[column["ipopt_t"]] for row in exchange["rows"]]
-    first = [i for i, b in enumerate(bounds) if np.isnan(b)][0]  # the continuation's rows
+    first = [i for i, b in enumerate(bounds) if np.isnan(b)][0]  # the continuations' rows
     assert exchange["rows"][first - 1][column["gain_margin"]] > 0
     assert (result.objective["value"]
             < exchange["rows"][first - 1][column["verified_worst"]] * (1 - 1e-5))
+    periods = np.geomspace(0.05, 0.1, 81)
     worst, largest = 0.0, 0.0
-    for kt in np.linspace(1.6, 2.4, 41):
+    for kt in np.linspace(1.6, 2.4, 161):
         A = np.array([[0, 1, 0], [0, -0.5, kt], [0, -4.0, -20.0]])
-        for T in np.geomspace(0.05, 0.1, 61):
-            M = np.zeros((4, 4))
-            M[:3, :3], M[:3, 3:] = A * T, B * T
-            E = expm(M)
-            phi, theta = E[:3, :3], E[:3, 3:]
-            D = phi - expm((A - B @ G0) * T)
-            G_W = (H @ D) / (H @ theta[:, 0])
-            worst = max(worst, np.abs(np.linalg.eigvals(phi - theta @ G_W[None, :])).max())
-            largest = max(largest, np.abs(G_W).max())
-    assert worst <= result.objective["value"] * (1 + 1e-9)
+        M = np.zeros((4, 4))
+        M[:3, :3], M[:3, 3:] = A, B
+        E = expm(M[None] * periods[:, None, None])
+        phi, theta = E[:, :3, :3], E[:, :3, 3]
+        D = phi - expm((A - B @ G0)[None] * periods[:, None, None])
+        G_W = (H @ D) / (theta @ H)[:, None]
+        loops = phi - theta[:, :, None] * G_W[:, None, :]
+        worst = max(worst, np.abs(np.linalg.eigvals(loops)).max())
+        largest = max(largest, np.abs(G_W).max())
+    assert worst <= result.objective["value"] * (1 + 1e-6)
     assert largest <= 20.0 * (1 + 1e-6)
 
 

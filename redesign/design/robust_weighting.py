@@ -221,14 +221,16 @@ def minimise_worst_weighting(model, params, G0, names, box, gain_cap, starts, gr
     return _exchange(model, params, G0, names, box, gain_cap, points, solve_round, grid)
 
 
-def continue_from(model, params, G0, names, box, gain_cap, opt, H, grid=(13, 5)):
+def continue_from(model, params, G0, names, box, gain_cap, opt, H, grid=(13, 5), extra=()):
     """The exchange again, one input, from weighting ``H`` on the scenario set of ``opt``
-    (a :class:`RobustWeighting`): each round polishes from ``H``, then from the
-    previous round's weighting, without IPOPT (``ipopt_t`` NaN); rounds are numbered
-    on from ``opt``'s. For a weighting that a check found better over the box than
-    ``opt``: the polish from IPOPT's point ends in a local minimax, and another
-    start can reach a lower one."""
+    (a :class:`RobustWeighting`) and the ``extra`` points ([T, values...]): each round
+    polishes from ``H``, then from the previous round's weighting, without IPOPT
+    (``ipopt_t`` NaN); rounds are numbered on from ``opt``'s. For a weighting that a
+    check found better over the box than ``opt`` (the polish from IPOPT's point ends in
+    a local minimax, and another start can reach a lower one), and for a worse scenario
+    that a denser check found."""
     points = [np.array([s[k] for k in ["T", *names]]) for s in opt.scenarios]
+    points += [np.asarray(p, float) for p in extra]
     S = column_scaling(scenario_data(model, params, G0, names, points[0])[0])
 
     def solve_round(datas, previous, cap):

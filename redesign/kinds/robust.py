@@ -332,6 +332,24 @@ class RobustWeightingKind(KindBase):
             opt = again
             sampled, better = _sampled_weightings_check(rw, model, params, G0, names, box, cap,
                                                         opt, d["samples"])
+        dense = _box_worst(rw, model, params, G0, names, box, cap, opt.H, dense=True)
+        for _ in range(DENSE_ROUNDS):
+            # the denser check found a worse point: the exchange goes on with it in the set
+            # and with the denser grid as its own check (one input; with several the check
+            # below fails instead)
+            if dense[0] <= opt.worst * (1 + robust.EXCHANGE_TOL) or opt.H.ndim > 1:
+                break
+            try:
+                again = rw.continue_from(model, params, G0, names, box, cap, opt, opt.H,
+                                         grid=(DENSE[0], DENSE[1][min(len(names), 2) - 1]),
+                                         extra=[dense[1]])
+            except SolverError:
+                break
+            again.rounds = opt.rounds + again.rounds
+            opt = again
+            dense = _box_worst(rw, model, params, G0, names, box, cap, opt.H, dense=True)
+            sampled, _ = _sampled_weightings_check(rw, model, params, G0, names, box, cap,
+                                                   opt, d["samples"])
         rows = [["robust optimum", *opt.H.ravel().tolist(), opt.worst,
                  *[opt.worst_case[k] for k in ["T", *names]]]]
         for h in starts:
@@ -339,10 +357,19 @@ class RobustWeightingKind(KindBase):
             value, point, _ = _box_worst(rw, model, params, G0, names, box, cap, H)
             label = "H = " + _bracketed(h)
             rows.append([label, *H.ravel().tolist(), value, *point.tolist()])
-        checks = [check("worst case over the box (13 log-spaced T x 5 per parameter, + local "
-                        "maximisation) equals the scenario-set radius",
+        checks = [check("worst case over the box (the exchange's last check: 13 log-spaced T "
+                        "x 5 per parameter, or the denser grid after a continuation from it, "
+                        "+ local maximisation) equals the scenario-set radius",
                         abs(opt.worst - opt.t) <= robust.EXCHANGE_TOL * opt.t,
                         abs(opt.worst - opt.t) / opt.t, f"{opt.worst:.8g} vs {opt.t:.8g}"),
+                  check(f"worst case over a denser grid ({DENSE[0]} log-spaced T x "
+                        f"{DENSE[1][min(len(names), 2) - 1]} per parameter, + local "
+                        f"maximisation from {DENSE[2]} maxima) is no larger",
+                        dense[0] <= opt.worst * (1 + robust.EXCHANGE_TOL),
+                        (dense[0] - opt.worst) / opt.worst,
+                        f"{dense[0]:.10g} vs {opt.worst:.10g} at "
+                        + ", ".join(f"{k} = {v:.6g}" for k, v in zip(["T", *names],
+                                                                   dense[1].tolist()))),
                   sampled]
         m, n = G0.shape
         entries = (matrix_columns("h", m, n) if m > 1 else [f"h{j}" for j in range(1, n + 1)])
@@ -462,13 +489,28 @@ def _weighting_sensitivity(rw, model, params, G0, names, box, cap, opt, value):
     return sens, recommended_rounding(sens, value)
 
 
-def _box_worst(rw, model, params, G0, names, box, cap, H):
+def _box_worst(rw, model, params, G0, names, box, cap, H, dense=False):
     """Worst case of weighting H over the box as the exchange verifies it
     (:func:`redesign.design.robust.worst_case_over`: 13 log-spaced T x 5 per parameter,
-    3 local maximisations): (value, point, grid values)."""
+    3 local maximisations), or with ``dense`` as the final check does (:data:`DENSE`):
+    (value, point, grid values)."""
+    if dense:
+        T_points, per_parameter, polish = DENSE
+        counts = [T_points] + [per_parameter[min(len(names), 2) - 1]] * len(names)
+    else:
+        counts, polish = [13] + [5] * len(names), 3
     return robust.worst_case_over(
-        rw.scenario_radius(model, params, G0, names, H, cap), box,
-        [13] + [5] * len(names), 3, ["log"] + ["linear"] * len(names))
+        rw.scenario_radius(model, params, G0, names, H, cap), box, counts, polish,
+        ["log"] + ["linear"] * len(names))
+
+
+#: The final check of the exported weighting over the box: 41 log-spaced T, 21 points
+#: for one parameter (11 each for several), Nelder-Mead from the 8 largest local maxima.
+#: The exchange's own 13 x 5 missed a ridge along T = 0.05 s of the servo of the tests
+#: by 1.4e-5; 25 x 9 missed it too, 41 x 21 finds it.
+DENSE = (41, (21, 11), 8)
+#: Exchange continuations from a point the final check finds above the reported worst case.
+DENSE_ROUNDS = 3
 
 
 #: Continuations of the exchange from a sampled weighting better than its result (one
