@@ -341,8 +341,7 @@ class RobustWeightingKind(KindBase):
                 break
             try:
                 again = rw.continue_from(model, params, G0, names, box, cap, opt, opt.H,
-                                         grid=(DENSE[0], DENSE[1][min(len(names), 2) - 1]),
-                                         extra=[dense[1]])
+                                         grid=_dense_grid(names), extra=[dense[1]])
             except SolverError:
                 break
             again.rounds = opt.rounds + again.rounds
@@ -362,9 +361,9 @@ class RobustWeightingKind(KindBase):
                         "+ local maximisation) equals the scenario-set radius",
                         abs(opt.worst - opt.t) <= robust.EXCHANGE_TOL * opt.t,
                         abs(opt.worst - opt.t) / opt.t, f"{opt.worst:.8g} vs {opt.t:.8g}"),
-                  check(f"worst case over a denser grid ({DENSE[0]} log-spaced T x "
-                        f"{DENSE[1][min(len(names), 2) - 1]} per parameter, + local "
-                        f"maximisation from {DENSE[2]} maxima) is no larger",
+                  check(f"worst case over a denser grid ({_dense_grid(names)[0]} log-spaced T x "
+                        f"{_dense_grid(names)[1]} per parameter, + local maximisation from "
+                        f"{DENSE_POLISH} maxima) is no larger",
                         dense[0] <= opt.worst * (1 + robust.EXCHANGE_TOL),
                         (dense[0] - opt.worst) / opt.worst,
                         f"{dense[0]:.10g} vs {opt.worst:.10g} at "
@@ -492,23 +491,25 @@ def _weighting_sensitivity(rw, model, params, G0, names, box, cap, opt, value):
 def _box_worst(rw, model, params, G0, names, box, cap, H, dense=False):
     """Worst case of weighting H over the box as the exchange verifies it
     (:func:`redesign.design.robust.worst_case_over`: 13 log-spaced T x 5 per parameter,
-    3 local maximisations), or with ``dense`` as the final check does (:data:`DENSE`):
-    (value, point, grid values)."""
-    if dense:
-        T_points, per_parameter, polish = DENSE
-        counts = [T_points] + [per_parameter[min(len(names), 2) - 1]] * len(names)
-    else:
-        counts, polish = [13] + [5] * len(names), 3
+    3 local maximisations), or with ``dense`` as the final check does
+    (:func:`_dense_grid`, :data:`DENSE_POLISH`): (value, point, grid values)."""
+    T_points, per_parameter = _dense_grid(names) if dense else (13, 5)
+    counts, polish = [T_points] + [per_parameter] * len(names), DENSE_POLISH if dense else 3
     return robust.worst_case_over(
         rw.scenario_radius(model, params, G0, names, H, cap), box, counts, polish,
         ["log"] + ["linear"] * len(names))
 
 
-#: The final check of the exported weighting over the box: 41 log-spaced T, 21 points
-#: for one parameter (11 each for several), Nelder-Mead from the 8 largest local maxima.
-#: The exchange's own 13 x 5 missed a ridge along T = 0.05 s of the servo of the tests
-#: by 1.4e-5; 25 x 9 missed it too, 41 x 21 finds it.
-DENSE = (41, (21, 11), 8)
+def _dense_grid(names):
+    """(T points, points per parameter) of the final check of the exported weighting over
+    the box: 41 log-spaced T, 21 points for one parameter, 11 each for several. The
+    exchange's own 13 x 5 missed a ridge along T = 0.05 s of the servo of the tests by
+    1.2e-5; 25 x 9 missed it too, 41 x 21 finds it."""
+    return 41, 21 if len(names) <= 1 else 11
+
+
+#: Local maximisations of the final check, from the grid's largest local maxima.
+DENSE_POLISH = 8
 #: Exchange continuations from a point the final check finds above the reported worst case.
 DENSE_ROUNDS = 3
 
