@@ -137,7 +137,8 @@ FAILING_CHECKS = [
     ("lst-limit-cycle", ["limit_cycle"], []),
     ("mass-spring-saturation", ["nonlinear_loop", "limit_cycle"], []),
     ("lst-robust-h-weighting", ["robust"], ["--set", "design.T_range=[0.05, 0.06]",
-                                            "--set", "design.samples=200"]),
+                                            "--set", "design.samples=200", "--set",
+                                            "design.uncertainty={j_v=[95000.0, 105000.0]}"]),
     ("lst-simulate", ["friction_simulation"],
      ["--set", 'design.cases=[{label = "c", law = "A", samplers = 1, T = 0.25, '
       'theta_v0 = 5e-8, t_end = 10.0}]', "--set", 'design.plot=["c"]']),
