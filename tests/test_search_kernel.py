@@ -148,9 +148,11 @@ def _p66_objectives(tau_e, delta_d):
 def test_compiled_exp_is_numpys():
     """The P66 objective's exponentials: the compiled math.exp and numpy's exp of a float
     agree bit for bit here (where they do not, the two routes differ in the last bit)."""
+    import math
+
     from redesign.analysis.compiled import compiled
 
-    exp = compiled()(lambda x: np.exp(x))
+    exp = compiled()(lambda x: math.exp(x))
     x = np.random.default_rng(2).uniform(-40.0, 5.0, 20_000)
     assert all(exp(v) == np.exp(v) for v in x)
 

@@ -357,31 +357,51 @@ def penalised_radius(radius_at, lo, hi):
 COMPILED_SEARCH_FROM = 3
 
 
-def _compiled_search(model, params, variables, lo, hi):
-    """The compiled Nelder-Mead's data for ``verify_optimum``'s objective on the P66
-    loop (:func:`redesign.analysis.search_kernel.p66_radius`: the same operations as
-    the objective there, about 20 times cheaper), or None for another model.
+#: Nelder-Mead options of :func:`verify_optimum` (its ``fatol`` follows the tolerance).
+NM_XATOL, NM_MAXITER = 1e-9, 4000
 
-    With fewer than :data:`COMPILED_SEARCH_FROM` variables only where numba is
-    already imported. The two routes agree bit for bit where numpy's ``exp`` of a
-    float is the C library's (``tests/test_search_kernel.py`` checks it here); a
-    numpy build with its own vectorised exp may differ in the last bit.
+
+def _nelder_mead(objective, model, params, variables, lo, hi, fatol):
+    """``x0 -> (x, value)``: Nelder-Mead on ``objective`` (:func:`penalised_radius`).
+
+    On the P66 loop the compiled one on the same objective
+    (:func:`redesign.analysis.search_kernel.p66_radius`: the same operations, about
+    20 times cheaper), with fewer than :data:`COMPILED_SEARCH_FROM` variables only
+    where numba is already imported; else scipy's. The two routes agree bit for bit
+    where numpy's ``exp`` of a float is the C library's (``tests/test_search_kernel.py``
+    checks it here); a numpy build with its own vectorised exp may differ in the last
+    bit.
     """
     import sys
 
     from ..models import p66
 
+    def by_scipy(x0):
+        from scipy.optimize import minimize
+
+        res = minimize(objective, x0, method="Nelder-Mead",
+                       options={"xatol": NM_XATOL, "fatol": fatol, "maxiter": NM_MAXITER})
+        return res.x, res.fun
+
     if getattr(model, "characteristic_coefficients", None) is not p66.characteristic_coefficients:
-        return None
+        return by_scipy
     if len(variables) < COMPILED_SEARCH_FROM and "numba" not in sys.modules:
-        return None  # importing numba and loading the kernel would cost what it saves
+        return by_scipy  # importing numba and loading the kernel would cost what it saves
     from ..analysis import search_kernel
 
     inputs = search_kernel.P66_INPUTS
     if not set(variables) <= set(inputs) or \
             not all(k in params or k in variables for k in inputs):
-        return None
-    return search_kernel.p66_search_data(params, variables, lo, hi)
+        return by_scipy
+    vectors, matrices = search_kernel.p66_search_data(params, variables, lo, hi)
+
+    def compiled(x0):
+        x, value, _, _ = search_kernel.nelder_mead(search_kernel.P66, vectors, matrices, 1.0,
+                                                   np.array(x0, float), NM_XATOL, fatol,
+                                                   NM_MAXITER)
+        return x, value
+
+    return compiled
 
 
 def grid_radii(model, params, variables, bounds, counts):
@@ -506,8 +526,6 @@ def verify_optimum(model, params, variables, bounds, x_opt, radius, grid_counts,
     best_point : ndarray
         The best point any check found (``x_opt`` if none beat it).
     """
-    from scipy.optimize import minimize
-
     x_opt = np.asarray(x_opt, dtype=float)
     lo = np.array([b[0] for b in bounds])
     hi = np.array([b[1] for b in bounds])
@@ -562,20 +580,11 @@ def verify_optimum(model, params, variables, bounds, x_opt, radius, grid_counts,
         rng = np.random.default_rng(seed)
         seeds += list(lo + rng.random((random_starts, len(variables))) * (hi - lo))
         best_nm, best_x = np.inf, x_opt
-        search = _compiled_search(model, params, variables, lo, hi)
         # converged once the radius is known to a tenth of the margin a competitor
         # must beat (tol): finer tolerances only prolong the runs around a kink
+        search = _nelder_mead(objective, model, params, variables, lo, hi, 0.1 * tol)
         for x0 in seeds:
-            if search is None:
-                res = minimize(objective, x0, method="Nelder-Mead",
-                               options={"xatol": 1e-9, "fatol": 0.1 * tol, "maxiter": 4000})
-                x_end, f_end = res.x, res.fun
-            else:
-                from ..analysis import search_kernel
-
-                x_end, f_end, _, _ = search_kernel.nelder_mead(
-                    search_kernel.P66, *search, 1.0, np.array(x0, float), 1e-9, 0.1 * tol,
-                    4000)
+            x_end, f_end = search(x0)
             if f_end < best_nm:
                 best_nm, best_x = float(f_end), np.clip(x_end, lo, hi)
         name = f"Nelder-Mead multistart ({len(seeds)} starts) finds nothing better"
