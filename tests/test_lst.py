@@ -228,6 +228,79 @@ def lst_min_norm():
     return G_lmi, min_norm_region_gain(A, B, *LST_REGION, G_lmi)
 
 
+def test_lst_lmi_gain_has_its_40_digit_poles_inside_the_region():
+    """Clarabel ends the LMIs inaccurate, with poles about 2e-4 from Re s = -1: the
+    gain is accepted only strictly inside (mpmath.eig, 40 digits, not the module's
+    polyroots route), whichever side of the boundary this CPU's rounding puts them."""
+    import mpmath
+
+    from redesign.design.placement import LMI_MARGINS, region_placement
+
+    sol = region_placement(A, B, *LST_REGION)
+    with mpmath.workdps(40):
+        M = mpmath.matrix(A.tolist()) - mpmath.matrix(B.tolist()) * mpmath.matrix(
+            sol["G"].tolist())
+        poles = [complex(z) for z in mpmath.eig(M, left=False, right=False)]
+    assert in_region(poles, *LST_REGION, tol=0.0).all()
+    assert sol["margin"] in LMI_MARGINS
+
+
+def _lmi_ladder(monkeypatch, outside_up_to, infeasible_from=None):
+    """region_placement with its LMI solve replaced: below ``outside_up_to`` (a
+    contracted alpha) it returns a gain with poles at -0.5 (outside Re s <= -1),
+    from ``infeasible_from`` on it reports the LMIs infeasible. Returns the alphas
+    the ladder asked for."""
+    import control
+
+    from redesign.design import placement
+    from redesign.design.lqr import gramian_coordinates
+    from redesign.errors import InfeasibleDesignError
+
+    real, asked = placement._region_lmi, []
+    outside = np.atleast_2d(control.acker(A, B, [-0.5] * 4))
+
+    def fake(As, Bs, alpha, zeta, radius):
+        asked.append(alpha)
+        if infeasible_from is not None and alpha >= infeasible_from:
+            raise InfeasibleDesignError("no gain")
+        Gs, status = real(As, Bs, alpha, zeta, radius)
+        if alpha < outside_up_to:
+            L, sigma = gramian_coordinates(
+                A, B, placement.reference_gain(A, B, *LST_REGION))
+            Gs = outside @ L / sigma   # so that sigma Gs L^-1 is the outside gain
+        return Gs, status
+
+    monkeypatch.setattr(placement, "_region_lmi", fake)
+    return asked
+
+
+def test_lmi_ladder_contracts_the_region_until_the_poles_are_inside(monkeypatch):
+    from redesign.design.placement import region_placement
+
+    asked = _lmi_ladder(monkeypatch, outside_up_to=1.005)   # margins 0 and 1e-3 fail
+    sol = region_placement(A, B, *LST_REGION)
+    assert asked == [1.0, 1.001, 1.01]
+    assert sol["margin"] == 1e-2
+    assert -np.linalg.eigvals(A - B @ sol["G"]).real.max() > 1.0
+
+
+def test_lmi_ladder_says_infeasible_only_for_the_region_itself(monkeypatch):
+    from redesign.design.placement import region_placement
+    from redesign.errors import InfeasibleDesignError, SolverError
+
+    asked = _lmi_ladder(monkeypatch, outside_up_to=0.0, infeasible_from=1.0)
+    with pytest.raises(InfeasibleDesignError):
+        region_placement(A, B, *LST_REGION)
+    assert asked == [1.0]
+    # feasible at margin 0 with a gain outside, infeasible once contracted: no
+    # gain is trustworthy, and that is a solver failure, not a proof
+    monkeypatch.undo()
+    asked = _lmi_ladder(monkeypatch, outside_up_to=2.0, infeasible_from=1.0005)
+    with pytest.raises(SolverError, match="strictly inside"):
+        region_placement(A, B, *LST_REGION)
+    assert asked == [1.0, 1.001]
+
+
 def test_lst_minimum_norm_is_the_fourfold_corner(lst_min_norm):
     """The infimum puts all four poles at s = -alpha: control.acker there gives it (1e-9)."""
     import control

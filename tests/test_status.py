@@ -110,12 +110,20 @@ def test_region_placement_is_optimal_only_if_the_multistart_finds_nothing_better
 
 def test_region_placement_fails_when_an_exported_pole_leaves_the_region(run_cli, monkeypatch):
     from redesign.analysis import extended
+    from redesign.kinds.lst import RegionPlacementKind
 
-    real = extended.polynomial_roots
-    # every 40-digit root moved right by 1: the minimum-norm gain's poles (at -1.01)
-    # leave Re s <= -1, and the kind must say so
-    monkeypatch.setattr(extended, "polynomial_roots",
-                        lambda *a, **k: [z + 1 for z in real(*a, **k)])
+    real, real_checks = extended.polynomial_roots, RegionPlacementKind._region_checks
+
+    def shifted_checks(*args):
+        # every 40-digit root of the kind's checks moved right by 1 (the design's own
+        # acceptance left alone): the minimum-norm gain's poles (at -1.01) leave
+        # Re s <= -1, and the kind must say so
+        with monkeypatch.context() as m:
+            m.setattr(extended, "polynomial_roots",
+                      lambda *a, **k: [z + 1 for z in real(*a, **k)])
+            return real_checks(*args)
+
+    monkeypatch.setattr(RegionPlacementKind, "_region_checks", staticmethod(shifted_checks))
     code, out, _ = run_cli("solve", *REGION)
     assert code == 1 and out.startswith("lst-region-placement: failed")
     assert "[FAIL] minimum-norm gain: 40-digit poles" in out

@@ -318,7 +318,7 @@ def _random_gains(A, B, G_start, region, count, rng):
     return out
 
 
-def _poles_inside(A, B, G, region):
+def poles_inside(A, B, G, region):
     """40-digit poles of ``A - BG`` and whether all are strictly inside the region.
 
     Strictly, and in 40 digits: Re s < -alpha, -Re s > zeta |s|, |s| < radius for
@@ -407,7 +407,7 @@ def min_norm_region_gain(A, B, alpha, zeta, radius, G_start, margin=None, seed=0
             _, G = problem.best([infimum_G, G_start], region)
             design_poles = None
         G = G.reshape(m, n)
-        poles, inside = _poles_inside(A, B, G, original)
+        poles, inside = poles_inside(A, B, G, original)
         if inside:
             break
     norm = float(np.linalg.norm(G))

@@ -119,6 +119,11 @@ def in_region(poles, alpha=None, zeta=None, radius=None, tol=1e-9):
     return ok
 
 
+#: Relative contractions of the region (:func:`~redesign.design.min_norm_placement.contracted_region`)
+#: the LMIs are solved for, smallest first, until the gain's poles are inside the region.
+LMI_MARGINS = (0.0, 1e-3, 1e-2, 5e-2)
+
+
 def region_placement(A, B, alpha, zeta, radius):
     """A gain with every closed-loop pole in an LMI region (convex feasibility).
 
@@ -136,14 +141,16 @@ def region_placement(A, B, alpha, zeta, radius):
     Returns
     -------
     dict
-        ``G`` (m, n) and ``solver_status``.
+        ``G`` (m, n), ``solver_status`` and ``margin`` (the contraction the
+        LMIs were solved for, one of :data:`LMI_MARGINS`).
 
     Raises
     ------
     InfeasibleDesignError
         No gain places the poles in the region (or the solver proves none).
     SolverError
-        Clarabel gave no verdict.
+        Clarabel gave no verdict, or no margin gave a gain whose poles are
+        strictly inside the region.
 
     Notes
     -----
@@ -164,14 +171,21 @@ def region_placement(A, B, alpha, zeta, radius):
     feasible region infeasible. The result is a feasible point, not a
     minimum-norm gain (the norm is nonconvex in X, Y): it is the start of
     :func:`min_norm_region_gain`.
-    """
-    import cvxpy as cp
 
-    from .lqr import _solve, gramian_coordinates
+    Minimising ``k`` drives the poles onto the region's boundary, and
+    Clarabel ends these problems "optimal_inaccurate" (its duality gap stalls
+    near 1e-6): the LST's two slow poles land 2e-4 on either side of
+    ``Re s = -alpha`` depending on the CPU's rounding. So the gain is
+    accepted only if its 40-digit poles are strictly inside the region;
+    otherwise the LMIs are solved again for the region contracted by the
+    next of :data:`LMI_MARGINS`. The verdict "infeasible" is the one for
+    the region itself (margin 0).
+    """
+    from .lqr import gramian_coordinates
+    from .min_norm_placement import contracted_region, poles_inside
 
     A = np.asarray(A, float)
     B = np.asarray(B, float)
-    n, m = B.shape
     if not 0.0 <= zeta < 1.0:
         raise ParameterError(f"zeta must be in [0, 1); got {zeta}")
     if not 0.0 <= alpha < radius:
@@ -184,6 +198,34 @@ def region_placement(A, B, alpha, zeta, radius):
     Li = np.linalg.inv(L)
     As = Li @ A @ L
     Bs = Li @ B * sigma
+    for margin in LMI_MARGINS:
+        try:
+            Gs, status = _region_lmi(As, Bs, *contracted_region(alpha, zeta, radius, margin))
+        except InfeasibleDesignError:
+            if margin == 0.0:
+                raise
+            break  # the contraction removed every gain: the margin-0 gain is all there is
+        G = sigma * Gs @ Li
+        if poles_inside(A, B, G, (alpha, zeta, radius))[1]:
+            return {"G": G, "solver_status": status, "margin": margin}
+    raise SolverError("region-placement SDP: no LMI gain (region contracted by up to "
+                      f"{margin:g}) has every pole strictly inside the region; Clarabel "
+                      f"returned {status}")
+
+
+def _region_lmi(As, Bs, alpha, zeta, radius):
+    """The LMIs of :func:`region_placement` in its coordinates: ``(G, status)``.
+
+    Raises
+    ------
+    InfeasibleDesignError, SolverError
+        As :func:`region_placement`.
+    """
+    import cvxpy as cp
+
+    from .lqr import _solve
+
+    n, m = Bs.shape
     X = cp.Variable((n, n), symmetric=True)
     Y = cp.Variable((m, n))
     k = cp.Variable()
@@ -205,8 +247,7 @@ def region_placement(A, B, alpha, zeta, radius):
                                     f"(alpha {alpha:g}, zeta {zeta:g}, radius {radius:g})")
     if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
         raise SolverError(f"region-placement SDP: Clarabel returned {status}")
-    Gs = Y.value @ np.linalg.inv(X.value)
-    return {"G": sigma * Gs @ Li, "solver_status": status}
+    return Y.value @ np.linalg.inv(X.value), status
 
 
 def reference_gain(A, B, alpha, zeta, radius):

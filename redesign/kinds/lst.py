@@ -596,8 +596,8 @@ class RegionPlacementKind(KindBase):
     @staticmethod
     def solve(problem):
         from .lqr import gain_columns, gain_value, output_step
-        from ..design.min_norm_placement import min_norm_region_gain
-        from ..design.placement import in_region, region_placement
+        from ..design.min_norm_placement import min_norm_region_gain, poles_inside
+        from ..design.placement import region_placement
 
         A, B = plant(problem)
         n, m = B.shape
@@ -647,10 +647,9 @@ class RegionPlacementKind(KindBase):
             pc = np.linalg.eigvals(A - B @ Gc)
             step = output_step(problem.model, problem.model_params, A, B, Gc)
             metrics = step[1] if step else {"overshoot_pct": None, "settling_time_s": None}
-            # float64 eigenvalues of coalescing poles carry ~1e-4 error: tol 1e-3
+            # in 40 digits: float64 eigenvalues of coalescing poles carry ~1e-4 error
             rows.append([name, *Gc.ravel().tolist(), float(np.linalg.norm(Gc)),
-                         bool(in_region(pc, reg["alpha"], reg["zeta"], reg["radius"],
-                                        tol=1e-3).all()),
+                         poles_inside(A, B, Gc, (reg["alpha"], reg["zeta"], reg["radius"]))[1],
                          float(-pc.real.max()), float((-pc.real / np.abs(pc)).min()),
                          metrics["overshoot_pct"], metrics["settling_time_s"]])
         ok = all(c["passed"] for c in checks)
@@ -662,7 +661,8 @@ class RegionPlacementKind(KindBase):
             status = "optimal"
         objective = {"name": "gain_norm_frobenius", "value": float(np.linalg.norm(G)),
                      "lmi_value": lmi_norm}
-        certificate = {"lmi_G": gain_value(G_lmi), "lmi_norm": lmi_norm}
+        certificate = {"lmi_G": gain_value(G_lmi), "lmi_norm": lmi_norm,
+                       "lmi_margin": sol["margin"]}
         if best is not None:
             objective.update(limit=best["infimum"], margin=best["margin"],
                              structure=best["structure"])
