@@ -145,36 +145,57 @@ def _p66_objectives(tau_e, delta_d):
     return python, sk.p66_search_data(params, P66_VARIABLES, P66_LO, P66_HI)
 
 
-def test_compiled_exp_is_numpys():
-    """The P66 objective's exponentials: the compiled math.exp and numpy's exp of a float
-    agree bit for bit here (where they do not, the two routes differ in the last bit)."""
-    import math
-
-    from redesign.analysis.compiled import compiled
-
-    exp = compiled()(lambda x: math.exp(x))
-    x = np.random.default_rng(2).uniform(-40.0, 5.0, 20_000)
-    assert all(exp(v) == np.exp(v) for v in x)
+#: Engines (tau_e, delta_d) over the P66 uncertainty box: on CPUs where numpy's exp is
+#: not the C library's (AVX-512), some of them have exponentials that differ in the last bit.
+P66_ENGINES = [(0.075, 0.3), (0.3, 0.0),
+               *np.random.default_rng(11).uniform((0.05, 0.0), (0.3, 0.3), (18, 2)).tolist()]
 
 
 def test_p66_objective_is_the_python_one_bit_for_bit():
     """p66_radius equals verify_optimum's objective exactly, inside the box and outside it
-    (the penalty), on 3000 points over two engines, and is inf where the loop is not
+    (the penalty), on 2000 points over 20 engines, and is inf where the loop is not
     defined (dt = 0 gives no finite coefficients)."""
     rng = np.random.default_rng(7)
-    for tau_e, delta_d in ((0.075, 0.3), (0.3, 0.0)):
+    for tau_e, delta_d in P66_ENGINES:
         python, (vectors, matrices) = _p66_objectives(tau_e, delta_d)
-        for x in P66_LO - 0.5 + rng.random((1500, 3)) * (P66_HI - P66_LO + 1.0):
+        for x in P66_LO - 0.5 + rng.random((100, 3)) * (P66_HI - P66_LO + 1.0):
             assert sk.objective(sk.P66, x, vectors, matrices, 1.0) == python(x)
     vectors, matrices = _p66_objectives(0.075, 0.3)[1]
     base = vectors[0].copy()
     base[sk.P66_INPUTS.index("dt")] = 0.0
+    base[6] = 0.0  # the kernel's own exponentials, of dt = 0
     assert sk.objective(sk.P66, np.array([0.2, 0.1, 1.5]), (base, *vectors[1:]), matrices,
                         1.0) == np.inf
 
 
-@settings(max_examples=4, deadline=None)
-@given(seed=st.integers(0, 10_000), engine=st.sampled_from([(0.075, 0.3), (0.3, 0.0)]))
+def test_p66_objective_with_the_engine_as_a_variable():
+    """With tau_e a variable the kernel takes its exponentials by the C library: equal to
+    the Python objective to 1e-12 relative (one rounding of exp, amplified at most by the
+    roots' conditioning away from coalescence), exactly where the exponentials agree."""
+    import math
+
+    from redesign.design import spectral
+    from redesign.models import p66
+
+    variables, lo, hi = ["lag_over_taurod", "tau_e"], np.array([-1.5, 0.05]), np.array([1.5, 0.3])
+    params = {k: v for k, v in p66.validate({}).items() if k not in variables}
+    python = spectral.penalised_radius(spectral._radius_function(p66, params, variables), lo, hi)
+    vectors, matrices = sk.p66_search_data(params, variables, lo, hi)
+    assert vectors[0][6] == 0.0
+    exact = 0
+    for x in np.random.default_rng(3).uniform((-1.6, 0.04), (1.6, 0.31), (500, 2)):
+        got, expected = sk.objective(sk.P66, x, vectors, matrices, 1.0), python(x)
+        assert got == pytest.approx(expected, rel=1e-12)
+        tau_e = min(max(x[1], 0.05), 0.3)
+        args = p66.exponents(tau_e, params["delta_d"], params["dt"])
+        if all(math.exp(a) == np.exp(a) for a in args):
+            exact += 1
+            assert got == expected
+    assert exact > 0
+
+
+@settings(max_examples=6, deadline=None)
+@given(seed=st.integers(0, 10_000), engine=st.sampled_from(P66_ENGINES))
 def test_p66_nelder_mead_is_scipys(seed, engine):
     """From random starts in and around the box, the compiled Nelder-Mead on the P66
     objective ends where scipy's ends on verify_optimum's objective, exactly, with the

@@ -8,8 +8,12 @@ three variables). In Python each evaluation costs the interpreter's overhead
 several times over the 4 x 4 eigenvalue problem it solves; here the method and
 the objective are compiled together. The P66 objective compiles the model's
 own arithmetic (:func:`redesign.models.p66.terms` and its neighbours) and is
-the Python objective bit for bit where numpy's ``exp`` of a float is the C
-library's.
+the Python objective bit for bit: its two exponentials depend on the engine
+and the sampling period only, so unless those are variables they are taken
+by numpy beforehand (:func:`p66_search_data`). numpy's ``exp`` is not the C
+library's on every CPU (with AVX-512 it has its own vectorised one, and about
+5 % of values differ in the last bit), so where the engine is a variable the
+compiled ``math.exp`` may put the two routes one rounding apart.
 
 :func:`nelder_mead` is the method of ``scipy.optimize.minimize(method="Nelder-Mead")``
 without bounds or adaptive coefficients (reflection 1, expansion 2, contraction
@@ -190,8 +194,15 @@ P66_INPUTS = ("tau_e", "delta_d", "dt", "tau_th", "taurod", "lag_over_taurod")
 def p66_search_data(params, variables, lo, hi):
     """``(vectors, matrices)`` of the ``P66`` objective: the P66 parameters ``params``
     (:data:`P66_INPUTS` but the variables, floats) with ``variables`` (a subset of
-    them) set from x, clipped to the box [lo, hi]."""
-    base = np.array([0.0 if k in variables else float(params[k]) for k in P66_INPUTS])
+    them) set from x, clipped to the box [lo, hi]. Unless the engine or the sampling
+    period is a variable, the parameter vector ends with 1 and the two exponentials of
+    :func:`redesign.models.p66.exponents` by numpy (else with three zeros)."""
+    base = [0.0 if k in variables else float(params[k]) for k in P66_INPUTS]
+    if {"tau_e", "delta_d", "dt"} & set(variables):
+        base += [0.0, 0.0, 0.0]  # the kernel takes the exponentials itself
+    else:  # numpy's, as the Python objective takes them
+        base += [1.0, *(float(np.exp(a)) for a in p66.exponents(*base[:3]))]
+    base = np.array(base)
     where = np.array([[float(P66_INPUTS.index(v)) for v in variables]])
     unused = np.zeros((1, 1))
     return ((base, np.asarray(lo, float), np.asarray(hi, float)),
@@ -205,7 +216,7 @@ def p66_radius(x, vectors, matrices):
     :func:`redesign.design.spectral.verify_optimum`, with the same operations.
 
     ``vectors = (base, lo, hi)``, ``matrices = (where, -, -, companion)``: the
-    parameters :data:`P66_INPUTS`, the box, the row of parameter indices of the
+    parameters :data:`P66_INPUTS` (and the exponentials, :func:`p66_search_data`), the box, the row of parameter indices of the
     variables, the 4 x 4 companion work matrix.
     """
     base, lo, hi = vectors
@@ -217,9 +228,12 @@ def p66_radius(x, vectors, matrices):
         penalty += abs(x[i] - inside)
         p[int(where[0, i])] = inside
     tau_e, dd, dt = p[0], p[1], p[2]
-    a_late, a_early = _p66_exponents(tau_e, dd, dt)
-    K1, K2, K3, C1, C2, d, e = _p66_terms(tau_e, dd, dt, p[3], p[4], p[5],
-                                          math.exp(a_late), math.exp(a_early))
+    if p[6] == 1.0:
+        late, early = p[7], p[8]
+    else:
+        a_late, a_early = _p66_exponents(tau_e, dd, dt)
+        late, early = math.exp(a_late), math.exp(a_early)
+    K1, K2, K3, C1, C2, d, e = _p66_terms(tau_e, dd, dt, p[3], p[4], p[5], late, early)
     c = _p66_coefficients(C1, C2, K3, d, e, dt)
     radius = np.inf
     if np.isfinite(c[0]) and np.isfinite(c[1]) and np.isfinite(c[2]) and \

@@ -368,9 +368,9 @@ def _nelder_mead(objective, model, params, variables, lo, hi, fatol):
     (:func:`redesign.analysis.search_kernel.p66_radius`: the same operations, about
     20 times cheaper), with fewer than :data:`COMPILED_SEARCH_FROM` variables only
     where numba is already imported; else scipy's. The two routes agree bit for bit
-    where numpy's ``exp`` of a float is the C library's (``tests/test_search_kernel.py``
-    checks it here); a numpy build with its own vectorised exp may differ in the last
-    bit.
+    (``tests/test_search_kernel.py``) unless the engine or the sampling period is a
+    variable: then the compiled route's exponentials are the C library's, which on some
+    CPUs differ from numpy's in the last bit.
     """
     import sys
 
