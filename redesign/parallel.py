@@ -114,10 +114,38 @@ def tune_allocator():
         pass
 
 
+_quick_exit = []
+
+
+def quick_exit():
+    """Let the interpreter's last garbage collection at exit skip what is alive then, once
+    per process.
+
+    At exit CPython tears down its modules and collects what that frees; with
+    scipy, numba and CasADi loaded (about 1.4e5 tracked objects after a P66
+    solve) a process took 0.2 to 0.45 s to end after its work was done. A Dask LocalCluster waits for its workers to
+    end, so closing it took about 1.3 s. ``gc.freeze()`` in an exit handler
+    moves the survivors out of the collector's view first. The price: objects
+    that only the teardown of modules makes unreachable are not finalized
+    (CPython does not promise that at exit anyway). The toolkit closes its files
+    itself (outputs are written whole and then renamed), and the interpreter
+    flushes the standard streams.
+    """
+    if _quick_exit:
+        return
+    import atexit
+    import gc
+
+    _quick_exit.append(True)
+    atexit.register(gc.freeze)
+
+
 def prepare_process():
-    """The per-process set-up of the toolkit's work: one BLAS thread, a calm allocator."""
+    """The per-process set-up of the toolkit's work: one BLAS thread, a calm allocator,
+    a quick exit."""
     limit_blas_threads()
     tune_allocator()
+    quick_exit()
 
 
 #: Environment variable: worker processes one solve may use for its independent parts

@@ -30,3 +30,29 @@ def test_tuned_allocator_reuses_large_blocks_in_a_dask_like_worker():
               for mode in ("plain", "tuned")}
     assert faults["plain"] > 50 * 256  # the untuned worker maps every array afresh
     assert faults["tuned"] < 50 * 16   # at most a few pages per array once tuned
+
+
+#: At exit, the handler registered first runs last: it reports what the collector
+#: still tracks then (the permanent generation holds what gc.freeze moved there).
+_EXIT = """
+import atexit, gc, sys
+atexit.register(lambda: print(gc.get_freeze_count(), flush=True))
+import scipy.optimize  # about 5e4 tracked objects
+if sys.argv[1] == "quick":
+    from redesign.parallel import prepare_process
+    prepare_process()
+    prepare_process()  # once per process: one handler, not two
+print(gc.get_freeze_count(), flush=True)
+"""
+
+
+def test_prepared_processes_freeze_the_heap_before_the_last_collection():
+    # the collections at exit took 0.2-0.45 s a process with scipy, numba and CasADi
+    # loaded (1.3 s to close a Dask LocalCluster); after
+    # prepare_process the objects alive at exit are frozen first
+    counts = {mode: subprocess.run([sys.executable, "-c", _EXIT, mode], capture_output=True,
+                                   text=True, check=True).stdout.split()
+              for mode in ("plain", "quick")}
+    assert counts["plain"] == ["0", "0"]
+    during, at_exit = map(int, counts["quick"])
+    assert during == 0 and at_exit > 20_000
