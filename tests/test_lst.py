@@ -301,6 +301,62 @@ def test_lmi_ladder_says_infeasible_only_for_the_region_itself(monkeypatch):
     assert asked == [1.0, 1.001]
 
 
+#: A 5-state, 2-input plant (lateral axis with actuator lag) on which Clarabel stalls
+#: minimising the LMI gain bound for this region (InsufficientProgress, seen here).
+QUAD_A = np.array([[0, 1, 0, 0, 0], [0, -0.1, 9.81, 0, 0], [0, 0, 0, 1, 0],
+                   [0, 0, -0.5, -0.8, 12.0], [0, 0, 0, 0, -25.0]])
+QUAD_B = np.array([[0, 0], [0, 0.3], [0, 0], [0, 0.5], [25.0, 0]])
+
+
+def _eig40(A, B, G):
+    import mpmath
+
+    with mpmath.workdps(40):
+        M = mpmath.matrix(A.tolist()) - mpmath.matrix(B.tolist()) * mpmath.matrix(
+            np.atleast_2d(G).tolist())
+        return [complex(z) for z in mpmath.eig(M, left=False, right=False)]
+
+
+def test_lmi_gain_of_a_plant_where_the_bound_stalls_is_inside_the_region():
+    """Whichever LMI problem this CPU's Clarabel finishes, the gain is inside (mpmath.eig)."""
+    from redesign.design.placement import region_placement
+
+    region = (0.5, 0.6, 40.0)
+    sol = region_placement(QUAD_A, QUAD_B, *region)
+    assert sol["problem"] in ("smallest gain bound", "feasibility")
+    assert in_region(_eig40(QUAD_A, QUAD_B, sol["G"]), *region, tol=0.0).all()
+
+
+def test_lmi_falls_back_to_feasibility_when_the_gain_bound_stalls(monkeypatch):
+    from redesign.design import placement
+    from redesign.errors import InfeasibleDesignError, SolverError
+
+    real = placement._region_lmi
+
+    def stalls(As, Bs, alpha, zeta, radius, bound_gain=True):
+        if bound_gain:
+            raise SolverError("Clarabel: InsufficientProgress")
+        return real(As, Bs, alpha, zeta, radius, bound_gain=False)
+
+    monkeypatch.setattr(placement, "_region_lmi", stalls)
+    sol = placement.region_placement(A, B, *LST_REGION)
+    assert sol["problem"] == "feasibility" and sol["margin"] == 0.0
+    # a central point of the LMI set: inside with room, not on the boundary
+    poles = _eig40(A, B, sol["G"])
+    assert in_region(poles, *LST_REGION, tol=0.0).all()
+    assert max(z.real for z in poles) < -1.5
+
+    def stalls_then_capped(As, Bs, alpha, zeta, radius, bound_gain=True):
+        if bound_gain:
+            raise SolverError("Clarabel: InsufficientProgress")
+        raise InfeasibleDesignError("no gain")
+
+    monkeypatch.setattr(placement, "_region_lmi", stalls_then_capped)
+    # infeasible with X capped is no proof that the region is unreachable
+    with pytest.raises(SolverError, match="no feasible point with X <="):
+        placement.region_placement(A, B, *LST_REGION)
+
+
 def test_lst_minimum_norm_is_the_fourfold_corner(lst_min_norm):
     """The infimum puts all four poles at s = -alpha: control.acker there gives it (1e-9)."""
     import control

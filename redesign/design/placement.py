@@ -122,6 +122,8 @@ def in_region(poles, alpha=None, zeta=None, radius=None, tol=1e-9):
 #: Relative contractions of the region (:func:`~redesign.design.min_norm_placement.contracted_region`)
 #: the LMIs are solved for, smallest first, until the gain's poles are inside the region.
 LMI_MARGINS = (0.0, 1e-3, 1e-2, 5e-2)
+#: Cap on X of the feasibility LMIs (identity-Gramian coordinates, where X ~ I).
+X_CAP = 1e3
 
 
 def region_placement(A, B, alpha, zeta, radius):
@@ -141,8 +143,9 @@ def region_placement(A, B, alpha, zeta, radius):
     Returns
     -------
     dict
-        ``G`` (m, n), ``solver_status`` and ``margin`` (the contraction the
-        LMIs were solved for, one of :data:`LMI_MARGINS`).
+        ``G`` (m, n), ``solver_status``, ``margin`` (the contraction the
+        LMIs were solved for, one of :data:`LMI_MARGINS`) and ``problem``
+        ("smallest gain bound", or "feasibility" where that stalled).
 
     Raises
     ------
@@ -172,6 +175,12 @@ def region_placement(A, B, alpha, zeta, radius):
     minimum-norm gain (the norm is nonconvex in X, Y): it is the start of
     :func:`min_norm_region_gain`.
 
+    Where Clarabel stalls on minimising ``k`` (InsufficientProgress, seen on a
+    5-state, 2-input plant), the LMIs are solved as a feasibility problem
+    instead (``problem`` says which), whose interior-point solution lies well
+    inside the region; its gain is larger, and only the start of the
+    minimum-norm search.
+
     Minimising ``k`` drives the poles onto the region's boundary, and
     Clarabel ends these problems "optimal_inaccurate" (its duality gap stalls
     near 1e-6): the LST's two slow poles land 2e-4 on either side of
@@ -199,22 +208,37 @@ def region_placement(A, B, alpha, zeta, radius):
     As = Li @ A @ L
     Bs = Li @ B * sigma
     for margin in LMI_MARGINS:
+        region = contracted_region(alpha, zeta, radius, margin)
+        problem = "smallest gain bound"
         try:
-            Gs, status = _region_lmi(As, Bs, *contracted_region(alpha, zeta, radius, margin))
+            Gs, status = _region_lmi(As, Bs, *region)
         except InfeasibleDesignError:
             if margin == 0.0:
                 raise
             break  # the contraction removed every gain: the margin-0 gain is all there is
+        except SolverError:  # the bound's minimisation stalled: a central feasible point
+            problem = "feasibility"
+            try:
+                Gs, status = _region_lmi(As, Bs, *region, bound_gain=False)
+            except InfeasibleDesignError:  # X is capped there: not a proof
+                raise SolverError("region-placement SDP: Clarabel made no progress on the "
+                                  "gain bound, and found no feasible point with X <= "
+                                  f"{X_CAP:g} I") from None
         G = sigma * Gs @ Li
         if poles_inside(A, B, G, (alpha, zeta, radius))[1]:
-            return {"G": G, "solver_status": status, "margin": margin}
+            return {"G": G, "solver_status": status, "margin": margin, "problem": problem}
     raise SolverError("region-placement SDP: no LMI gain (region contracted by up to "
                       f"{margin:g}) has every pole strictly inside the region; Clarabel "
                       f"returned {status}")
 
 
-def _region_lmi(As, Bs, alpha, zeta, radius):
+def _region_lmi(As, Bs, alpha, zeta, radius, bound_gain=True):
     """The LMIs of :func:`region_placement` in its coordinates: ``(G, status)``.
+
+    With ``bound_gain`` the gain bound ``k`` is minimised; without, the LMIs are
+    a feasibility problem with ``X <= X_CAP I`` (they are homogeneous in X, Y:
+    the cap bounds the set, so the interior-point method ends at a central point
+    of it, well inside the region).
 
     Raises
     ------
@@ -239,9 +263,12 @@ def _region_lmi(As, Bs, alpha, zeta, radius):
         cp.bmat([[np.sin(theta) * (M + M.T), np.cos(theta) * (M - M.T)],
                  [np.cos(theta) * (M.T - M), np.sin(theta) * (M + M.T)]]) << -eps * I2n,
         X >> 1e-3 * np.eye(n),
-        cp.bmat([[k * np.eye(m), Y], [Y.T, X]]) >> 0,
     ]
-    status = _solve(cp.Problem(cp.Minimize(k), lmis))
+    if bound_gain:
+        lmis.append(cp.bmat([[k * np.eye(m), Y], [Y.T, X]]) >> 0)
+    else:
+        lmis.append(X << X_CAP * np.eye(n))
+    status = _solve(cp.Problem(cp.Minimize(k if bound_gain else 0), lmis))
     if status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
         raise InfeasibleDesignError("no state feedback puts every pole in the region "
                                     f"(alpha {alpha:g}, zeta {zeta:g}, radius {radius:g})")

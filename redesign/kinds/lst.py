@@ -662,7 +662,7 @@ class RegionPlacementKind(KindBase):
         objective = {"name": "gain_norm_frobenius", "value": float(np.linalg.norm(G)),
                      "lmi_value": lmi_norm}
         certificate = {"lmi_G": gain_value(G_lmi), "lmi_norm": lmi_norm,
-                       "lmi_margin": sol["margin"]}
+                       "lmi_margin": sol["margin"], "lmi_problem": sol["problem"]}
         if best is not None:
             objective.update(limit=best["infimum"], margin=best["margin"],
                              structure=best["structure"])
