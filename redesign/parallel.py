@@ -123,8 +123,9 @@ def quick_exit():
 
     At exit CPython tears down its modules and collects what that frees; with
     scipy, numba and CasADi loaded (about 1.4e5 tracked objects after a P66
-    solve) a process took 0.2 to 0.45 s to end after its work was done. A Dask LocalCluster waits for its workers to
-    end, so closing it took about 1.3 s. ``gc.freeze()`` in an exit handler
+    solve) a process took 0.2 to 0.45 s to end after its work was done. A Dask
+    LocalCluster waits for its workers to end, so closing it took about 1.3 s.
+    ``gc.freeze()`` in an exit handler
     moves the survivors out of the collector's view first. The price: objects
     that only the teardown of modules makes unreachable are not finalized
     (CPython does not promise that at exit anyway). The toolkit closes its files

@@ -163,7 +163,7 @@ def test_p66_objective_is_the_python_one_bit_for_bit():
     vectors, matrices = _p66_objectives(0.075, 0.3)[1]
     base = vectors[0].copy()
     base[sk.P66_INPUTS.index("dt")] = 0.0
-    base[6] = 0.0  # the kernel's own exponentials, of dt = 0
+    base[sk.P66_GIVEN] = 0.0  # the kernel's own exponentials, of dt = 0
     assert sk.objective(sk.P66, np.array([0.2, 0.1, 1.5]), (base, *vectors[1:]), matrices,
                         1.0) == np.inf
 
@@ -181,7 +181,7 @@ def test_p66_objective_with_the_engine_as_a_variable():
     params = {k: v for k, v in p66.validate({}).items() if k not in variables}
     python = spectral.penalised_radius(spectral._radius_function(p66, params, variables), lo, hi)
     vectors, matrices = sk.p66_search_data(params, variables, lo, hi)
-    assert vectors[0][6] == 0.0
+    assert vectors[0][sk.P66_GIVEN] == 0.0
     exact = 0
     for x in np.random.default_rng(3).uniform((-1.6, 0.04), (1.6, 0.31), (500, 2)):
         got, expected = sk.objective(sk.P66, x, vectors, matrices, 1.0), python(x)

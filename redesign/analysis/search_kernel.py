@@ -189,6 +189,8 @@ _p66_terms = compiled()(p66.terms)
 _p66_coefficients = compiled()(p66.coefficients)
 #: The P66 loop inputs, in the order of :func:`p66_search_data`'s parameter vector.
 P66_INPUTS = ("tau_e", "delta_d", "dt", "tau_th", "taurod", "lag_over_taurod")
+#: Where that vector holds 1 if the two exponentials follow (taken by numpy), else 0.
+P66_GIVEN = len(P66_INPUTS)
 
 
 def p66_search_data(params, variables, lo, hi):
@@ -216,8 +218,9 @@ def p66_radius(x, vectors, matrices):
     :func:`redesign.design.spectral.verify_optimum`, with the same operations.
 
     ``vectors = (base, lo, hi)``, ``matrices = (where, -, -, companion)``: the
-    parameters :data:`P66_INPUTS` (and the exponentials, :func:`p66_search_data`), the box, the row of parameter indices of the
-    variables, the 4 x 4 companion work matrix.
+    parameters :data:`P66_INPUTS` (and the exponentials, :func:`p66_search_data`),
+    the box, the row of parameter indices of the variables, the 4 x 4 companion
+    work matrix.
     """
     base, lo, hi = vectors
     where, companion = matrices[0], matrices[3]
@@ -228,8 +231,8 @@ def p66_radius(x, vectors, matrices):
         penalty += abs(x[i] - inside)
         p[int(where[0, i])] = inside
     tau_e, dd, dt = p[0], p[1], p[2]
-    if p[6] == 1.0:
-        late, early = p[7], p[8]
+    if p[P66_GIVEN] == 1.0:
+        late, early = p[P66_GIVEN + 1], p[P66_GIVEN + 2]
     else:
         a_late, a_early = _p66_exponents(tau_e, dd, dt)
         late, early = math.exp(a_late), math.exp(a_early)
