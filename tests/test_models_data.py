@@ -434,6 +434,37 @@ def test_region_placement_on_a_two_input_plant(tmp_path):
                                                           "G12"]
 
 
+def test_region_placement_of_a_python_control_plant_rebuilt_from_its_export():
+    """A 5-state, 2-input plant (a python-control object) where Clarabel stalls on the LMI
+    gain bound and the minimum-norm search finds nothing: whatever the status, the gain
+    read back from the exported TOML has every 40-digit pole of A - BG strictly inside
+    the region (mpmath.eig), and its norm is the reported objective."""
+    import tomllib
+
+    import control
+    import mpmath
+
+    import redesign
+
+    A = np.array([[0, 1, 0, 0, 0], [0, -0.1, 9.81, 0, 0], [0, 0, 0, 1, 0],
+                  [0, 0, -0.5, -0.8, 12.0], [0, 0, 0, 0, -25.0]])
+    B = np.array([[0, 0], [0, 0.3], [0, 0], [0, 0.5], [25.0, 0]])
+    plant = control.ss(A, B, np.eye(5)[:1], 0, inputs=["cmd", "vane"])
+    region = {"alpha": 0.5, "zeta": 0.6, "radius": 40.0}
+    result = redesign.solve(redesign.problem("region-placement", plant, {"region": region}))
+    assert result.status in ("optimal", "feasible"), result.message
+    if result.status == "feasible":
+        assert "minimum-norm search failed" in result.message
+    exported = tomllib.loads(redesign.export_text(result, "toml"))
+    G = np.array(exported["gains"]["G"], float)
+    with mpmath.workdps(40):
+        M = mpmath.matrix(A.tolist()) - mpmath.matrix(B.tolist()) * mpmath.matrix(G.tolist())
+        poles = mpmath.eig(M, left=False, right=False)
+        assert all(mpmath.re(z) < -region["alpha"] and abs(z) < region["radius"]
+                   and -mpmath.re(z) > region["zeta"] * abs(z) for z in poles)
+    assert exported["objective"]["value"] == pytest.approx(np.linalg.norm(G), rel=1e-15)
+
+
 def test_parametric_p66_robust_design_is_the_builtin_one():
     """robust-spectral-radius over (tau_e, delta_d) on the parametric file: p66-robust-redesign.
 

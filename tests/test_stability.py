@@ -175,3 +175,44 @@ def test_a_process_loads_the_kernel_only_after_enough_work(monkeypatch):
     monkeypatch.setitem(stability._route, "numpy_work", 0.0)
     stability.use_compiled_kernel()
     assert stability._route["compiled"]
+
+
+def _plain_laplace(rows):
+    """The n! expansion along the first row, the reference for the memoised one."""
+    if len(rows) == 1:
+        return rows[0][0]
+    if len(rows) == 2:
+        return rows[0][0] * rows[1][1] - rows[0][1] * rows[1][0]
+    total = 0.0
+    for j in range(len(rows)):
+        term = rows[0][j] * _plain_laplace([row[:j] + row[j + 1:] for row in rows[1:]])
+        total = total + term if j % 2 == 0 else total - term
+    return total
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(1, 6), st.integers(0, 2 ** 31 - 1))
+def test_memoised_laplace_is_the_plain_expansion_bit_for_bit(n, seed):
+    from redesign.analysis.stability import _laplace
+
+    rows = np.random.default_rng(seed).normal(size=(n, n)).tolist()
+    assert _laplace(rows) == _plain_laplace(rows)
+    assert _laplace(rows) == pytest.approx(np.linalg.det(rows), rel=1e-9, abs=1e-12)
+
+
+def test_symbolic_hurwitz_minors_of_a_degree_10_polynomial():
+    """The 9 x 9 Hurwitz minor of a symbolic degree-10 polynomial (the damping-cone
+    polynomial of a 5-state plant): equal to numpy's determinant of the numeric
+    Hurwitz matrix at random coefficients (1e-9), with a graph of shared minors."""
+    import casadi
+
+    from redesign.analysis.stability import hurwitz_determinant
+
+    b = casadi.SX.sym("b", 11)
+    f = casadi.Function("delta9", [b], [hurwitz_determinant([b[i] for i in range(11)], 9)])
+    assert f.n_nodes() < 5000  # the n! expansion: 9! = 362 880 products
+    for seed in range(5):
+        c = np.random.default_rng(seed).uniform(0.5, 2.0, 11)
+        H = np.array([[c[2 * (r + 1) - (k + 1)] if 0 <= 2 * (r + 1) - (k + 1) <= 10 else 0.0
+                       for k in range(9)] for r in range(9)])
+        assert float(f(c)) == pytest.approx(np.linalg.det(H), rel=1e-9)

@@ -337,24 +337,44 @@ def _det(rows):
 
     Laplace expansion up to 4 x 4 and for symbols (CasADi); larger numeric
     matrices by elimination (mpmath for extended-precision numbers, numpy for
-    floats and stacked arrays): the expansion's n! terms took seconds at 9 x 9,
-    the Hurwitz minors of a 5-state plant's damping-cone polynomial.
+    floats and stacked arrays).
     """
-    n = len(rows)
-    if n == 1:
-        return rows[0][0]
-    if n == 2:
-        return rows[0][0] * rows[1][1] - rows[0][1] * rows[1][0]
-    if n > 4:
+    if len(rows) > 4:
         numeric = _numeric_det(rows)
         if numeric is not None:
             return numeric
-    total = 0.0
-    for j in range(n):  # Laplace expansion: fine for the n <= 5 used here
-        minor = [row[:j] + row[j + 1:] for row in rows[1:]]
-        term = rows[0][j] * _det(minor)
-        total = total + term if j % 2 == 0 else total - term
-    return total
+    return _laplace(rows)
+
+
+def _laplace(rows):
+    """Laplace expansion along the first row, recursively, with every minor computed once.
+
+    A minor is fixed by its columns (its rows are always the last ones), so an
+    n x n determinant has at most 2^n of them: about n 2^n products instead of
+    the n! of the plain recursion. That made the Hurwitz minors of a 5-state
+    plant's damping-cone polynomial (9 x 9, symbolic) take 12.6 s to build, and
+    their expression graph share nothing. The operations, and so the values, are
+    the plain recursion's.
+    """
+    n = len(rows)
+    minors = {}
+
+    def minor(columns):
+        r = n - len(columns)
+        if len(columns) == 1:
+            return rows[r][columns[0]]
+        if len(columns) == 2:
+            a, b = columns
+            return rows[r][a] * rows[r + 1][b] - rows[r][b] * rows[r + 1][a]
+        if columns not in minors:
+            total = 0.0
+            for i, j in enumerate(columns):
+                term = rows[r][j] * minor(columns[:i] + columns[i + 1:])
+                total = total + term if i % 2 == 0 else total - term
+            minors[columns] = total
+        return minors[columns]
+
+    return minor(tuple(range(n)))
 
 
 def _numeric_det(rows):
