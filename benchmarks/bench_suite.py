@@ -81,11 +81,13 @@ def report(rows, speed, baseline):
              f"{os.cpu_count()} cores, Python {platform.python_version()}, numpy "
              f"{np.__version__}; each run a fresh process, the kernels' disk cache warm.",
              "",
-             "| run | tests | wall, s | CPU, s | wall vs baseline |",
+             "| run | tests | speed-up over the baseline (wall) | wall, s | CPU, s |",
              "|---|---|---:|---:|---:|"]
     for label, wall, cpu, summary, _ in rows:
-        ratio = f"{base[1] / wall:.2f}x" if base else "-"
-        lines.append(f"| {label} | {summary} | {wall:.1f} | {cpu:.1f} | {ratio} |")
+        # the slow stage runs other tests: no ratio
+        same_tests = base and "-m slow" not in label
+        ratio = f"{base[1] / wall:.2f}x" if same_tests else "-"
+        lines.append(f"| {label} | {summary} | {ratio} | {wall:.1f} | {cpu:.1f} |")
     suite = rows[0]
     verdict = "met" if suite[1] <= TARGET_S else "not met"
     lines += ["", f"Target: the suite <= {TARGET_S:g} s wall on 2 cores: {suite[1]:.1f} s, "
