@@ -125,12 +125,11 @@ def quick_exit():
     scipy, numba and CasADi loaded (about 1.4e5 tracked objects after a P66
     solve) a process took 0.2 to 0.45 s to end after its work was done. A Dask
     LocalCluster waits for its workers to end, so closing it took about 1.3 s.
-    ``gc.freeze()`` in an exit handler
-    moves the survivors out of the collector's view first. The price: objects
-    that only the teardown of modules makes unreachable are not finalized
-    (CPython does not promise that at exit anyway). The toolkit closes its files
-    itself (outputs are written whole and then renamed), and the interpreter
-    flushes the standard streams.
+    ``gc.freeze()`` in an exit handler moves the survivors out of the
+    collector's view first. The price: objects that only the teardown of
+    modules makes unreachable are not finalized (CPython does not promise that
+    at exit anyway). The toolkit closes its files itself (outputs are written
+    whole and then renamed), and the interpreter flushes the standard streams.
     """
     if _quick_exit:
         return
