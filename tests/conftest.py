@@ -135,6 +135,26 @@ def assert_same_roots(ours, theirs, rtol, atol=0.0):
     np.testing.assert_allclose(ours[rows], theirs[cols], rtol=rtol, atol=atol)
 
 
+#: A plant not from the seeds: a lateral axis with actuator lag, states (position,
+#: velocity, angle, rate, motor), inputs (motor command, vane). Clarabel stalls
+#: minimising the region LMIs' gain bound on it (Re s <= -0.5, damping >= 0.6, |s| <= 40).
+LATERAL_A = [[0, 1, 0, 0, 0], [0, -0.1, 9.81, 0, 0], [0, 0, 0, 1, 0],
+             [0, 0, -0.5, -0.8, 12.0], [0, 0, 0, 0, -25.0]]
+LATERAL_B = [[0, 0], [0, 0.3], [0, 0], [0, 0.5], [25.0, 0]]
+
+
+def feedback_poles_40(A, B, G):
+    """Eigenvalues of ``A - B G`` by mpmath.eig in 40 digits (mpmath numbers): another
+    route than the toolkit's polynomial roots."""
+    import mpmath
+    import numpy as np
+
+    with mpmath.workdps(40):
+        M = mpmath.matrix(np.asarray(A, float).tolist()) - mpmath.matrix(
+            np.asarray(B, float).tolist()) * mpmath.matrix(np.atleast_2d(G).tolist())
+        return mpmath.eig(M, left=False, right=False)
+
+
 def p66_radius_40(params):
     """Spectral radius of the P66 loop (Appendix B) at float64 ``params``, in 40 digits.
 

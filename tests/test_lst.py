@@ -13,7 +13,14 @@ from redesign.design.placement import (check_pole_set, in_region, place_phase_va
 from redesign.errors import DimensionError, ParameterError
 from redesign.models import lst
 
+from conftest import LATERAL_A, LATERAL_B, feedback_poles_40
+
 A, B = lst.state_space(lst.validate({}))
+
+
+def _eig40(A, B, G):
+    """40-digit poles of A - BG (mpmath.eig), as complex."""
+    return [complex(z) for z in feedback_poles_40(A, B, G)]
 
 
 def test_model_is_eq_2_9_and_2_10():
@@ -232,16 +239,10 @@ def test_lst_lmi_gain_has_its_40_digit_poles_inside_the_region():
     """Clarabel ends the LMIs inaccurate, with poles about 2e-4 from Re s = -1: the
     gain is accepted only strictly inside (mpmath.eig, 40 digits, not the module's
     polyroots route), whichever side of the boundary this CPU's rounding puts them."""
-    import mpmath
-
     from redesign.design.placement import LMI_MARGINS, region_placement
 
     sol = region_placement(A, B, *LST_REGION)
-    with mpmath.workdps(40):
-        M = mpmath.matrix(A.tolist()) - mpmath.matrix(B.tolist()) * mpmath.matrix(
-            sol["G"].tolist())
-        poles = [complex(z) for z in mpmath.eig(M, left=False, right=False)]
-    assert in_region(poles, *LST_REGION, tol=0.0).all()
+    assert in_region(_eig40(A, B, sol["G"]), *LST_REGION, tol=0.0).all()
     assert sol["margin"] in LMI_MARGINS
 
 
@@ -301,30 +302,14 @@ def test_lmi_ladder_says_infeasible_only_for_the_region_itself(monkeypatch):
     assert asked == [1.0, 1.001]
 
 
-#: A 5-state, 2-input plant (lateral axis with actuator lag) on which Clarabel stalls
-#: minimising the LMI gain bound for this region (InsufficientProgress, seen here).
-QUAD_A = np.array([[0, 1, 0, 0, 0], [0, -0.1, 9.81, 0, 0], [0, 0, 0, 1, 0],
-                   [0, 0, -0.5, -0.8, 12.0], [0, 0, 0, 0, -25.0]])
-QUAD_B = np.array([[0, 0], [0, 0.3], [0, 0], [0, 0.5], [25.0, 0]])
-
-
-def _eig40(A, B, G):
-    import mpmath
-
-    with mpmath.workdps(40):
-        M = mpmath.matrix(A.tolist()) - mpmath.matrix(B.tolist()) * mpmath.matrix(
-            np.atleast_2d(G).tolist())
-        return [complex(z) for z in mpmath.eig(M, left=False, right=False)]
-
-
 def test_lmi_gain_of_a_plant_where_the_bound_stalls_is_inside_the_region():
     """Whichever LMI problem this CPU's Clarabel finishes, the gain is inside (mpmath.eig)."""
     from redesign.design.placement import region_placement
 
     region = (0.5, 0.6, 40.0)
-    sol = region_placement(QUAD_A, QUAD_B, *region)
+    sol = region_placement(LATERAL_A, LATERAL_B, *region)
     assert sol["problem"] in ("smallest gain bound", "feasibility")
-    assert in_region(_eig40(QUAD_A, QUAD_B, sol["G"]), *region, tol=0.0).all()
+    assert in_region(_eig40(LATERAL_A, LATERAL_B, sol["G"]), *region, tol=0.0).all()
 
 
 def test_lmi_falls_back_to_feasibility_when_the_gain_bound_stalls(monkeypatch):
@@ -375,23 +360,13 @@ def test_lst_minimum_norm_is_the_fourfold_corner(lst_min_norm):
 
 def test_lst_minimum_norm_gain_keeps_its_poles_in_the_region(lst_min_norm):
     """mpmath.eig of A - BG (not the kind's polyroots route), 40 digits: strictly inside."""
-    import mpmath
-
-    _, best = lst_min_norm
-    with mpmath.workdps(40):
-        M = mpmath.matrix(A.tolist()) - mpmath.matrix(B.tolist()) * mpmath.matrix(
-            best["G"].tolist())
-        poles = [complex(z) for z in mpmath.eig(M, left=False, right=False)]
-    assert in_region(poles, *LST_REGION, tol=0.0).all()
-    # ... while the infimum's gain, rounded to float64, does not: the margin is needed
     import control
 
+    _, best = lst_min_norm
+    assert in_region(_eig40(A, B, best["G"]), *LST_REGION, tol=0.0).all()
+    # ... while the infimum's gain, rounded to float64, does not: the margin is needed
     corner = np.atleast_2d(control.acker(A, B, [-1.0] * 4))
-    with mpmath.workdps(40):
-        M = mpmath.matrix(A.tolist()) - mpmath.matrix(B.tolist()) * mpmath.matrix(
-            corner.tolist())
-        poles = [complex(z) for z in mpmath.eig(M, left=False, right=False)]
-    assert not in_region(poles, *LST_REGION, tol=0.0).all()
+    assert not in_region(_eig40(A, B, corner), *LST_REGION, tol=0.0).all()
 
 
 @settings(max_examples=8, deadline=None)

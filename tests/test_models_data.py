@@ -445,10 +445,9 @@ def test_region_placement_of_a_python_control_plant_rebuilt_from_its_export():
     import mpmath
 
     import redesign
+    from conftest import LATERAL_A, LATERAL_B, feedback_poles_40
 
-    A = np.array([[0, 1, 0, 0, 0], [0, -0.1, 9.81, 0, 0], [0, 0, 0, 1, 0],
-                  [0, 0, -0.5, -0.8, 12.0], [0, 0, 0, 0, -25.0]])
-    B = np.array([[0, 0], [0, 0.3], [0, 0], [0, 0.5], [25.0, 0]])
+    A, B = np.array(LATERAL_A), np.array(LATERAL_B)
     plant = control.ss(A, B, np.eye(5)[:1], 0, inputs=["cmd", "vane"])
     region = {"alpha": 0.5, "zeta": 0.6, "radius": 40.0}
     result = redesign.solve(redesign.problem("region-placement", plant, {"region": region}))
@@ -457,9 +456,8 @@ def test_region_placement_of_a_python_control_plant_rebuilt_from_its_export():
         assert "minimum-norm search failed" in result.message
     exported = tomllib.loads(redesign.export_text(result, "toml"))
     G = np.array(exported["gains"]["G"], float)
+    poles = feedback_poles_40(A, B, G)
     with mpmath.workdps(40):
-        M = mpmath.matrix(A.tolist()) - mpmath.matrix(B.tolist()) * mpmath.matrix(G.tolist())
-        poles = mpmath.eig(M, left=False, right=False)
         assert all(mpmath.re(z) < -region["alpha"] and abs(z) < region["radius"]
                    and -mpmath.re(z) > region["zeta"] * abs(z) for z in poles)
     assert exported["objective"]["value"] == pytest.approx(np.linalg.norm(G), rel=1e-15)

@@ -48,8 +48,8 @@ print(gc.get_freeze_count(), flush=True)
 
 def test_prepared_processes_freeze_the_heap_before_the_last_collection():
     # the collections at exit took 0.2-0.45 s a process with scipy, numba and CasADi
-    # loaded (1.3 s to close a Dask LocalCluster); after
-    # prepare_process the objects alive at exit are frozen first
+    # loaded (1.3 s to close a Dask LocalCluster); after prepare_process the objects
+    # alive at exit are frozen first
     counts = {mode: subprocess.run([sys.executable, "-c", _EXIT, mode], capture_output=True,
                                    text=True, check=True).stdout.split()
               for mode in ("plain", "quick")}
