@@ -9,7 +9,9 @@ never in a hang or an exhausted memory. The same table is in
 
 #: Largest magnitudes accepted for the design quantities of the kinds: far beyond any
 #: physical design, small enough that matrix exponentials and Riccati solvers stay finite.
-LIMITS = {"time": 1e4, "weight": 1e15, "gain": 1e12, "pole": 1e9}
+#: ``parameter``: the magnitude of a built-in plant's physical parameters (inertias,
+#: gains, momenta); its time constants and periods are times.
+LIMITS = {"time": 1e4, "weight": 1e15, "gain": 1e12, "pole": 1e9, "parameter": 1e15}
 
 #: Budgets of work. ``grid_points``: points of one sweep, or of one dense grid
 #: (a 1e6-point sweep of 0.05 s each is 14 CPU-hours); ``list_items``: entries of

@@ -30,6 +30,22 @@ class TestAppendixB:
             assert t["C1"] == pytest.approx(c1, abs=1e-12)
             assert t["C2"] == pytest.approx(c2, abs=1e-12)
 
+    @pytest.mark.parametrize("tau_e", [1e-300, 1e-3, 0.075, 10.0, 1e2, 1e4])
+    def test_c1_c2_do_not_cancel_for_any_engine(self, tau_e):
+        # B.14's printed differences, evaluated in 60 digits (where they do not
+        # cancel), against the float64 terms: 2e-16 absolute over the whole valid range
+        # of tau_e. The printed form in float64 is off by ~tau_e * 1e-16 (1e-12 at
+        # tau_e = 1e4 s); C1, C2 tend to 0 as the engine becomes slow.
+        import mpmath
+
+        t = p66.loop_terms(p66.validate({"tau_e": tau_e, "delta_d": 0.3}))
+        with mpmath.workdps(60):
+            te, dd = mpmath.mpf(tau_e), mpmath.mpf(0.3)
+            c1 = 1 + te * (mpmath.exp(-(2 - dd) / te) - mpmath.exp(-(1 - dd) / te))
+            c2 = 1 - dd + te * (mpmath.exp(-(1 - dd) / te) - 1)
+        assert t["C1"] == pytest.approx(float(c1), abs=2e-16, rel=0)
+        assert t["C2"] == pytest.approx(float(c2), abs=2e-16, rel=0)
+
     def test_matrix_is_b19(self):
         # The printed matrix of eq. (1)/(B.19), entry by entry, with dt = 1 s.
         p = p66.validate({"tau_e": 0.075, "delta_d": 0.3, "tau_th": 0.2,
@@ -85,6 +101,9 @@ class TestAppendixB:
     ({"delta_d": -0.1}, "delta_d", "must be >= 0"),
     ({"delta_d": 1.5}, "delta_d", "must be <= dt"),
     ({"tau_th": float("nan")}, "tau_th", "finite"),
+    ({"tau_e": 1e308}, "tau_e", "must be <= 10000 s"),
+    ({"dt": 1e5, "delta_d": 0.0}, "dt", "must be <= 10000 s"),
+    ({"lag_over_taurod": 1e13}, "lag_over_taurod", "must be <= 1e+12"),
     ({"dt": "1"}, "dt", "must be a number"),
     ({"tau_x": 1.0}, "tau_x", "unknown parameter"),
 ])

@@ -187,8 +187,9 @@ def test_p66_objective_with_the_engine_as_a_variable():
         got, expected = sk.objective(sk.P66, x, vectors, matrices, 1.0), python(x)
         assert got == pytest.approx(expected, rel=1e-12)
         tau_e = min(max(x[1], 0.05), 0.3)
-        args = p66.exponents(tau_e, params["delta_d"], params["dt"])
-        if all(math.exp(a) == np.exp(a) for a in args):
+        a_late, a_gap = p66.exponents(tau_e, params["delta_d"], params["dt"])
+        if (math.exp(a_late), math.expm1(a_late), math.expm1(a_gap)) == \
+                (np.exp(a_late), np.expm1(a_late), np.expm1(a_gap)):
             exact += 1
             assert got == expected
     assert exact > 0

@@ -189,7 +189,8 @@ _p66_terms = compiled()(p66.terms)
 _p66_coefficients = compiled()(p66.coefficients)
 #: The P66 loop inputs, in the order of :func:`p66_search_data`'s parameter vector.
 P66_INPUTS = ("tau_e", "delta_d", "dt", "tau_th", "taurod", "lag_over_taurod")
-#: Where that vector holds 1 if the two exponentials follow (taken by numpy), else 0.
+#: Where that vector holds 1 if the three exponentials of
+#: :func:`redesign.models.p66.exponentials` follow (taken by numpy), else 0.
 P66_GIVEN = len(P66_INPUTS)
 
 
@@ -197,13 +198,13 @@ def p66_search_data(params, variables, lo, hi):
     """``(vectors, matrices)`` of the ``P66`` objective: the P66 parameters ``params``
     (:data:`P66_INPUTS` but the variables, floats) with ``variables`` (a subset of
     them) set from x, clipped to the box [lo, hi]. Unless the engine or the sampling
-    period is a variable, the parameter vector ends with 1 and the two exponentials of
-    :func:`redesign.models.p66.exponents` by numpy (else with three zeros)."""
+    period is a variable, the parameter vector ends with 1 and the three exponentials of
+    :func:`redesign.models.p66.exponentials` by numpy (else with four zeros)."""
     base = [0.0 if k in variables else float(params[k]) for k in P66_INPUTS]
     if {"tau_e", "delta_d", "dt"} & set(variables):
-        base += [0.0, 0.0, 0.0]  # the kernel takes the exponentials itself
+        base += [0.0, 0.0, 0.0, 0.0]  # the kernel takes the exponentials itself
     else:  # numpy's, as the Python objective takes them
-        base += [1.0, *(float(np.exp(a)) for a in p66.exponents(*base[:3]))]
+        base += [1.0, *(float(v) for v in p66.exponentials(*base[:3], np.exp, np.expm1))]
     base = np.array(base)
     where = np.array([[float(P66_INPUTS.index(v)) for v in variables]])
     unused = np.zeros((1, 1))
@@ -232,11 +233,11 @@ def p66_radius(x, vectors, matrices):
         p[int(where[0, i])] = inside
     tau_e, dd, dt = p[0], p[1], p[2]
     if p[P66_GIVEN] == 1.0:
-        late, early = p[P66_GIVEN + 1], p[P66_GIVEN + 2]
+        late, lead, gap = p[P66_GIVEN + 1], p[P66_GIVEN + 2], p[P66_GIVEN + 3]
     else:
-        a_late, a_early = _p66_exponents(tau_e, dd, dt)
-        late, early = math.exp(a_late), math.exp(a_early)
-    K1, K2, K3, C1, C2, d, e = _p66_terms(tau_e, dd, dt, p[3], p[4], p[5], late, early)
+        a_late, a_gap = _p66_exponents(tau_e, dd, dt)
+        late, lead, gap = math.exp(a_late), math.expm1(a_late), math.expm1(a_gap)
+    K1, K2, K3, C1, C2, d, e = _p66_terms(tau_e, dd, dt, p[3], p[4], p[5], late, lead, gap)
     c = _p66_coefficients(C1, C2, K3, d, e, dt)
     radius = np.inf
     if np.isfinite(c[0]) and np.isfinite(c[1]) and np.isfinite(c[2]) and \

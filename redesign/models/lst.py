@@ -27,7 +27,10 @@ Large Space Telescope*, NASA CR-2457, 1974, chapters 2-4.
 
 import numpy as np
 
+from ..limits import LIMITS
 from .parameters import Parameter, validate_parameters
+
+PARAMETER = LIMITS["parameter"]
 
 NAME = "lst"
 TITLE = "Large Space Telescope, single axis, 4th-order linear model (Kuo & Singh 1974)"
@@ -36,15 +39,15 @@ PARAMETERS = {
     p.name: p
     for p in (
         Parameter("j_v", 1e5, "slug ft^2", "vehicle inertia J_V (chapter 3 data list)",
-                  0.0, None, True),
-        Parameter("j_g", 2.1, "slug ft^2", "CMG gimbal inertia J_G", 0.0, None, True),
+                  0.0, PARAMETER, True),
+        Parameter("j_g", 2.1, "slug ft^2", "CMG gimbal inertia J_G", 0.0, PARAMETER, True),
         Parameter("k_p", 216.0, "ft lb s/rad", "gimbal-rate loop proportional gain K_p",
-                  0.0, None),
+                  0.0, PARAMETER),
         Parameter("k_i", 9700.0, "ft lb/rad", "gimbal-rate loop integral gain K_I",
-                  0.0, None, True),
-        Parameter("h", 600.0, "ft lb s", "CMG angular momentum H", 0.0, None, True),
+                  0.0, PARAMETER, True),
+        Parameter("h", 600.0, "ft lb s", "CMG angular momentum H", 0.0, PARAMETER, True),
         Parameter("t_gfo", 0.1, "ft lb", "CMG gimbal Coulomb friction level T_GFO of the Dahl "
-                  "law (chapter 7; used only by the friction loop)", 0.0, None, True),
+                  "law (chapter 7; used only by the friction loop)", 0.0, PARAMETER, True),
     )
 }
 

@@ -41,10 +41,15 @@ J. A. Sorensen, "Linear Stability Analysis of LM Rate-of-Descent Guidance
 Equations", Bellcomm memorandum B70 06074, 1970 (NASA-CR-113075).
 """
 
+import sys
+
 import numpy as np
 
 from ..errors import ParameterError
+from ..limits import LIMITS
 from .parameters import Parameter, validate_parameters
+
+TIME, GAIN = LIMITS["time"], LIMITS["gain"]
 
 NAME = "p66"
 TITLE = "Apollo LM P66 rate-of-descent guidance loop (Sorensen 1970)"
@@ -53,17 +58,17 @@ PARAMETERS = {
     p.name: p
     for p in (
         Parameter("tau_e", 0.3, "s", "descent engine time constant (design value 0.3 s; "
-                  "in flight about 0.075 s, Sorensen 1970 p. 3)", 0.0, None, True),
+                  "in flight about 0.075 s, Sorensen 1970 p. 3)", 0.0, TIME, True),
         Parameter("delta_d", 0.3, "s", "delay from PIPA read to throttle command "
-                  "(nominal 0.3 s)", 0.0, None),
+                  "(nominal 0.3 s)", 0.0, TIME),
         Parameter("tau_th", 0.2, "s", "fixed-memory constant of the thrust "
-                  "measurement correction (B.11; nominal 0.2 s)", 0.0, None),
+                  "measurement correction (B.11; nominal 0.2 s)", 0.0, TIME),
         Parameter("taurod", 1.5, "s", "rate-of-descent time constant TAUROD "
-                  "(nominal 1.5 s)", 0.0, None, True),
+                  "(nominal 1.5 s)", 0.0, TIME, True),
         Parameter("lag_over_taurod", 0.4133, "-", "erasable guidance gain "
-                  "K2 = Lag/TAUROD (Apollo 11/12 value 0.4133)", None, None),
+                  "K2 = Lag/TAUROD (Apollo 11/12 value 0.4133)", -GAIN, GAIN),
         Parameter("dt", 1.0, "s", "guidance cycle (computational period; 1 s)",
-                  0.0, None, True),
+                  0.0, TIME, True),
     )
 }
 
@@ -104,9 +109,10 @@ def loop_terms(params, exp=np.exp):
     ----------
     params : mapping
         ``tau_e, delta_d, tau_th, taurod, lag_over_taurod, dt``; values may be
-        floats, numpy arrays (broadcast together) or CasADi symbols.
+        floats, numpy arrays (broadcast together), mpmath numbers or CasADi symbols.
     exp : callable
-        Exponential matching the value type (``numpy.exp`` or ``casadi.exp``).
+        Exponential matching the value type (``numpy.exp``, ``mpmath.exp`` or
+        ``casadi.exp``); its ``expm1`` is taken from the same library.
 
     Returns
     -------
@@ -114,10 +120,21 @@ def loop_terms(params, exp=np.exp):
         ``K1, K2, K3, C1, C2, d, e`` (eq. B.14, B.18, B.19).
     """
     tau_e, dd, dt = params["tau_e"], params["delta_d"], params["dt"]
-    late, early = (exp(a) for a in exponents(tau_e, dd, dt))
+    late, lead, gap = exponentials(tau_e, dd, dt, exp, expm1_of(exp))
     K1, K2, K3, C1, C2, d, e = terms(tau_e, dd, dt, params["tau_th"], params["taurod"],
-                                     params["lag_over_taurod"], late, early)
+                                     params["lag_over_taurod"], late, lead, gap)
     return {"K1": K1, "K2": K2, "K3": K3, "C1": C1, "C2": C2, "d": d, "e": e}
+
+
+def expm1_of(exp):
+    """``expm1`` of the library whose ``exp`` is given (numpy, mpmath or CasADi)."""
+    if exp is np.exp:
+        return np.expm1
+    for library in ("mpmath", "casadi", "math"):
+        module = sys.modules.get(library)
+        if module is not None and exp is module.exp:
+            return module.expm1
+    raise TypeError(f"no expm1 known for {exp!r}")
 
 
 # The arithmetic of the loop terms and the coefficients, for any value type (floats,
@@ -126,19 +143,35 @@ def loop_terms(params, exp=np.exp):
 # do the same operations in the same order.
 
 def exponents(tau_e, dd, dt):
-    """The arguments of the two exponentials of C1 and C2 (B.14): -(dt - dd)/tau_e, then
-    -(2 dt - dd)/tau_e."""
-    return -(dt - dd) / tau_e, -(2.0 * dt - dd) / tau_e
+    """The arguments of the exponentials of C1 and C2 (B.14): -(dt - dd)/tau_e, the
+    decay of the engine response from the command ``da(n-1)`` to the cycle's start,
+    then -dt/tau_e, its decay over one cycle."""
+    return -(dt - dd) / tau_e, -dt / tau_e
 
 
-def terms(tau_e, dd, dt, tau_th, taurod, lag_over_taurod, late, early):
-    """(K1, K2, K3, C1, C2, d, e) of :func:`loop_terms`, given ``late`` and ``early``, the
-    exponentials of :func:`exponents`."""
+def exponentials(tau_e, dd, dt, exp, expm1):
+    """``late = exp(-(dt - dd)/tau_e)``, ``lead = late - 1`` and
+    ``gap = exp(-dt/tau_e) - 1``, the last two by ``expm1``: the forms of
+    :func:`terms` that do not cancel for a slow engine (``tau_e >> dt``)."""
+    a_late, a_gap = exponents(tau_e, dd, dt)
+    return exp(a_late), expm1(a_late), expm1(a_gap)
+
+
+def terms(tau_e, dd, dt, tau_th, taurod, lag_over_taurod, late, lead, gap):
+    """(K1, K2, K3, C1, C2, d, e) of :func:`loop_terms`, given the exponentials of
+    :func:`exponentials`.
+
+    B.14 written without cancellation: ``C1 = 1 + (tau_e/dt) late gap`` and
+    ``C2 = 1 - dd/dt + (tau_e/dt) lead``. The printed differences
+    ``exp(-(2dt-dd)/tau_e) - exp(-(dt-dd)/tau_e)`` and ``exp(-(dt-dd)/tau_e) - 1``
+    lose every digit in float64 once ``tau_e/dt`` passes about 1e16, where C1 and C2
+    tend to 0 (an engine too slow to respond within the cycle).
+    """
     K1 = (dd + tau_th) / dt
     K2 = lag_over_taurod
     K3 = 1.0 / taurod
-    C1 = 1.0 + tau_e / dt * (early - late)
-    C2 = 1.0 - dd / dt + tau_e / dt * (late - 1.0)
+    C1 = 1.0 + tau_e / dt * late * gap
+    C2 = 1.0 - dd / dt + tau_e / dt * lead
     d = 1.0 + K2 + K3 * dt
     e = C2 * d + K1 * (1.0 + K2)
     return K1, K2, K3, C1, C2, d, e
