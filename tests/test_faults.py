@@ -219,8 +219,10 @@ def test_unstable_box_says_so():
      {0}),
     (["lst-pole-placement", "--set", "design.poles=[[-1,0],[-1,0],[-1,0],[-1,0]]",
       "--set", "design.cases=[]"], {0}),
+    # the float64 gain puts the fourfold pole at 0 on a circle of radius 7e-3, two
+    # poles in the right half-plane: not the target (issue 30: absolute errors near 0)
     (["lst-pole-placement", "--set", "design.poles=[0,0,0,0]", "--set", "design.cases=[]"],
-     {0}),
+     {1}),
     (["ch5-double-integrator-h-bounds", "--set", "design.G0=[0,0]"], {1}),
     (["ch5-double-integrator-h-bounds", "--set", "design.T=1e-300"], {1}),
 ])

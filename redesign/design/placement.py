@@ -39,10 +39,25 @@ def check_pole_set(poles, n):
     return poles
 
 
+def pole_scale(poles):
+    """The modulus of the largest pole of a set (1 for an empty or all-zero set): the
+    unit in which placement errors are measured, so that they do not depend on the
+    units of time."""
+    largest = float(np.max(np.abs(np.asarray(poles, complex)), initial=0.0))
+    return largest if largest > 0 else 1.0
+
+
+#: Poles nearer the origin than this fraction of :func:`pole_scale` have their errors
+#: measured against it rather than against their own modulus.
+NEAR_ORIGIN = 1e-3
+
+
 def largest_multiplicity(poles, rel=1e-9):
-    """How often the most repeated pole of a set occurs (poles within ``rel`` count as equal)."""
+    """How often the most repeated pole of a set occurs (poles within ``rel`` of their
+    modulus, or of ``NEAR_ORIGIN`` times the set's scale, count as equal)."""
     poles = np.asarray(poles, complex).ravel()
-    return max((int(np.sum(np.abs(poles - p) <= rel * max(1.0, abs(p)))) for p in poles),
+    floor = NEAR_ORIGIN * pole_scale(poles)
+    return max((int(np.sum(np.abs(poles - p) <= rel * max(floor, abs(p)))) for p in poles),
                default=0)
 
 
@@ -63,15 +78,54 @@ def pole_set_distance(achieved, target):
     """Largest relative distance between two pole sets matched greedily.
 
     Each achieved pole is paired with the nearest unused target pole; the
-    distance is relative to ``max(1, |target|)``.
+    distance is relative to ``max(|target|, NEAR_ORIGIN * pole_scale(target))``.
     """
     rest = list(np.asarray(target, complex).ravel())
+    floor = NEAR_ORIGIN * pole_scale(rest)
     worst = 0.0
     for z in sorted(np.asarray(achieved, complex).ravel(), key=lambda z: (z.real, z.imag)):
         j = int(np.argmin([abs(z - w) for w in rest]))
-        worst = max(worst, abs(z - rest[j]) / max(1.0, abs(rest[j])))
+        worst = max(worst, abs(z - rest[j]) / max(floor, abs(rest[j])))
         rest.pop(j)
     return float(worst)
+
+
+def placement_errors(A, B, G, poles):
+    """How well the float64 gain ``G`` places ``poles``, judged in 40 digits.
+
+    The characteristic polynomial of A - BG is formed from the exact float64 numbers in
+    ball arithmetic (:func:`redesign.analysis.extended.feedback_coefficients`), so the
+    errors are those of the gain itself, not of a float64 eigenvalue routine (the
+    companion-like loops of a chain of integrators have eigenvalues that float64 cannot
+    resolve although the gain is exact).
+
+    Returns
+    -------
+    achieved : ndarray of complex
+        The 40-digit poles of A - BG, rounded to complex128.
+    coefficient_error : float
+        Largest error of the characteristic coefficients with the poles scaled by
+        :func:`pole_scale` (s -> s / scale, so every coefficient of the target is of
+        order 1), relative to ``max(1, |target coefficient|)``.
+    pole_error : float
+        :func:`pole_set_distance` of the achieved poles from the target.
+    """
+    from ..analysis.extended import DIGITS, feedback_coefficients, polynomial_roots
+
+    import mpmath
+
+    poles = np.asarray(poles, complex).ravel()
+    coeffs = feedback_coefficients(A, B, G)
+    with mpmath.workdps(DIGITS):
+        scale = mpmath.mpf(pole_scale(poles))
+        target = [mpmath.mpf(1)]
+        for w in poles:  # multiply out prod (s - w/scale)
+            w = mpmath.mpc(w.real, w.imag) / scale
+            target = [a - w * b for a, b in zip(target + [0], [0] + target)]
+        error = max(abs(c / scale ** k - mpmath.re(d)) / max(1, abs(d))
+                    for k, (c, d) in enumerate(zip(coeffs, target)))
+        achieved = np.array([complex(z) for z in polynomial_roots(coeffs)])
+    return achieved, float(error), pole_set_distance(achieved, poles)
 
 
 def place_phase_variable(A, B, poles):

@@ -440,32 +440,46 @@ class PolePlacementKind(KindBase):
     def _place(A, B, poles):
         import control
 
-        from ..design.placement import (largest_multiplicity, place_poles, pole_set_distance,
-                                pole_tolerance)
+        from ..design.placement import (largest_multiplicity, place_poles, placement_errors,
+                                        pole_tolerance)
 
         G, H = place_poles(A, B, poles)
-        achieved = np.linalg.eigvals(A - B @ G)
-        # Coefficients of |sI - A + BG| from its eigenvalues (np.poly): symmetric
-        # functions of the roots, well conditioned even where roots repeat; 1e-6
-        # relative covers the eigenvalue rounding of a plant whose entries span
-        # 1e-2 .. 1e5. Poles matched as sets, with the tolerance that repeated
-        # roots need (pole_tolerance).
-        desired = np.real(np.poly(poles))
-        coeff = float(np.max(np.abs(np.real(np.poly(A - B @ G)) - desired)
-                             / np.maximum(np.abs(desired), 1.0)))
-        err, tol = pole_set_distance(achieved, poles), pole_tolerance(poles, coeff)
+        # Judged in 40 digits from the float64 gain (placement_errors): the coefficients
+        # of |sI - A + BG| with s scaled by the largest target modulus, to 1e-6 (the
+        # float64 rounding of the LST's gain moves them by up to 3e-9: its phase-variable
+        # transformation spans 1e-2 .. 1e5); the poles matched as sets, with the
+        # tolerance that repeated roots need.
+        achieved, coeff, err = placement_errors(A, B, G, poles)
+        tol = pole_tolerance(poles, min(coeff, 1e-6))  # what the coefficient check allows
+        largest = float(np.max(np.abs(G)))
         checks = [check("characteristic polynomial of A - BG has the target coefficients",
-                        coeff <= 1e-6, coeff, f"largest relative coefficient error {coeff:.1e}"),
+                        coeff <= 1e-6, coeff, f"largest scaled coefficient error {coeff:.1e}"),
                   check("eigenvalues of A - BG are the target poles", err <= tol, err,
-                        f"largest relative pole error {err:.1e} (tolerance {tol:.0e})")]
+                        f"largest relative pole error {err:.1e} (tolerance {tol:.0e})"),
+                  check(f"gain within the {fields.LIMITS['gain']:g} limit",
+                        largest <= fields.LIMITS["gain"],
+                        largest, f"largest |G| entry {largest:.3g}")]
+        if np.all(np.real(poles) < 0):
+            worst = float(np.max(achieved.real))
+            checks.append(check("the closed loop is stable, as the target poles are",
+                                worst < 0, worst, f"largest Re s of A - BG: {worst:.3g}"))
         if B.shape[1] == 1:
-            Ga = np.atleast_2d(control.acker(A, B, poles))
-            rel_a = float(np.linalg.norm(Ga - G) / np.linalg.norm(G))
+            routes = [("control.acker", control.acker)]
             if largest_multiplicity(poles) == 1:  # control.place refuses repeated poles
-                Gp = np.atleast_2d(control.place(A, B, poles))
-                rel_p = float(np.linalg.norm(Gp - G) / np.linalg.norm(G))
-                checks.append(check("control.place gives the same gain", rel_p <= 1e-6, rel_p))
-            checks.append(check("control.acker gives the same gain", rel_a <= 1e-6, rel_a))
+                routes.insert(0, ("control.place", control.place))
+            for route, function in routes:
+                try:
+                    other = np.atleast_2d(function(A, B, poles))
+                except (ValueError, np.linalg.LinAlgError):
+                    continue  # the route refuses these poles: no cross-check from it
+                rel = float(np.linalg.norm(other - G) / np.linalg.norm(G))
+                # a different gain passes only if it places the poles no better (40 digits)
+                worse = rel > 1e-6 and placement_errors(A, B, other, poles)[2] >= err
+                checks.append(check(f"{route} gives the same gain or a less accurate one",
+                                    rel <= 1e-6 or worse, rel,
+                                    f"relative difference {rel:.1e}" +
+                                    (" (its poles are further from the target)" if worse
+                                     else "")))
         return G, H, achieved, checks
 
     @staticmethod
@@ -495,12 +509,12 @@ class PolePlacementKind(KindBase):
             else:
                 columns = [f"G{i}{j}" for i in range(m) for j in range(n)]
             tables["cases"] = table(["label", "poles", *columns], rows)
-        placed = all(c["passed"] for c in checks)
+        failed = [f"{c['name']} ({c['detail']})" for c in checks if not c["passed"]]
         gains = {"G": gain_value(G)}
         if H is not None:
             gains["H"] = H.ravel().tolist()
-        return Result(status="optimal" if placed else "failed",
-                      message="" if placed else "verification failed",
+        return Result(status="failed" if failed else "optimal",
+                      message="verification failed: " + "; ".join(failed) if failed else "",
                       gains=gains,
                       closed_loop={"domain": "s", "poles": poles_sorted(achieved).tolist()},
                       # ch. 2: every H_i > 0 means negative feedback on each phase variable;
