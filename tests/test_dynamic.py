@@ -298,3 +298,96 @@ def test_two_input_plant_realised_from_its_exported_controller():
         design={"G": G.tolist(), "outputs": ["y[0]", "y[1]", "y[2]"], "samples": 32}))
     assert searched.status == "optimal", searched.message
     assert np.array(searched.closed_loop["poles"], complex).real.max() < 0
+
+
+# --- new-user cases (issue 30): honest output-feedback results, fast search, clear errors ---
+
+def _two_mass(damping):
+    """Two unit masses joined by a unit spring and a damper, force on mass 1, y = x2."""
+    c = damping
+    A = np.array([[0, 1, 0, 0], [-1, -c, 1, c], [0, 0, 0, 1], [1, c, -1, -c]], float)
+    return A, np.array([[0.0], [1.0], [0.0], [0.0]]), np.array([[0.0, 0.0, 1.0, 0.0]])
+
+
+def test_output_feedback_says_what_is_optimal_and_compares_the_poles():
+    """The realised loop of the damped two-mass spring keeps none of the requested poles
+    -1 .. -4 exactly: the message says the optimum is the mismatch's, and the
+    pole_comparison table pairs every requested pole with the nearest closed-loop pole.
+    The closed loop rebuilt from the exported controller num/den by python-control has
+    the reported poles (relative 1e-8: a polynomial realisation of poles up to ~235 rad/s)."""
+    import control
+
+    import redesign
+
+    A, B, C = _two_mass(0.1)
+    result = redesign.solve(redesign.problem(
+        "output-feedback", control.ss(A, B, C, 0), {"poles": [[-k, 0.0] for k in range(1, 5)]}))
+    assert result.status == "optimal", result.message
+    assert result.message.startswith("optimal for the mismatch")
+    assert f"{100 * result.objective['value']:.3g} %" in result.message
+    rows = result.tables["pole_comparison"]["rows"]
+    assert sorted(r[0].real for r in rows) == pytest.approx([-4, -3, -2, -1])
+    achieved = np.asarray(result.closed_loop["poles"], complex)
+    for p, q, distance in rows:
+        assert np.min(np.abs(achieved - q)) == 0.0
+        assert distance == pytest.approx(abs(p - q) / max(abs(p), 1.0))
+        assert np.min(np.abs(achieved - p)) == pytest.approx(abs(p - q))
+    assert max(r[2] for r in rows) > 1e-2  # the realised loop does move the poles
+    controller = control.tf(result.controller["num"], result.controller["den"])
+    loop = control.feedback(control.ss(A, B, C, 0), controller)
+    assert_same_roots(np.linalg.eigvals(control.ss(loop).A), achieved, rtol=1e-8)
+
+
+def test_feedback_arrays_are_python_controls_feedback():
+    """Bit for bit the matrices of control.feedback (sign -1), with a direct term."""
+    import control
+
+    rng = np.random.default_rng(4)
+    plant = (rng.normal(size=(3, 3)), rng.normal(size=(3, 2)), rng.normal(size=(2, 3)),
+             rng.normal(size=(2, 2)))
+    controller = (rng.normal(size=(2, 2)), rng.normal(size=(2, 2)), rng.normal(size=(2, 2)),
+                  rng.normal(size=(2, 2)))
+    expected = control.feedback(control.ss(*plant), control.ss(*controller), sign=-1)
+    for got, want in zip(dy.feedback_arrays(plant, controller),
+                         (expected.A, expected.B, expected.C, expected.D)):
+        np.testing.assert_array_equal(got, want)
+    with pytest.raises(ParameterError, match="not well posed"):
+        dy.feedback_arrays((np.zeros((1, 1)), np.ones((1, 1)), np.ones((1, 1)), np.ones((1, 1))),
+                           (np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), -np.ones((1, 1))))
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(1, 6), count=st.integers(2, 700))
+def test_sampled_step_is_the_closed_form(seed, n, count):
+    """y(t) = C A^-1 (e^{At} - I) B at every sample (scipy expm per instant), for random
+    stable systems: 1e-12 of the response's size (one expm against doubled products)."""
+    from scipy.linalg import expm
+
+    from redesign.analysis.response import sampled_step
+
+    rng = np.random.default_rng(seed)
+    A = rng.normal(size=(n, n)) - (np.abs(rng.normal(size=(n, n))).sum() + 0.5) * np.eye(n)
+    B, C = rng.normal(size=(n, 1)), rng.normal(size=(2, n))
+    times = np.linspace(0.0, 5.0, count)
+    got = sampled_step(A, B, C, times)
+    exact = np.array([C @ np.linalg.solve(A, (expm(A * t) - np.eye(n)) @ B) for t in times])
+    assert np.abs(got - exact[:, :, 0]).max() <= 1e-12 * max(np.abs(exact).max(), 1e-300)
+
+
+def test_unstable_realisation_says_why_and_how_to_choose_beta():
+    from redesign.problems import load_problem
+    from redesign.problems.registry import solve_problem
+
+    result = solve_problem(load_problem("ex6-1-dynamic-controller", ["design.beta=[1.0, 0.1]"]))
+    assert result.status == "failed"
+    assert result.message.startswith("the closed loop with the realised controller is "
+                                     "unstable: max Re s = 0.9395")
+    assert "-8.873, -1.127" in result.message and "design.beta" in result.message
+
+
+@pytest.mark.parametrize("beta", ["[]", "[0.15]"])
+def test_too_few_beta_coefficients_are_bad_input(run_cli, beta):
+    code, _, err = run_cli("solve", "ex6-1-dynamic-controller", "--set", f"design.beta={beta}")
+    assert code == 2
+    assert "design.beta: element (1, 1) keeps 3 series terms and needs 2" in err
+    assert err.count("\n") == 1

@@ -124,6 +124,11 @@ def sampled_step(A, B, C, times, discrete=False):
     ``discrete=True`` the system is already ``x(k+1) = Ax(k) + Bu(k)`` and
     ``times`` are the sample indices 0, 1, 2, ...
 
+    From x(0) = 0, ``y(k) = sum_{j<k} C Phi^j Gamma``: the rows ``C Phi^j`` are
+    formed by doubling (``C Phi^(j + 2^i) = (C Phi^j) Phi^(2^i)``, about log2 N
+    stacked products instead of N steps of a Python loop) and the Markov
+    parameters summed.
+
     Returns
     -------
     ndarray, shape (len(times), outputs)
@@ -142,9 +147,16 @@ def sampled_step(A, B, C, times, discrete=False):
         B, C = B / scale[:, None], C * scale[None, :]
         phi, gamma = zoh(A, B, float(times[1] - times[0]))
         gamma = gamma[:, 0]
-    x = np.zeros(A.shape[0])
-    states = np.empty((len(times), A.shape[0]))
-    for k in range(len(times)):
-        states[k] = x
-        x = phi @ x + gamma
-    return states @ C.T
+    count = len(times)
+    rows = np.empty((count, *C.shape))  # C Phi^j, j = 0 .. count - 1
+    rows[0] = C
+    power, filled = phi, 1
+    while filled < count:
+        take = min(filled, count - filled)
+        rows[filled:filled + take] = rows[:take] @ power
+        filled += take
+        power = power @ power
+    markov = rows @ gamma  # C Phi^j Gamma, shape (count, outputs)
+    out = np.zeros((count, C.shape[0]))
+    np.cumsum(markov[:-1], axis=0, out=out[1:])
+    return out

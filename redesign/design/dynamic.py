@@ -294,12 +294,19 @@ def betas_from_poles(series, poles):
 
 
 def controller_system(elements, dt=None):
-    """``control.StateSpace`` of the controller (inputs y, outputs H y), element by element.
+    """``control.StateSpace`` of the controller (inputs y, outputs H y): the matrices of
+    :func:`controller_arrays`."""
+    import control
+
+    return control.ss(*controller_arrays(elements, dt), dt if dt is not None else 0)
+
+
+def controller_arrays(elements, dt=None):
+    """``(Ac, Bc, Cc, Dc)`` of the controller (inputs y, outputs H y), element by element.
 
     Each element is realised on its own (``scipy.signal.tf2ss``) and the
     blocks are stacked, so no MIMO transfer-function conversion is needed.
     """
-    import control
     from scipy.signal import tf2ss
 
     r, m = len(elements), len(elements[0])
@@ -329,7 +336,7 @@ def controller_system(elements, dt=None):
         Cc = np.hstack(blocks_C)
     else:
         Ac, Bc, Cc = np.zeros((0, 0)), np.zeros((0, m)), np.zeros((r, 0))
-    return control.ss(Ac, Bc, Cc, D, dt if discrete else 0)
+    return Ac, Bc, Cc, D
 
 
 def _balanced(a, b, c, d):
@@ -350,14 +357,44 @@ def _balanced(a, b, c, d):
 def closed_loop(A, B, C, D, controller, dt=None):
     """Plant with ``u = r - H y``: state [x; controller state], input r, output y.
 
+    ``controller`` is a ``control.StateSpace`` (inputs y, outputs H y).
+
     Returns
     -------
     control.StateSpace
     """
     import control
 
-    plant = control.ss(A, B, C, D, dt if dt is not None else 0)
-    return control.feedback(plant, controller, sign=-1)
+    parts = (controller.A, controller.B, controller.C, controller.D)
+    return control.ss(*feedback_arrays((A, B, C, D), parts), dt if dt is not None else 0)
+
+
+def feedback_arrays(plant, controller):
+    """``(A, B, C, D)`` of the negative-feedback loop ``u = r - H y`` of two systems given
+    as matrix tuples: the formulas of python-control's ``StateSpace.feedback`` (sign -1),
+    in the same order, without building its objects (the output-feedback search forms
+    thousands of loops).
+
+    Raises
+    ------
+    ParameterError
+        ``I + D_H D`` is singular: the loop is not well posed.
+    """
+    A1, B1, C1, D1 = (np.atleast_2d(np.asarray(M, float)) for M in plant)
+    A2, B2, C2, D2 = (np.asarray(M, float) for M in controller)
+    F = np.eye(B1.shape[1]) + D2 @ D1
+    if np.linalg.matrix_rank(F) != B1.shape[1]:
+        raise ParameterError("I + D_H D is singular: the loop with this controller is not "
+                             "well posed")
+    E_D2_C2 = np.linalg.solve(F, np.concatenate((D2, C2), axis=1))
+    E_D2, E_C2 = E_D2_C2[:, :D2.shape[1]], E_D2_C2[:, D2.shape[1]:]
+    T1 = np.eye(C1.shape[0]) - D1 @ E_D2
+    T2 = np.eye(B1.shape[1]) - E_D2 @ D1
+    A = np.concatenate((np.concatenate((A1 - B1 @ E_D2 @ C1, -B1 @ E_C2), axis=1),
+                        np.concatenate((B2 @ T1 @ C1, A2 - B2 @ D1 @ E_C2), axis=1)), axis=0)
+    B = np.concatenate((B1 @ T2, B2 @ D1 @ T2), axis=0)
+    C = np.concatenate((T1 @ C1, -D1 @ E_C2), axis=1)
+    return A, B, C, D1 @ T2
 
 
 def truncated_poles(A, B, C, D, series):

@@ -74,7 +74,8 @@ def gain_from_design(design, path, key="G", default_law="A", model=None):
 
 def verdict(checks):
     """``status`` and ``message`` of a Result from its checks: optimal only if all passed."""
-    failed = [c["name"] for c in checks if not c["passed"]]
+    failed = [c["name"] + (f" ({c['detail']})" if c.get("detail") else "")
+              for c in checks if not c["passed"]]
     return {"status": "failed" if failed else "optimal",
             "message": "verification failed: " + "; ".join(failed) if failed else ""}
 

@@ -13,6 +13,7 @@ The maths is in :mod:`redesign.design.dynamic`; both kinds share :func:`_plant_a
 :func:`_assemble` and the verification in :func:`_checks`.
 """
 
+import dataclasses
 import time
 
 import numpy as np
@@ -77,12 +78,25 @@ def _inputs(model):
     return plant_shape(model)[1]
 
 
+#: Name of the check that the realised loop is stable.
+STABLE_CHECK = "closed loop with the realised controller is stable"
+
+
+def _pole_text(p):
+    p = complex(p)
+    return f"{p.real:.4g}" if p.imag == 0 else f"{p.real:.4g}{p.imag:+.4g}j"
+
+
 def _plant_and_gain(problem):
     """(A, B, C, D, dt, G) of the problem, G placed from the poles if given."""
-    params, d = problem.model_params, problem.design
-    A, B = problem.model.state_space(params)
-    C, D = problem.model.output_matrix(params, d["outputs"])
-    dt = problem.model.sampling_period(params)
+    return _plant_and_gain_of(problem.model, problem.model_params, problem.design)
+
+
+def _plant_and_gain_of(model, params, d):
+    """:func:`_plant_and_gain` from the model, its parameters and the validated design."""
+    A, B = model.state_space(params)
+    C, D = model.output_matrix(params, d["outputs"])
+    dt = model.sampling_period(params)
     if d["poles"] is not None:
         from ..design.placement import place_poles
 
@@ -179,7 +193,7 @@ def _checks(A, B, C, D, G, series, elements, loop, dt):
               f"largest relative distance {keep:.1e} ({len(truncated)} closed-loop poles)"),
         check("series of the realised H repeats the truncated series", worst <= 1e-9, worst,
               f"largest relative difference {worst:.1e}"),
-        check("closed loop with the realised controller is stable", stable, margin,
+        check(STABLE_CHECK, stable, margin,
               ("max |z| - 1" if dt is not None else "max Re s") + f" = {margin:.4g}"),
     ]
     if len(elements) == 1 and len(elements[0]) == 1:
@@ -265,13 +279,27 @@ def _assemble(problem, kind, parts, series, elements, loop, t0, extra_checks=(),
     step_rows = []
     for label, y in (("state feedback", y_sf), ("output feedback", y_of)):
         step_rows.append([label, float(y[-1]), float(y.max()), float(y.min())])
-    tables = {"step": table(["loop", "final", "max", "min"], step_rows)}
+    tables = {"step": table(["loop", "final", "max", "min"], step_rows),
+              "pole_comparison": pole_comparison(sf, poles)}
     tables.update(extra_tables or {})
     result = Result(**verdict(checks),
                     gains=gains, objective=objective, closed_loop=closed, tables=tables,
                     solver={"name": "redesign.design.dynamic", "time_s": time.perf_counter() - t0},
                     verification=checks, controller=controller, **base)
     return result
+
+
+def pole_comparison(requested, achieved):
+    """Table: each state-feedback (requested) pole, the nearest closed-loop pole of the
+    realised loop, and their distance relative to ``max(|requested|, 1)``."""
+    achieved = np.asarray(achieved, complex)
+    rows = []
+    for p in poles_sorted(requested):
+        p = complex(p)
+        nearest = complex(achieved[np.argmin(np.abs(achieved - p))]) if achieved.size else None
+        rows.append([p, nearest, None if nearest is None else abs(nearest - p) / max(abs(p), 1.0)])
+    return table(["state_feedback_pole", "nearest_closed_loop_pole", "relative_distance"],
+                 rows)
 
 
 def _cascade_check(nG, dG, cascade, num, den):
@@ -337,6 +365,15 @@ class DynamicControllerKind(KindBase):
             raise ProblemFileError("missing: the controller denominator coefficients", path,
                                    "design.beta")
         out["beta"] = _betas_field(design["beta"], path, out["outputs"], _inputs(model))
+        try:
+            A, B, C, D, dt, G = _plant_and_gain_of(model, params, out)
+            series = dynamic.truncated_series(A, B, C, D, G, out["p"], dt is not None)
+        except (ParameterError, DimensionError):
+            return out  # not a fault of beta: the solve reports it
+        try:  # too few coefficients for an element, or an improper element
+            dynamic.controller_elements(series, out["beta"])
+        except (ParameterError, DimensionError) as exc:
+            raise ProblemFileError(str(exc), path, "design.beta") from None
         return out
 
     @staticmethod
@@ -349,7 +386,25 @@ class DynamicControllerKind(KindBase):
         except (ParameterError, DimensionError) as exc:
             return Result(status="failed", message=str(exc),
                           **result_base(problem, DynamicControllerKind.KIND))
-        return _assemble(problem, DynamicControllerKind.KIND, parts, series, elements, loop, t0)
+        result = _assemble(problem, DynamicControllerKind.KIND, parts, series, elements, loop,
+                           t0)
+        stability = next(c for c in result.verification if c["name"] == STABLE_CHECK)
+        if stability["passed"]:
+            return result
+        sf = np.asarray(result.closed_loop["state_feedback_poles"], complex)
+        fastest = float(np.abs(np.log(np.abs(sf))).max() if dt is not None
+                        else np.abs(sf.real).max())
+        controller = np.concatenate([np.roots(el.transfer(dt is not None)[1])
+                                     for row in elements for el in row] or [[]])
+        where = ("max |z| - 1" if dt is not None else "max Re s") + \
+            f" = {stability['value']:.4g}"
+        poles = ", ".join(_pole_text(p) for p in poles_sorted(controller)) or "none"
+        return dataclasses.replace(result, message=(
+            f"the closed loop with the realised controller is unstable: {where}. The "
+            f"controller poles (from design.beta: {poles}) should be several times "
+            f"faster than the fastest state-feedback decay rate "
+            f"({fastest:.4g} /s{' per sample' if dt is not None else ''}); choose design.beta "
+            "so, or let kind output-feedback choose them"))
 
 
 class OutputFeedbackKind(KindBase):
@@ -420,11 +475,21 @@ class OutputFeedbackKind(KindBase):
                   f"{sim:.6g} vs {search.value:.6g}")]
         gains = {"controller_poles": search.poles,
                  "pole_band": [low, high]}
-        return _assemble(problem, OutputFeedbackKind.KIND, parts, series, elements, loop, t0,
-                         checks, {"value": search.value, "sense": "min",
-                                  "name": "relative L2 step-response mismatch",
-                                  "active_bounds": search.active},
-                         search.tables, gains)
+        result = _assemble(problem, OutputFeedbackKind.KIND, parts, series, elements, loop, t0,
+                           checks, {"value": search.value, "sense": "min",
+                                    "name": "relative L2 step-response mismatch",
+                                    "active_bounds": search.active},
+                           search.tables, gains)
+        if result.status != "optimal":
+            return result
+        distance = max(row[2] for row in result.tables["pole_comparison"]["rows"])
+        at_ends = f"; {len(search.active)} at an end of the band" if search.active else ""
+        return dataclasses.replace(result, message=(
+            f"optimal for the mismatch: the smallest relative L2 step-response mismatch "
+            f"({100 * search.value:.3g} %) over real controller poles in [{low:.4g}, "
+            f"{high:.4g}] rad/s{at_ends}. The realised loop does not keep the "
+            f"state-feedback poles: its nearest poles are up to {100 * distance:.3g} % "
+            f"from them (table pole_comparison)"))
 
 
 def _objective(A, B, C, D, series, betas, times, y_sf):
@@ -432,13 +497,12 @@ def _objective(A, B, C, D, series, betas, times, y_sf):
     its closed loop is not stable."""
     from ..analysis.response import sampled_step
 
-    elements, loop = _loop(A, B, C, D, series, betas, None)
-    poles = np.linalg.eigvals(np.asarray(loop.A))
-    if not _stable(poles, None)[0]:
+    # plain arrays: python-control's objects cost more than the rest of an evaluation
+    controller = dynamic.controller_arrays(dynamic.controller_elements(series, betas))
+    M, b, c, _ = dynamic.feedback_arrays((A, B, C, D), controller)
+    if not _stable(np.linalg.eigvals(M), None)[0]:
         return None
-    y_of = sampled_step(np.asarray(loop.A), np.asarray(loop.B), np.asarray(loop.C)[:1],
-                        times)[:, 0]
-    return mismatch(y_sf, y_of)
+    return mismatch(y_sf, sampled_step(M, b, c[:1], times)[:, 0])
 
 
 def _simulated_mismatch(A, B, C, D, G, loop, times):

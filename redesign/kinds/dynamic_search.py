@@ -98,7 +98,8 @@ def optimise_poles(series, low, high, samples, objective):
 
     def local(start, start_value):
         res = minimize(f, start, method="Nelder-Mead", bounds=bounds,
-                       options={"xatol": 1e-6, "fatol": 1e-12, "maxiter": 200 * dim})
+                       options={"xatol": 1e-4, "fatol": 1e-9 * start_value,
+                                "maxiter": 200 * dim})
         runs.append((float(res.fun), np.clip(res.x, lo, hi), float(start_value)))
 
     for index in np.argsort(values)[:STARTS]:

@@ -13,7 +13,8 @@ from ..errors import (InfeasibleDesignError, ParameterError, ProblemFileError, R
                       SolverError)
 from ..problems import fields
 from ..problems.result import Result, table
-from .common import KindBase, check, gain_from_design, plant, poles_sorted, result_base
+from .common import (KindBase, check, gain_from_design, plant, poles_sorted, result_base,
+                     verdict)
 from .lqr import continuous_lqr_checks
 
 #: Step command of chapter 3: chi = STEP * K0 gives theta_V -> STEP rad.
@@ -509,12 +510,10 @@ class PolePlacementKind(KindBase):
             else:
                 columns = [f"G{i}{j}" for i in range(m) for j in range(n)]
             tables["cases"] = table(["label", "poles", *columns], rows)
-        failed = [f"{c['name']} ({c['detail']})" for c in checks if not c["passed"]]
         gains = {"G": gain_value(G)}
         if H is not None:
             gains["H"] = H.ravel().tolist()
-        return Result(status="failed" if failed else "optimal",
-                      message="verification failed: " + "; ".join(failed) if failed else "",
+        return Result(**verdict(checks),
                       gains=gains,
                       closed_loop={"domain": "s", "poles": poles_sorted(achieved).tolist()},
                       # ch. 2: every H_i > 0 means negative feedback on each phase variable;
