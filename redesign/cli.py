@@ -75,11 +75,12 @@ def cmd_list(args):
     import tomllib
 
     from .problems import problem_names, problem_path
+    from .problems.loader import read_toml
 
     rows = []
     for name in problem_names():
         try:
-            data = tomllib.loads(problem_path(name).read_text("utf-8"))
+            data = read_toml(problem_path(name).read_text("utf-8"))
             rows.append([name, str(data.get("kind", "?")), str(data.get("title", ""))])
         except (tomllib.TOMLDecodeError, UnicodeDecodeError):
             rows.append([name, "?", "(not valid TOML)"])

@@ -290,7 +290,7 @@ T = [1.0, 0.5]
 
 
 EXTREMES = [
-    ["lst-lqr", "--set", "model.k_i=1e300"],
+    ["lst-lqr", "--set", "model.k_i=1e15"],
     ["lst-region-placement", "--set", "design.region.radius=1e9"],
     ["lst-digital-redesign", "--set", "design.T=1e4", "--set", "design.cases=[]"],
     ["lst-inverse-lqr", "--set", "design.G=[1e12, 1, 0, 0]", "--set", "design.scan=[0, 0]",

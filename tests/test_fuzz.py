@@ -106,7 +106,6 @@ SOLVE_BASES = {
 }
 
 
-CODES = {}  # exit codes seen by test_fuzz_solve (read by the test after it)
 
 
 def _alarm(signum, frame):
@@ -123,11 +122,11 @@ def own_paths(name):
 
 
 #: Values near the ones the problems use: mutations that often stay valid and solve.
-NEAR_VALUES = st.sampled_from(["0.1", "0.2", "0.5", "1.0", "2", "5", "0.05", "[0.1, 0.3]",
-                               "[1.0, 2.0]", "'A'", "'B'", "1e5", "[1, 1, 1, 1]", "4"])
+NEAR = ["0.1", "0.2", "0.5", "1.0", "2", "5", "0.05", "[0.1, 0.3]", "[1.0, 2.0]", "'A'", "'B'",
+        "1e5", "[1, 1, 1, 1]", "4"]
+NEAR_VALUES = st.sampled_from(NEAR)
 
 
-@pytest.mark.xdist_group(name="fuzz-solve")  # with the test below, in one process
 @settings(max_examples=45, deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(st.sampled_from(sorted(SOLVE_BASES)), st.data())
@@ -159,7 +158,6 @@ def test_fuzz_solve(capsys, name, data):
     _, err = capsys.readouterr()
     assert code in (0, 1, 2), (argv, code, err)
     assert "Traceback" not in err and "internal error" not in err, (argv, err)
-    CODES[code] = CODES.get(code, 0) + 1
     if code == 2:
         assert len(err.strip().splitlines()) == 1, (argv, err)
 
@@ -175,8 +173,30 @@ def test_solve_bases_are_valid_and_cover_every_kind(name):
     assert kinds == set(kind_names())
 
 
-@pytest.mark.xdist_group(name="fuzz-solve")
-def test_fuzz_solve_reaches_real_solves():
-    """The fuzz above is no exercise in rejection: some cases must solve (exit 0 or 1)."""
-    assert CODES, "run with test_fuzz_solve"
-    assert CODES.get(0, 0) + CODES.get(1, 0) >= 5, CODES
+def test_near_value_mutations_really_solve(capsys):
+    """The fuzz is no exercise in rejection: its main mutation, a problem's own numeric
+    field set to a number of NEAR_VALUES, stays valid and really solves (exit 0 or 1) in
+    at least 5 of 12 draws, taken here by a seeded generator over the cheap bases
+    (independent of the order the tests run in)."""
+    import random
+    import tomllib
+
+    cheap = ["p66-best-lag", "p66-lag-sweep", "lst-lqr", "lst-lqr-sweep", "lst-pole-placement",
+             "ex6-1-dynamic-controller", "ex6-2-discrete-dynamic-controller",
+             "ch5-double-integrator-h-bounds"]
+    numbers = [v for v in NEAR if v.replace(".", "").replace("e", "").isdigit()]
+
+    def numeric_paths(name):
+        data = tomllib.loads((problems_dir() / f"{name}.toml").read_text())
+        return [p for p in own_paths(name) if isinstance(
+            data[p.split(".")[0]][p.split(".")[1]], (int, float))]
+
+    rng = random.Random(0)
+    codes = []
+    for _ in range(12):
+        name = rng.choice([n for n in cheap if numeric_paths(n)])
+        argv = ["solve", name, "--set", f"{rng.choice(numeric_paths(name))}={rng.choice(numbers)}"]
+        codes.append(main(argv))
+        capsys.readouterr()
+    assert set(codes) <= {0, 1, 2}, codes
+    assert sum(code in (0, 1) for code in codes) >= 5, codes

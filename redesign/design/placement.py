@@ -362,9 +362,21 @@ def place_poles(A, B, poles):
         return G, H
     import control
 
-    rank = np.linalg.matrix_rank(B)
+    # control.place needs B of full column rank (a zero or repeated column fails in
+    # scipy): place with B V_r = U_r S_r, the independent input directions of
+    # B = U S V^T, and map back by G = V_r K, so that B G = (B V_r) K.
+    U, S, Vt = np.linalg.svd(B, full_matrices=False)
+    rank = int(np.sum(S > S[0] * max(B.shape) * np.finfo(float).eps)) if S[0] > 0 else 0
+    if rank == 0:
+        raise ParameterError("B is zero: no input reaches the plant")
+    if rank < B.shape[1]:
+        K, H = place_poles(A, B @ Vt[:rank].T, poles)
+        return Vt[:rank].T @ K, None
     if largest_multiplicity(poles) > rank:
         raise ParameterError(f"a pole repeated more than rank(B) = {rank} times cannot be "
                              "placed with several inputs by control.place; separate the "
                              "poles slightly")
-    return np.atleast_2d(np.asarray(control.place(A, B, poles))), None
+    try:
+        return np.atleast_2d(np.asarray(control.place(A, B, poles))), None
+    except ValueError as exc:  # scipy's place_poles refuses (e.g. a pole it cannot reach)
+        raise ParameterError(f"control.place cannot place these poles ({exc})") from None

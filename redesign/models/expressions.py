@@ -64,7 +64,21 @@ def parse(text, names, key):
         tree = ast.parse(text.strip(), mode="eval")
     except SyntaxError as exc:
         raise ParameterError(f"not an expression ({exc.msg}): {text!r}", key) from None
-    return _build(tree.body, set(names), key, text)
+    return _guarded(_build(tree.body, set(names), key, text), text, key)
+
+
+def _guarded(function, text, key):
+    """``function`` with Python's arithmetic faults as :class:`ParameterError`: float
+    division by zero and results beyond float64 (``2**1024``) raise instead of giving
+    inf or nan as numpy arrays do."""
+    def evaluate(values, functions):
+        try:
+            return function(values, functions)
+        except ZeroDivisionError:
+            raise ParameterError(f"division by zero in {text!r}", key) from None
+        except OverflowError:
+            raise ParameterError(f"{text!r} overflows (a value beyond 1.8e308)", key) from None
+    return evaluate
 
 
 def _build(node, names, key, text):

@@ -25,6 +25,34 @@ REFERENCE_LABELS = ("seed", "cross-check", "snapshot")
 #: Environment variable: folders of a user's own problem files (``os.pathsep``-separated),
 #: searched before the named problems that ship with the package.
 PATH_ENV = "REDESIGN_PROBLEMS"
+#: Deepest nesting of tables and arrays accepted in a problem file or a --set value
+#: (the deepest the kinds read is 4: design.cases[i].poles[j]).
+MAX_DEPTH = 32
+
+
+def read_toml(text):
+    """``tomllib.loads(text)``, refusing nesting deeper than :data:`MAX_DEPTH`.
+
+    Raises
+    ------
+    tomllib.TOMLDecodeError
+        Not TOML, or nested too deeply (tomllib itself recurses, and overflows the
+        interpreter's stack near 1000 levels).
+    """
+    try:
+        data = tomllib.loads(text)
+    except RecursionError:
+        raise tomllib.TOMLDecodeError(f"nested deeper than {MAX_DEPTH} levels") from None
+    stack = [(data, 0)]
+    while stack:
+        value, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            raise tomllib.TOMLDecodeError(f"nested deeper than {MAX_DEPTH} levels")
+        if isinstance(value, dict):
+            stack.extend((v, depth + 1) for v in value.values())
+        elif isinstance(value, list):
+            stack.extend((v, depth + 1) for v in value)
+    return data
 
 
 def problems_dir():
@@ -152,13 +180,15 @@ def parse_override(text):
         raise ProblemFileError(f"--set {key!r}: control characters (a line break?) in the "
                                "override; give one TOML value")
     try:
-        value = tomllib.loads(f"v = {raw}")["v"]
+        value = read_toml(f"v = {raw}")["v"]
         # Inside brackets, a trailing comment would swallow the "]" and anything after
         # the value would add an element: this admits exactly one value.
-        alone = tomllib.loads(f"v = [{raw}]")["v"]
-    except tomllib.TOMLDecodeError:
+        alone = read_toml(f"v = [{raw}]")["v"]
+    except tomllib.TOMLDecodeError as exc:
+        why = str(exc) if str(exc).startswith("nested") else \
+            "strings need quotes; no comments"
         raise ProblemFileError(f"--set {key}: value {raw!r} is not one TOML value "
-                               "(strings need quotes; no comments)") from None
+                               f"({why})") from None
     if len(alone) != 1:
         raise ProblemFileError(f"--set {key}: value {raw!r} is not one TOML value")
     return parts, value
@@ -204,7 +234,7 @@ def load_problem(name_or_path, overrides=()):
     shown = str(path)
     raw = path.read_bytes()
     try:
-        data = tomllib.loads(raw.decode("utf-8"))
+        data = read_toml(raw.decode("utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ProblemFileError(f"not valid TOML ({exc})", shown) from None
     return _validated(data, path, shown, hashlib.sha256(raw).hexdigest(), overrides)
