@@ -156,7 +156,13 @@ def model_table(plant):
     import control
 
     if isinstance(plant, control.TransferFunction):
-        plant = control.tf2ss(plant)
+        if plant.issiso():
+            plant = control.tf2ss(plant)
+        else:  # python-control needs slycot for these
+            from .analysis.realisation import minimal_realisation
+
+            plant = control.ss(*minimal_realisation(plant.num, plant.den), plant.dt,
+                               inputs=plant.input_labels, outputs=plant.output_labels)
     if not isinstance(plant, control.StateSpace):
         raise ProblemFileError("plant must be a control.StateSpace, control.TransferFunction "
                                f"or (A, B[, C, D]); got {type(plant).__name__}", "<python>",

@@ -26,7 +26,10 @@ names with one line naming the field::
     den = [1.0, 20.5, 18.0, 0.0] # (num[i][j], den[i][j]: output i, input j)
 
 A transfer function is realised with python-control (``control.tf2ss``, a
-minimal state-space realisation); its states are then named ``x1 ... xn``.
+minimal state-space realisation) if it has one input and one output, and by
+:func:`redesign.analysis.realisation.minimal_realisation` (element by element,
+then cut to its controllable and observable part) if it has more; its states
+are then named ``x1 ... xn``.
 
 :func:`bind` turns the validated table into a model object with the
 interface of the built-in plants (``ORDER``, ``state_space``,
@@ -295,6 +298,8 @@ def validate_transfer_function(values):
     """Validated ``transfer-function`` table, realised in state space (python-control)."""
     import control
 
+    from ..analysis.realisation import minimal_realisation
+
     _unknown(values, TRANSFER_KEYS)
     for key in ("num", "den"):
         if key not in values:
@@ -325,10 +330,12 @@ def validate_transfer_function(values):
                 _fail(f"[{i}][{j}] is improper (numerator degree above the denominator's)",
                       "num")
     dt = _dt(values.get("dt"))
-    sys = control.tf(num, den, dt if dt is not None else 0)
-    realised = control.tf2ss(sys)
-    A, B, C, D = (np.atleast_2d(np.asarray(M, float)) for M in
-                  (realised.A, realised.B, realised.C, realised.D))
+    if len(num) == 1 and len(num[0]) == 1:
+        realised = control.tf2ss(control.tf(num, den, dt if dt is not None else 0))
+        parts = (realised.A, realised.B, realised.C, realised.D)
+    else:  # python-control needs slycot for these
+        parts = minimal_realisation(num, den)
+    A, B, C, D = (np.atleast_2d(np.asarray(M, float)) for M in parts)
     if A.size == 0:
         _fail("is a static gain (no states to design for)", "den")
     return _plain(A, B, C, D, dt, values)
