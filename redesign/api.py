@@ -186,9 +186,14 @@ def problem(kind, plant, design=None, name="user-problem", title=None):
     Parameters
     ----------
     kind : str
-        A design kind that works on a general plant (``lqr``,
-        ``dynamic-controller``, ``output-feedback``; see the kind x model
-        table in ``docs/problem-files.md``).
+        A design kind that works on a general plant: ``lqr``, ``lqr-sweep``,
+        ``pole-placement``, ``region-placement``, ``inverse-lqr``,
+        ``digital-redesign``, ``optimal-h``, ``robust-weighting``,
+        ``dynamic-controller``, ``output-feedback``, ``limit-cycle``,
+        ``limit-cycle-discrete``, and the spectral-radius kinds
+        (``min-spectral-radius``, ``lag-sweep``, ``robust-spectral-radius``) for a
+        sampled plant closed by a parametric ``feedback`` law. Which plants each
+        accepts: the kind x model table in ``docs/problem-files.md``.
     plant : control.StateSpace, control.TransferFunction or tuple
         See :func:`model_table`.
     design : dict, optional

@@ -106,13 +106,27 @@ def cmd_show(args):
     return EXIT_OK
 
 
+def _positive_int(text):
+    """argparse type of ``--jobs``: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1; got {text!r}")
+    return value
+
+
 def _output_dir(out_dir):
-    """``--out DIR``: created if missing; an existing non-directory is bad input."""
+    """``--out DIR``: created if missing (its parent must exist, as for any output file); an
+    existing non-directory is bad input."""
     path = Path(out_dir)
     if path.exists() and not path.is_dir():
         raise OutputPathError(f"--out {out_dir}: exists and is not a directory")
+    if not path.parent.is_dir():
+        raise OutputPathError(f"--out {out_dir}: directory {path.parent} does not exist")
     try:
-        path.mkdir(parents=True, exist_ok=True)
+        path.mkdir(exist_ok=True)
     except OSError as exc:
         raise OutputPathError(f"--out {out_dir}: {exc.strerror}") from None
     return path
@@ -277,11 +291,11 @@ def cmd_export(args):
     from .export import render
     from .outputs import output_target, write_text
 
-    if args.output:
-        output_target(args.output)  # a bad path fails before the solve
+    if args.output is not None:
+        output_target(args.output)  # a bad path (also an empty one) fails before the solve
     _, result = _solve(args.name, args.set)
     text = render(result.to_dict(), args.format)
-    if args.output and args.output != "-":
+    if args.output is not None and args.output != "-":
         write_text(args.output, text)
         print(f"wrote {args.output} ({result.status})")
     else:
@@ -357,7 +371,7 @@ def build_parser():
     p.add_argument("--all", action="store_true", help="every named problem, with a summary")
     p.add_argument("--out", metavar="DIR", help="also write NAME.json, NAME.toml, gains.csv")
     p.add_argument("--json", action="store_true", help="print the Result JSON")
-    p.add_argument("--jobs", type=int, metavar="N",
+    p.add_argument("--jobs", type=_positive_int, metavar="N",
                    help="worker processes for several problems, or for the independent "
                         "parts of one (a schedule's rows; default: all cores)")
     with_set(p)
@@ -368,7 +382,7 @@ def build_parser():
     p.add_argument("--all", action="store_true", help="every named problem (the default)")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     with_set(p)
-    p.add_argument("--jobs", type=int, metavar="N",
+    p.add_argument("--jobs", type=_positive_int, metavar="N",
                    help="problems solved in parallel (default: all cores)")
     p.set_defaults(func=cmd_verify)
 
@@ -394,7 +408,8 @@ def build_parser():
                    help="local: a process per core; dask: a dask.distributed cluster")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="dask scheduler address (default: start a LocalCluster here)")
-    p.add_argument("--jobs", type=int, metavar="N", help="worker processes (default: all cores)")
+    p.add_argument("--jobs", type=_positive_int, metavar="N",
+                   help="worker processes (default: all cores)")
     p.add_argument("-o", "--output", required=True, metavar="FILE.csv|FILE.parquet")
     with_set(p)
     p.set_defaults(func=cmd_sweep)
@@ -457,8 +472,10 @@ def main(argv=None):
             pass
         return EXIT_OK
     except Exception as exc:
-        if args.debug:
-            raise
+        if args.debug:  # the traceback, then the same exit code as without --debug
+            import traceback
+
+            traceback.print_exc()
         if isinstance(exc, SolverError):
             return _fail(f"error: {exc}", EXIT_MISMATCH)
         if isinstance(exc, RedesignError):
@@ -467,7 +484,8 @@ def main(argv=None):
             return _fail("error: out of memory (see the limits in docs/problem-files.md)",
                          EXIT_MISMATCH)
         if isinstance(exc, OSError):
-            return _fail(f"error: {exc.filename or ''}: {exc.strerror or exc}", EXIT_INPUT)
+            where = f"{exc.filename}: " if exc.filename else ""
+            return _fail(f"error: {where}{exc.strerror or exc}", EXIT_INPUT)
         return _fail(f"internal error: {type(exc).__name__}: {exc} (rerun with --debug)",
                      EXIT_INTERNAL)
     finally:

@@ -110,7 +110,8 @@ def open_output(path, binary=False):
             yield handle
             handle.flush()
         elif kind == "stream":
-            with open(target, "wb") if binary else open(target, "w", **text_mode) as handle:
+            with os.fdopen(_open_stream(path, target), "wb" if binary else "w",
+                           **({} if binary else text_mode)) as handle:
                 yield handle
         else:
             folder, name = os.path.split(target)
@@ -127,6 +128,36 @@ def open_output(path, binary=False):
                 Path(tmp).unlink(missing_ok=True)
     except OSError as exc:
         raise OutputPathError(f"{os.fspath(path)}: {exc.strerror or exc}") from None
+
+
+#: How long a named pipe may go without a reader before the write is refused, s.
+PIPE_READER_WAIT = 2.0
+
+
+def _open_stream(path, target):
+    """A write descriptor of a device or named pipe. A pipe is opened without blocking,
+    retried for :data:`PIPE_READER_WAIT` seconds (a reader starting at the same moment),
+    so that one with no reader is an error instead of a wait for ever; the descriptor is
+    then made blocking again for the writes."""
+    import errno
+    import fcntl
+    import time
+
+    deadline = time.monotonic() + PIPE_READER_WAIT
+    while True:
+        try:
+            fd = os.open(target, os.O_WRONLY | os.O_NONBLOCK)
+            break
+        except OSError as exc:
+            if exc.errno != errno.ENXIO:
+                raise
+            if time.monotonic() > deadline:
+                raise OutputPathError(f"{os.fspath(path)}: a named pipe with no reader "
+                                      f"(waited {PIPE_READER_WAIT:g} s); start the reader "
+                                      "first") from None
+            time.sleep(0.01)
+    fcntl.fcntl(fd, fcntl.F_SETFL, fcntl.fcntl(fd, fcntl.F_GETFL) & ~os.O_NONBLOCK)
+    return fd
 
 
 def _fsync_directory(folder):

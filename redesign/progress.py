@@ -3,9 +3,10 @@
 Every command that can take more than a few seconds (``solve --all``,
 ``verify``, ``report``, ``sweep``) reports through :func:`progress`. On a
 terminal it is a tqdm bar (rate and remaining time once there is a rate);
-when stderr is a pipe or a file it is one flushed line per step, so a log
-shows the work as it happens; with ``--quiet`` (``REDESIGN_QUIET``) it is
-silent.
+when stderr is a pipe or a file it is a flushed line per step, at most one a
+second (the first and the last always), so a log shows the work as it happens
+and a long sweep stays a short log; with ``--quiet`` (``REDESIGN_QUIET``) it
+is silent.
 """
 
 import contextlib

@@ -196,6 +196,31 @@ def read_rows(path):
     return pq.read_table(path).to_pylist()
 
 
+def check_sweep_file(path, paths):
+    """Refuse an existing, non-empty ``path`` that is not a sweep over ``paths``: its
+    columns must start with those grid paths, then ``status`` (a notes file that happens
+    to end in .csv is never overwritten)."""
+    path = Path(path)
+    if not path.exists() or path.stat().st_size == 0:
+        return
+    try:
+        if _format(path) == "csv":
+            with open(path, newline="", encoding="utf-8") as handle:
+                columns = next(csv.reader(handle), [])
+        else:
+            columns = list(_parquet()[1].read_schema(path).names)
+    except (OSError, UnicodeDecodeError, csv.Error, ValueError) as exc:
+        raise RedesignError(f"-o {path}: not a sweep output ({exc}); choose another "
+                            "output file") from None
+    if "status" not in columns:
+        raise RedesignError(f"-o {path}: not a sweep output (no status column); choose "
+                            "another output file")
+    held = columns[:columns.index("status")]
+    if set(held) != set(paths):
+        raise RedesignError(f"-o {path}: holds a sweep over {', '.join(held) or 'nothing'}, "
+                            f"not {', '.join(paths)}; choose another output file")
+
+
 def write_rows(path, rows, paths):
     """Atomically replace ``path`` with ``rows`` (CSV or parquet by suffix)."""
     from .outputs import open_output
@@ -256,7 +281,10 @@ def _dask(tasks, jobs, scheduler):
                             "'redesign[sweep]'") from None
     cluster = None
     if scheduler:
-        client = Client(scheduler)
+        try:
+            client = Client(scheduler)
+        except (OSError, ValueError, TypeError) as exc:  # e.g. dask's connection time-out
+            raise RedesignError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
     else:
         cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
                                dashboard_address=None)
@@ -309,6 +337,7 @@ def run_sweep(name, grid_specs, output, executor="local", scheduler=None, jobs=N
     load_problem(name, base_overrides)  # a bad problem or base override fails once, up front
     paths = [p for p, _ in axes]
     points = grid_points(axes)
+    check_sweep_file(output, paths)
     earlier = read_rows(output) + _read_journal(output)
     for row in earlier:
         held = list(row)[:list(row).index("status")] if "status" in row else list(row)

@@ -58,7 +58,7 @@ BAD_MODELS = [
     ("model.states=['a', 'a', 'b']", "model.states: names must be unique"),
     ("model.inputs=['u', 'v']", "model.inputs: must be a list of 1 non-empty names"),
     ("model.units={torque = 'N m'}", "model.units.torque: names no state"),
-    ("model.dt=0", "model.dt: must be a sampling period > 0 s"),
+    ("model.dt=0", "model.dt: must be a sampling period in (0, 10000] s"),
     ("model.E=[[1]]", "model.E: unknown key"),
     ("design.q=[1, 1]", "design.q: must be a list of 3 numbers"),
     ("design.r=[1, 1]", "design.r: must be a list of 1 numbers"),

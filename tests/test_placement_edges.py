@@ -68,3 +68,60 @@ def test_pole_distance_near_the_origin_is_relative_to_the_set():
     # a pole at 1e-5 for a target at 0, in a set of modulus 1e-3: 1% of the floor 1e-6
     assert pole_set_distance([1e-5, -1e-3], [0.0, -1e-3]) == pytest.approx(10.0)
     assert pole_set_distance([1e-5, -1.0], [0.0, -1.0]) == pytest.approx(1e-2)
+
+
+# --- minimum-norm region placement with several inputs (issue 30) --------------------------
+
+PVTOL_A = [[0, 0, 0, 1, 0, 0], [0, 0, 0, 0, 1, 0], [0, 0, 0, 0, 0, 1],
+           [0, 0, -9.8, -0.0125, 0, 0], [0, 0, 0, 0, -0.0125, 0], [0, 0, 0, 0, 0, 0]]
+#: python-control's pvtol linearisation at hover: m = 4, J = 0.0475, r = 0.25, c = 0.05
+PVTOL_B = [[0, 0], [0, 0], [0, 0], [0.25, 0], [0, 0.25], [0.25 / 0.0475, 0]]
+
+
+def _region_from_export(run_cli, tmp_path, argv):
+    """Solve, export TOML, and return (result, G read back, 40-digit poles by mpmath.eig)."""
+    import tomllib
+
+    target = tmp_path / "gains.toml"
+    code, _, err = run_cli("export", *argv, "--format", "toml", "-o", str(target))
+    assert code in (0, 1), err
+    result = tomllib.loads(target.read_text())
+    return result, np.array(result["gains"]["G"])
+
+
+def test_several_inputs_find_a_small_gain_on_the_pvtol(run_cli, tmp_path):
+    """Re s <= -0.3 on the PVTOL: control.place reaches ||G|| = 2.68, a penalty
+    Nelder-Mead over G 2.40; the multi-input route must beat both by half, with every
+    40-digit pole of the gain read back from the TOML in the region."""
+    import control
+
+    path = tmp_path / "pvtol.toml"
+    path.write_text(f'name = "pvtol"\ntitle = "t"\nkind = "region-placement"\n[model]\n'
+                    f'name = "state-space"\nA = {PVTOL_A}\nB = {PVTOL_B}\n[design]\n'
+                    'region = {alpha = 0.3, zeta = 0.0, radius = 1e4}\n')
+    result, G = _region_from_export(run_cli, tmp_path, [str(path)])
+    assert result["status"] in ("optimal", "feasible")
+    A, B = np.array(PVTOL_A, float), np.array(PVTOL_B, float)
+    poles = feedback_poles_40(A, B, G)
+    assert max(float(z.real) for z in poles) < -0.3
+    norm = float(np.linalg.norm(G))
+    assert norm == pytest.approx(result["objective"]["value"], rel=1e-15)
+    placed = np.linalg.norm(control.place(A, B, [-0.4, -0.5, -0.6, -0.7, -0.8, -0.9]))
+    assert norm < 0.5 * min(placed, 2.40)
+
+
+def test_aircraft_region_gain_beats_the_former_optimum(run_cli, tmp_path):
+    """aircraft-lateral-region once reported 'optimal' at ||G|| = 0.455636; the gain it
+    exports now is smaller, and every 40-digit pole of it (read back from the TOML) is in
+    Re s < -1, damping > 0.6, |s| < 30."""
+    import mpmath
+
+    result, G = _region_from_export(run_cli, tmp_path, ["aircraft-lateral-region"])
+    A = np.array([[-0.254, 0, -1, 0.182], [-15.969, -8.395, 2.19, 0], [4.549, -0.349, -0.76, 0],
+                  [0, 1, 0, 0]])
+    B = np.array([[0, 0.0246], [23.09, 5.47], [-0.05, -3.91], [0, 0]])
+    with mpmath.workdps(40):
+        for z in feedback_poles_40(A, B, G):
+            assert mpmath.re(z) < -1 and -mpmath.re(z) > 0.6 * abs(z) and abs(z) < 30
+    assert float(np.linalg.norm(G)) < 0.455636 * 0.9
+    assert result["status"] == "feasible"

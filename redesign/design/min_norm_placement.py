@@ -10,9 +10,15 @@ not ``||G||``. This module minimises the Frobenius norm ``||G||_F`` (the
   Kuo & Singh 1974 eq. 2-37), and the region is simple in pole coordinates,
   so IPOPT works on the poles: ``k`` complex pairs ``sigma ± j omega`` and
   ``n - 2k`` real poles, for every ``k``;
-* **several inputs**: IPOPT on the entries of ``G`` under the smooth region
-  conditions of ``|sI - A + BG|`` (:func:`redesign.analysis.stability.region_conditions`),
-  started from the LMI gain.
+* **several inputs**: from each start, two local searches, and the better
+  answer kept: IPOPT on the entries of ``G`` under the smooth region conditions
+  of ``|sI - A + BG|`` (:func:`redesign.analysis.stability.region_conditions`),
+  and IPOPT on the closed-loop poles and their input directions,
+  ``G = H V^-1`` (:func:`_eigen_solver`), where the region is simple bounds. The
+  starts are the LMI gain, perturbations of it and gains placing random pole
+  sets. The second search usually ends short of convergence, at poles about to
+  coalesce (V singular); such a point is kept as a gain in the region, and the
+  result is then not called a minimum (``stationary`` false).
 
 The minimum sits on the region's boundary, often with several poles
 coalescing at a corner (the LST's four poles all at ``s = -alpha``). Near an
@@ -274,7 +280,8 @@ class GainProblem:
         self._solvers = {}
 
     def local(self, G0, region):
-        """IPOPT from the gain ``G0``: ``(norm, G)`` or ``None`` when it found no point."""
+        """IPOPT from the gain ``G0``: ``(norm, G, True)`` (converged) or ``None`` when it
+        found no point."""
         key = tuple(region)
         if key not in self._solvers:
             self._solvers[key] = _gain_solver(self.A, self.B, region, self.frequency)
@@ -295,10 +302,156 @@ class GainProblem:
         # coalescing poles at the optimum split by ~sqrt(IPOPT's tolerance) in float64
         if not in_region_all(np.linalg.eigvals(self.A - self.B @ G), region, LOCAL_TOL):
             return None
-        return float(np.linalg.norm(G)), G
+        return float(np.linalg.norm(G)), G, True
+
+
+def _eigen_solver(A, B, region, pairs):
+    """IPOPT on closed-loop poles and input directions (several inputs).
+
+    Every gain with distinct closed-loop poles ``lambda_i`` is ``G = H V^-1``
+    with ``v_i = (A - lambda_i I)^-1 B h_i`` (so ``(A - BG) v_i = lambda_i v_i``) for
+    some input directions ``h_i`` (Moore 1976; the parametrisation of robust
+    placement, Kautsky, Nichols & Van Dooren 1985). In these variables the region
+    is a set of simple bounds and two smooth inequalities per complex pair, and the
+    objective ``||H V^-1||_F^2`` is smooth while V is invertible. ``pairs`` complex
+    pairs ``sigma ± j omega`` (their directions ``hr ± j hi``), ``n - 2 pairs`` real
+    poles; each direction normalised (``|h| = 1``, and ``hr . hi = 0`` for a pair:
+    the scale and phase of an eigenvector are free). ``A`` and ``B`` come in time
+    scaled so that the poles are of order one.
+    """
+    import casadi
+
+    from .nlp import ipopt_solver
+
+    n, m = B.shape
+    real = n - 2 * pairs
+    x = casadi.SX.sym("x", real + 2 * pairs + m * n)
+    r, sigma, omega = x[:real], x[real:real + pairs], x[real + pairs:real + 2 * pairs]
+    h = x[real + 2 * pairs:]
+    A_, B_, I = casadi.DM(A), casadi.DM(B), casadi.DM.eye(n)
+    columns, directions, g = [], [], []
+    for i in range(real):
+        hi = h[i * m:(i + 1) * m]
+        columns.append(casadi.solve(A_ - r[i] * I, B_ @ hi))
+        directions.append(hi)
+        g.append(casadi.dot(hi, hi) - 1.0)
+    for j in range(pairs):
+        start = real * m + 2 * j * m
+        hr, hi = h[start:start + m], h[start + m:start + 2 * m]
+        block = casadi.vertcat(casadi.horzcat(A_ - sigma[j] * I, omega[j] * I),
+                               casadi.horzcat(-omega[j] * I, A_ - sigma[j] * I))
+        v = casadi.solve(block, casadi.vertcat(B_ @ hr, B_ @ hi))
+        columns += [v[:n], v[n:]]
+        directions += [hr, hi]
+        g += [casadi.dot(hr, hr) + casadi.dot(hi, hi) - 1.0, casadi.dot(hr, hi)]
+    equalities = len(g)
+    alpha, zeta, radius = region
+    for j in range(pairs):
+        g.append(sigma[j] ** 2 + omega[j] ** 2 - radius ** 2)
+        if zeta > 0:
+            g.append(zeta * omega[j] + np.sqrt(1.0 - zeta ** 2) * sigma[j])
+    V, H = casadi.horzcat(*columns), casadi.horzcat(*directions)
+    G = casadi.solve(V.T, H.T).T
+    f = casadi.sumsqr(G)
+    solver = ipopt_solver("min_norm_eigen", {"x": x, "f": f, "g": casadi.vertcat(*g)},
+                          tol=1e-12, max_iter=400, constr_viol_tol=1e-10)
+    lbx = [-radius] * (real + pairs) + [1e-9 * radius] * pairs + [-np.inf] * (m * n)
+    ubx = [-alpha] * (real + pairs) + [radius] * pairs + [np.inf] * (m * n)
+    lbg = [0.0] * equalities + [-np.inf] * (len(g) - equalities)
+    return solver, casadi.Function("gain", [x], [G]), (lbx, ubx, lbg, [0.0] * len(g))
+
+
+def eigen_start(A, B, G0, region):
+    """``(pairs, x0)`` of :func:`_eigen_solver` from a gain: the poles of A - B G0 (moved
+    into the region), their eigenvectors and directions ``h = G0 v``, normalised."""
+    alpha, zeta, radius = region
+    n, m = B.shape
+    poles, vectors = np.linalg.eig(A - B @ G0)
+    tiny = 1e-9 * max(radius, 1.0)
+    real = [i for i in range(n) if abs(poles[i].imag) <= tiny]
+    upper = [i for i in range(n) if poles[i].imag > tiny]
+    if len(real) + 2 * len(upper) != n:
+        return None
+    r = [min(max(poles[i].real, -radius), -alpha) for i in real]
+    h_real = []
+    for i in real:
+        hv = G0 @ vectors[:, i].real
+        h_real += list(hv / max(np.linalg.norm(hv), 1e-300))
+    sig, om, h_pair = [], [], []
+    for i in upper:
+        s = min(max(poles[i].real, -radius), -alpha)
+        w = min(max(poles[i].imag, tiny), radius)
+        if zeta > 0:
+            w = min(w, -s * np.sqrt(1.0 - zeta ** 2) / zeta)
+        sig.append(s)
+        om.append(max(w, tiny))
+        hv = G0 @ vectors[:, i]
+        a, b = hv.real, hv.imag
+        theta = 0.5 * np.arctan2(-2.0 * (a @ b), a @ a - b @ b)
+        hv = hv * np.exp(1j * theta)
+        hv = hv / max(np.linalg.norm(hv), 1e-300)
+        h_pair += list(hv.real) + list(hv.imag)
+    return len(upper), np.array(r + sig + om + h_real + h_pair)
+
+
+class EigenProblem:
+    """Minimum ``||G||_F`` over closed-loop poles and input directions (several inputs),
+    the interface of :class:`GainProblem`."""
+
+    def __init__(self, A, B, reference):
+        poles = np.linalg.eigvals(A - B @ np.asarray(reference, float))
+        self.frequency = float(np.exp(np.mean(np.log(np.maximum(np.abs(poles), 1e-300)))))
+        self.A, self.B = A, B
+        self._solvers = {}
+
+    def local(self, G0, region):
+        """IPOPT from the poles and directions of ``G0``: ``(norm, G, converged)`` or
+        ``None``."""
+        f = self.frequency
+        scaled = tuple(v / f for v in (region[0], 1.0, region[2]))
+        scaled = (scaled[0], region[1], scaled[2])
+        start = eigen_start(self.A / f, self.B / f, np.asarray(G0, float), scaled)
+        if start is None:
+            return None
+        pairs, x0 = start
+        key = (tuple(region), pairs)
+        if key not in self._solvers:
+            self._solvers[key] = _eigen_solver(self.A / f, self.B / f, scaled, pairs)
+        solver, gain, (lbx, ubx, lbg, ubg) = self._solvers[key]
+        try:
+            sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        except RuntimeError:
+            return None
+        # IPOPT rarely converges here: the minimum has coalescing poles, where V is
+        # singular. Its last point is a candidate whatever the status, if its gain is
+        # finite and in the region: the margins and the 40-digit check judge it
+        G = np.asarray(gain(sol["x"]))
+        if not np.all(np.isfinite(G)) or not in_region_all(
+                np.linalg.eigvals(self.A - self.B @ G), region, LOCAL_TOL):
+            return None
+        return float(np.linalg.norm(G)), G, bool(solver.stats()["success"])
+
+
+class MultiInputProblem:
+    """Several inputs: the better of :class:`GainProblem` (G under the region conditions)
+    and :class:`EigenProblem` (poles and input directions) from each start."""
+
+    def __init__(self, A, B, reference):
+        self.gain, self.eigen = GainProblem(A, B, reference), EigenProblem(A, B, reference)
+
+    def local(self, G0, region):
+        """The better of the two searches from ``G0``, the second's point polished by the
+        first (whose conditions stay smooth where poles coalesce): ``(norm, G,
+        converged)`` or ``None``."""
+        found = [self.gain.local(G0, region)]
+        eigen = self.eigen.local(G0, region)
+        if eigen is not None:
+            found += [eigen, self.gain.local(eigen[1], region)]
+        found = [f for f in found if f is not None]
+        return min(found, key=lambda f: f[0]) if found else None
 
     def best(self, starts, region):
-        """Best local optimum over the starting gains: ``(norm, G)``."""
+        """Best point over the starting gains: ``(norm, G, converged)``."""
         found = [f for f in (self.local(G0, region) for G0 in starts) if f is not None]
         if not found:
             raise SolverError("IPOPT found no gain with every pole in the region")
@@ -383,7 +536,7 @@ def min_norm_region_gain(A, B, alpha, zeta, radius, G_start, margin=None, seed=0
     search_rng, check_rng = (np.random.default_rng(s) for s in
                              np.random.SeedSequence(seed).spawn(2))
     single = m == 1
-    problem = (PoleProblem if single else GainProblem)(A, B, G_start)
+    problem = (PoleProblem if single else MultiInputProblem)(A, B, G_start)
 
     # the infimum: a multistart over the original region; the margins continue from it
     if single:
@@ -393,7 +546,7 @@ def min_norm_region_gain(A, B, alpha, zeta, radius, G_start, margin=None, seed=0
         infimum_G = gains_from_poles(problem.T, problem.open_loop, infimum_poles[None])
     else:
         starts = [G_start, *_random_gains(A, B, G_start, original, random_starts, search_rng)]
-        infimum, infimum_G = problem.best(starts, original)
+        infimum, infimum_G, stationary = problem.best(starts, original)
         infimum_poles = None
 
     for mu in (MARGINS if margin is None else (margin,)):
@@ -404,13 +557,16 @@ def min_norm_region_gain(A, B, alpha, zeta, radius, G_start, margin=None, seed=0
             _, design_poles, _ = problem.best([infimum_poles], region, structures=[pairs])
             G = gains_from_poles(problem.T, problem.open_loop, design_poles[None])
         else:
-            _, G = problem.best([infimum_G, G_start], region)
+            _, G, stationary = problem.best([infimum_G, G_start], region)
             design_poles = None
         G = G.reshape(m, n)
         poles, inside = poles_inside(A, B, G, original)
         if inside:
             break
     norm = float(np.linalg.norm(G))
+    # the best norm seen over the original region: a design in a contracted region that
+    # beats the margin-0 multistart lowers it (several inputs: the searches are local)
+    infimum = min(infimum, norm)
 
     # verification: local optima from fresh random starts and (one input) random
     # samples, in the same contracted region; none may beat the design by BETTER
@@ -428,20 +584,24 @@ def min_norm_region_gain(A, B, alpha, zeta, radius, G_start, margin=None, seed=0
     else:
         found = [problem.local(G0, region)
                  for G0 in _random_gains(A, B, G_start, region, 2 * random_starts, check_rng)]
-        converged = [f[0] for f in found if f]
-        best = min(converged, default=np.inf)
+        # any gain in the region refutes a larger design; only converged runs confirm it
+        converged = [f[0] for f in found if f and f[2]]
+        best = min((f[0] for f in found if f), default=np.inf)
         checked = (f"{len(converged)} of {len(found)} IPOPT runs from perturbed LMI gains "
-                   "and placed random poles converged in the region")
+                   f"and placed random poles converged in the region, "
+                   f"{sum(1 for f in found if f)} ended in it")
     refuted = bool(best < norm * (1.0 - BETTER))
     conclusive = len(converged) >= MIN_CONVERGED
     return {"G": G, "norm": norm, "infimum": infimum, "margin": float(mu), "poles": poles,
-            "inside": inside, "design_poles": design_poles,
+            "inside": inside, "design_poles": design_poles, "stationary": single or stationary,
             "structure": describe_structure(poles if design_poles is None else design_poles,
                                             region),
             "verification": {"best": float(best), "checked": checked, "refuted": refuted,
                              "conclusive": conclusive},
             "method": ("IPOPT on the closed-loop poles, gain by eq. 2-37" if single
-                       else "IPOPT on G under the region conditions, from the LMI gain")}
+                       else "IPOPT on G under the region conditions and on the closed-loop "
+                            "poles with their input directions (G = H V^-1), from the LMI "
+                            "gain and placed random poles")}
 
 
 def describe_structure(poles, region, rel=1e-4):

@@ -335,12 +335,16 @@ def reference_gain(A, B, alpha, zeta, radius):
     """A gain placing the poles well inside the region (sets the LMI coordinates).
 
     Poles on the real axis, spread geometrically between ``2 alpha + 1`` and
-    half the radius; placed exactly for a single input, by ``control.place``
-    otherwise.
+    half the radius, or up to ``max(100 (2 alpha + 1), 10 |eig A|_max)`` where the
+    radius is larger (a radius that does not bind, 1e9 say, would otherwise ask for
+    poles at 5e8 and a closed-loop Gramian singular to working precision); placed
+    exactly for a single input, by ``control.place`` otherwise.
     """
     n = np.shape(A)[0]
     lo = min(2.0 * alpha + 1.0, 0.25 * radius)
-    return place_poles(A, B, -np.geomspace(lo, 0.5 * radius, n))[0]
+    plant = float(np.abs(np.linalg.eigvals(np.asarray(A, float))).max(initial=0.0))
+    hi = min(0.5 * radius, max(100.0 * lo, 10.0 * plant))
+    return place_poles(A, B, -np.geomspace(lo, hi, n))[0]
 
 
 def place_poles(A, B, poles):

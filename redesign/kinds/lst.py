@@ -406,8 +406,9 @@ class PolePlacementKind(KindBase):
         A, B = model.state_space(params)
         rank = _controllable_rank(A, B)
         if rank < A.shape[0]:
-            raise ProblemFileError(f"(A, B) is not controllable: the controllability matrix has "
-                                   f"rank {rank} < {A.shape[0]}, so not every pole can be placed",
+            raise ProblemFileError(f"(A, B) is not controllable to working precision: its "
+                                   f"controllable subspace has dimension {rank} < "
+                                   f"{A.shape[0]}, so not every pole can be placed",
                                    path, "model")
 
         def poles_of(value, key):
@@ -526,12 +527,15 @@ class PolePlacementKind(KindBase):
 
 
 def _controllable_rank(A, B):
-    """Rank of the controllability matrix [B, AB, ..., A^(n-1) B] of the balanced pair."""
-    from ..analysis.canonical import controllability_matrix
+    """Dimension of the controllable subspace of (A, B): an orthogonal Krylov basis of
+    the pair scaled to unit largest entries (scaling leaves the subspace as it is; no
+    powers of A are formed, so entries up to 1e308 do not overflow)."""
+    from ..analysis.realisation import controllable_basis
 
-    M = controllability_matrix(A, B)
-    scale = np.linalg.norm(M, axis=0)
-    return int(np.linalg.matrix_rank(M / np.where(scale > 0, scale, 1.0), tol=1e-10))
+    A, B = (np.asarray(M, float) for M in (A, B))
+    A = A / max(float(np.abs(A).max(initial=0.0)), 1e-300)
+    B = B / max(float(np.abs(B).max(initial=0.0)), 1e-300)
+    return int(controllable_basis(A, B, 1e-10).shape[1])
 
 
 def _pole_text(p):
@@ -542,7 +546,8 @@ def _pole_text(p):
 class RegionPlacementKind(KindBase):
     """``region-placement``: the minimum-norm gain with every pole in a region.
 
-    ``[design]``: ``region`` = {alpha = 1.0, zeta = 0.7, radius = 600.0}
+    ``[design]``: ``region`` = {alpha = 1.0, zeta = 0.7, radius = 600.0} (all three
+    required)
     (Re s <= -alpha, damping >= zeta, |s| <= radius), ``margin`` (optional
     relative contraction of the region for the design; default: the
     smallest that keeps the exported gain's poles inside, see
@@ -567,11 +572,19 @@ class RegionPlacementKind(KindBase):
 
         require_state_space(model, RegionPlacementKind.KIND, path)
         fields.no_unknown(design, {"region", "margin"}, "design", path)
-        region = fields.table(design.get("region", {}), "design.region", path)
+        if "region" not in design:
+            raise ProblemFileError("missing: the region {alpha, zeta, radius}", path,
+                                   "design.region")
+        region = fields.table(design["region"], "design.region", path)
         fields.no_unknown(region, {"alpha", "zeta", "radius"}, "design.region", path)
-        out = {"alpha": fields.number(region.get("alpha", 1.0), "design.region.alpha", path, 0.0),
-               "zeta": fields.number(region.get("zeta", 0.7), "design.region.zeta", path, 0.0),
-               "radius": fields.number(region.get("radius", 600.0), "design.region.radius",
+        missing = [k for k in ("alpha", "zeta", "radius") if k not in region]
+        if missing:  # no silent defaults: a partial table is usually a slip
+            raise ProblemFileError(f"missing {' and '.join(missing)}: give alpha, zeta and "
+                                   "radius (alpha = 0, zeta = 0 or a radius far beyond the "
+                                   "poles leave that bound free)", path, "design.region")
+        out = {"alpha": fields.number(region["alpha"], "design.region.alpha", path, 0.0),
+               "zeta": fields.number(region["zeta"], "design.region.zeta", path, 0.0),
+               "radius": fields.number(region["radius"], "design.region.radius",
                                        path, 0.0, exclusive=True,
                                        maximum=fields.LIMITS["pole"])}
         if out["zeta"] >= 1.0:
@@ -645,6 +658,11 @@ class RegionPlacementKind(KindBase):
             elif not v["conclusive"]:
                 note = (f"the verification is inconclusive ({v['checked']}): the exported "
                         "gain is in the region, its minimality unconfirmed")
+            elif not best["stationary"]:
+                note = (f"the best gain found (||G||_F {best['norm']:.10g}) is in the region, "
+                        "but the search ended short of a stationary point (its poles "
+                        "coalesce, where the parametrisation by poles and input directions "
+                        "is singular): a smaller gain may exist")
             else:
                 note = ""
         else:
@@ -685,7 +703,8 @@ class RegionPlacementKind(KindBase):
         return Result(status=status, message=message,
                       gains={"G": gain_value(G)}, objective=objective,
                       certificate=certificate,
-                      closed_loop={"domain": "s", "poles": poles_sorted(poles).tolist()},
+                      closed_loop={"domain": "s", "poles": poles_sorted(poles).tolist(),
+                                   "region": dict(reg)},
                       tables={"comparison": table(columns, rows)},
                       solver={"name": "clarabel (cvxpy) + IPOPT (casadi)",
                               "status": sol["solver_status"],

@@ -43,6 +43,9 @@ import numpy as np
 
 from ..analysis.extended import characteristic_coefficients
 from ..errors import ParameterError
+from ..limits import LIMITS
+
+TIME = LIMITS["time"]
 
 STATE_SPACE_KEYS = {"A", "B", "C", "D", "dt", "zoh", "feedback", "states", "inputs", "outputs",
                     "units", "parameters", "expressions"}
@@ -101,8 +104,8 @@ def _dt(value):
     if value is None:
         return None
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
-            math.isfinite(value) and value > 0):
-        _fail(f"must be a sampling period > 0 s; got {value!r}", "dt")
+            math.isfinite(value) and 0 < value <= TIME):
+        _fail(f"must be a sampling period in (0, {TIME:g}] s; got {value!r}", "dt")
     return float(value)
 
 
@@ -121,6 +124,8 @@ def _zoh(value, values):
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or (
                 v <= 0 if low is None else v < 0):
             _fail(f"must be a number {'> 0' if low is None else '>= 0'} s; got {v!r}", key)
+    if T > TIME:  # the delay is bounded by 100 T below
+        _fail(f"must be <= {TIME:g} s; got {T!r}", "zoh.T")
     if delay > 100 * T:
         _fail(f"at most 100 periods ({100 * T:g} s); got {delay:g} s", "zoh.delay")
     return {"T": float(T), "delay": float(delay)}

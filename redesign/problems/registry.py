@@ -117,17 +117,24 @@ def solve_problem(problem):
     can overflow inside the linear algebra. That is a failed solve, reported
     with one line and exit code 1, not a crash. Floating-point warnings are
     silenced here: a non-finite intermediate shows up in the verification,
-    which then fails.
+    which then fails. So are the libraries' warnings (python-control's
+    "Convergence was not reached" from ``control.place``, scipy's, ...) unless
+    ``REDESIGN_VERBOSE`` is set (``redesign --verbose``): the verification judges
+    the answer, and its checks say what did not hold.
     """
+    import os
     import warnings
 
     import numpy as np
 
+    from ..design.nlp import VERBOSE_ENV
     from ..errors import SolverError
 
     try:
         with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
+            if not os.environ.get(VERBOSE_ENV):
+                warnings.simplefilter("ignore")
             return earned_status(kind_module(problem.kind).solve(problem))
     except (np.linalg.LinAlgError, FloatingPointError, OverflowError) as exc:
         raise SolverError(f"{problem.name}: numerical failure ({type(exc).__name__}: {exc})") from None
