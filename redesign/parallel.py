@@ -239,7 +239,14 @@ def pool_map(func, tasks, jobs, ordered=True, initializer=None, start_method=Non
 
 
 def _stop(pool):
-    """Cancel what has not started and end the workers now (not after the queue)."""
+    """Cancel what has not started and end the workers now (not after the queue).
+
+    The pool's feeder and manager threads may still write to the workers' pipes
+    as they close; an ``OSError`` there (``EBADF``, ``EPIPE``) is the shutdown itself,
+    not a fault to print, so the pool's queue and the threads stay quiet about it
+    (one Ctrl-C in 26 printed a traceback from ``multiprocessing/connection.py``).
+    """
+    _quiet_shutdown(pool)
     processes = list(getattr(pool, "_processes", {}).values())
     pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:
@@ -247,3 +254,28 @@ def _stop(pool):
             process.terminate()
     for process in processes:
         process.join(timeout=5)
+
+
+def _quiet_shutdown(pool):
+    """Silence the OSErrors of a closing pool's feeder thread and manager thread."""
+    import threading
+
+    queue = getattr(pool, "_call_queue", None)
+    if queue is not None and hasattr(queue, "_on_queue_feeder_error"):
+        report = queue._on_queue_feeder_error
+
+        def feeder_error(exc, obj):
+            if not isinstance(exc, OSError):
+                report(exc, obj)
+        queue._on_queue_feeder_error = feeder_error
+    manager = getattr(pool, "_executor_manager_thread", None)
+    if manager is not None and not getattr(threading.excepthook, "_redesign_quiet", False):
+        hook = threading.excepthook
+
+        def thread_error(args):
+            if not (issubclass(args.exc_type, OSError) and args.thread is not None
+                    and args.thread.name.startswith(("ExecutorManagerThread",
+                                                     "QueueFeederThread"))):
+                hook(args)
+        thread_error._redesign_quiet = True
+        threading.excepthook = thread_error

@@ -452,8 +452,10 @@ def test_region_placement_of_a_python_control_plant_rebuilt_from_its_export():
     region = {"alpha": 0.5, "zeta": 0.6, "radius": 40.0}
     result = redesign.solve(redesign.problem("region-placement", plant, {"region": region}))
     assert result.status in ("optimal", "feasible"), result.message
-    if result.status == "feasible":
-        assert "minimum-norm search failed" in result.message
+    if result.status == "feasible":  # and says why it is not called a minimum
+        assert any(why in result.message for why in (
+            "search failed", "inconclusive", "stationary point", "smaller than"))
+    assert result.objective["value"] < result.certificate["lmi_norm"]  # the search helped
     exported = tomllib.loads(redesign.export_text(result, "toml"))
     G = np.array(exported["gains"]["G"], float)
     poles = feedback_poles_40(A, B, G)

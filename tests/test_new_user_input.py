@@ -219,3 +219,26 @@ def test_huge_entries_are_judged_uncontrollable_to_working_precision(run_cli, tm
     open(path, "w").write(text)
     code, _, err = run_cli("solve", path)
     assert code == 2 and "not controllable to working precision" in err
+
+
+def test_a_stopped_pool_does_not_print_its_pipe_errors(capfd):
+    """After pool_map's shutdown, an OSError of the pool's feeder (EBADF on a closed pipe,
+    what one Ctrl-C in 26 printed as a traceback) is not reported; other errors are."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    from redesign.parallel import _stop
+
+    pool = ProcessPoolExecutor(max_workers=1)
+    pool.submit(abs, -1).result()
+    queue = pool._call_queue
+    _stop(pool)
+    try:  # as in the feeder thread: reported while the exception is handled
+        raise OSError(9, "Bad file descriptor")
+    except OSError as exc:
+        queue._on_queue_feeder_error(exc, None)
+    assert "Traceback" not in capfd.readouterr().err
+    try:
+        raise ValueError("not a shutdown error")
+    except ValueError as exc:
+        queue._on_queue_feeder_error(exc, None)
+    assert "not a shutdown error" in capfd.readouterr().err

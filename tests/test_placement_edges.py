@@ -89,6 +89,7 @@ def _region_from_export(run_cli, tmp_path, argv):
     return result, np.array(result["gains"]["G"])
 
 
+@pytest.mark.slow  # about 30 s: a 6-state, 2-input search with its full verification
 def test_several_inputs_find_a_small_gain_on_the_pvtol(run_cli, tmp_path):
     """Re s <= -0.3 on the PVTOL: control.place reaches ||G|| = 2.68, a penalty
     Nelder-Mead over G 2.40; the multi-input route must beat both by half, with every

@@ -440,22 +440,25 @@ class MultiInputProblem:
         self.gain, self.eigen = GainProblem(A, B, reference), EigenProblem(A, B, reference)
 
     def local(self, G0, region):
-        """The better of the two searches from ``G0``, the second's point polished by the
-        first (whose conditions stay smooth where poles coalesce): ``(norm, G,
-        converged)`` or ``None``."""
-        found = [self.gain.local(G0, region)]
-        eigen = self.eigen.local(G0, region)
-        if eigen is not None:
-            found += [eigen, self.gain.local(eigen[1], region)]
-        found = [f for f in found if f is not None]
+        """The better of the two searches from ``G0``: ``(norm, G, converged)`` or
+        ``None``."""
+        found = [f for f in (self.gain.local(G0, region), self.eigen.local(G0, region))
+                 if f is not None]
         return min(found, key=lambda f: f[0]) if found else None
 
     def best(self, starts, region):
-        """Best point over the starting gains: ``(norm, G, converged)``."""
+        """Best point over the starting gains, an unconverged one polished by the search
+        on G (whose conditions stay smooth where poles coalesce): ``(norm, G,
+        converged)``."""
         found = [f for f in (self.local(G0, region) for G0 in starts) if f is not None]
         if not found:
             raise SolverError("IPOPT found no gain with every pole in the region")
-        return min(found, key=lambda f: f[0])
+        best = min(found, key=lambda f: f[0])
+        if not best[2]:
+            polished = self.gain.local(best[1], region)
+            if polished is not None and polished[0] <= best[0]:
+                best = polished
+        return best
 
 
 def _random_gains(A, B, G_start, region, count, rng):
