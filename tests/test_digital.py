@@ -313,3 +313,26 @@ def test_optimal_h_without_a_resolved_hyperplane_reports_no_infimum():
     assert result.status == "optimal", result.message
     seeds = [row[k] for k in row if k.startswith("rho_H_")]
     assert rho < row["sample_best"] and rho < min(seeds)
+
+
+@pytest.mark.parametrize("n", [2, 3, 4])
+def test_closed_form_weighting_takes_every_root_at_minus_g(n):
+    """The hyperplane c_1 = n of monic degree-n polynomials (the roots sum to -n): the
+    least root radius is 1, attained only by (z + 1)^n, all n roots at -g (the k = n
+    candidate of Blondel et al.). L spans that hyperplane's directions (its left null
+    vector is w = [n, -1, 0, ...]); the closed form must return radius 1 with k = n."""
+    from scipy.linalg import null_space
+
+    w = np.zeros(n + 1)
+    w[0], w[1] = n, -1.0  # w' c = 0 with c = [1, c_1, ...]: c_1 = n
+    L = null_space(w[None, :])
+    ex = exact_min_radius_weighting(L)
+    assert ex["k"] == n
+    assert ex["radius"] == pytest.approx(1.0, rel=1e-12)
+    np.testing.assert_allclose(ex["polynomial"], np.poly(-np.ones(n)), atol=1e-12)
+    # another route: random monic polynomials in the hyperplane never do better
+    rng = np.random.default_rng(0)
+    samples = np.column_stack([np.ones(2000), np.full(2000, float(n)),
+                               rng.normal(size=(2000, n - 1)) * 2])
+    radii = [np.abs(np.roots(c)).max() for c in samples]
+    assert min(radii) >= 1.0 - 1e-12

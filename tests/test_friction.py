@@ -188,6 +188,12 @@ def test_relay_limit_cycle_and_loeb():
     assert abs(r.amplitude - 2 * K / (3 * math.pi)) < 1e-9
     stable, dsigma = harmonic.loeb(balance, r)
     assert stable and dsigma < 0
+    # By value: 1 + N(A) G(s) = 0 is p(s) = s^3 + 3 s^2 + 2 s + kappa = 0 with
+    # kappa = K N(A) = 4 K / (pi A); at s = j sqrt 2, ds/dkappa = -1 / p'(s) =
+    # (4 + 6 sqrt(2) j) / 88, so d sigma / dA = (1/22) dkappa/dA = -(1/22) 4 K / (pi A^2)
+    # = -3 pi / 22 at A = 2 K / (3 pi). Central differences of step 1e-6 in ln x, ln A:
+    # error ~1e-10 relative.
+    assert dsigma == pytest.approx(-3 * math.pi / 22, rel=1e-7)
 
 
 def test_lst_solutions_and_loeb_classes():

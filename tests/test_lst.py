@@ -190,8 +190,7 @@ def test_region_conditions_agree_with_eigenvalues(poles, alpha, zeta, radius):
     poles = np.array(poles, complex)
     margin = min(np.abs(poles.real + alpha).min(), np.abs(np.abs(poles) - radius).min(),
                  np.abs(-poles.real - zeta * np.abs(poles)).min())
-    if margin < 1e-3 or alpha >= radius:
-        return  # too close to the boundary to decide numerically
+    assume(margin >= 1e-3 and alpha < radius)  # else too close to the boundary to decide
     values, names = region_conditions(list(np.real(np.poly(poles))), alpha, zeta, radius)
     assert len(values) == len(names)
     assert all(v > 0 for v in values) == bool(in_region(poles, alpha, zeta, radius).all())
@@ -426,3 +425,19 @@ def test_minimum_norm_pole_on_the_boundary_is_moved_strictly_inside():
     poles = np.array(result.closed_loop["poles"], complex)
     assert poles.real.max() < -0.5
     assert result.objective["value"] == pytest.approx(result.objective["limit"], rel=1e-5)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.floats(0.0, 5.0), st.floats(0.0, 0.95), st.floats(10.0, 900.0),
+       st.floats(1e-6, 0.1), lhp_pole_sets())
+def test_contracted_region_lies_inside_the_region(alpha, zeta, radius, margin, poles):
+    """The design region of a margin is a subset of the region: every bound moves
+    inwards (alpha up, zeta up, radius down), and poles in the contracted region are in
+    the original one."""
+    from redesign.design.min_norm_placement import contracted_region
+
+    a, z, r = contracted_region(alpha, zeta, radius, margin)
+    assert a > alpha and z > zeta and r < radius
+    poles = np.array(poles, complex)
+    inside = in_region(poles, a, z, r, tol=0.0)
+    assert in_region(poles[inside], alpha, zeta, radius, tol=0.0).all()

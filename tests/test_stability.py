@@ -216,3 +216,37 @@ def test_symbolic_hurwitz_minors_of_a_degree_10_polynomial():
         H = np.array([[c[2 * (r + 1) - (k + 1)] if 0 <= 2 * (r + 1) - (k + 1) <= 10 else 0.0
                        for k in range(9)] for r in range(9)])
         assert float(f(c)) == pytest.approx(np.linalg.det(H), rel=1e-9)
+
+
+@pytest.mark.parametrize("coeffs", [[1, -1], [1, 1], [1, 0, 1], [1, 0, -1], [2, -2],
+                                    [1, -1, 0], [1, 0.5, -0.5], [1, 0, 0, 1]])
+def test_a_root_on_the_unit_circle_is_not_stable(route, coeffs):
+    """z = 1, z = -1, z = +-j, alone or with roots inside: the reduction reaches |k| = 1
+    exactly (a zero Jury value), and |k| < 1 is strict, so both routes say unstable."""
+    assert 0.0 in jury_conditions(coeffs).tolist()
+    assert not bool(is_schur_stable(coeffs))
+
+
+@settings(max_examples=60, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.filter_too_much])
+@given(inside=st.lists(st.sampled_from([0.0, 0.5, -0.5, 0.25, -0.25]), max_size=4),
+       on=st.lists(st.sampled_from(["+1", "-1", "+-j"]), min_size=1, max_size=2))
+def test_roots_on_the_circle_that_the_reduction_resolves_are_unstable(route, inside, on):
+    """Dyadic roots inside times roots on |z| = 1: wherever float64's Schur-Cohn reduction
+    reaches |k| = 1 exactly (a zero Jury value; elsewhere rounding may land either side,
+    and nothing can decide a root on the circle), the verdict is unstable, and the same
+    polynomial without the circle's roots is stable."""
+    from numpy.polynomial import polynomial as P
+
+    stable = np.array([1.0])
+    for r in inside:
+        stable = P.polymul(stable, [-r, 1.0])
+    factors = {"+1": [-1.0, 1.0], "-1": [1.0, 1.0], "+-j": [1.0, 0.0, 1.0]}
+    marginal = stable
+    for name in on:
+        marginal = P.polymul(marginal, factors[name])
+    values = jury_conditions(marginal[::-1])
+    assume(0.0 in values.tolist())
+    assert not bool(is_schur_stable(marginal[::-1]))
+    if stable.size > 1:
+        assert bool(is_schur_stable(stable[::-1]))

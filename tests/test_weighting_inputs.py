@@ -39,9 +39,22 @@ def test_one_input_through_the_general_route_reaches_the_hyperplane_optimum():
     """dc-motor-optimal-h at T = 0.2 s: the frame of P theta = I, IPOPT on the rational
     conditions and the 50-digit polish give the triple root that the single-input
     route and an independent 4 x 4 determinant give, r = 0.13916843015 (its
-    reference, 1e-9: the bisection's and the polish's resolution)."""
+    reference, 1e-9: the bisection's and the polish's resolution).
+
+    The determinant, here: (z - r)^3 is reachable iff its coefficients lie in the range
+    of the single-input characteristic map L (4 x 3), i.e. det [L, coeffs((z - r)^3)] = 0,
+    a cubic in r interpolated from four values; its least positive root is r."""
+    from redesign.design.weighting import characteristic_map
+
     T, cap = 0.2, 20.0
     mats = redesign_matrices(MOTOR_A, MOTOR_B, MOTOR_G0, T)
+    L = characteristic_map(mats)
+    nodes = np.array([0.0, 0.1, 0.2, 0.3])
+    cubic = np.polyfit(nodes, [np.linalg.det(np.column_stack([L, np.poly([r] * 3)]))
+                               for r in nodes], 3)
+    roots = np.roots(cubic)
+    r_det = min(z.real for z in roots if abs(z.imag) < 1e-12 and z.real > 0)
+    assert r_det == pytest.approx(0.13916843015, abs=1e-9)
     frame = wi.WeightingFrame(mats["theta"], mats["D"])
     Z, rho = wi.admissible_sample(frame, mats, cap, 4000, seed=1)
     starts = [Z[i] for i in np.argsort(rho)[:4]]

@@ -17,7 +17,13 @@ The gain is ``u = -G x``, G of shape (inputs, states); ``gains.G`` is a flat
 list for one input and a list of rows otherwise. Verification: the same gain
 from python-control (``control.lqr`` / ``control.dlqr``), closed-loop
 stability by eigenvalues, the Riccati residual and, for one input with no
-cross weight, Kalman's return-difference inequality.
+cross weight, Kalman's return-difference inequality. Without slycot,
+python-control solves the Riccati equation with the same scipy routine as the
+design, so its agreement guards the set-up of the weights (Q, R, N, the
+sampling) rather than the solver; the residual and Kalman's inequality are the
+independent checks, and ``tests/test_lqr.py`` compares the gains with value
+iteration and Kleinman's Newton iteration, which share nothing with scipy's
+solvers.
 """
 
 import time
