@@ -434,6 +434,7 @@ def test_region_placement_on_a_two_input_plant(tmp_path):
                                                           "G12"]
 
 
+@pytest.mark.slow  # about 20 s: the multi-input search and its verification on 5 states
 def test_region_placement_of_a_python_control_plant_rebuilt_from_its_export():
     """A 5-state, 2-input plant (a python-control object) where Clarabel stalls on the LMI
     gain bound and the minimum-norm search finds nothing: whatever the status, the gain
@@ -783,7 +784,7 @@ def test_extended_precision_loop_rounds_nothing_to_float64():
     import mpmath
 
     import redesign
-    from redesign.design.polish import mp_functions
+    from redesign.models.expressions import mpmath_functions as mp_functions
     from redesign.kinds.spectral import extended_radius_at
     from redesign.models import expressions as ex
 

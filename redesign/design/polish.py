@@ -37,15 +37,6 @@ def _mp():
     return mpmath
 
 
-def mp_functions():
-    """The expression functions of :mod:`redesign.models.expressions`, from mpmath, and
-    ``number`` (mpmath.mpf): the numbers of a model's matrices become mpmath numbers
-    exactly, so that no product of two of them is rounded to float64."""
-    mp = _mp()
-    return {"exp": mp.exp, "log": mp.log, "sqrt": mp.sqrt, "sin": mp.sin, "cos": mp.cos,
-            "number": mp.mpf}
-
-
 def _derivatives(coeffs, order):
     """Coefficient lists of p, p', ..., p^(order) (highest power first)."""
     out = [list(coeffs)]

@@ -8,7 +8,7 @@ is safe to implement.
 
 import numpy as np
 
-from ..problems.result import table
+from ..tables import table
 
 #: Significant digits of the rounded gains in the sensitivity table.
 DIGITS = (3, 4, 5, 6, 7, 8)

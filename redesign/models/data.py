@@ -590,9 +590,7 @@ class DataModel:
             import mpmath
 
             if exp is mpmath.exp:  # extended precision (the polish of redesign.design.polish)
-                from ..design.polish import mp_functions
-
-                functions, backend = mp_functions(), "mpmath"
+                functions, backend = ex.mpmath_functions(), "mpmath"
         except ImportError:
             pass
         if not self._zoh and "feedback" not in self._entries:

@@ -34,6 +34,15 @@ def casadi_functions():
     return {name: getattr(casadi, name) for name in FUNCTIONS}
 
 
+def mpmath_functions():
+    """The functions from mpmath, and ``number`` (mpmath.mpf): the numbers of a model's
+    matrices become mpmath numbers exactly, so that no product of two of them is rounded
+    to float64 (the extended-precision polish of :mod:`redesign.design.polish`)."""
+    import mpmath
+
+    return {**{name: getattr(mpmath, name) for name in FUNCTIONS}, "number": mpmath.mpf}
+
+
 def parse(text, names, key):
     """Compile ``text`` into ``f(values, functions)``.
 

@@ -4,6 +4,8 @@ from dataclasses import dataclass, field
 import datetime
 import math
 
+from ..tables import table  # noqa: F401  (the kinds take it from here with Result)
+
 STATUSES = ("optimal", "feasible", "infeasible", "unbounded", "failed")
 
 
@@ -74,11 +76,6 @@ class Result:
             "verification": self.verification, "provenance": self.provenance,
             "cases": self.cases, **extra,
         })
-
-
-def table(columns, rows):
-    """A ``{"columns": [...], "rows": [[...]]}`` table."""
-    return {"columns": list(columns), "rows": [list(r) for r in rows]}
 
 
 def lookup(result, quantity, row=None):
