@@ -1,0 +1,190 @@
+"""H-infinity and H2 norms of linear systems, each by two independent routes.
+
+* H-infinity: the level-set iteration of Boyd & Balakrishnan (1990) and Bruinsma &
+  Steinbuch (1990): at a level gamma the Hamiltonian matrix below has an eigenvalue on
+  the imaginary axis at j w exactly where gamma is a singular value of G(j w); the
+  midpoints between those frequencies raise the lower bound, which converges
+  quadratically. A discrete system is taken through the bilinear map
+  z = (1 + s) / (1 - s), which keeps the norm and sends z = e^{j theta} to
+  s = j tan(theta / 2). The second route is :func:`frequency_peak`: the largest
+  singular value on a dense logarithmic grid, every frequency in one stacked solve.
+* H2: the controllability Gramian (a Lyapunov equation), ``trace(C P C')``
+  (``+ trace(D D')`` for a discrete system); the second route is
+  :func:`h2_norm_by_impulse`, the impulse response's energy summed exactly over a
+  fine time grid.
+
+None of these need slycot; python-control's ``norm(sys, p="inf")`` without it fails
+on systems with more outputs than inputs (a broadcasting error in its Hamiltonian).
+
+References
+----------
+S. Boyd and V. Balakrishnan, "A regularity result for the singular values of a
+transfer matrix and a quadratically convergent algorithm for computing its
+L-infinity norm", Systems & Control Letters 15 (1990) 1-7.
+N. A. Bruinsma and M. Steinbuch, "A fast algorithm to compute the H-infinity norm of
+a transfer function matrix", Systems & Control Letters 14 (1990) 287-293.
+"""
+
+import numpy as np
+
+#: Relative accuracy of the H-infinity iteration (upper / lower bound - 1).
+HINF_TOL = 1e-10
+#: Real parts below this fraction of an eigenvalue's modulus count as imaginary.
+AXIS_TOL = 1e-8
+
+
+def _matrices(A, B, C, D):
+    A = np.atleast_2d(np.asarray(A, float))
+    n = A.shape[0]
+    B = np.asarray(B, float).reshape(n, -1)
+    C = np.asarray(C, float).reshape(-1, n)
+    D = np.zeros((C.shape[0], B.shape[1])) if D is None else \
+        np.asarray(D, float).reshape(C.shape[0], B.shape[1])
+    return A, B, C, D
+
+
+def frequency_response(A, B, C, D, omega, dt=None):
+    """G at ``s = j omega`` (or ``z = e^{j omega dt}``) for every omega: shape (k, p, m),
+    all frequencies in one stacked solve."""
+    A, B, C, D = _matrices(A, B, C, D)
+    omega = np.atleast_1d(np.asarray(omega, float))
+    points = np.exp(1j * omega * dt) if dt is not None else 1j * omega
+    n = A.shape[0]
+    M = points[:, None, None] * np.eye(n)[None] - A[None]
+    return C[None] @ np.linalg.solve(M, np.broadcast_to(B, (len(omega), *B.shape))) + D[None]
+
+
+def frequency_peak(A, B, C, D, dt=None, omega=None, points=2000):
+    """Largest singular value of G on a frequency grid: ``(value, omega)``.
+
+    The default grid spans three decades beyond the system's slowest and fastest
+    poles (continuous), or (0, pi/dt] (discrete), ``points`` log-spaced values, plus 0.
+    """
+    A, B, C, D = _matrices(A, B, C, D)
+    if omega is None:
+        if dt is not None:
+            omega = np.concatenate([[0.0], np.pi / dt * np.geomspace(1e-5, 1.0, points)])
+        else:
+            moduli = np.abs(np.linalg.eigvals(A)) if A.size else np.array([1.0])
+            moduli = moduli[moduli > 0] if np.any(moduli > 0) else np.array([1.0])
+            omega = np.concatenate([[0.0], np.geomspace(moduli.min() * 1e-3,
+                                                        moduli.max() * 1e3, points)])
+    sigma = np.linalg.svd(frequency_response(A, B, C, D, omega, dt), compute_uv=False)[:, 0]
+    k = int(np.argmax(sigma))
+    return float(sigma[k]), float(omega[k])
+
+
+def _to_continuous(A, B, C, D):
+    """The bilinear image of a discrete system (same H-infinity norm)."""
+    n = A.shape[0]
+    F = np.linalg.inv(A + np.eye(n))
+    return F @ (A - np.eye(n)), np.sqrt(2.0) * F @ B, np.sqrt(2.0) * C @ F, D - C @ F @ B
+
+
+def hinf_norm(A, B, C, D=None, dt=None, tol=HINF_TOL, max_iter=100):
+    """H-infinity norm of ``C (sI - A)^-1 B + D`` (or of the discrete system, period dt).
+
+    Returns
+    -------
+    norm : float
+        ``inf`` if A is not stable (Hurwitz, or Schur for dt), else the peak gain to a
+        relative ``tol``.
+    omega : float
+        A frequency at which it is reached, rad/s (for dt: of the discrete system).
+    """
+    A, B, C, D = _matrices(A, B, C, D)
+    poles = np.linalg.eigvals(A)
+    if (np.abs(poles).max(initial=0.0) >= 1.0) if dt is not None else \
+            (poles.real.max(initial=-np.inf) >= 0.0):
+        return np.inf, float("nan")
+    if dt is not None:
+        Ac, Bc, Cc, Dc = _to_continuous(A, B, C, D)
+        value, w = hinf_norm(Ac, Bc, Cc, Dc, None, tol, max_iter)
+        return value, float(2.0 * np.arctan(w) / dt)
+    if A.shape[0] == 0:
+        return float(np.linalg.norm(D, 2)), 0.0
+    # lower bound: the gains at 0, infinity and near the most resonant pole
+    candidates = [0.0]
+    resonant = poles[np.argmax(np.abs(poles.imag) / np.maximum(np.abs(poles), 1e-300))]
+    candidates.append(abs(resonant) if resonant.imag != 0 else abs(resonant.real))
+    sig = np.linalg.svd(frequency_response(A, B, C, D, candidates), compute_uv=False)[:, 0]
+    lower, w_best = float(sig.max()), float(candidates[int(np.argmax(sig))])
+    d_norm = float(np.linalg.norm(D, 2))
+    if d_norm > lower:
+        lower, w_best = d_norm, np.inf
+    if lower == 0.0:
+        return 0.0, 0.0
+    n = A.shape[0]
+    for _ in range(max_iter):
+        gamma = (1.0 + 2.0 * tol) * lower
+        R = gamma ** 2 * np.eye(D.shape[1]) - D.T @ D
+        S = gamma ** 2 * np.eye(D.shape[0]) - D @ D.T
+        Ri = np.linalg.inv(R)
+        Ah = A + B @ Ri @ D.T @ C
+        H = np.block([[Ah, B @ Ri @ B.T], [-gamma ** 2 * C.T @ np.linalg.inv(S) @ C, -Ah.T]])
+        eig = np.linalg.eigvals(H)
+        on_axis = np.sort(np.abs(eig[(np.abs(eig.real) <= AXIS_TOL * np.maximum(
+            np.abs(eig), 1.0)) & (eig.imag >= 0)].imag))
+        if on_axis.size == 0:
+            return float(lower), float(w_best)
+        mids = (on_axis[:-1] + on_axis[1:]) / 2.0 if on_axis.size > 1 else on_axis
+        sig = np.linalg.svd(frequency_response(A, B, C, D, mids), compute_uv=False)[:, 0]
+        k = int(np.argmax(sig))
+        if sig[k] <= lower:  # no progress: the level is the norm to rounding
+            return float(lower), float(w_best)
+        lower, w_best = float(sig[k]), float(mids[k])
+    return float(lower), float(w_best)
+
+
+def h2_norm(A, B, C, D=None, dt=None):
+    """H2 norm by the controllability Gramian: ``sqrt(trace(C P C' (+ D D')))``.
+
+    ``inf`` for an unstable A, or a continuous system with D != 0.
+    """
+    from scipy.linalg import solve_continuous_lyapunov, solve_discrete_lyapunov
+
+    A, B, C, D = _matrices(A, B, C, D)
+    poles = np.linalg.eigvals(A)
+    if dt is None:
+        if poles.real.max(initial=-np.inf) >= 0.0 or np.any(D != 0):
+            return np.inf
+        P = solve_continuous_lyapunov(A, -B @ B.T)
+        return float(np.sqrt(max(np.trace(C @ P @ C.T), 0.0)))
+    if np.abs(poles).max(initial=0.0) >= 1.0:
+        return np.inf
+    P = solve_discrete_lyapunov(A, B @ B.T)
+    return float(np.sqrt(max(np.trace(C @ P @ C.T + D @ D.T), 0.0)))
+
+
+def h2_norm_by_impulse(A, B, C, D=None, dt=None, horizon=None, steps=200_000):
+    """H2 norm from the impulse response: ``sum_k |C A^k B|_F^2 (+ |D|^2)`` (discrete),
+    or ``int |C e^{At} B|_F^2 dt`` (continuous) by the exact integral over each step of
+    a fine grid (the Gramian increment of one step, from one matrix exponential of the
+    Van Loan block matrix), summed over ``horizon`` (default: 40 slowest time constants).
+    An independent route to :func:`h2_norm`: no Lyapunov solver."""
+    from scipy.linalg import expm
+
+    A, B, C, D = _matrices(A, B, C, D)
+    n = A.shape[0]
+    if dt is not None:
+        total, X = float(np.sum(D ** 2)), B.copy()
+        for _ in range(steps):
+            Y = C @ X
+            total += float(np.sum(Y ** 2))
+            X = A @ X
+            if np.abs(X).max(initial=0.0) < 1e-17 * np.abs(B).max(initial=1.0):
+                break
+        return float(np.sqrt(total))
+    slowest = -np.linalg.eigvals(A).real.max()
+    horizon = 40.0 / slowest if horizon is None else horizon
+    h = horizon / 4000
+    # Van Loan: expm([[-A, B B'], [0, A']] h) gives the Gramian increment of one step
+    M = np.block([[-A, B @ B.T], [np.zeros((n, n)), A.T]]) * h
+    E = expm(M)
+    Phi_T = E[n:, n:]                    # e^{A' h}
+    W_step = Phi_T.T @ E[:n, n:]         # int_0^h e^{A t} B B' e^{A' t} dt
+    total, Phi = np.zeros((n, n)), np.eye(n)
+    for _ in range(4000):
+        total += Phi @ W_step @ Phi.T
+        Phi = Phi @ Phi_T.T
+    return float(np.sqrt(max(np.trace(C @ total @ C.T), 0.0)))
