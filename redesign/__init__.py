@@ -11,7 +11,19 @@ The public API (``docs/api.md``) is listed in ``__all__`` and loaded on first us
   :func:`region_placement`, :func:`min_norm_region_gain`, :func:`zoh`.
 """
 
+import typing
+
 __version__ = "0.1.0"
+
+if typing.TYPE_CHECKING:  # the names as a type checker sees them; at run time they load lazily
+    from .analysis.sampling import zoh
+    from .api import (closed_loop, controller, export_text, gain, load, model_table, problem,
+                      solve)
+    from .design.lqr import dlqr_gain, lqr_gain
+    from .design.min_norm_placement import min_norm_region_gain
+    from .design.placement import place_poles, region_placement
+    from .problems.loader import Problem
+    from .problems.result import Result
 
 _PUBLIC = {
     "load": "redesign.api", "solve": "redesign.api", "problem": "redesign.api",

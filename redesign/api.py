@@ -15,9 +15,21 @@ Examples
 (1, 3)
 """
 
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 
 from .errors import ProblemFileError
+
+if TYPE_CHECKING:  # for the annotations only: importing them costs the solvers' imports
+    import control
+
+    from .problems.loader import Problem
+    from .problems.result import Result
 
 
 def _override_strings(overrides):
@@ -25,13 +37,13 @@ def _override_strings(overrides):
     if overrides is None:
         return []
     if isinstance(overrides, dict):
-        return [f"{path}={toml_value(_plain(value))}" for path, value in overrides.items()]
+        return [f"{path}={_toml_value(_plain(value))}" for path, value in overrides.items()]
     if isinstance(overrides, str):
         return [overrides]
     return list(overrides)
 
 
-def toml_value(value):
+def _toml_value(value: Any) -> str:
     """One TOML value on one line: numbers, booleans, strings, arrays, inline tables.
 
     The form ``--set PATH=VALUE`` takes (tomli_w writes tables as sections and long
@@ -54,12 +66,12 @@ def toml_value(value):
         # a TOML basic string: JSON's escapes, and DEL, which TOML also wants escaped
         return json.dumps(value, ensure_ascii=False).replace("\x7f", "\\u007f")
     if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(toml_value(v) for v in value) + "]"
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     if isinstance(value, dict):
         def key(k):
             bare = k and all(c.isascii() and (c.isalnum() or c in "_-") for c in k)
-            return k if bare else toml_value(k)
-        return "{" + ", ".join(f"{key(str(k))} = {toml_value(v)}" for k, v in value.items()) + "}"
+            return k if bare else _toml_value(k)
+        return "{" + ", ".join(f"{key(str(k))} = {_toml_value(v)}" for k, v in value.items()) + "}"
     raise TypeError(f"no TOML value for {type(value).__name__}")
 
 
@@ -76,7 +88,8 @@ def _plain(value):
     return value
 
 
-def load(problem, overrides=None):
+def load(problem: str | os.PathLike[str] | Mapping[str, Any] | Problem,
+         overrides: Mapping[str, Any] | Sequence[str] | None = None) -> Problem:
     """Load and validate a problem.
 
     Parameters
@@ -113,7 +126,8 @@ def load(problem, overrides=None):
     return load_problem(str(problem), texts)
 
 
-def solve(problem, overrides=None):
+def solve(problem: str | os.PathLike[str] | Mapping[str, Any] | Problem,
+          overrides: Mapping[str, Any] | Sequence[str] | None = None) -> Result:
     """Solve a problem and verify the answer, exactly as ``redesign solve`` does.
 
     Parameters
@@ -132,7 +146,8 @@ def solve(problem, overrides=None):
     return solve_problem(load(problem, overrides))
 
 
-def model_table(plant):
+def model_table(plant: control.StateSpace | control.TransferFunction | tuple[Any, ...]
+                ) -> dict[str, Any]:
     """The ``[model]`` table of a plant given as a python-control object or matrices.
 
     Parameters
@@ -167,7 +182,7 @@ def model_table(plant):
         raise ProblemFileError("plant must be a control.StateSpace, control.TransferFunction "
                                f"or (A, B[, C, D]); got {type(plant).__name__}", "<python>",
                                "plant")
-    table = {"name": "state-space"}
+    table: dict[str, Any] = {"name": "state-space"}
     for key in ("A", "B", "C", "D"):
         table[key] = _plain(np.atleast_2d(np.asarray(getattr(plant, key), float)))
     if plant.dt not in (None, 0, True):
@@ -180,7 +195,9 @@ def model_table(plant):
     return table
 
 
-def problem(kind, plant, design=None, name="user-problem", title=None):
+def problem(kind: str, plant: control.StateSpace | control.TransferFunction | tuple[Any, ...],
+            design: Mapping[str, Any] | None = None, name: str = "user-problem",
+            title: str | None = None) -> Problem:
     """A validated :class:`Problem` for a user's plant, without writing a file.
 
     Parameters
@@ -209,7 +226,7 @@ def problem(kind, plant, design=None, name="user-problem", title=None):
                  "model": model_table(plant), "design": _plain(design or {})})
 
 
-def gain(result, name="G"):
+def gain(result: Result, name: str = "G") -> np.ndarray:
     """A gain of a result as a 2-D array of shape (inputs, states).
 
     Raises
@@ -221,7 +238,7 @@ def gain(result, name="G"):
     return np.atleast_2d(np.asarray(value, float))
 
 
-def closed_loop(problem, result, name="G"):
+def closed_loop(problem: Problem, result: Result, name: str = "G") -> control.StateSpace:
     """The state-feedback closed loop ``x' = (A - B G) x + B v`` as a ``control.StateSpace``.
 
     Discrete for a discrete plant or a design with ``T`` (the ZOH-sampled
@@ -247,7 +264,7 @@ def closed_loop(problem, result, name="G"):
     return control.ss(A - B @ G, B, C - D @ G, D, dt if dt else 0)
 
 
-def controller(result):
+def controller(result: Result) -> control.TransferFunction:
     """A realised dynamic controller (``result.controller``) as a ``control.TransferFunction``.
 
     Raises
@@ -263,7 +280,7 @@ def controller(result):
     return control.tf(c["num"], c["den"], c.get("dt") or 0)
 
 
-def export_text(result, fmt="json"):
+def export_text(result: Result, fmt: str = "json") -> str:
     """The text of a result in ``fmt`` (``json``, ``toml`` or ``csv``), as ``redesign export``."""
     from .export import render
 

@@ -32,6 +32,37 @@ def test_public_names_are_listed_and_lazy():
     assert out.split() == ["False", "False"]
 
 
+def test_public_api_is_documented_typed_and_one_list():
+    """In the manner of scipy's test_public_api: every name of redesign.__all__ is in
+    the table of docs/api.md, resolves, and has annotated parameters and return; the
+    names the type checker sees (the TYPE_CHECKING imports of redesign/__init__.py) are
+    exactly the lazy ones; nothing else public is exported."""
+    import ast
+    import inspect
+
+    page = DOC.read_text()
+    source = (Path(redesign.__file__)).read_text()
+    typed = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            for stmt in node.body:
+                typed |= {alias.name for alias in stmt.names}
+    assert typed == set(redesign.__all__)
+    exported = {n for n in dir(redesign) if not n.startswith("_")
+                and not inspect.ismodule(getattr(redesign, n))}  # submodules: implementation
+    assert exported == set(redesign.__all__)
+    for name in redesign.__all__:
+        assert f"`{name}" in page, name
+        obj = getattr(redesign, name)
+        if inspect.isclass(obj):
+            assert obj.__annotations__, name  # dataclass fields
+            continue
+        signature = inspect.signature(obj)
+        assert signature.return_annotation is not inspect.Signature.empty, name
+        for parameter in signature.parameters.values():
+            assert parameter.annotation is not inspect.Parameter.empty, (name, parameter.name)
+
+
 def test_api_and_cli_give_the_same_result(run_cli):
     import json
 
@@ -80,7 +111,7 @@ def test_override_values_are_one_line_toml(value):
     """Any value a Python caller passes becomes one TOML value that reads back as itself."""
     import tomllib
 
-    from redesign.api import toml_value
+    from redesign.api import _toml_value as toml_value
 
     text = toml_value(value)
     assert "\n" not in text and "\r" not in text  # escaped, never a line break

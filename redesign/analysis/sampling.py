@@ -1,11 +1,14 @@
 """Zero-order-hold sampling of continuous state-space models."""
 
+from __future__ import annotations
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import ParameterError
 
 
-def zoh(A, B, T):
+def zoh(A: ArrayLike, B: ArrayLike, T: float) -> tuple[np.ndarray, np.ndarray]:
     """phi(T) = e^{AT} and theta(T) = int_0^T e^{A s} ds B by one matrix exponential.
 
     Parameters

@@ -4,12 +4,16 @@ Conventions: ``u = -G x``, cost ``int x'Qx + u'Ru dt`` (Kuo & Singh 1974,
 eq. 2-5 ... 2-7) or ``sum x'Qx + u'Ru`` for the sampled model.
 """
 
+from __future__ import annotations
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import DimensionError, InfeasibleDesignError, ParameterError, SolverError
 
 
-def _check_weights(A, B, Q, R):
+def _check_weights(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     A = np.asarray(A, float)
     B = np.asarray(B, float)
     n, m = B.shape
@@ -25,7 +29,7 @@ def _check_weights(A, B, Q, R):
     return A, B, Q, R
 
 
-def _cross(N, n, m):
+def _cross(N: ArrayLike | None, n: int, m: int) -> np.ndarray:
     if N is None:
         return np.zeros((n, m))
     N = np.atleast_2d(np.asarray(N, float))
@@ -34,7 +38,8 @@ def _cross(N, n, m):
     return N
 
 
-def lqr_gain(A, B, Q, R, N=None):
+def lqr_gain(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike,
+             N: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Continuous LQR gain ``G = R^-1 (B'P + N')`` (eq. 2-6, 2-7 with N = 0).
 
     Parameters
@@ -67,7 +72,8 @@ def lqr_gain(A, B, Q, R, N=None):
     return np.linalg.solve(R, B.T @ P + N.T), P
 
 
-def dlqr_gain(phi, theta, Q, R, N=None):
+def dlqr_gain(phi: ArrayLike, theta: ArrayLike, Q: ArrayLike, R: ArrayLike,
+              N: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Discrete LQR gain ``G = (R + theta'P theta)^-1 (theta'P phi + N')`` of a sampled model."""
     from scipy.linalg import solve_discrete_are
 

@@ -31,7 +31,12 @@ poles are computed in 40 digits (:func:`redesign.analysis.extended.feedback_pole
 The infimum (margin 0) is reported next to it.
 """
 
+from __future__ import annotations
+
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import RedesignError, SolverError
 
@@ -496,8 +501,9 @@ def poles_inside(A, B, G, region):
     return np.array([complex(z) for z in roots]), bool(inside)
 
 
-def min_norm_region_gain(A, B, alpha, zeta, radius, G_start, margin=None, seed=0,
-                         random_starts=8, samples=20000):
+def min_norm_region_gain(A: ArrayLike, B: ArrayLike, alpha: float, zeta: float, radius: float,
+                         G_start: ArrayLike, margin: float | None = None, seed: int = 0,
+                         random_starts: int = 8, samples: int = 20000) -> dict[str, Any]:
     """The minimum-norm gain with every pole in the region, verified by multistart.
 
     Parameters
@@ -539,7 +545,7 @@ def min_norm_region_gain(A, B, alpha, zeta, radius, G_start, margin=None, seed=0
     search_rng, check_rng = (np.random.default_rng(s) for s in
                              np.random.SeedSequence(seed).spawn(2))
     single = m == 1
-    problem = (PoleProblem if single else MultiInputProblem)(A, B, G_start)
+    problem: Any = (PoleProblem if single else MultiInputProblem)(A, B, G_start)
 
     # the infimum: a multistart over the original region; the margins continue from it
     if single:

@@ -16,7 +16,12 @@ M. Chilali and P. Gahinet, "H-infinity design with pole placement
 constraints: an LMI approach", IEEE Trans. Automat. Control 41 (1996) 358-367.
 """
 
+from __future__ import annotations
+
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..analysis.canonical import phase_variable_form
 from ..errors import DimensionError, InfeasibleDesignError, ParameterError, SolverError
@@ -180,7 +185,8 @@ LMI_MARGINS = (0.0, 1e-3, 1e-2, 5e-2)
 X_CAP = 1e3
 
 
-def region_placement(A, B, alpha, zeta, radius):
+def region_placement(A: ArrayLike, B: ArrayLike, alpha: float, zeta: float,
+                     radius: float) -> dict[str, Any]:
     """A gain with every closed-loop pole in an LMI region (convex feasibility).
 
     Parameters
@@ -273,7 +279,7 @@ def region_placement(A, B, alpha, zeta, radius):
         except SolverError:  # the bound's minimisation stalled: a central feasible point
             problem = "feasibility"
             try:
-                Gs, status = _region_lmi(As, Bs, *region, bound_gain=False)
+                Gs, status = _region_lmi(As, Bs, *region, bound_gain=False)  # type: ignore[misc]
             except InfeasibleDesignError:  # X is capped there: not a proof
                 raise SolverError("region-placement SDP: Clarabel made no progress on the "
                                   "gain bound, and found no feasible point with X <= "
@@ -347,7 +353,8 @@ def reference_gain(A, B, alpha, zeta, radius):
     return place_poles(A, B, -np.geomspace(lo, hi, n))[0]
 
 
-def place_poles(A, B, poles):
+def place_poles(A: ArrayLike, B: ArrayLike, poles: ArrayLike
+                ) -> tuple[np.ndarray, np.ndarray | None]:
     """State feedback with the given closed-loop poles, any number of inputs.
 
     Single input: :func:`place_phase_variable` (exact, also returns H).
