@@ -13,7 +13,7 @@ The public API (``docs/api.md``) is listed in ``__all__`` and loaded on first us
 
 import typing
 
-__version__ = "0.1.0"
+from ._version import __version__
 
 if typing.TYPE_CHECKING:  # the names as a type checker sees them; at run time they load lazily
     from .analysis.sampling import zoh

@@ -94,9 +94,9 @@ def test_lqr_weights_are_checked(Q, R, message):
 def test_inverse_lqr_certifies_every_lqr_design(log_q12, log_q34):
     # Every LQR gain with Q > 0 must be certified; the certificate must solve the Riccati
     # equation with a stabilising P, and a fresh LQR solve with it must give G back to
-    # RECOVERY_TOL (that solve is ill-conditioned for nearly singular Q: see redesign.kinds.lst).
+    # RECOVERY_TOL (that solve is ill-conditioned for nearly singular Q: see redesign.kinds.inverse_lqr).
     from redesign.design.lqr import riccati_certificate_check
-    from redesign.kinds.lst import RECOVERY_TOL, RESIDUAL_TOL
+    from redesign.kinds.inverse_lqr import RECOVERY_TOL, RESIDUAL_TOL
 
     Q = np.diag(10.0 ** np.array(log_q12 + log_q34))
     G, _ = lqr_gain(A, B, Q, 1.0)

@@ -110,7 +110,7 @@ def test_region_placement_is_optimal_only_if_the_multistart_finds_nothing_better
 
 def test_region_placement_fails_when_an_exported_pole_leaves_the_region(run_cli, monkeypatch):
     from redesign.analysis import extended
-    from redesign.kinds.lst import RegionPlacementKind
+    from redesign.kinds.placement import RegionPlacementKind
 
     real, real_checks = extended.polynomial_roots, RegionPlacementKind._region_checks
 
@@ -133,11 +133,11 @@ def test_region_placement_fails_when_an_exported_pole_leaves_the_region(run_cli,
 # status must fall to "failed" with exit 1 (before: a verified status, exit 0).
 FAILING_CHECKS = [
     ("dc-motor-lqr", ["lqr"], []),
-    ("lst-lqr-sweep", ["lst", "lqr"], ["--set", "design.rows=[[1e4, 1]]"]),
-    ("cart-pole-lqr-sweep", ["lst", "lqr"], []),
-    ("lst-inverse-lqr", ["lst"], ["--set", "design.scan=[0, 0]",
-                                        "--set", "design.table_rows=[]"]),
-    ("lst-pole-placement", ["lst"], ["--set", "design.cases=[]"]),
+    ("lst-lqr-sweep", ["lqr_sweep", "lqr"], ["--set", "design.rows=[[1e4, 1]]"]),
+    ("cart-pole-lqr-sweep", ["lqr_sweep", "lqr"], []),
+    ("lst-inverse-lqr", ["inverse_lqr"], ["--set", "design.scan=[0, 0]",
+                                          "--set", "design.table_rows=[]"]),
+    ("lst-pole-placement", ["placement"], ["--set", "design.cases=[]"]),
     ("dc-motor-digital-redesign", ["digital"], []),
     ("ch5-double-integrator-h-bounds", ["digital"], []),
     ("ex6-1-dynamic-controller", ["dynamic"], []),

@@ -9,7 +9,7 @@ from ..problems.result import provenance
 
 def result_base(problem, kind):
     """The Result fields every kind fills the same way (problem, model, provenance)."""
-    from .. import __version__
+    from .._version import __version__
 
     model = problem.model
     described = {key: list(getattr(model, attr)) for key, attr in
