@@ -75,7 +75,7 @@ def runs():
         G, E = fs.case_gains(case, params)
         out.append(("lst-simulate (19 cases)",
                     dict(params=params, G=G, gamma=case["gamma"], samplers=case["samplers"],
-                         period=case["T"], t_end=case["t_end"], theta_v0=case["theta_v0"],
+                         T=case["T"], t_end=case["t_end"], theta_v0=case["theta_v0"],
                          chi=fs.STEP * E if case["step"] else 0.0)))
     problem = load_problem("lst-sampling-period")
     d = problem.design
@@ -83,7 +83,7 @@ def runs():
         for samplers in (1, 2):
             out.append(("lst-sampling-period (4 runs of 60 s)",
                         dict(params=problem.model_params, G=d["G"], gamma=d["gamma"],
-                             samplers=samplers, period=T, t_end=60.0, theta_v0=5e-8)))
+                             samplers=samplers, T=T, t_end=60.0, theta_v0=5e-8)))
     problem = load_problem("lst-limit-cycle")
     d = problem.design
     t_end = simulation_length(problem.model_params, d["G"], d["gamma"], 30.0)

@@ -269,7 +269,7 @@ def test_simulation_stops_at_its_budget():
     problem = load_problem("lst-sampling-period")
     t0 = time.perf_counter()
     sim = friction_sim.simulate(problem.model_params, [0.0, 1371.02, 0.0, 0.0],
-                                problem.design["gamma"], samplers=2, period=0.3, t_end=60,
+                                problem.design["gamma"], samplers=2, T=0.3, t_end=60,
                                 theta_v0=5e-8, budget=5000)
     assert sim.stopped == "budget" and friction_sim.outcome(sim, 5e-8) == "undetermined"
     assert time.perf_counter() - t0 < 30  # 5000 evaluations, not the 400 s of old

@@ -252,13 +252,13 @@ def test_equivalent_spring_limits_agree_for_both_sampler_models():
 
 # --- simulation ------------------------------------------------------------------------
 
-@pytest.mark.parametrize("samplers, period", [(0, None), (1, 0.1), (2, 0.25)])
-def test_simulation_at_tiny_amplitude_is_the_spring_loop(samplers, period):
+@pytest.mark.parametrize("samplers, T", [(0, None), (1, 0.1), (2, 0.25)])
+def test_simulation_at_tiny_amplitude_is_the_spring_loop(samplers, T):
     # At 1e-14 rad the Dahl element is the spring gamma T0^2 to ~1e-8 (gamma A T0 ~ 1e-7).
-    t_end = 40 * period if period else 10.0
-    sim = friction_sim.simulate(PARAMS, LAW_A, 1.38e5, samplers=samplers, period=period,
+    t_end = 40 * T if T else 10.0
+    sim = friction_sim.simulate(PARAMS, LAW_A, 1.38e5, samplers=samplers, T=T,
                                 t_end=t_end, theta_v0=1e-14)
-    t, y = friction_sim.linear_response(PARAMS, LAW_A, 1.38e5, samplers, period, t_end, 1e-14)
+    t, y = friction_sim.linear_response(PARAMS, LAW_A, 1.38e5, samplers, T, t_end, 1e-14)
     err = np.abs(np.interp(t, sim.t, sim.signals["theta_v"]) - y).max() / np.abs(y).max()
     assert err < 1e-6
 
@@ -282,7 +282,7 @@ def test_oscillation_measure():
 
 
 def test_simulation_bad_input():
-    for kwargs in ({"samplers": 3}, {"samplers": 1, "period": 0.0}, {"t_end": -1.0}):
+    for kwargs in ({"samplers": 3}, {"samplers": 1, "T": 0.0}, {"t_end": -1.0}):
         with pytest.raises(ParameterError):
             friction_sim.simulate(PARAMS, LAW_A, GAMMA, **kwargs)
     with pytest.raises(ParameterError):
@@ -291,7 +291,7 @@ def test_simulation_bad_input():
 
 def test_divergent_run_is_reported_not_raised():
     # Above ~0.304 s the loop without friction is unstable: a large run diverges.
-    sim = friction_sim.simulate(PARAMS, LAW_A, 1.38e5, samplers=1, period=0.4, t_end=60.0,
+    sim = friction_sim.simulate(PARAMS, LAW_A, 1.38e5, samplers=1, T=0.4, t_end=60.0,
                                 theta_v0=5e-8)
     assert sim.diverged and friction_sim.outcome(sim, 5e-8) == "diverges"
 

@@ -50,7 +50,7 @@ class Simulation:
     signals: dict
     reversals: int
     samplers: int
-    period: float | None
+    T: float | None
     stopped: str | None = None
 
     @property
@@ -70,19 +70,19 @@ _RECENT = OrderedDict()
 RECENT_RUNS = 64
 
 
-def simulate(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=0.0,
+def simulate(params, G, gamma, *, samplers=0, T=None, t_end=20.0, theta_v0=0.0,
              chi=0.0, points=4001, rtol=1e-9, budget=None):
     """:func:`run`, remembered: the same arguments (the budget and point count as
     resolved) give the same :class:`Simulation` object, which callers only read."""
     budget = BUDGETS["simulation_evaluations"] if budget is None else int(budget)
     points = min(int(points), BUDGETS["simulation_points"])
     key = (tuple(sorted((k, repr(v)) for k, v in params.items())),
-           tuple(np.ravel(G).astype(float).tolist()), repr(gamma), samplers, repr(period),
+           tuple(np.ravel(G).astype(float).tolist()), repr(gamma), samplers, repr(T),
            repr(t_end), repr(theta_v0), repr(chi), points, repr(rtol), budget)
     if key in _RECENT:
         _RECENT.move_to_end(key)
         return _RECENT[key]
-    sim = run(params, G, gamma, samplers=samplers, period=period, t_end=t_end,
+    sim = run(params, G, gamma, samplers=samplers, T=T, t_end=t_end,
               theta_v0=theta_v0, chi=chi, points=points, rtol=rtol, budget=budget)
     _RECENT[key] = sim
     while len(_RECENT) > RECENT_RUNS:
@@ -90,7 +90,7 @@ def simulate(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=
     return sim
 
 
-def run(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=0.0,
+def run(params, G, gamma, *, samplers=0, T=None, t_end=20.0, theta_v0=0.0,
         chi=0.0, points=4001, rtol=1e-9, budget=None):
     """Simulate the nonlinear loop from rest (except theta_V(0)) under u = chi - G x.
 
@@ -103,7 +103,7 @@ def run(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=0.0,
     gamma : float
         Dahl coefficient, 1/(ft lb rad) (> 0).
     samplers : {0, 1, 2}
-    period : float
+    T : float
         Sampling period T, s (samplers 1, 2).
     t_end : float
         Duration, s.
@@ -130,8 +130,8 @@ def run(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=0.0,
         raise ParameterError(f"gamma must be > 0; got {gamma}")
     if samplers not in (0, 1, 2):
         raise ParameterError(f"samplers must be 0, 1 or 2; got {samplers}")
-    if samplers and not (period and np.isfinite(period) and period > 0):
-        raise ParameterError(f"a sampled loop needs a sampling period > 0 s; got {period}")
+    if samplers and not (T and np.isfinite(T) and T > 0):
+        raise ParameterError(f"a sampled loop needs a sampling period > 0 s; got {T}")
     if not (np.isfinite(t_end) and t_end > 0):
         raise ParameterError(f"duration must be > 0 s; got {t_end}")
     A, B = lst.friction_plant(params)
@@ -195,9 +195,9 @@ def run(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=0.0,
         if segments > BUDGETS["simulation_segments"]:
             stopped = "budget"
             break
-        if samplers and t >= next_sample - 1e-12 * period:
+        if samplers and t >= next_sample - 1e-12 * T:
             P, q = affine(control(y), y[5] if samplers == 2 else None)
-            next_sample += period
+            next_sample += T
         t1 = min(next_sample, t_end)
         if t1 - t <= 1e-12 * max(t1, 1.0):
             # A reversal within rounding of a sampling instant: nothing left to integrate.
@@ -240,7 +240,7 @@ def run(params, G, gamma, *, samplers=0, period=None, t_end=20.0, theta_v0=0.0,
     signals = {"theta_v": yy[:, 0], "omega_v": yy[:, 1], "theta_g": yy[:, 2],
                "omega_g": yy[:, 3], "t_gf": yy[:, 5],
                "error": chi - G[0] * yy[:, 0] - G[1] * yy[:, 1]}
-    return Simulation(tt, signals, reversals, samplers, period, stopped)
+    return Simulation(tt, signals, reversals, samplers, T, stopped)
 
 
 def _tolerances(theta_v0, chi, G, rtol):
@@ -293,7 +293,7 @@ def oscillation(t, y, window=0.25):
             "fundamental": fundamental, "third_harmonic": third}
 
 
-def linear_response(params, G, gamma, samplers, period, t_end, theta_v0):
+def linear_response(params, G, gamma, samplers, T, t_end, theta_v0):
     """theta_V of the loop with the friction replaced by the spring T_GF = gamma T0^2 theta_G.
 
     Computed with matrix exponentials only (no ODE solver): the small-amplitude
@@ -313,8 +313,8 @@ def linear_response(params, G, gamma, samplers, period, t_end, theta_v0):
         t = np.linspace(0.0, t_end, 401)
         step = expm(lst.spring_loop(params, G, k, 0) * (t[1] - t[0]))
     else:
-        t = period * np.arange(int(round(t_end / period)) + 1)
-        step = lst.spring_loop(params, G, k, samplers, [period])[0]
+        t = T * np.arange(int(round(t_end / T)) + 1)
+        step = lst.spring_loop(params, G, k, samplers, [T])[0]
     out = [s0]
     for _ in range(len(t) - 1):
         out.append(step @ out[-1])

@@ -109,7 +109,7 @@ def run_case(case, params, points=4001):
     G, E = case_gains(case, params)
     chi = STEP * E if case["step"] else 0.0
     sim = friction_sim.simulate(params, G, case["gamma"], samplers=case["samplers"],
-                                period=case["T"], t_end=case["t_end"],
+                                T=case["T"], t_end=case["t_end"],
                                 theta_v0=case["theta_v0"], chi=chi, points=points)
     return sim, G, chi
 
@@ -204,7 +204,7 @@ def _linear_limit_check(cases, params):
         T = case["T"]
         t_end = 40 * T if T else 10.0
         tiny = 1e-14
-        sim = friction_sim.simulate(params, G, case["gamma"], samplers=samplers, period=T,
+        sim = friction_sim.simulate(params, G, case["gamma"], samplers=samplers, T=T,
                                     t_end=t_end, theta_v0=tiny, points=4001)
         t_lin, y_lin = friction_sim.linear_response(params, G, case["gamma"], samplers, T, t_end,
                                                     tiny)

@@ -192,3 +192,15 @@ def evaluate(problem, at):
     """Not used: lag-sweep references address table rows, not fixed points."""
     raise ProblemFileError("lag-sweep references use `row`, not `at`", str(problem.path),
                            "reference.at")
+
+
+class LagSweepKind:
+    """``lag-sweep``: root loci and stable intervals of one parameter over a list of
+    configurations (module functions :func:`validate_design`, :func:`solve`,
+    :func:`evaluate`)."""
+
+    KIND = KIND
+    MODEL_NEEDS = MODEL_NEEDS
+    validate_design = staticmethod(validate_design)
+    solve = staticmethod(solve)
+    evaluate = staticmethod(evaluate)

@@ -215,7 +215,7 @@ def _sampling_simulations(params, d, t_max):
         for samplers in (d["samplers"], 3 - d["samplers"]):
             stage("simulations", f"{samplers} sampler(s), T = {t_max * factor:.4g} s", 4)
             T = t_max * factor
-            sim = friction_sim.simulate(params, d["G"], d["gamma"], samplers=samplers, period=T,
+            sim = friction_sim.simulate(params, d["G"], d["gamma"], samplers=samplers, T=T,
                                         t_end=s["t_end"], theta_v0=s["theta_v0"])
             osc_v = friction_sim.oscillation(sim.t, sim.signals["theta_v"])
             osc_g = friction_sim.oscillation(sim.t, sim.signals["theta_g"])

@@ -301,3 +301,14 @@ def solve(problem):
                 "iterations": opt.iterations, "status": opt.solver_status,
                 "starts": len(opt.runs), "confirmed_starts": sum(r["confirmed"] for r in opt.runs)},
         verification=checks, **base)
+
+
+class MinSpectralRadiusKind:
+    """``min-spectral-radius``: the smallest closed-loop spectral radius over 1 to 3 tunable
+    parameters (module functions :func:`validate_design`, :func:`solve`, :func:`evaluate`)."""
+
+    KIND = KIND
+    MODEL_NEEDS = MODEL_NEEDS
+    validate_design = staticmethod(validate_design)
+    solve = staticmethod(solve)
+    evaluate = staticmethod(evaluate)

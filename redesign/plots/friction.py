@@ -143,7 +143,7 @@ def plot_sampling_period(problem, result, plt):
     ax = axes[1]
     for r in table_dicts(result, "simulation"):
         sim = friction_sim.simulate(params, d["G"], d["gamma"], samplers=r["samplers"],
-                                    period=r["T"], t_end=d["simulate"]["t_end"],
+                                    T=r["T"], t_end=d["simulate"]["t_end"],
                                     theta_v0=d["simulate"]["theta_v0"])
         ax.plot(sim.t, np.abs(sim.signals["theta_v"]) + 1e-30, lw=0.7,
                 label=f"T = {r['T']:.4g} s, {r['samplers']} sampler(s)")

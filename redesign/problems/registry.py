@@ -1,17 +1,17 @@
 """Registry of design kinds: kind name -> module implementing it.
 
-A kind module (or a class in one, named ``module:Class``) provides ``validate_design(design, model, params, path)``,
-``solve(problem)`` returning a :class:`~redesign.problems.result.Result`, and
-``evaluate(problem, at)`` (the closed loop at fixed parameter values, for
-``[[reference]]`` entries with ``at``). Modules are imported on first use so
-that ``redesign list`` does not pay for solver imports.
+Every kind is a class named ``"module:Class"``, providing ``validate_design(design,
+model, params, path)``, ``solve(problem)`` returning a
+:class:`~redesign.problems.result.Result`, and ``evaluate(problem, at)`` (the closed loop
+at fixed parameter values, for ``[[reference]]`` entries with ``at``). Modules are
+imported on first use so that ``redesign list`` does not pay for solver imports.
 """
 
 import importlib
 
 _KINDS = {
-    "min-spectral-radius": "redesign.kinds.spectral",
-    "lag-sweep": "redesign.kinds.lag_sweep",
+    "min-spectral-radius": "redesign.kinds.spectral:MinSpectralRadiusKind",
+    "lag-sweep": "redesign.kinds.lag_sweep:LagSweepKind",
     "lqr": "redesign.kinds.lqr:LqrKind",
     "lqr-sweep": "redesign.kinds.lqr_sweep:LqrSweepKind",
     "inverse-lqr": "redesign.kinds.inverse_lqr:InverseLqrKind",
@@ -84,10 +84,9 @@ def kind_names():
 
 
 def kind_module(kind):
-    """Module (or class, for ``"module:Class"`` entries) implementing ``kind``."""
+    """The class implementing ``kind`` (``"module:Class"`` in the registry)."""
     module, _, name = _KINDS[kind].partition(":")
-    target = importlib.import_module(module)
-    return getattr(target, name) if name else target
+    return getattr(importlib.import_module(module), name)
 
 
 def earned_status(result):
