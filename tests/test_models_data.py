@@ -726,7 +726,7 @@ def test_robust_weighting_goes_on_when_ipopt_fails_in_a_round(tmp_path, monkeypa
     some BLAS kernels) polishes from the last converged IPOPT point instead of failing,
     and reports its bound as NaN; with no converged point yet it fails. IPOPT is
     replaced here by its outcomes (a point, then none) on the servo's scenarios."""
-    from redesign.design import robust_weighting as rw
+    from redesign.design.weighting import robust as rw
     from redesign.errors import SolverError
 
     problem = load_problem(problem_file(tmp_path, ROBUST_SERVO))

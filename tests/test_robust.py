@@ -88,7 +88,7 @@ def test_bad_uncertainty_is_an_input_error(run_cli, override, field):
 
 def test_robust_weighting_reverified_on_a_denser_box():
     """25 log-spaced T x 9 x 9 parameter grid: nothing above the verified worst case (1e-9)."""
-    from redesign.design import robust_weighting as rw
+    from redesign.design.weighting import robust as rw
     from redesign.models import lst
 
     problem, result = solved("lst-robust-h-weighting")
@@ -135,7 +135,7 @@ def test_stacked_scenarios_score_as_one_at_a_time(h, T, j_v):
     """radii_and_gains over a stacked scenario set gives, bitwise, each scenario's
     radius_and_gain, and the radius is that of numpy's eigenvalues of phi - theta G_W
     formed from the redesign matrices (1e-9: another rounding of the same loop)."""
-    from redesign.design import robust_weighting as rw
+    from redesign.design.weighting import robust as rw
     from redesign.design.digital import redesign_matrices_stack
     from redesign.models import lst
     from redesign.problems import load_problem
@@ -168,7 +168,7 @@ def test_stacked_scenarios_score_as_one_at_a_time(h, T, j_v):
 def test_robust_weighting_sensitivity_rows_hold_at_the_worst_scenario():
     """Each row's worst case over the box is at least its 40-digit radius at the worst
     scenario of the optimum (1e-9), and the recommended rounding is within 1 %."""
-    from redesign.design.weighting_polish import weighting_radius
+    from redesign.design.weighting.polish import weighting_radius
     from redesign.models import lst
 
     problem, result = solved("lst-robust-h-weighting")

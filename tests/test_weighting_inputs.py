@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from redesign.design import weighting_inputs as wi
+from redesign.design.weighting import inputs as wi
 from redesign.design.digital import redesign_matrices
-from redesign.design.weighting_polish import polished_weighting
+from redesign.design.weighting.polish import polished_weighting
 
 from conftest import solved
 

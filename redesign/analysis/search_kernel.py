@@ -151,7 +151,7 @@ def face_radius(z, vectors, matrices, limit):
 
     ``vectors = (y0, c0, bg)``, ``matrices = (P, N, Ag, companion)``: y = y0 + P z, the monic
     coefficients c0 + N y, the gains Ag y + bg. As ``limited_weighting_candidates``
-    in :mod:`redesign.design.weighting_search`.
+    in :mod:`redesign.design.weighting.search`.
     """
     y0, c0, bg = vectors
     P, N, Ag, companion = matrices

@@ -2,8 +2,8 @@
 optimisation (Kuo & Singh 1974, ch. 5, posed as an NLP).
 
 One input: :mod:`redesign.design.weighting` (the hyperplane of L H, its closed-form
-infimum, a gain-limited search); several: :mod:`redesign.design.weighting_inputs`.
-Both end in the 50-digit polish of :mod:`redesign.design.weighting_polish`.
+infimum, a gain-limited search); several: :mod:`redesign.design.weighting.inputs`.
+Both end in the 50-digit polish of :mod:`redesign.design.weighting.polish`.
 """
 
 import numpy as np
@@ -23,7 +23,7 @@ class OptimalHKind(KindBase):
     "matching", ``r_max`` (0.99), ``gain_limit`` (multiple of max |G0|,
     default 2), ``horizon_s`` (5 s, for matching), ``random_starts`` (8),
     ``samples`` (10000 verification points). One input:
-    :mod:`redesign.design.weighting`; several: :mod:`redesign.design.weighting_inputs`.
+    :mod:`redesign.design.weighting`; several: :mod:`redesign.design.weighting.inputs`.
     """
 
     KIND = "optimal-h"
@@ -101,7 +101,7 @@ class OptimalHKind(KindBase):
             import casadi, flint, mpmath, scipy.optimize  # noqa: F401, E401
 
             from ..analysis import search_kernel  # noqa: F401
-            from ..design import weighting, weighting_polish, weighting_search  # noqa: F401
+            from ..design.weighting import polish, search  # noqa: F401
         stream = (pool_map(_schedule_row, tasks, jobs) if jobs > 1
                   else (_schedule_row(*task) for task in tasks))
         for (*_, law, T, _), (row, row_checks, info) in zip(tasks, stream):
@@ -155,7 +155,7 @@ class OptimalHKind(KindBase):
         if info is None or d["objective"] != "spectral_radius":
             return [None, None]
         from ..design.sensitivity import recommended_rounding, sensitivity_table
-        from ..design.weighting_inputs import radii
+        from ..design.weighting.inputs import radii
 
         mats = info["mats"]
         shape = mats["theta"].shape[::-1]
@@ -184,14 +184,14 @@ class OptimalHKind(KindBase):
                    + found["seed_rho"] + [found["fraction"]])
             return row, [check(f"{tag}: optimisation", False, None, found["failure"])], None
         if d["objective"] == "spectral_radius":
-            from ..design.weighting_polish import polished_weighting
+            from ..design.weighting.polish import polished_weighting
 
             pol = polished_weighting(A, B, G0, T, res["H"] if B.shape[1] > 1 else res["H"][0],
                                      limit)
             H, G_W = np.atleast_2d(pol["H"]), pol["G_W"]
             rho, value = pol["radius"], pol["radius"]
             if H.shape[0] > 1:
-                from ..design.weighting_inputs import orthonormal_rows
+                from ..design.weighting.inputs import orthonormal_rows
 
                 H = orthonormal_rows(H)
         else:
@@ -305,10 +305,10 @@ def _search_one_input(mats, limit, horizon, d):
 def _radii_function(mats, L, resolved):
     """Radii of stacked unit weightings (N, n): from the map L (one matrix product and
     companion eigenvalues) where float64 resolves it, else from the eigenvalues of
-    phi - theta G_W (:func:`redesign.design.weighting_inputs.radii`)."""
+    phi - theta G_W (:func:`redesign.design.weighting.inputs.radii`)."""
     from ..design.digital import gains_for_weightings
     from ..design.weighting import radii_for_weightings
-    from ..design.weighting_inputs import radii
+    from ..design.weighting.inputs import radii
 
     if resolved:
         return lambda Hs: radii_for_weightings(L, Hs)
@@ -317,10 +317,10 @@ def _radii_function(mats, L, resolved):
 
 
 def _search_inputs(mats, limit, horizon, d):
-    """The search for m inputs (:mod:`redesign.design.weighting_inputs`): IPOPT from
+    """The search for m inputs (:mod:`redesign.design.weighting.inputs`): IPOPT from
     H = [I 0], the best and random points of an admissible sample (seed 1); the
     verification sample is another (seed 2). ``stable_fraction`` is over admissible H."""
-    from ..design import weighting_inputs as wi
+    from ..design.weighting import inputs as wi
 
     theta = mats["theta"]
     m, n = theta.shape[1], theta.shape[0]
@@ -376,7 +376,7 @@ def _polish_radius(mats, L, res, limit, samples, exact, radii_of):
     is None because float64 cannot resolve L, from the eigenvalues of phi - theta G_W
     (as ``radii_of``). Search sample: seed 1 (the verification uses seed 2). Where
     the gain limit excludes the closed-form optimum, a grid over the whole admissible
-    set adds its best points (:mod:`redesign.design.weighting_search`). Nelder-Mead on
+    set adds its best points (:mod:`redesign.design.weighting.search`). Nelder-Mead on
     the sphere polishes the best.
     """
     from ..analysis import search_kernel
@@ -393,7 +393,7 @@ def _polish_radius(mats, L, res, limit, samples, exact, radii_of):
     matrices += (companion,)
 
     def achieved(h):
-        # the radius of radii_for_weightings (by_map) or weighting_inputs.radii of one h
+        # the radius of radii_for_weightings (by_map) or weighting.inputs.radii of one h
         # plus the gain-excess penalty, compiled with the Nelder-Mead that calls it ~1e5
         # times per schedule (search_kernel.weighting_radius)
         return search_kernel.objective(mode, np.array(h, float).ravel(), vectors, matrices,
@@ -426,7 +426,7 @@ def _polish_radius(mats, L, res, limit, samples, exact, radii_of):
     search = None
     if H_exact is None or not _within(mats, H_exact, limit):
         # the limit binds (or the closed form is unknown): search the whole admissible set
-        from ..design.weighting_search import limited_weighting_candidates
+        from ..design.weighting.search import limited_weighting_candidates
 
         search = limited_weighting_candidates(
             mats, limit, None if H_exact is None else gains_for_weightings(mats, H_exact[None, :])[0])

@@ -250,7 +250,7 @@ class RobustWeightingKind(KindBase):
     seed's [1, 0, 0, 0] and [1, 1, 0, 0] on the LST), ``samples`` (random
     weightings of the independent check, default 4000). Any continuous plant;
     with m > 1 inputs G0 and each ``compare`` entry are m rows (default
-    H = [I 0]). Method: :mod:`redesign.design.robust_weighting`.
+    H = [I 0]). Method: :mod:`redesign.design.weighting.robust`.
     """
 
     KIND = "robust-weighting"
@@ -302,7 +302,7 @@ class RobustWeightingKind(KindBase):
 
     @staticmethod
     def solve(problem):
-        from ..design import robust_weighting as rw
+        from ..design.weighting import robust as rw
 
         model, params, d = problem.model, problem.model_params, problem.design
         G0 = np.atleast_2d(np.array(d["G0"], float))
@@ -408,11 +408,11 @@ def _exported_weighting_worst(model, params, G0, names, opt):
     """40-digit radius of the exported H at the worst scenario and every active one.
 
     G_W(T) is formed from the float64 H in 50 digits at each scenario
-    (:func:`redesign.design.weighting_polish.weighting_radius`). Returns (value, structure, check).
+    (:func:`redesign.design.weighting.polish.weighting_radius`). Returns (value, structure, check).
     """
-    from ..design import robust_weighting as rw
+    from ..design.weighting import robust as rw
     from ..design.digital import redesign_matrices
-    from ..design.weighting_polish import weighting_radius
+    from ..design.weighting.polish import weighting_radius
 
     keys = ["T", *names]
     points = []
@@ -445,7 +445,7 @@ def _scenario_set_worst(datas, Hs, cap):
     """Worst radius of stacked weightings ``Hs`` (N, n m: rows of H one after the
     other) over a scenario set; inf where a redesigned gain exceeds ``cap``. A
     lower bound of the worst case over the box."""
-    from ..design import weighting_inputs as wi
+    from ..design.weighting import inputs as wi
     from ..design.weighting import radii_for_weightings
 
     Hs = np.atleast_2d(np.asarray(Hs, float))

@@ -190,7 +190,7 @@ def plot_optimal_h_inputs(problem, result, plt, A, B):
     and the spectral radii of uniformly sampled admissible weightings."""
     from scipy.linalg import expm
 
-    from ..design import weighting_inputs as wi
+    from ..design.weighting import inputs as wi
     from ..design.digital import redesign_matrices
 
     case = result.cases[0]
@@ -255,7 +255,7 @@ def plot_robust_weighting(problem, result, plt):
     """Spectral radius versus T for each weighting: nominal plant and worst parameter corner."""
     import itertools
 
-    from ..design import robust_weighting as rw
+    from ..design.weighting import robust as rw
 
     d = problem.design
     G0 = np.atleast_2d(np.array(d["G0"], float))

@@ -34,13 +34,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..analysis.stability import schur_margin_conditions
-from ..errors import SolverError
-from .nlp import ipopt_solver
-from .digital import redesign_matrices_stack
-from .robust import EXCHANGE_TOL, MAX_ROUNDS, worst_case_over
-from . import weighting_inputs as wi
-from .weighting import LEAD_FRACTION, characteristic_map, column_scaling, radii_of_coefficients
+from ...analysis.stability import schur_margin_conditions
+from ...errors import SolverError
+from ..nlp import ipopt_solver
+from ..digital import redesign_matrices_stack
+from ..robust import EXCHANGE_TOL, MAX_ROUNDS, worst_case_over
+from . import inputs as wi
+from . import LEAD_FRACTION, characteristic_map, column_scaling, radii_of_coefficients
 
 
 def scenario_data(model, params, G0, names, point):
@@ -259,7 +259,7 @@ def _exchange(model, params, G0, names, box, gain_cap, points, solve_round, grid
         rounds.append({"round": first_round + round_, "scenarios": len(points),
                        "ipopt_t": bound, "t": t, "gain_margin": margin, "verified_worst": worst,
                        **{f"worst_{k}": v for k, v in zip(["T", *names], point.tolist())}})
-        from ..progress import stage
+        from ...progress import stage
 
         stage("scenario exchange (rounds, at most)", f"round {first_round + round_}: t = {t:.6g}",
               first_round - 1 + MAX_ROUNDS)

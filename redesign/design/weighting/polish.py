@@ -17,9 +17,9 @@ formed here).
 
 import numpy as np
 
-from ..analysis.extended import characteristic_coefficients, float64_neighbours, loop_radii, zoh
-from .polish import DIGITS, coalescence_system, polish
-from .spectral import leading_root_groups
+from ...analysis.extended import characteristic_coefficients, float64_neighbours, loop_radii, zoh
+from ..polish import DIGITS, coalescence_system, polish
+from ..spectral import leading_root_groups
 
 #: A gain within this relative distance of its limit is taken as held there (Newton decides).
 NEAR_LIMIT = 1e-3
@@ -184,7 +184,7 @@ def weighting_radius(A, B, G0, T, H):
     """
     import mpmath as mp
 
-    from ..analysis.extended import polynomial_radius
+    from ...analysis.extended import polynomial_radius
 
     phi, theta, D = _matrices(A, B, G0, T)
     with mp.workdps(DIGITS):

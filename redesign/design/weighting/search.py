@@ -22,15 +22,15 @@ coordinates where it is small and well scaled:
 
 The best grid points are refined by Nelder-Mead with an exact (L1) penalty on
 the gain limit; the caller polishes the best onto its root coalescence
-(:mod:`.weighting_polish`).
+(:mod:`.polish`).
 """
 
 from math import comb
 
 import numpy as np
 
-from ..analysis.stability import polynomial_roots
-from .weighting import column_scaling
+from ...analysis.stability import polynomial_roots
+from . import column_scaling
 
 #: Grid points of the search (split evenly over the n - 1 axes).
 POINTS = 40 ** 3
@@ -113,8 +113,8 @@ def limited_weighting_candidates(mats, limit, free_gains=None, points=POINTS,
     """
     from scipy.linalg import lstsq, null_space
 
-    from ..analysis import search_kernel
-    from .weighting import characteristic_map, radii_for_weightings
+    from ...analysis import search_kernel
+    from . import characteristic_map, radii_for_weightings
 
     c_ol, Qi, w, w0 = _affine_family(mats)
     n = c_ol.size

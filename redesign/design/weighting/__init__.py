@@ -14,9 +14,9 @@ solver by eigenvalues and by sampling H on the unit sphere.
 
 import numpy as np
 
-from ..analysis.stability import is_schur_stable, polynomial_roots, schur_margin_conditions
-from ..errors import DimensionError, SolverError
-from .nlp import ipopt_solver
+from ...analysis.stability import is_schur_stable, polynomial_roots, schur_margin_conditions
+from ...errors import DimensionError, SolverError
+from ..nlp import ipopt_solver
 
 
 def characteristic_map(mats):

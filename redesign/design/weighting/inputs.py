@@ -15,7 +15,7 @@ conditions of ``p(r z)`` (:func:`redesign.analysis.stability.schur_margin_condit
 the gain limit ``|G_W,ij| <= cap`` and ``det(H theta_s) > 0`` is a smooth NLP
 for IPOPT. For other scenarios s (another T, other plant parameters) the
 same H gives ``G_s = (H theta_s)^-1 H D_s``, rational in Z; the robust problem
-takes the worst over a scenario set (:mod:`.robust_weighting`).
+takes the worst over a scenario set (:mod:`.robust`).
 
 For one input this is the hyperplane of :mod:`.weighting` in other
 coordinates, which the tests use as a cross-check. Unlike that case, no closed
@@ -29,11 +29,11 @@ polytope ``{Z : |G_W(Z)| <= cap}`` (hit-and-run, :func:`polytope_samples`).
 
 import numpy as np
 
-from ..analysis.extended import characteristic_coefficients
-from ..analysis.stability import schur_margin_conditions
-from ..errors import SolverError
-from .nlp import ipopt_solver
-from .weighting import SPLIT_LIMIT
+from ...analysis.extended import characteristic_coefficients
+from ...analysis.stability import schur_margin_conditions
+from ...errors import SolverError
+from ..nlp import ipopt_solver
+from . import SPLIT_LIMIT
 
 #: ``det(H theta_s)`` admitted (it is 1 at the reference scenario): a sign change
 #: of it inside the scenario box would pass through infinite gains.
