@@ -63,7 +63,7 @@ def test_export_formats(run_cli, tmp_path, fmt):
     elif fmt == "toml":
         doc = tomllib.loads(text)
         assert doc["gains"]["lag_over_taurod"] == pytest.approx(0.12997, abs=1e-4)
-        assert doc["provenance"]["problem_file"] == "redesign/problems/named/p66-best-lag.toml"
+        assert doc["provenance"]["problem_file"] == "problems/p66-best-lag.toml"
     else:
         header, row = text.strip().splitlines()
         assert header.startswith("problem,status,case,T,gain,row,column,value,unit")

@@ -31,7 +31,7 @@ def test_wheel_ships_the_named_problems(tmp_path):
     assert done.returncode == 0, done.stderr
     where, count = done.stdout.splitlines()[:2]
     assert where.startswith(str(target))
-    assert int(count) == len(list((ROOT / "redesign" / "problems" / "named").glob("*.toml")))
+    assert int(count) == len(list((ROOT / "problems").glob("*.toml")))
     assert "p66-best-lag: optimal" in done.stdout
 
 
@@ -45,3 +45,17 @@ def test_user_folders_are_searched_first(tmp_path, monkeypatch, run_cli):
     assert "my-servo" in problem_names() and "p66-best-lag" in problem_names()
     code, out, _ = run_cli("solve", "my-servo")
     assert code == 0 and out.startswith("my-servo: optimal")
+
+
+def test_the_package_list_has_every_package():
+    """pyproject.toml lists the packages by hand (the named problems are mapped into
+    redesign.problems.named from the top-level problems/ folder): every folder of the
+    source with an __init__.py is in the list, and nothing else but that mapping."""
+    import tomllib
+
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    found = {".".join(p.parent.relative_to(ROOT).parts)
+             for p in (ROOT / "redesign").rglob("__init__.py")}
+    assert set(config["packages"]) == found | {"redesign.problems.named"}
+    assert config["package-dir"] == {"redesign.problems.named": "problems"}
+    assert list((ROOT / "problems").glob("*.toml"))

@@ -1,4 +1,4 @@
-"""Load, override and validate problem files (the named ones in ``redesign/problems/named``).
+"""Load, override and validate problem files (the named ones in the top-level ``problems/``).
 
 A problem file is data only (docs/problem-files.md). Loading checks every
 key: unknown keys, wrong types and invalid values raise
@@ -56,8 +56,11 @@ def read_toml(text):
 
 
 def problems_dir():
-    """Folder of the named problems that ship inside the package (package data)."""
-    return Path(__file__).resolve().parent / "named"
+    """Folder of the named problems: the repository's top-level ``problems/``, shipped as
+    the package data of ``redesign.problems.named`` (pyproject.toml maps the one onto the
+    other), so an installed wheel finds them by name too."""
+    packaged = Path(__file__).resolve().parent / "named"  # an installed wheel
+    return packaged if packaged.is_dir() else Path(__file__).resolve().parents[2] / "problems"
 
 
 def problem_folders():
@@ -157,11 +160,10 @@ class Problem:
     def display_path(self):
         if self.path is None:
             return "<python>"
-        try:  # a named problem of the package: the same text wherever it is installed
-            package_root = problems_dir().resolve().parents[2]
-            return str(self.path.resolve().relative_to(package_root))
-        except ValueError:
-            return str(self.path)
+        if self.path.resolve().parent == problems_dir().resolve():
+            # a named problem: the same text wherever it is installed (checkout or wheel)
+            return f"problems/{self.path.name}"
+        return str(self.path)
 
 
 def parse_override(text):
