@@ -38,30 +38,51 @@ def stacked_realisation(num, den):
     -------
     A, B, C, D : ndarray
     """
-    from scipy.linalg import block_diag
     from scipy.signal import tf2ss
 
-    p, m = len(num), len(num[0])
-    blocks, B_cols, C_rows = [], [], []
+    blocks = []
+    for num_row, den_row in zip(num, den):
+        row = []
+        for n, d in zip(num_row, den_row):
+            n = np.trim_zeros(np.asarray(n, float), "f")  # scipy warns on a leading 0
+            row.append(tf2ss(n, np.asarray(d, float)) if n.size else None)  # None: zero
+        blocks.append(row)
+    return stack_blocks(blocks, len(num[0]))
+
+
+def stack_blocks(blocks, m):
+    """One state-space system from a realisation of every element of a p x m matrix.
+
+    ``blocks[i][j]`` is ``(a, b, c, d)`` of element (output i, input j), one input and
+    one output, or None for a zero element: input j drives the blocks of column j,
+    output i sums the blocks of row i, the direct terms form D.
+
+    Returns
+    -------
+    A, B, C, D : ndarray
+    """
+    from scipy.linalg import block_diag
+
+    p = len(blocks)
+    states, B_cols, C_rows = [], [], []
     D = np.zeros((p, m))
-    for i in range(p):
-        for j in range(m):
-            n = np.trim_zeros(np.asarray(num[i][j], float), "f")  # scipy warns on leading 0
-            if not n.size:
-                continue  # a zero element adds nothing
-            a, b, c, d = tf2ss(n, np.asarray(den[i][j], float))
+    for i, row in enumerate(blocks):
+        for j, block in enumerate(row):
+            if block is None:
+                continue
+            a, b, c, d = (np.atleast_2d(np.asarray(M, float)) for M in block)
             D[i, j] = d[0, 0] if d.size else 0.0
             if a.size:
-                blocks.append(a)
+                states.append(a)
                 Bj = np.zeros((a.shape[0], m))
                 Bj[:, j] = b[:, 0]
                 B_cols.append(Bj)
                 Ci = np.zeros((p, a.shape[0]))
                 Ci[i] = c[0]
                 C_rows.append(Ci)
-    if not blocks:
+    if not states:
         return np.zeros((0, 0)), np.zeros((0, m)), np.zeros((p, 0)), D
-    return block_diag(*blocks), np.vstack(B_cols), np.hstack(C_rows), D
+    return block_diag(*states), np.vstack(B_cols), np.hstack(C_rows), D
 
 
 def controllable_basis(A, B, tol):

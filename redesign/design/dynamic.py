@@ -309,34 +309,21 @@ def controller_arrays(elements, dt=None):
     """
     from scipy.signal import tf2ss
 
-    r, m = len(elements), len(elements[0])
-    discrete = dt is not None
-    blocks_A, blocks_B, blocks_C, D = [], [], [], np.zeros((r, m))
-    for i in range(r):
-        for j in range(m):
-            num, den = elements[i][j].transfer(discrete)
-            if den.size == 1:  # a pure gain (tf2ss would add a spurious state at 0)
-                D[i, j] = num[-1] / den[0] if num.size == 1 else np.inf
-                continue
-            a, b, c, d = _balanced(*tf2ss(num, den))
-            D[i, j] = d[0, 0]
-            if a.size:
-                blocks_A.append(a)
-                bj = np.zeros((a.shape[0], m))
-                bj[:, j] = b[:, 0]
-                blocks_B.append(bj)
-                ci = np.zeros((r, a.shape[0]))
-                ci[i] = c[0]
-                blocks_C.append(ci)
-    from scipy.linalg import block_diag
+    from ..analysis.realisation import stack_blocks
 
-    if blocks_A:
-        Ac = block_diag(*blocks_A)
-        Bc = np.vstack(blocks_B)
-        Cc = np.hstack(blocks_C)
-    else:
-        Ac, Bc, Cc = np.zeros((0, 0)), np.zeros((0, m)), np.zeros((r, 0))
-    return Ac, Bc, Cc, D
+    discrete = dt is not None
+    blocks = []
+    for row in elements:
+        out = []
+        for element in row:
+            num, den = element.transfer(discrete)
+            if den.size == 1:  # a pure gain (tf2ss would add a spurious state at 0)
+                gain = num[-1] / den[0] if num.size == 1 else np.inf
+                out.append((np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[gain]]))
+            else:
+                out.append(_balanced(*tf2ss(num, den)))
+        blocks.append(out)
+    return stack_blocks(blocks, len(elements[0]))
 
 
 def _balanced(a, b, c, d):
