@@ -32,3 +32,24 @@ def test_a_new_violation_would_be_reported(tmp_path):
                          text=True, timeout=120, env={"PYTHONPATH": str(tmp_path)})
     assert run.returncode != 0
     assert "redesign.analysis.stray -> redesign.kinds.common" in run.stdout
+
+
+#: Pairs of modules that import each other, still to be untangled (docs/develop.md).
+KNOWN_CYCLES = {
+    ("redesign.analysis.delay", "redesign.analysis.extended"),
+    ("redesign.api", "redesign.problems.loader"),
+    ("redesign.design.min_norm_placement", "redesign.design.placement"),
+    ("redesign.kinds.limit_cycle", "redesign.kinds.sampled_nonlinear_loop"),
+    ("redesign.kinds.limit_cycle", "redesign.kinds.nonlinear_loop"),
+}
+
+
+def test_no_new_import_cycles():
+    """No two modules import each other beyond the known pairs (grimp, the import graph
+    import-linter builds): a new cycle fails here, an untangled one must leave the list."""
+    import grimp
+
+    graph = grimp.build_graph("redesign")
+    cycles = {(a, b) for a in graph.modules for b in graph.find_modules_directly_imported_by(a)
+              if a < b and a in graph.find_modules_directly_imported_by(b)}
+    assert cycles == KNOWN_CYCLES
