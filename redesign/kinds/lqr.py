@@ -31,6 +31,7 @@ import time
 import numpy as np
 
 from ..errors import ParameterError, ProblemFileError, SolverError
+from ..models import first_output
 from ..problems import fields
 from ..problems.result import Result, table
 from .common import KindBase, check, plant, poles_sorted, result_base
@@ -96,17 +97,6 @@ def gain_value(G):
     """``gains.G`` as exported: a flat list for one input, rows otherwise."""
     G = np.atleast_2d(G)
     return G.ravel().tolist() if G.shape[0] == 1 else G.tolist()
-
-
-def first_output(model, params, n):
-    """The row C of the model's first output (the state x1 if it declares none)."""
-    outputs = getattr(model, "OUTPUTS", None)
-    if outputs and hasattr(model, "output_matrix"):
-        C, _ = model.output_matrix(params, [outputs[0]])
-        return np.asarray(C, float)[0], outputs[0]
-    row = np.zeros(n)
-    row[0] = 1.0
-    return row, "x1"
 
 
 def output_step(model, params, A, B, G):

@@ -56,3 +56,17 @@ def get_model(name, params=None):
 def model_names():
     """Names of the registered models, built-in plants and models given as data."""
     return sorted([*_MODULES, *DATA_MODELS])
+
+
+def first_output(model, params, n):
+    """The row C of the model's first output, and its name (the state x1 if the model
+    declares no outputs): the output that step responses and figures show."""
+    import numpy as np
+
+    outputs = getattr(model, "OUTPUTS", None)
+    if outputs and hasattr(model, "output_matrix"):
+        C, _ = model.output_matrix(params, [outputs[0]])
+        return np.asarray(C, float)[0], outputs[0]
+    row = np.zeros(n)
+    row[0] = 1.0
+    return row, "x1"

@@ -64,7 +64,7 @@ def plot_lst(problem, result, plt):
     if result.closed_loop and result.closed_loop.get("domain") == "z":
         ax_t.text(0.5, 0.5, "discrete design: see the JSON result", ha="center")
     else:
-        from ..kinds.lqr import first_output
+        from ..models import first_output
 
         row, output = first_output(problem.model, problem.model_params, A.shape[0])
         for i, (label, G) in enumerate(pairs):
