@@ -114,7 +114,6 @@ def hinf_norm(A, B, C, D=None, dt=None, tol=HINF_TOL, max_iter=100):
         lower, w_best = d_norm, np.inf
     if lower == 0.0:
         return 0.0, 0.0
-    n = A.shape[0]
     for _ in range(max_iter):
         gamma = (1.0 + 2.0 * tol) * lower
         R = gamma ** 2 * np.eye(D.shape[1]) - D.T @ D

@@ -274,14 +274,20 @@ def _gain_solver(A, B, region, frequency):
     return solver, conditions
 
 
+def pole_frequency(A, B, G):
+    """Geometric mean of the closed-loop poles' moduli, rad/s: the time scale in which the
+    searches work, so that the poles are of order one."""
+    poles = np.linalg.eigvals(A - B @ np.asarray(G, float))
+    return float(np.exp(np.mean(np.log(np.maximum(np.abs(poles), 1e-300)))))
+
+
 class GainProblem:
     """Minimum ``||G||_F`` with every pole of ``A - BG`` in a region, any number of inputs."""
 
     def __init__(self, A, B, reference):
         self.A, self.B = A, B
         self.reference = np.asarray(reference, float).ravel()
-        poles = np.linalg.eigvals(A - B @ np.asarray(reference, float))
-        self.frequency = float(np.exp(np.mean(np.log(np.maximum(np.abs(poles), 1e-300)))))
+        self.frequency = pole_frequency(A, B, reference)
         self._solvers = {}
 
     def local(self, G0, region):
@@ -370,7 +376,7 @@ def eigen_start(A, B, G0, region):
     """``(pairs, x0)`` of :func:`_eigen_solver` from a gain: the poles of A - B G0 (moved
     into the region), their eigenvectors and directions ``h = G0 v``, normalised."""
     alpha, zeta, radius = region
-    n, m = B.shape
+    n = B.shape[0]
     poles, vectors = np.linalg.eig(A - B @ G0)
     tiny = 1e-9 * max(radius, 1.0)
     real = [i for i in range(n) if abs(poles[i].imag) <= tiny]
@@ -404,8 +410,7 @@ class EigenProblem:
     the interface of :class:`GainProblem`."""
 
     def __init__(self, A, B, reference):
-        poles = np.linalg.eigvals(A - B @ np.asarray(reference, float))
-        self.frequency = float(np.exp(np.mean(np.log(np.maximum(np.abs(poles), 1e-300)))))
+        self.frequency = pole_frequency(A, B, reference)
         self.A, self.B = A, B
         self._solvers = {}
 
@@ -413,8 +418,7 @@ class EigenProblem:
         """IPOPT from the poles and directions of ``G0``: ``(norm, G, converged)`` or
         ``None``."""
         f = self.frequency
-        scaled = tuple(v / f for v in (region[0], 1.0, region[2]))
-        scaled = (scaled[0], region[1], scaled[2])
+        scaled = (region[0] / f, region[1], region[2] / f)  # zeta has no time unit
         start = eigen_start(self.A / f, self.B / f, np.asarray(G0, float), scaled)
         if start is None:
             return None

@@ -33,6 +33,12 @@ def poles_sorted(poles):
     return poles[np.lexsort((poles.imag, poles.real))]
 
 
+def pole_text(p, spec="g"):
+    """A pole as text, ``-4`` or ``-4+4j``, its parts in the format ``spec``."""
+    p = complex(p)
+    return f"{p.real:{spec}}" if p.imag == 0 else f"{p.real:{spec}}{p.imag:+{spec}}j"
+
+
 def matrix_columns(name, rows, cols):
     """Table column names of a matrix's entries, row-major and 1-based: ``G_W1_1`` ..."""
     return [f"{name}{i}_{j}" for i in range(1, rows + 1) for j in range(1, cols + 1)]

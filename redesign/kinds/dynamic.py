@@ -21,7 +21,8 @@ import numpy as np
 from ..errors import DimensionError, ParameterError, ProblemFileError
 from ..problems import fields
 from ..problems.result import Result, table
-from .common import KindBase, check, gain_from_design, poles_sorted, result_base, verdict
+from .common import (KindBase, check, gain_from_design, pole_text, poles_sorted, result_base,
+                     verdict)
 from ..design import dynamic
 
 #: Response samples on the comparison horizon.
@@ -80,11 +81,6 @@ def _inputs(model):
 
 #: Name of the check that the realised loop is stable.
 STABLE_CHECK = "closed loop with the realised controller is stable"
-
-
-def _pole_text(p):
-    p = complex(p)
-    return f"{p.real:.4g}" if p.imag == 0 else f"{p.real:.4g}{p.imag:+.4g}j"
 
 
 def _plant_and_gain(problem):
@@ -398,7 +394,7 @@ class DynamicControllerKind(KindBase):
                                      for row in elements for el in row] or [[]])
         where = ("max |z| - 1" if dt is not None else "max Re s") + \
             f" = {stability['value']:.4g}"
-        poles = ", ".join(_pole_text(p) for p in poles_sorted(controller)) or "none"
+        poles = ", ".join(pole_text(p, ".4g") for p in poles_sorted(controller)) or "none"
         return dataclasses.replace(result, message=(
             f"the closed loop with the realised controller is unstable: {where}. The "
             f"controller poles (from design.beta: {poles}) should be several times "

@@ -11,7 +11,7 @@ import numpy as np
 from ..errors import InfeasibleDesignError, ProblemFileError, RedesignError, SolverError
 from ..problems import fields
 from ..problems.result import Result, table
-from .common import KindBase, check, plant, poles_sorted, result_base, verdict
+from .common import KindBase, check, plant, pole_text, poles_sorted, result_base, verdict
 
 
 class PolePlacementKind(KindBase):
@@ -131,7 +131,7 @@ class PolePlacementKind(KindBase):
         for case in d["cases"]:
             Gc, Hc, _, case_checks = PolePlacementKind._place(A, B, case["poles"])
             checks += [{**c, "name": f"{case['label']}: {c['name']}"} for c in case_checks]
-            rows.append([case["label"], ", ".join(_pole_text(p) for p in case["poles"]),
+            rows.append([case["label"], ", ".join(pole_text(p) for p in case["poles"]),
                          *([] if Hc is None else Hc.ravel().tolist()), *Gc.ravel().tolist(),
                          *([] if Hc is None else [bool(np.all(Hc > 0))])])
         tables = {}
@@ -167,11 +167,6 @@ def _controllable_rank(A, B):
     A = A / max(float(np.abs(A).max(initial=0.0)), 1e-300)
     B = B / max(float(np.abs(B).max(initial=0.0)), 1e-300)
     return int(controllable_basis(A, B, 1e-10).shape[1])
-
-
-def _pole_text(p):
-    p = complex(p)
-    return f"{p.real:g}" if p.imag == 0 else f"{p.real:g}{p.imag:+g}j"
 
 
 class RegionPlacementKind(KindBase):
