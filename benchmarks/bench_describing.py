@@ -1,7 +1,7 @@
 """Speed of the describing-function machinery against python-control routes.
 
 1. G(j omega) of the LST friction loop at many frequencies: one stacked solve
-   (``redesign.design.limit_cycle.continuous_response``) against a loop calling a
+   (``redesign.models.lst.limit_cycle.continuous_response``) against a loop calling a
    ``control.ss`` object per frequency, and against ``control.frequency_response``.
 2. N(A) of the Dahl law at many amplitudes: the closed form against
    ``control.describing_function`` with the stateful element (100 points per
@@ -23,7 +23,7 @@ import time
 import numpy as np
 
 from redesign.analysis import describing, harmonic
-from redesign.design import limit_cycle as lc
+from redesign.models.lst import limit_cycle as lc
 from redesign.models import lst
 
 LAW_A = [5758.35, 1371.02, 0.0, 0.0]

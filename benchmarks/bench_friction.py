@@ -1,6 +1,6 @@
 """The friction simulations with the compiled segment kernel against scipy's LSODA.
 
-Every run of ``redesign.analysis.friction_sim.run`` is a Python loop over
+Every run of ``redesign.models.lst.friction_sim.run`` is a Python loop over
 segments (sampling instants, gimbal-rate reversals), each integrated by
 ``friction_kernel.segment``. The baseline is the same loop with each segment
 given to ``scipy.integrate.solve_ivp`` (LSODA, the terminal rate-reversal event,
@@ -65,7 +65,7 @@ def scipy_segment(y, t, t_end, d, P, q, gamma, t0, rtol, atol, limit, grid, out,
 def runs():
     """(group, kwargs of friction_sim.run) of the named problems' simulations."""
     from redesign.kinds import friction_simulation as fs
-    from redesign.kinds.limit_cycle import simulation_length
+    from redesign.models.lst.limit_cycle import simulation_length
     from redesign.problems import load_problem
 
     out = []
@@ -96,7 +96,7 @@ def runs():
 
 def timed(items, repeat):
     """Fastest of ``repeat`` rounds of each run (s), and the last round's simulations."""
-    from redesign.analysis import friction_sim
+    from redesign.models.lst import friction_sim
 
     best, sims = np.full(len(items), np.inf), []
     for _ in range(repeat):

@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .errors import ProblemFileError
+from .problems.plant import model_table, plain as _plain  # noqa: F401 (model_table is public here)
 
 if TYPE_CHECKING:  # for the annotations only: importing them costs the solvers' imports
     import control
@@ -73,19 +74,6 @@ def _toml_value(value: Any) -> str:
             return k if bare else _toml_value(k)
         return "{" + ", ".join(f"{key(str(k))} = {_toml_value(v)}" for k, v in value.items()) + "}"
     raise TypeError(f"no TOML value for {type(value).__name__}")
-
-
-def _plain(value):
-    """numpy arrays and scalars as lists and floats (what TOML and JSON hold)."""
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    return value
 
 
 def load(problem: str | os.PathLike[str] | Mapping[str, Any] | Problem,
@@ -146,55 +134,6 @@ def solve(problem: str | os.PathLike[str] | Mapping[str, Any] | Problem,
     return solve_problem(load(problem, overrides))
 
 
-def model_table(plant: control.StateSpace | control.TransferFunction | tuple[Any, ...]
-                ) -> dict[str, Any]:
-    """The ``[model]`` table of a plant given as a python-control object or matrices.
-
-    Parameters
-    ----------
-    plant : control.StateSpace, control.TransferFunction, or tuple
-        ``(A, B)``, ``(A, B, C)`` or ``(A, B, C, D)`` arrays also work.
-        A discrete system (``dt > 0``) keeps its sampling period; a
-        ``TransferFunction`` is realised in state space by python-control.
-        Signal names of a python-control system become the state, input
-        and output names.
-
-    Returns
-    -------
-    dict
-        ``{"name": "state-space", "A": ..., "B": ..., "C": ..., "D": ..., ...}``.
-    """
-    if isinstance(plant, tuple):
-        names = ("A", "B", "C", "D")
-        return {"name": "state-space", **{k: _plain(np.atleast_2d(np.asarray(v, float)))
-                                          for k, v in zip(names, plant)}}
-    import control
-
-    if isinstance(plant, control.TransferFunction):
-        if plant.issiso():
-            plant = control.tf2ss(plant)
-        else:  # python-control needs slycot for these
-            from .analysis.realisation import minimal_realisation
-
-            plant = control.ss(*minimal_realisation(plant.num, plant.den), plant.dt,
-                               inputs=plant.input_labels, outputs=plant.output_labels)
-    if not isinstance(plant, control.StateSpace):
-        raise ProblemFileError("plant must be a control.StateSpace, control.TransferFunction "
-                               f"or (A, B[, C, D]); got {type(plant).__name__}", "<python>",
-                               "plant")
-    table: dict[str, Any] = {"name": "state-space"}
-    for key in ("A", "B", "C", "D"):
-        table[key] = _plain(np.atleast_2d(np.asarray(getattr(plant, key), float)))
-    if plant.dt not in (None, 0, True):
-        table["dt"] = float(plant.dt)
-    for key, attr in (("states", "state_labels"), ("inputs", "input_labels"),
-                      ("outputs", "output_labels")):
-        labels = list(getattr(plant, attr, []) or [])
-        if labels:
-            table[key] = labels
-    return table
-
-
 def problem(kind: str, plant: control.StateSpace | control.TransferFunction | tuple[Any, ...],
             design: Mapping[str, Any] | None = None, name: str = "user-problem",
             title: str | None = None) -> Problem:
@@ -222,8 +161,9 @@ def problem(kind: str, plant: control.StateSpace | control.TransferFunction | tu
     -------
     Problem
     """
-    return load({"name": name, "title": title or f"{kind} of a user's plant", "kind": kind,
-                 "model": model_table(plant), "design": _plain(design or {})})
+    from .problems.plant import problem_table
+
+    return load(problem_table(kind, plant, design, name, title))
 
 
 def gain(result: Result, name: str = "G") -> np.ndarray:

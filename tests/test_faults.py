@@ -263,7 +263,7 @@ def test_repeated_poles_are_placed_exactly():
 # ---- budgets and limits ---------------------------------------------------------------------
 
 def test_simulation_stops_at_its_budget():
-    from redesign.analysis import friction_sim
+    from redesign.models.lst import friction_sim
     from redesign.problems import load_problem
 
     problem = load_problem("lst-sampling-period")
@@ -276,7 +276,7 @@ def test_simulation_stops_at_its_budget():
 
 
 def test_simulation_keeps_at_most_the_point_budget():
-    from redesign.analysis import friction_sim
+    from redesign.models.lst import friction_sim
     from redesign.limits import BUDGETS
     from redesign.problems import load_problem
 

@@ -11,8 +11,10 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings, strategies as st
 
-from redesign.analysis import describing, friction_sim, harmonic
-from redesign.design import limit_cycle as lc
+from redesign.analysis import describing, harmonic
+from redesign.analysis.response import oscillation
+from redesign.models.lst import friction_sim
+from redesign.models.lst import limit_cycle as lc
 from redesign.errors import ParameterError
 from redesign.models import lst
 
@@ -271,12 +273,12 @@ def test_friction_torque_stays_below_its_coulomb_level():
 
 def test_oscillation_measure():
     t = np.linspace(0, 20, 20001)
-    m = friction_sim.oscillation(t, 3e-6 * np.sin(2.5 * t) + 1e-7)
+    m = oscillation(t, 3e-6 * np.sin(2.5 * t) + 1e-7)
     assert abs(m["amplitude"] / 3e-6 - 1) < 1e-4 and abs(m["omega"] / 2.5 - 1) < 1e-4
     assert abs(m["ratio"] - 1) < 1e-3
-    decaying = friction_sim.oscillation(t, np.exp(-0.2 * t) * np.sin(2.5 * t))
+    decaying = oscillation(t, np.exp(-0.2 * t) * np.sin(2.5 * t))
     assert decaying["ratio"] < 0.5
-    harmonics = friction_sim.oscillation(t, 3e-6 * np.cos(2.5 * t) + 5e-7 * np.sin(7.5 * t))
+    harmonics = oscillation(t, 3e-6 * np.cos(2.5 * t) + 5e-7 * np.sin(7.5 * t))
     assert abs(harmonics["fundamental"] / 3e-6 - 1) < 1e-6
     assert abs(harmonics["third_harmonic"] - 1 / 6) < 1e-6
 
@@ -392,7 +394,7 @@ def test_friction_kinds_bad_input(run_cli, name, override, field):
 def test_a_repeated_simulation_is_the_remembered_one(monkeypatch):
     """The same arguments give the same Simulation without integrating again (a figure
     after its solve), and a different budget is a different run (a budget test's)."""
-    from redesign.analysis import friction_sim
+    from redesign.models.lst import friction_sim
     from redesign.models import lst
 
     params = lst.validate({})

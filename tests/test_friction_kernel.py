@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from redesign.analysis import friction_kernel as kernel
-from redesign.analysis import friction_sim
+from redesign.models.lst import friction_sim
 from redesign.models import lst
 
 

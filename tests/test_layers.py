@@ -34,22 +34,39 @@ def test_a_new_violation_would_be_reported(tmp_path):
     assert "redesign.analysis.stray -> redesign.kinds.common" in run.stdout
 
 
-#: Pairs of modules that import each other, still to be untangled (docs/develop.md).
-KNOWN_CYCLES = {
-    ("redesign.analysis.delay", "redesign.analysis.extended"),
-    ("redesign.api", "redesign.problems.loader"),
-    ("redesign.design.min_norm_placement", "redesign.design.placement"),
-    ("redesign.kinds.limit_cycle", "redesign.kinds.sampled_nonlinear_loop"),
-    ("redesign.kinds.limit_cycle", "redesign.kinds.nonlinear_loop"),
-}
+#: Prints every pair of modules of ``redesign`` that import each other, but a package and
+#: its own submodule (a package that imports its submodule on demand, whose submodule uses
+#: the package's names, as ``models.p66`` and its compiled ``kernel``: not a cycle between
+#: rooms). grimp builds the graph import-linter checks.
+CYCLES_SCRIPT = """
+import grimp
+graph = grimp.build_graph("redesign", cache_dir=None)
+for a in sorted(graph.modules):
+    for b in sorted(graph.find_modules_directly_imported_by(a)):
+        if a < b and a in graph.find_modules_directly_imported_by(b) \\
+                and not b.startswith(a + "."):
+            print(a, b)
+"""
 
 
-def test_no_new_import_cycles():
-    """No two modules import each other beyond the known pairs (grimp, the import graph
-    import-linter builds): a new cycle fails here, an untangled one must leave the list."""
-    import grimp
+def _cycles(root):
+    run = subprocess.run([sys.executable, "-c", CYCLES_SCRIPT], cwd=root, capture_output=True,
+                         text=True, timeout=120, env={"PYTHONPATH": str(root)})
+    assert run.returncode == 0, run.stderr[-2000:]
+    return [tuple(line.split()) for line in run.stdout.splitlines()]
 
-    graph = grimp.build_graph("redesign")
-    cycles = {(a, b) for a in graph.modules for b in graph.find_modules_directly_imported_by(a)
-              if a < b and a in graph.find_modules_directly_imported_by(b)}
-    assert cycles == KNOWN_CYCLES
+
+def test_no_import_cycles():
+    """No two modules import each other: a new cycle fails here with the pair."""
+    assert _cycles(ROOT) == []
+
+
+def test_the_cycle_check_can_fail(tmp_path):
+    """On a copy of the package with two modules importing each other, that pair is found."""
+    import shutil
+
+    copy = tmp_path / "redesign"
+    shutil.copytree(ROOT / "redesign", copy, ignore=shutil.ignore_patterns("__pycache__"))
+    (copy / "analysis" / "stray_a.py").write_text("from . import stray_b  # noqa\n")
+    (copy / "analysis" / "stray_b.py").write_text("from . import stray_a  # noqa\n")
+    assert _cycles(tmp_path) == [("redesign.analysis.stray_a", "redesign.analysis.stray_b")]

@@ -8,8 +8,8 @@ from redesign.analysis.canonical import phase_variable_form
 from redesign.analysis.stability import region_conditions
 from redesign.design.lqr import (inverse_lqr_certificate, lqr_gain, recover_gain,
                                  return_difference_minimum)
-from redesign.design.placement import (check_pole_set, in_region, place_phase_variable,
-                                       pole_set_distance)
+from redesign.design.placement import check_pole_set, place_phase_variable, pole_set_distance
+from redesign.design.region import in_region
 from redesign.errors import DimensionError, ParameterError
 from redesign.models import lst
 
@@ -434,7 +434,7 @@ def test_contracted_region_lies_inside_the_region(alpha, zeta, radius, margin, p
     """The design region of a margin is a subset of the region: every bound moves
     inwards (alpha up, zeta up, radius down), and poles in the contracted region are in
     the original one."""
-    from redesign.design.min_norm_placement import contracted_region
+    from redesign.design.region import contracted_region
 
     a, z, r = contracted_region(alpha, zeta, radius, margin)
     assert a > alpha and z > zeta and r < radius

@@ -416,7 +416,7 @@ def test_parameter_override_and_bound_checks(run_cli):
 
 def test_region_placement_on_a_two_input_plant(tmp_path):
     """Every pole of A - BG in the region, checked by eigenvalues here (not by the kind)."""
-    from redesign.design.placement import in_region
+    from redesign.design.region import in_region
 
     text = SERVO.replace('kind = "lqr"', 'kind = "region-placement"').replace(
         "B = [[0], [0], [10.0]]", "B = [[0, 1], [0, 0], [10.0, 0]]").replace(

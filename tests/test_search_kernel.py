@@ -6,6 +6,7 @@ from hypothesis import example, given, settings, strategies as st
 from scipy.optimize import minimize
 
 from redesign.analysis import search_kernel as sk
+from redesign.models.p66 import kernel as pk
 from redesign.analysis.stability import eigenvalues, polynomial_roots
 
 
@@ -142,7 +143,7 @@ def _p66_objectives(tau_e, delta_d):
               if k not in P66_VARIABLES}
     python = spectral.penalised_radius(spectral._radius_function(p66, params, P66_VARIABLES),
                                        P66_LO, P66_HI)
-    return python, sk.p66_search_data(params, P66_VARIABLES, P66_LO, P66_HI)
+    return python, pk.p66_search_data(params, P66_VARIABLES, P66_LO, P66_HI)
 
 
 #: Engines (tau_e, delta_d) over the P66 uncertainty box: on CPUs where numpy's exp is
@@ -159,12 +160,12 @@ def test_p66_objective_is_the_python_one_bit_for_bit():
     for tau_e, delta_d in P66_ENGINES:
         python, (vectors, matrices) = _p66_objectives(tau_e, delta_d)
         for x in P66_LO - 0.5 + rng.random((100, 3)) * (P66_HI - P66_LO + 1.0):
-            assert sk.objective(sk.P66, x, vectors, matrices, 1.0) == python(x)
+            assert pk.objective(0, x, vectors, matrices, 1.0) == python(x)
     vectors, matrices = _p66_objectives(0.075, 0.3)[1]
     base = vectors[0].copy()
-    base[sk.P66_INPUTS.index("dt")] = 0.0
-    base[sk.P66_GIVEN] = 0.0  # the kernel's own exponentials, of dt = 0
-    assert sk.objective(sk.P66, np.array([0.2, 0.1, 1.5]), (base, *vectors[1:]), matrices,
+    base[pk.P66_INPUTS.index("dt")] = 0.0
+    base[pk.P66_GIVEN] = 0.0  # the kernel's own exponentials, of dt = 0
+    assert pk.objective(0, np.array([0.2, 0.1, 1.5]), (base, *vectors[1:]), matrices,
                         1.0) == np.inf
 
 
@@ -180,11 +181,11 @@ def test_p66_objective_with_the_engine_as_a_variable():
     variables, lo, hi = ["lag_over_taurod", "tau_e"], np.array([-1.5, 0.05]), np.array([1.5, 0.3])
     params = {k: v for k, v in p66.validate({}).items() if k not in variables}
     python = spectral.penalised_radius(spectral._radius_function(p66, params, variables), lo, hi)
-    vectors, matrices = sk.p66_search_data(params, variables, lo, hi)
-    assert vectors[0][sk.P66_GIVEN] == 0.0
+    vectors, matrices = pk.p66_search_data(params, variables, lo, hi)
+    assert vectors[0][pk.P66_GIVEN] == 0.0
     exact = 0
     for x in np.random.default_rng(3).uniform((-1.6, 0.04), (1.6, 0.31), (500, 2)):
-        got, expected = sk.objective(sk.P66, x, vectors, matrices, 1.0), python(x)
+        got, expected = pk.objective(0, x, vectors, matrices, 1.0), python(x)
         assert got == pytest.approx(expected, rel=1e-12)
         tau_e = min(max(x[1], 0.05), 0.3)
         a_late, a_gap = p66.exponents(tau_e, params["delta_d"], params["dt"])
@@ -203,7 +204,7 @@ def test_p66_nelder_mead_is_scipys(seed, engine):
     same iteration and evaluation counts (verify_optimum's options)."""
     python, (vectors, matrices) = _p66_objectives(*engine)
     x0 = P66_LO - 0.2 + np.random.default_rng(seed).random(3) * (P66_HI - P66_LO + 0.4)
-    x, fun, nit, nfev = sk.nelder_mead(sk.P66, vectors, matrices, 1.0, x0, 1e-9, 1e-8, 4000)
+    x, fun, nit, nfev = pk.nelder_mead(0, vectors, matrices, 1.0, x0, 1e-9, 1e-8, 4000)
     res = minimize(python, x0, method="Nelder-Mead",
                    options={"xatol": 1e-9, "fatol": 1e-8, "maxiter": 4000})
     assert np.array_equal(x, res.x) and fun == res.fun

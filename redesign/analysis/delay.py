@@ -65,7 +65,7 @@ def zoh_delayed_terms(A, B, T, delay, expm, number=float):
         Sampling period and input delay, s.
     expm : callable
         Matrix exponential on lists of lists of such terms (:func:`numpy_expm`,
-        :func:`casadi_expm`, :func:`mpmath_expm`).
+        :func:`casadi_expm`, :func:`redesign.analysis.extended.expm`).
     number : callable
         The number type the durations T - s and s are formed in (``mpmath.mpf`` for
         the extended-precision loop: in float64 their rounding, 1e-19 s, would move
@@ -142,14 +142,6 @@ def numpy_expm(M):
     from scipy.linalg import expm
 
     return unstack_terms(expm(stack_terms(M)))
-
-
-def mpmath_expm(M):
-    """Matrix exponential of mpmath numbers at mpmath's working precision (by Arb:
-    :func:`redesign.analysis.extended.expm`)."""
-    from .extended import expm
-
-    return expm(M)
 
 
 #: Taylor order of :func:`casadi_expm`: with ||X||_1 <= 1/4 the remainder is below

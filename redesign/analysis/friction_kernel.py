@@ -1,6 +1,6 @@
 """Compiled integration of the LST friction loop over one segment of a hybrid run.
 
-Between two events of :func:`redesign.analysis.friction_sim.run` (a sampling
+Between two events of :func:`redesign.models.lst.friction_sim.run` (a sampling
 instant, a gimbal-rate reversal) the state y = [theta_V, omega_V, theta_G,
 omega_G, z, T_GF] obeys::
 

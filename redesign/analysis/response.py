@@ -160,3 +160,44 @@ def sampled_step(A, B, C, times, discrete=False):
     out = np.zeros((count, C.shape[0]))
     np.cumsum(markov[:-1], axis=0, out=out[1:])
     return out
+
+
+def oscillation(t, y, window=0.25):
+    """Amplitude and frequency of what remains of y over the last ``window`` of the run.
+
+    Returns
+    -------
+    dict
+        ``amplitude`` (half the peak-to-peak of y minus its mean over the window),
+        ``omega`` (rad/s, from the mean spacing of upward mean crossings; nan if fewer
+        than two), ``ratio`` (amplitude over the previous window of equal length:
+        about 1 for a self-sustained oscillation, < 1 while it decays),
+        ``fundamental`` (amplitude of the first harmonic at omega, least squares: what a
+        describing function predicts) and ``third_harmonic`` (its ratio to the first).
+    """
+    t, y = np.asarray(t), np.asarray(y)
+    span = t[-1] - t[0]
+    last = t >= t[-1] - window * span
+    before = (t >= t[-1] - 2 * window * span) & ~last
+    seg = y[last] - y[last].mean()
+    amplitude = float((seg.max() - seg.min()) / 2)
+    prev = y[before] - y[before].mean()
+    previous = float((prev.max() - prev.min()) / 2) if before.any() else float("nan")
+    up = np.flatnonzero((seg[:-1] < 0) & (seg[1:] >= 0))
+    tl = t[last]
+    if len(up) >= 2:
+        # Linear interpolation of the crossing instants.
+        tc = tl[up] - seg[up] * (tl[up + 1] - tl[up]) / (seg[up + 1] - seg[up])
+        omega = float(2 * np.pi / np.mean(np.diff(tc)))
+    else:
+        omega = float("nan")
+    fundamental = third = float("nan")
+    if np.isfinite(omega):
+        # Least-squares fit of a mean and harmonics 1 ... 3 at omega over the window.
+        cols = [np.ones_like(tl)] + [f(k * omega * tl) for k in (1, 2, 3) for f in (np.cos, np.sin)]
+        coef = np.linalg.lstsq(np.stack(cols, -1), y[last], rcond=None)[0]
+        fundamental = float(np.hypot(coef[1], coef[2]))
+        third = float(np.hypot(coef[5], coef[6]) / fundamental) if fundamental else float("nan")
+    return {"amplitude": amplitude, "omega": omega,
+            "ratio": amplitude / previous if previous else float("nan"),
+            "fundamental": fundamental, "third_harmonic": third}

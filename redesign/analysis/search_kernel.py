@@ -6,14 +6,9 @@ Nelder-Mead, about 1e5 evaluations per schedule, and the P66 verification
 runs 11 Nelder-Mead searches of the loop's radius (about 8000 evaluations with
 three variables). In Python each evaluation costs the interpreter's overhead
 several times over the 4 x 4 eigenvalue problem it solves; here the method and
-the objective are compiled together. The P66 objective compiles the model's
-own arithmetic (:func:`redesign.models.p66.terms` and its neighbours) and is
-the Python objective bit for bit: its two exponentials depend on the engine
-and the sampling period only, so unless those are variables they are taken
-by numpy beforehand (:func:`p66_search_data`). numpy's ``exp`` is not the C
-library's on every CPU (with AVX-512 it has its own vectorised one, and about
-5 % of values differ in the last bit), so where the engine is a variable the
-compiled ``math.exp`` may put the two routes one rounding apart.
+the objective are compiled together. A plant may compile its own objective
+into the same method (:func:`nelder_mead_of`; the P66 loop's is
+:mod:`redesign.models.p66.kernel`).
 
 :func:`nelder_mead` is the method of ``scipy.optimize.minimize(method="Nelder-Mead")``
 without bounds or adaptive coefficients (reflection 1, expansion 2, contraction
@@ -39,7 +34,6 @@ from numba.extending import overload
 from numba.np.linalg import _LAPACK, _copy_to_fortran_order, _dummy_liveness_func
 from numba.np.linalg import ensure_lapack, get_blas_kind
 
-from ..models import p66
 from .compiled import compiled
 
 NONZDELT, ZDELT = 0.05, 0.00025  # scipy's initial simplex
@@ -183,83 +177,16 @@ def companion_workspace(n):
     return companion
 
 
-# The P66 loop's arithmetic, compiled as it is written in the model (one source).
-_p66_exponents = compiled()(p66.exponents)
-_p66_terms = compiled()(p66.terms)
-_p66_coefficients = compiled()(p66.coefficients)
-#: The P66 loop inputs, in the order of :func:`p66_search_data`'s parameter vector.
-P66_INPUTS = ("tau_e", "delta_d", "dt", "tau_th", "taurod", "lag_over_taurod")
-#: Where that vector holds 1 if the three exponentials of
-#: :func:`redesign.models.p66.exponentials` follow (taken by numpy), else 0.
-P66_GIVEN = len(P66_INPUTS)
-
-
-def p66_search_data(params, variables, lo, hi):
-    """``(vectors, matrices)`` of the ``P66`` objective: the P66 parameters ``params``
-    (:data:`P66_INPUTS` but the variables, floats) with ``variables`` (a subset of
-    them) set from x, clipped to the box [lo, hi]. Unless the engine or the sampling
-    period is a variable, the parameter vector ends with 1 and the three exponentials of
-    :func:`redesign.models.p66.exponentials` by numpy (else with four zeros)."""
-    base = [0.0 if k in variables else float(params[k]) for k in P66_INPUTS]
-    if {"tau_e", "delta_d", "dt"} & set(variables):
-        base += [0.0, 0.0, 0.0, 0.0]  # the kernel takes the exponentials itself
-    else:  # numpy's, as the Python objective takes them
-        base += [1.0, *(float(v) for v in p66.exponentials(*base[:3], np.exp, np.expm1))]
-    base = np.array(base)
-    where = np.array([[float(P66_INPUTS.index(v)) for v in variables]])
-    unused = np.zeros((1, 1))
-    return ((base, np.asarray(lo, float), np.asarray(hi, float)),
-            (where, unused, unused, companion_workspace(4)))
-
-
-@compiled()
-def p66_radius(x, vectors, matrices):
-    """Spectral radius of the P66 loop (Appendix B, eq. 3) at x clipped to the box, plus
-    10x the distance (1-norm) of x outside it: ``objective`` of
-    :func:`redesign.design.spectral.verify_optimum`, with the same operations.
-
-    ``vectors = (base, lo, hi)``, ``matrices = (where, -, -, companion)``: the
-    parameters :data:`P66_INPUTS` (and the exponentials, :func:`p66_search_data`),
-    the box, the row of parameter indices of the variables, the 4 x 4 companion
-    work matrix.
-    """
-    base, lo, hi = vectors
-    where, companion = matrices[0], matrices[3]
-    p = base.copy()
-    penalty = 0.0
-    for i in range(x.shape[0]):
-        inside = min(max(x[i], lo[i]), hi[i])
-        penalty += abs(x[i] - inside)
-        p[int(where[0, i])] = inside
-    tau_e, dd, dt = p[0], p[1], p[2]
-    if p[P66_GIVEN] == 1.0:
-        late, lead, gap = p[P66_GIVEN + 1], p[P66_GIVEN + 2], p[P66_GIVEN + 3]
-    else:
-        a_late, a_gap = _p66_exponents(tau_e, dd, dt)
-        late, lead, gap = math.exp(a_late), math.expm1(a_late), math.expm1(a_gap)
-    K1, K2, K3, C1, C2, d, e = _p66_terms(tau_e, dd, dt, p[3], p[4], p[5], late, lead, gap)
-    c = _p66_coefficients(C1, C2, K3, d, e, dt)
-    radius = np.inf
-    if np.isfinite(c[0]) and np.isfinite(c[1]) and np.isfinite(c[2]) and \
-            np.isfinite(c[3]) and np.isfinite(c[4]) and c[0] != 0.0:
-        for k in range(4):
-            companion[0, k] = -c[k + 1] / c[0]
-        radius = matrix_radius(companion)
-    return radius + 10.0 * penalty
-
-
 #: Objectives of :func:`nelder_mead` (``mode``).
-PHI, BY_MAP, FACE, P66 = 0, 1, 2, 3
+PHI, BY_MAP, FACE = 0, 1, 2
 
 
 @compiled()
 def objective(mode, x, vectors, matrices, limit):
     """:func:`weighting_radius` (``PHI``: from phi - theta G, ``BY_MAP``: from the roots
-    of L h), :func:`face_radius` (``FACE``) or :func:`p66_radius` (``P66``) at x."""
+    of L h) or :func:`face_radius` (``FACE``) at x."""
     if mode == FACE:
         return face_radius(x, vectors, matrices, limit)
-    if mode == P66:
-        return p66_radius(x, vectors, matrices)
     return weighting_radius(x, vectors, matrices, limit, mode == BY_MAP)
 
 
@@ -319,79 +246,89 @@ def _combine(p, u, q, v, out):
         out[i] = p * u[i] + q * v[i]
 
 
-@compiled()
-def nelder_mead(mode, vectors, matrices, limit, x0, xatol, fatol, maxiter):
-    """Minimise :func:`objective` from x0; returns (x, fun, iterations, evaluations).
+def nelder_mead_of(objective):
+    """The compiled Nelder-Mead of the compiled ``objective(mode, x, vectors, matrices,
+    limit)``: ``nelder_mead(mode, vectors, matrices, limit, x0, xatol, fatol, maxiter)``.
+    A plant's own compiled objective (:mod:`redesign.models.p66.kernel`) gets its
+    search here, without this module knowing the plant."""
+    @compiled()
+    def nelder_mead(mode, vectors, matrices, limit, x0, xatol, fatol, maxiter):
+        """Minimise ``objective`` from x0; returns (x, fun, iterations, evaluations).
 
-    ``fun`` is the smallest vertex value, NaN if any vertex value is NaN (as
-    scipy's ``np.min``); ``iterations`` counts from 1, as scipy's ``nit``.
-    """
-    n = x0.shape[0]
-    sim = np.empty((n + 1, n))
-    for k in range(n + 1):
-        for i in range(n):
-            sim[k, i] = x0[i]
-        if k and x0[k - 1] != 0:
-            sim[k, k - 1] = (1 + NONZDELT) * x0[k - 1]
-        elif k:
-            sim[k, k - 1] = ZDELT
-    fsim = np.empty(n + 1)
-    for k in range(n + 1):
-        fsim[k] = objective(mode, sim[k], vectors, matrices, limit)
-    evaluations = n + 1
-    xbar, trial, other = np.empty(n), np.empty(n), np.empty(n)
-    _sort(sim, fsim, xbar)
-    iterations = 1
-    while iterations < maxiter:
-        if _converged(sim, fsim, xatol, fatol):
-            break
-        for i in range(n):
-            acc = sim[0, i]
-            for k in range(1, n):
-                acc += sim[k, i]
-            xbar[i] = acc / n
-        worst = sim[n]
-        _combine(1 + RHO, xbar, -RHO, worst, trial)  # reflection
-        f_trial = objective(mode, trial, vectors, matrices, limit)
-        evaluations += 1
-        shrink = False
-        if f_trial < fsim[0]:
-            _combine(1 + RHO * CHI, xbar, -(RHO * CHI), worst, other)  # expansion
-            f_other = objective(mode, other, vectors, matrices, limit)
-            evaluations += 1
-            if f_other < f_trial:
-                _replace_worst(sim, fsim, other, f_other)
-            else:
-                _replace_worst(sim, fsim, trial, f_trial)
-        elif f_trial < fsim[n - 1]:
-            _replace_worst(sim, fsim, trial, f_trial)
-        else:
-            if f_trial < fsim[n]:
-                _combine(1 + PSI * RHO, xbar, -(PSI * RHO), worst, other)  # outside
-                f_other = objective(mode, other, vectors, matrices, limit)
-                evaluations += 1
-                if f_other <= f_trial:
-                    _replace_worst(sim, fsim, other, f_other)
-                else:
-                    shrink = True
-            else:
-                _combine(1 - PSI, xbar, PSI, worst, other)  # inside contraction
-                f_other = objective(mode, other, vectors, matrices, limit)
-                evaluations += 1
-                if f_other < fsim[n]:
-                    _replace_worst(sim, fsim, other, f_other)
-                else:
-                    shrink = True
-            if shrink:
-                for j in range(1, n + 1):
-                    for i in range(n):
-                        sim[j, i] = sim[0, i] + SIGMA * (sim[j, i] - sim[0, i])
-                    fsim[j] = objective(mode, sim[j], vectors, matrices, limit)
-                evaluations += n
-        iterations += 1
+        ``fun`` is the smallest vertex value, NaN if any vertex value is NaN (as
+        scipy's ``np.min``); ``iterations`` counts from 1, as scipy's ``nit``.
+        """
+        n = x0.shape[0]
+        sim = np.empty((n + 1, n))
+        for k in range(n + 1):
+            for i in range(n):
+                sim[k, i] = x0[i]
+            if k and x0[k - 1] != 0:
+                sim[k, k - 1] = (1 + NONZDELT) * x0[k - 1]
+            elif k:
+                sim[k, k - 1] = ZDELT
+        fsim = np.empty(n + 1)
+        for k in range(n + 1):
+            fsim[k] = objective(mode, sim[k], vectors, matrices, limit)
+        evaluations = n + 1
+        xbar, trial, other = np.empty(n), np.empty(n), np.empty(n)
         _sort(sim, fsim, xbar)
-    fun = fsim[0]
-    for v in fsim:
-        if np.isnan(v):
-            fun = np.nan
-    return sim[0].copy(), fun, iterations, evaluations
+        iterations = 1
+        while iterations < maxiter:
+            if _converged(sim, fsim, xatol, fatol):
+                break
+            for i in range(n):
+                acc = sim[0, i]
+                for k in range(1, n):
+                    acc += sim[k, i]
+                xbar[i] = acc / n
+            worst = sim[n]
+            _combine(1 + RHO, xbar, -RHO, worst, trial)  # reflection
+            f_trial = objective(mode, trial, vectors, matrices, limit)
+            evaluations += 1
+            shrink = False
+            if f_trial < fsim[0]:
+                _combine(1 + RHO * CHI, xbar, -(RHO * CHI), worst, other)  # expansion
+                f_other = objective(mode, other, vectors, matrices, limit)
+                evaluations += 1
+                if f_other < f_trial:
+                    _replace_worst(sim, fsim, other, f_other)
+                else:
+                    _replace_worst(sim, fsim, trial, f_trial)
+            elif f_trial < fsim[n - 1]:
+                _replace_worst(sim, fsim, trial, f_trial)
+            else:
+                if f_trial < fsim[n]:
+                    _combine(1 + PSI * RHO, xbar, -(PSI * RHO), worst, other)  # outside
+                    f_other = objective(mode, other, vectors, matrices, limit)
+                    evaluations += 1
+                    if f_other <= f_trial:
+                        _replace_worst(sim, fsim, other, f_other)
+                    else:
+                        shrink = True
+                else:
+                    _combine(1 - PSI, xbar, PSI, worst, other)  # inside contraction
+                    f_other = objective(mode, other, vectors, matrices, limit)
+                    evaluations += 1
+                    if f_other < fsim[n]:
+                        _replace_worst(sim, fsim, other, f_other)
+                    else:
+                        shrink = True
+                if shrink:
+                    for j in range(1, n + 1):
+                        for i in range(n):
+                            sim[j, i] = sim[0, i] + SIGMA * (sim[j, i] - sim[0, i])
+                        fsim[j] = objective(mode, sim[j], vectors, matrices, limit)
+                    evaluations += n
+            iterations += 1
+            _sort(sim, fsim, xbar)
+        fun = fsim[0]
+        for v in fsim:
+            if np.isnan(v):
+                fun = np.nan
+        return sim[0].copy(), fun, iterations, evaluations
+    return nelder_mead
+
+
+#: The Nelder-Mead of :func:`objective` (the weighting searches).
+nelder_mead = nelder_mead_of(objective)

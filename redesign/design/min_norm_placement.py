@@ -39,6 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import RedesignError, SolverError
+from .region import contracted_region, in_region_all, poles_inside
 
 #: Margins tried, smallest first; 5e-2 still costs the LST under 0.1 % of norm.
 MARGINS = (0.0, 1e-6, 1e-5, 1e-4, 1e-3, 3e-3, 1e-2, 3e-2, 5e-2, 0.1)
@@ -49,16 +50,6 @@ BETTER = 1e-6
 LOCAL_TOL = 1e-4
 #: Converged verification runs needed before "nothing better found" means anything.
 MIN_CONVERGED = 3
-
-
-def contracted_region(alpha, zeta, radius, margin):
-    """The region shrunk by a relative ``margin`` on each of its three sides.
-
-    ``alpha' = alpha + margin * max(alpha, 1)``, ``zeta' = zeta + margin (1 - zeta)``,
-    ``radius' = radius (1 - margin)``.
-    """
-    return (alpha + margin * max(alpha, 1.0), zeta + margin * (1.0 - zeta),
-            radius * (1.0 - margin))
 
 
 def gains_from_poles(T, open_loop, poles):
@@ -211,13 +202,6 @@ class PoleProblem:
         if best is None:
             raise SolverError("IPOPT found no pole set in the region")
         return best
-
-
-def in_region_all(poles, region, tol=0.0):
-    """Every pole inside ``region = (alpha, zeta, radius)`` (relative ``tol``)."""
-    from .placement import in_region
-
-    return bool(in_region(poles, *region, tol=tol).all())
 
 
 def random_pole_sets(n, region, count, rng):
@@ -481,28 +465,6 @@ def _random_gains(A, B, G_start, region, count, rng):
         except RedesignError:   # a random pole repeated more often than rank(B)
             continue
     return out
-
-
-def poles_inside(A, B, G, region):
-    """40-digit poles of ``A - BG`` and whether all are strictly inside the region.
-
-    Strictly, and in 40 digits: Re s < -alpha, -Re s > zeta |s|, |s| < radius for
-    each root of the 40-digit characteristic polynomial. Their float64 values
-    cannot decide it: a double pole 1e-25 inside Re s = -alpha rounds onto the
-    boundary, and one exactly on it passed a float64 test with tol 0. (The
-    kind checks the same by the region conditions, another route.)
-    """
-    import mpmath
-
-    from ..analysis.extended import DIGITS, feedback_coefficients, polynomial_roots
-
-    alpha, zeta, radius = region
-    with mpmath.workdps(DIGITS):
-        roots = polynomial_roots(feedback_coefficients(A, B, G))
-        inside = all((alpha is None or mpmath.re(z) < -alpha)
-                     and (radius is None or abs(z) < radius)
-                     and (zeta is None or -mpmath.re(z) > zeta * abs(z)) for z in roots)
-    return np.array([complex(z) for z in roots]), bool(inside)
 
 
 def min_norm_region_gain(A: ArrayLike, B: ArrayLike, alpha: float, zeta: float, radius: float,

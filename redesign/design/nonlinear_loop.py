@@ -376,3 +376,33 @@ def simulate(A, B, C, element, x0, omega, periods=60, steps=400):
         y[k] = c @ x
         x = phi @ x - g * element(y[k])
     return h * np.arange(count + 1), y
+
+
+def loop_matrices(model, params, input_name, output_name):
+    """(A, b, c, d) of the model's linear part from the input ``input_name`` to the output
+    ``output_name``: the loop the element closes."""
+    A, B = model.state_space(params)
+    C, D = model.output_matrix(params, [output_name])
+    j = list(getattr(model, "INPUT_NAMES", ("u",))).index(input_name)
+    return (np.asarray(A, float), np.asarray(B, float)[:, j], np.asarray(C, float)[0],
+            float(np.asarray(D, float)[0, j]))
+
+
+def make_element(spec):
+    """The :class:`Element` of a ``design.nonlinearity`` table ({type, its parameters})."""
+    spec = dict(spec)
+    return Element(spec.pop("type"), spec)
+
+
+def cycle_state(A, b, element, omega, amplitude, y0):
+    """The state at the crest of the predicted cycle, scaled to output ``y0``.
+
+    The linear part driven by the element's first harmonic, u = -N(a) a e^{j omega t}:
+    x = Re[(j omega I - A)^-1 b (-N(a) a)], whose output is a at the balance
+    (-N L = 1). Starting on the cycle's shape, not on the output alone, keeps the
+    start off any equilibrium the output direction may hold (an integrator state).
+    """
+    N = complex(element.describing_function(np.array([amplitude]))[0])
+    M = 1j * omega * np.eye(len(b)) - A
+    x = np.linalg.solve(M, b.astype(complex) * (-N * amplitude)).real
+    return x * (y0 / amplitude)

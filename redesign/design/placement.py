@@ -161,24 +161,7 @@ def place_phase_variable(A, B, poles):
     return physical_gain(H, T), H, T
 
 
-def in_region(poles, alpha=None, zeta=None, radius=None, tol=1e-9):
-    """Which poles satisfy ``Re s <= -alpha``, ``damping >= zeta``, ``|s| <= radius``.
-
-    ``tol`` is relative to ``max(1, |s|)``; returns an array of bool.
-    """
-    s = np.asarray(poles, dtype=complex)
-    scale = tol * np.maximum(1.0, np.abs(s))
-    ok = np.ones(s.shape, dtype=bool)
-    if alpha is not None:
-        ok &= s.real <= -alpha + scale
-    if radius is not None:
-        ok &= np.abs(s) <= radius + scale
-    if zeta is not None:
-        ok &= -s.real >= zeta * np.abs(s) - scale
-    return ok
-
-
-#: Relative contractions of the region (:func:`~redesign.design.min_norm_placement.contracted_region`)
+#: Relative contractions of the region (:func:`~redesign.design.region.contracted_region`)
 #: the LMIs are solved for, smallest first, until the gain's poles are inside the region.
 LMI_MARGINS = (0.0, 1e-3, 1e-2, 5e-2)
 #: Cap on X of the feasibility LMIs (identity-Gramian coordinates, where X ~ I).
@@ -251,7 +234,7 @@ def region_placement(A: ArrayLike, B: ArrayLike, alpha: float, zeta: float,
     the region itself (margin 0).
     """
     from .lqr import gramian_coordinates
-    from .min_norm_placement import contracted_region, poles_inside
+    from .region import contracted_region, poles_inside
 
     A = np.asarray(A, float)
     B = np.asarray(B, float)

@@ -364,17 +364,16 @@ NM_XATOL, NM_MAXITER = 1e-9, 4000
 def _nelder_mead(objective, model, params, variables, lo, hi, fatol):
     """``x0 -> (x, value)``: Nelder-Mead on ``objective`` (:func:`penalised_radius`).
 
-    On the P66 loop the compiled one on the same objective
-    (:func:`redesign.analysis.search_kernel.p66_radius`: the same operations, about
-    20 times cheaper), with fewer than :data:`COMPILED_SEARCH_FROM` variables only
+    Where the model compiles its own search of the same objective
+    (``compiled_radius_search``, as the P66 loop's
+    :func:`redesign.models.p66.compiled_radius_search`: the same operations, about 20
+    times cheaper), that one, with fewer than :data:`COMPILED_SEARCH_FROM` variables only
     where numba is already imported; else scipy's. The two routes agree bit for bit
     (``tests/test_search_kernel.py``) unless the engine or the sampling period is a
     variable: then the compiled route's exponentials are the C library's, which on some
     CPUs differ from numpy's in the last bit.
     """
     import sys
-
-    from ..models import p66
 
     def by_scipy(x0):
         from scipy.optimize import minimize
@@ -383,25 +382,12 @@ def _nelder_mead(objective, model, params, variables, lo, hi, fatol):
                        options={"xatol": NM_XATOL, "fatol": fatol, "maxiter": NM_MAXITER})
         return res.x, res.fun
 
-    if getattr(model, "characteristic_coefficients", None) is not p66.characteristic_coefficients:
+    compiled_search = getattr(model, "compiled_radius_search", None)
+    if compiled_search is None:
         return by_scipy
     if len(variables) < COMPILED_SEARCH_FROM and "numba" not in sys.modules:
         return by_scipy  # importing numba and loading the kernel would cost what it saves
-    from ..analysis import search_kernel
-
-    inputs = search_kernel.P66_INPUTS
-    if not set(variables) <= set(inputs) or \
-            not all(k in params or k in variables for k in inputs):
-        return by_scipy
-    vectors, matrices = search_kernel.p66_search_data(params, variables, lo, hi)
-
-    def compiled(x0):
-        x, value, _, _ = search_kernel.nelder_mead(search_kernel.P66, vectors, matrices, 1.0,
-                                                   np.array(x0, float), NM_XATOL, fatol,
-                                                   NM_MAXITER)
-        return x, value
-
-    return compiled
+    return compiled_search(params, variables, lo, hi, NM_XATOL, fatol, NM_MAXITER) or by_scipy
 
 
 def grid_radii(model, params, variables, bounds, counts):

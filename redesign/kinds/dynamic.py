@@ -372,6 +372,9 @@ class DynamicControllerKind(KindBase):
             raise ProblemFileError(str(exc), path, "design.beta") from None
         return out
 
+    #: The figure's step responses (:func:`comparison`).
+    figure_data = staticmethod(lambda problem, result: comparison(problem, result))
+
     @staticmethod
     def solve(problem):
         t0 = time.perf_counter()
@@ -434,6 +437,9 @@ class OutputFeedbackKind(KindBase):
                                    "kind dynamic-controller for a sampled model", path,
                                    "model.name")
         return out
+
+    #: The figure's step responses (:func:`comparison`).
+    figure_data = staticmethod(lambda problem, result: comparison(problem, result))
 
     @staticmethod
     def solve(problem):

@@ -9,7 +9,7 @@ gains G_W(T), E_W(T) of the law for the weighting H (eq. 5-3). Unless
 the seed (chapters 3 and 4: "the gains K2, K3 are ignored"). ``plot`` lists the
 labels drawn by ``redesign plot`` (default: the first five cases).
 
-The integration is :func:`redesign.analysis.friction_sim.simulate`; two
+The integration is :func:`redesign.models.lst.friction_sim.simulate`; two
 checks verify it independently: the nonlinear loop at a tiny amplitude equals
 the linear loop with the friction replaced by its initial stiffness (matrix
 exponentials), and the first continuous case agrees with Radau run without
@@ -23,7 +23,7 @@ import numpy as np
 from ..errors import ProblemFileError
 from ..problems import fields
 from ..problems.result import Result, table
-from ..analysis.response import response_metrics
+from ..analysis.response import oscillation, response_metrics
 from .common import KindBase, check, result_base, verdict
 
 KIND = "friction-simulation"
@@ -104,7 +104,7 @@ def case_gains(case, params):
 
 def run_case(case, params, points=4001):
     """Simulate one validated case; returns (Simulation, G, chi)."""
-    from ..analysis import friction_sim
+    from ..models.lst import friction_sim
 
     G, E = case_gains(case, params)
     chi = STEP * E if case["step"] else 0.0
@@ -139,8 +139,16 @@ class FrictionSimulationKind(KindBase):
         return {"gamma": gamma, "cases": cases, "plot": plot}
 
     @staticmethod
+    def figure_data(problem, result):
+        """``[(label, Simulation)]`` of the cases the figure draws (``design.plot``), on
+        2001 points."""
+        d = problem.design
+        return [(case["label"], run_case(case, problem.model_params, points=2001)[0])
+                for case in d["cases"] if case["label"] in d["plot"]]
+
+    @staticmethod
     def solve(problem):
-        from ..analysis import friction_sim
+        from ..models.lst import friction_sim
 
         params, d = problem.model_params, problem.design
         base = result_base(problem, KIND)
@@ -158,8 +166,8 @@ class FrictionSimulationKind(KindBase):
             reference = final if final else case["theta_v0"]
             m = (response_metrics(sim.t, theta_v, final) if final else
                  _zero_input_metrics(sim.t, theta_v, reference))
-            osc_v = friction_sim.oscillation(sim.t, theta_v)
-            osc_g = friction_sim.oscillation(sim.t, sim.signals["theta_g"])
+            osc_v = oscillation(sim.t, theta_v)
+            osc_g = oscillation(sim.t, sim.signals["theta_g"])
             scale = max(abs(reference), 1e-300)
             ending = friction_sim.outcome(sim, scale)
             rows.append([case["label"], case["samplers"], case["T"], case["gamma"], *G,
@@ -193,7 +201,7 @@ def _checks(cases, params):
 
 def _linear_limit_check(cases, params):
     """Every sampler model at a tiny amplitude against the linear loop with a friction spring."""
-    from ..analysis import friction_sim
+    from ..models.lst import friction_sim
 
     worst, detail = 0.0, []
     for samplers in (0, 1, 2):
@@ -218,7 +226,7 @@ def _linear_limit_check(cases, params):
 
 def _radau_check(cases, params):
     """The first continuous case over 5 s, Radau without events (rtol 1e-10)."""
-    from ..analysis import friction_sim
+    from ..models.lst import friction_sim
 
     case = next((c for c in cases if c["samplers"] == 0), None)
     if case is None:

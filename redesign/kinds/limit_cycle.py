@@ -21,73 +21,14 @@ import numpy as np
 
 from ..errors import ProblemFileError
 from ..problems import fields
+from ..analysis.response import oscillation
 from ..problems.result import Result, table
 from .common import KindBase, check, earned, gain_from_design, result_base, verdict
-from ..design import limit_cycle as lc
-
-#: Agreement of two solvers (or a solver and a scan) on one solution, relative.
-SAME_ROOT = 1e-8
-
-
-def validate_gamma(design, path, default):
-    """``design.gamma`` > 0 (1/(ft lb rad)), at most 1e15."""
-    return fields.number(design.get("gamma", default), "design.gamma", path, 0.0, True, 1e15)
-
-
-def validate_box(value, names, path, key="design.box"):
-    """``design.box`` = {name = [low, high]} with 0 < low < high for each of ``names``."""
-    table_ = fields.table(value, key, path)
-    fields.no_unknown(table_, set(names), key, path)
-    return {name: positive_interval(table_.get(name, default), f"{key}.{name}", path)
-            for name, default in names.items()}
-
-
-def positive_interval(value, key, path):
-    """[low, high] with 0 < low < high."""
-    low, high = fields.interval(value, key, path)
-    if low <= 0:
-        raise ProblemFileError(f"must be > 0; got {low:g}", path, f"{key}[0]")
-    return (low, high)
-
-
-def validate_point(value, key, path):
-    """A start [x0, A0] with both entries > 0."""
-    x0, a0 = fields.number_list(value, key, path, 2)
-    if x0 <= 0 or a0 <= 0:
-        raise ProblemFileError(f"both entries must be > 0; got {value!r}", path, key)
-    return [x0, a0]
-
-
-def _same(r, q):
-    return abs(r.x / q.x - 1) <= SAME_ROOT and abs(r.amplitude / q.amplitude - 1) <= SAME_ROOT
-
-
-def _match(root, roots):
-    """Index of the scan solution equal to ``root`` (or None)."""
-    for i, q in enumerate(roots):
-        if root.converged and _same(root, q):
-            return i
-    return None
-
-
-def _iteration_rows(balance, starts, roots):
-    """Newton and the quasi-Newton method from each start: where they end and how fast."""
-    from ..analysis import harmonic
-
-    rows = []
-    for x0 in starts:
-        nt = harmonic.newton(balance, [x0])[0]
-        qn = harmonic.quasi_newton(balance, x0)
-        rows.append([x0[0], x0[1], nt.x, nt.amplitude, nt.converged, nt.iterations,
-                     _match(nt, roots), qn.x, qn.amplitude, qn.converged, qn.iterations,
-                     _match(qn, roots)])
-    return rows
-
-
-ITERATION_COLUMNS = ["x0", "A0", "newton_x", "newton_A", "newton_converged", "newton_iterations",
-                     "newton_solution", "hybr_x", "hybr_A", "hybr_converged", "hybr_fev",
-                     "hybr_solution"]
-
+from ..models.lst import limit_cycle as lc
+from .harmonic_balance import (ITERATION_COLUMNS, SAME_ROOT, degree_check, from_initial,
+                               iteration_rows, list_of, solution_cases,
+                               solver_record, unsolved, validate_box, validate_gamma,
+                               validate_point)
 
 class LimitCycleKind(KindBase):
     """``limit-cycle``: continuous describing-function solutions of the LST friction loop.
@@ -120,10 +61,10 @@ class LimitCycleKind(KindBase):
                "initial": (validate_point(design["initial"], "design.initial", path)
                            if "initial" in design else None),
                "starts": [validate_point(s, f"design.starts[{i}]", path)
-                          for i, s in enumerate(_list(design.get("starts", []), "design.starts",
+                          for i, s in enumerate(list_of(design.get("starts", []), "design.starts",
                                                       path))],
                "gammas": [fields.number(g, f"design.gammas[{i}]", path, 0.0, True, 1e15)
-                          for i, g in enumerate(_list(design.get("gammas", []), "design.gammas",
+                          for i, g in enumerate(list_of(design.get("gammas", []), "design.gammas",
                                                       path))]}
         out["simulate"] = _validate_simulate(design.get("simulate", {}), path)
         return out
@@ -147,7 +88,7 @@ class LimitCycleKind(KindBase):
                      for r, (s, ds) in zip(sc.roots, loeb)]
         tables = {"solutions": table(["omega", "amplitude", "stable", "dsigma_dA", "residual",
                                       "period_s"], solutions)}
-        checks = [_degree_check(sc)]
+        checks = [degree_check(sc)]
         chosen = None
         if d["initial"] is not None:
             chosen, start_check = from_initial(balance, d["initial"], sc.roots, "omega",
@@ -157,11 +98,11 @@ class LimitCycleKind(KindBase):
             chosen = next(i for i, (s, _) in enumerate(loeb) if s)
         if d["starts"]:
             tables["iterations"] = table(ITERATION_COLUMNS,
-                                         _iteration_rows(balance, d["starts"], sc.roots))
+                                         iteration_rows(balance, d["starts"], sc.roots))
         if sc.roots:
             checks.append(_independent_check(params, d, sc.roots))
         if chosen is None:
-            return _unsolved(sc, tables, checks, t_start, base)
+            return unsolved(sc, tables, checks, t_start, base)
         root, (stable, dsigma) = sc.roots[chosen], loeb[chosen]
         if d["gammas"]:
             tables["continuation_gamma"] = table(
@@ -182,33 +123,7 @@ class LimitCycleKind(KindBase):
                          "linearised_poles": lc.linearised_poles(params, d["G"], d["gamma"])},
             certificate={"winding_number": sc.winding, "signed_count": sc.degree,
                          "brackets": sc.brackets},
-            tables=tables, verification=checks, solver=_solver(t_start, sc), **base)
-
-
-def solution_cases(roots, loeb=None, n=None):
-    """Every solution in the box as an exported case (``gains`` of each, like the answer's).
-
-    Continuous (``loeb`` given): omega, amplitude, stable; discrete (``n``): T,
-    amplitude, frequency 2 pi/(nT).
-    """
-    cases = []
-    for i, r in enumerate(roots):
-        if loeb is not None:
-            stable = loeb[i][0]
-            cases.append({"case": f"solution {i} ({'stable' if stable else 'unstable'})",
-                          "T": None, "gains": {"omega": r.x, "amplitude": r.amplitude,
-                                               "stable": stable}})
-        else:
-            cases.append({"case": f"solution {i}", "T": None,
-                          "gains": {"T": r.x, "amplitude": r.amplitude,
-                                    "frequency": 2 * math.pi / (n * r.x)}})
-    return cases
-
-
-def _list(value, key, path):
-    if not isinstance(value, list):
-        raise ProblemFileError(f"must be a list; got {value!r}", path, key)
-    return value
+            tables=tables, verification=checks, solver=solver_record(t_start, sc), **base)
 
 
 def _validate_simulate(value, path):
@@ -218,65 +133,9 @@ def _validate_simulate(value, path):
     fields.no_unknown(table_, {"t_end", "theta_v0"}, "design.simulate", path)
     return {"t_end": fields.number(table_.get("t_end", 30.0), "design.simulate.t_end", path,
                                    0.0, True, fields.LIMITS["time"]),
-            "theta_v0": fields.number_list(_list(table_.get("theta_v0", [1e-10, 5e-8]),
+            "theta_v0": fields.number_list(list_of(table_.get("theta_v0", [1e-10, 5e-8]),
                                                  "design.simulate.theta_v0", path),
                                            "design.simulate.theta_v0", path, None, 1e-300, 1.0)}
-
-
-def _unsolved(sc, tables, checks, t_start, base):
-    """The Result when no solution is reported: a verified ``infeasible`` only when the box
-    holds none (winding number 0 and no bracket), else ``failed``."""
-    status = "infeasible" if not sc.roots and sc.complete else "failed"
-    message = ("no solution in the box (winding number 0, no bracket)" if status == "infeasible"
-               else "the start reached no solution in the box" if sc.roots else
-               "no solution found, and the degree check is inconclusive")
-    return Result(status=status, message=message, tables=tables, verification=checks,
-                  solver=_solver(t_start, sc), **base)
-
-
-def _solver(t_start, sc):
-    return {"name": "scan (log grid) + damped Newton; MINPACK hybr cross-check",
-            "time_s": time.perf_counter() - t_start, "brackets": sc.brackets}
-
-
-def _degree_check(sc):
-    return check("the signed count of the solutions equals the winding number around the box",
-                 sc.complete, sc.degree,
-                 f"winding {sc.winding}, {len(sc.roots)} solutions, signed count {sc.degree}")
-
-
-def from_initial(balance, initial, roots, name, box):
-    """The scan solution Newton reaches from ``design.initial`` (index or None) and the
-    check that the quasi-Newton method agrees (:func:`_start_check`)."""
-    from ..analysis import harmonic
-
-    start = harmonic.newton(balance, [initial])[0]
-    index = _match(start, roots)
-    return index, _start_check(balance, initial, start, index, name, roots, box)
-
-
-def _start_check(balance, initial, start, index, name, roots, box):
-    """Newton from design.initial reaches a scan solution and the quasi-Newton method agrees,
-    or (no solution in the box) neither converges to a point in the box.
-
-    ``box`` is ``[[x_lo, x_hi], [a_lo, a_hi]]``: a start may converge to a
-    solution outside it (another limit cycle), which does not contradict an
-    empty box.
-    """
-    from ..analysis import harmonic
-
-    def in_box(root):
-        return root.converged and all(lo <= v <= hi for v, (lo, hi) in
-                                      zip((root.x, root.amplitude), box))
-
-    qn = harmonic.quasi_newton(balance, initial)
-    agree = start.converged and qn.converged and _same(start, qn) and index is not None
-    neither = not roots and not in_box(start) and not in_box(qn)
-    return check("Newton and hybr from design.initial reach the same scan solution (or, with "
-                 "none in the box, neither converges to a point in it)", agree or neither,
-                 start.residual,
-                 f"newton ({name} {start.x:.10g}, A {start.amplitude:.10g}, {start.iterations} it.),"
-                 f" hybr ({qn.x:.10g}, {qn.amplitude:.10g}), scan solution {index}")
 
 
 def _independent_check(params, d, roots):
@@ -302,17 +161,6 @@ SIM_COLUMNS = ["theta_v0", "peak_theta_g", "expected", "ending", "omega_sim",
                "omega_error_pct", "fundamental_error_pct"]
 
 
-def simulation_length(params, G, gamma, t_end):
-    """``t_end`` or longer: 5 time constants and 8 periods of the slowest small-amplitude mode
-    (s), so that the last quarter of the run can tell decay from a sustained cycle."""
-    poles = lc.linearised_poles(params, G, gamma)
-    slow = poles[np.argmin(-poles.real)]
-    need = 5.0 / max(-slow.real, 1e-3)
-    if abs(slow.imag) > 0:
-        need = max(need, 8 * 2 * math.pi / abs(slow.imag))
-    return float(min(max(t_end, need), fields.LIMITS["time"]))
-
-
 def _simulation_check(params, d, roots, loeb):
     """The nonlinear loop from each theta_V(0) against the describing-function picture.
 
@@ -321,18 +169,18 @@ def _simulation_check(params, d, roots, loeb):
     the stable cycle if one is predicted. The stable cycle's (omega, A) are compared
     with the simulated theta_G oscillation (amplitude and rate of the last quarter).
     """
-    from ..analysis import friction_sim
+    from ..models.lst import friction_sim
 
     s = d["simulate"]
     stable = [r for r, (st, _) in zip(roots, loeb) if st]
     unstable = [r.amplitude for r, (st, _) in zip(roots, loeb) if not st]
     threshold = min(unstable, default=math.inf)
     rows, ok = [], True
-    t_end = simulation_length(params, d["G"], d["gamma"], s["t_end"])
+    t_end = lc.simulation_length(params, d["G"], d["gamma"], s["t_end"])
     for theta_v0 in s["theta_v0"]:
         sim = friction_sim.simulate(params, d["G"], d["gamma"], t_end=t_end, theta_v0=theta_v0,
                                     points=max(4001, int(200 * t_end)))
-        osc = friction_sim.oscillation(sim.t, sim.signals["theta_g"])
+        osc = oscillation(sim.t, sim.signals["theta_g"])
         peak = float(np.abs(sim.signals["theta_g"]).max())
         ending = friction_sim.outcome(sim, theta_v0)
         sustained = ending == "sustained"
@@ -442,7 +290,7 @@ class LimitCycleDiscreteKind(KindBase):
         tables["solutions"] = table(["T", "amplitude", "frequency_rad_s", "residual"],
                                     [[r.x, r.amplitude, 2 * math.pi / (d["n"] * r.x), r.residual]
                                      for r in sc.roots])
-        checks.append(_degree_check(sc))
+        checks.append(degree_check(sc))
         chosen = None
         if d["initial"] is not None:
             chosen, start_check = from_initial(balance, d["initial"], sc.roots, "T",
@@ -473,7 +321,7 @@ class LimitCycleDiscreteKind(KindBase):
         if d["curves"]:
             tables.update(_curves(params, d, loop))
         if chosen is None:
-            return _unsolved(sc, tables, checks, t_start, base)
+            return unsolved(sc, tables, checks, t_start, base)
         root = sc.roots[chosen]
         return Result(
             **verdict(checks),
@@ -486,7 +334,7 @@ class LimitCycleDiscreteKind(KindBase):
                          "solutions": len(sc.roots)},
             certificate={"winding_number": sc.winding, "signed_count": sc.degree,
                          "brackets": sc.brackets},
-            tables=tables, verification=checks, solver=_solver(t_start, sc), **base)
+            tables=tables, verification=checks, solver=solver_record(t_start, sc), **base)
 
 
 def _order(value, key, path):

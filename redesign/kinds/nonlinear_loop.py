@@ -25,6 +25,7 @@ from ..errors import ProblemFileError
 from ..problems import fields
 from ..problems.result import Result, table
 from .common import check, result_base, verdict
+from ..design import nonlinear_loop as nl
 
 #: |1 + N L| of the cross-check: the sampled first harmonic is a 4096-point sum,
 #: exact to ~1e-12 for continuous elements, ~1/4096 near a relay's switching jump.
@@ -35,7 +36,7 @@ SUSTAINED = 0.98
 
 def validate(design, model, params, path, kind):
     """The validated design of a user's continuous loop (see the module docstring)."""
-    from . import limit_cycle as lck
+    from . import harmonic_balance as hb
 
     if getattr(model, "sampling_period", lambda p: None)(params) is not None:
         raise ProblemFileError(f"{kind} needs a continuous plant (this one has dt)", path,
@@ -44,15 +45,15 @@ def validate(design, model, params, path, kind):
                                "starts", "simulate"}, "design", path)
     out, size, hysteresis = _loop(design, model, path, kind)
     out.update({
-        "box": lck.validate_box(design.get("box", {}),
+        "box": hb.validate_box(design.get("box", {}),
                                 {"omega": [0.01, 100.0],
                                  "amplitude": [max(1e-3 * size, 1.001 * hysteresis),
                                                1e3 * size]}, path),
         "grid": fields.integer(design.get("grid", 160), "design.grid", path, 8, 2000),
-        "initial": (lck.validate_point(design["initial"], "design.initial", path)
+        "initial": (hb.validate_point(design["initial"], "design.initial", path)
                     if "initial" in design else None),
-        "starts": [lck.validate_point(s, f"design.starts[{i}]", path)
-                   for i, s in enumerate(lck._list(design.get("starts", []), "design.starts",
+        "starts": [hb.validate_point(s, f"design.starts[{i}]", path)
+                   for i, s in enumerate(hb.list_of(design.get("starts", []), "design.starts",
                                                    path))]})
     _hysteresis_below_box(out, hysteresis, path)
     sim = design.get("simulate", {})
@@ -108,26 +109,16 @@ def _hysteresis_below_box(out, hysteresis, path):
                                "across it)", path, "design.box.amplitude[0]")
 
 
-def loop_matrices(problem):
-    """(A, b, c, d) of the linear part from the chosen input to the chosen output."""
-    model, params, d = problem.model, problem.model_params, problem.design
-    A, B = model.state_space(params)
-    C, D = model.output_matrix(params, [d["output"]])
-    j = list(getattr(model, "INPUT_NAMES", ("u",))).index(d["input"])
-    return (np.asarray(A, float), np.asarray(B, float)[:, j], np.asarray(C, float)[0],
-            float(np.asarray(D, float)[0, j]))
-
-
 def solve(problem, kind):
     from ..analysis import harmonic
-    from . import limit_cycle as lck
+    from . import harmonic_balance as hb
     from ..design.nonlinear_loop import balance
 
     d = problem.design
     base = result_base(problem, kind)
     t_start = time.perf_counter()
-    A, b, c, dd = loop_matrices(problem)
-    element = make_element(d["nonlinearity"])
+    A, b, c, dd = nl.loop_matrices(problem.model, problem.model_params, d["input"], d["output"])
+    element = nl.make_element(d["nonlinearity"])
     eq = balance(A, b, c, dd, element)
     box = d["box"]
     sc = harmonic.scan(eq, box["omega"], box["amplitude"], d["grid"])
@@ -136,17 +127,17 @@ def solve(problem, kind):
                                   "period_s"],
                                  [[r.x, r.amplitude, s, ds, r.residual, 2 * math.pi / r.x]
                                   for r, (s, ds) in zip(sc.roots, loeb)])}
-    checks = [lck._degree_check(sc)]
+    checks = [hb.degree_check(sc)]
     chosen = None
     if d["initial"] is not None:
-        chosen, start_check = lck.from_initial(eq, d["initial"], sc.roots, "omega",
+        chosen, start_check = hb.from_initial(eq, d["initial"], sc.roots, "omega",
                                                [box["omega"], box["amplitude"]])
         checks.append(start_check)
     elif sc.roots:  # the first stable cycle, else the smallest unstable one (a threshold)
         chosen = next((i for i, (s, _) in enumerate(loeb) if s), 0)
     if d["starts"]:
-        tables["iterations"] = table(lck.ITERATION_COLUMNS,
-                                     lck._iteration_rows(eq, d["starts"], sc.roots))
+        tables["iterations"] = table(hb.ITERATION_COLUMNS,
+                                     hb.iteration_rows(eq, d["starts"], sc.roots))
     if sc.roots:
         checks.append(_cross_check(A, b, c, dd, element, sc.roots))
     simulated = (_simulation_check(A, b, c, element, sc.roots, loeb, d["simulate"])
@@ -155,26 +146,18 @@ def solve(problem, kind):
         tables["simulation"] = table(SIM_COLUMNS, simulated[0])
         checks.append(simulated[1])
     if chosen is None:
-        return lck._unsolved(sc, tables, checks, t_start, base)
+        return hb.unsolved(sc, tables, checks, t_start, base)
     root, (stable, dsigma) = sc.roots[chosen], loeb[chosen]
     return Result(
         **verdict(checks),
         gains={"omega": root.x, "amplitude": root.amplitude, "stable": stable},
-        cases=lck.solution_cases(sc.roots, loeb),
+        cases=hb.solution_cases(sc.roots, loeb),
         objective={"name": "|1 + N(a) L(j omega)| at the solution", "value": root.residual},
         closed_loop={"domain": "s", "dsigma_dA": dsigma, "solutions": len(sc.roots)},
         certificate={"winding_number": sc.winding, "signed_count": sc.degree,
                      "brackets": sc.brackets},
         tables=tables, verification=checks,
-        solver={**lck._solver(t_start, sc), "element": d["nonlinearity"]["type"]}, **base)
-
-
-def make_element(spec):
-    """The :class:`~redesign.design.nonlinear_loop.Element` of ``design.nonlinearity``."""
-    from ..design.nonlinear_loop import Element
-
-    spec = dict(spec)
-    return Element(spec.pop("type"), spec)
+        solver={**hb.solver_record(t_start, sc), "element": d["nonlinearity"]["type"]}, **base)
 
 
 def _cross_check(A, b, c, d, element, roots):
@@ -206,7 +189,7 @@ def _simulation_check(A, b, c, element, roots, loeb, options):
     to the stable cycle: its fundamental and frequency within ``tolerance``.
     Without a stable cycle, :func:`_threshold_check` instead.
     """
-    from ..analysis.friction_sim import oscillation
+    from ..analysis.response import oscillation
     from ..design.nonlinear_loop import simulate
 
     stable = [r for r, (st, _) in zip(roots, loeb) if st]
@@ -218,7 +201,7 @@ def _simulation_check(A, b, c, element, roots, loeb, options):
     target = max(stable, key=lambda r: r.amplitude)
     above = [r.amplitude for r in roots if r.amplitude > target.amplitude]
     y0 = min([1.2 * target.amplitude] + [math.sqrt(target.amplitude * a) for a in above])
-    t, y = simulate(A, b, c, element, cycle_state(A, b, element, target.x, target.amplitude, y0), target.x,
+    t, y = simulate(A, b, c, element, nl.cycle_state(A, b, element, target.x, target.amplitude, y0), target.x,
                     periods=options["periods"])
     osc = oscillation(t, y)
     sustained = bool(osc["ratio"] >= SUSTAINED and osc["amplitude"] > 1e-6 * y0)
@@ -236,29 +219,15 @@ def _simulation_check(A, b, c, element, roots, loeb, options):
                         f"fundamental within {100 * tol:g} %)", ok, a_err, detail)
 
 
-def cycle_state(A, b, element, omega, amplitude, y0):
-    """The state at the crest of the predicted cycle, scaled to output ``y0``.
-
-    The linear part driven by the element's first harmonic, u = -N(a) a e^{j omega t}:
-    x = Re[(j omega I - A)^-1 b (-N(a) a)], whose output is a at the balance
-    (-N L = 1). Starting on the cycle's shape, not on the output alone, keeps the
-    start off any equilibrium the output direction may hold (an integrator state).
-    """
-    N = complex(element.describing_function(np.array([amplitude]))[0])
-    M = 1j * omega * np.eye(len(b)) - A
-    x = np.linalg.solve(M, b.astype(complex) * (-N * amplitude)).real
-    return x * (y0 / amplitude)
-
-
 def _threshold_check(A, b, c, element, roots, options):
     """Only unstable cycles: a run started at 0.8 times the smallest must not sustain
     an oscillation (inside the threshold the loop settles)."""
-    from ..analysis.friction_sim import oscillation
+    from ..analysis.response import oscillation
     from ..design.nonlinear_loop import simulate
 
     target = min(roots, key=lambda r: r.amplitude)
     y0 = 0.8 * target.amplitude
-    t, y = simulate(A, b, c, element, cycle_state(A, b, element, target.x, target.amplitude, y0), target.x,
+    t, y = simulate(A, b, c, element, nl.cycle_state(A, b, element, target.x, target.amplitude, y0), target.x,
                     periods=options["periods"])
     osc = oscillation(t, y)
     settles = bool(osc["ratio"] < SUSTAINED or osc["amplitude"] <= 1e-6 * y0)

@@ -231,7 +231,7 @@ class RegionPlacementKind(KindBase):
 
         from ..analysis.extended import DIGITS, feedback_coefficients, polynomial_roots
         from ..analysis.stability import region_conditions
-        from ..design.placement import in_region
+        from ..design.region import in_region
 
         coeffs = feedback_coefficients(A, B, G)
         poles = np.array([complex(z) for z in polynomial_roots(coeffs)])
@@ -248,7 +248,8 @@ class RegionPlacementKind(KindBase):
     @staticmethod
     def solve(problem):
         from .lqr import gain_columns, gain_value, output_step
-        from ..design.min_norm_placement import min_norm_region_gain, poles_inside
+        from ..design.min_norm_placement import min_norm_region_gain
+        from ..design.region import poles_inside
         from ..design.placement import region_placement
 
         A, B = plant(problem)

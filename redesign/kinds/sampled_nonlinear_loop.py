@@ -71,7 +71,7 @@ def default_period_box(A):
 
 def validate(design, model, params, path):
     """The validated design of a user's sampled loop (see the module docstring)."""
-    from . import limit_cycle as lck
+    from . import harmonic_balance as hb
     from .nonlinear_loop import _loop
 
     dt = getattr(model, "sampling_period", lambda p: None)(params)
@@ -104,14 +104,14 @@ def validate(design, model, params, path):
         "dt": dt,
         "n": _orders(design.get("n", 4), path),
         "phi_deg": None if dt is not None else _phases(design.get("phi_deg", 0.0), path),
-        "box": lck.validate_box(design.get("box", {}),
+        "box": hb.validate_box(design.get("box", {}),
                                 {"amplitude": amplitudes} if dt is not None else
                                 {"T": default_period_box(A), "amplitude": amplitudes}, path),
         "grid": fields.integer(design.get("grid", 160), "design.grid", path, 8, 2000),
         "initial": None})
     if "initial" in design:
         if dt is None:
-            out["initial"] = lck.validate_point(design["initial"], "design.initial", path)
+            out["initial"] = hb.validate_point(design["initial"], "design.initial", path)
         else:  # [phi0 in degrees (any sign), a0 > 0]
             phi0, a0 = fields.number_list(design["initial"], "design.initial", path, 2)
             if a0 <= 0:
@@ -128,15 +128,15 @@ def validate(design, model, params, path):
 
 def solve(problem):
     from ..analysis import harmonic
-    from . import limit_cycle as lck
-    from .nonlinear_loop import loop_matrices, make_element
+    from . import harmonic_balance as hb
+    from ..design.nonlinear_loop import loop_matrices, make_element
     from ..analysis.sampling import response_at
     from ..design.nonlinear_loop import PhaseBalance, sampled_balance, sampled_response
 
     d = problem.design
     base = result_base(problem, KIND)
     t_start = time.perf_counter()
-    A, b, c, _ = loop_matrices(problem)
+    A, b, c, _ = loop_matrices(problem.model, problem.model_params, d["input"], d["output"])
     element = make_element(d["nonlinearity"])
     box, dt = d["box"], d["dt"]
     found, scans, balances, checks = [], [], [], []
@@ -177,7 +177,7 @@ def solve(problem):
             width = 360.0 / d["n"][0]
             offset = (start[0] - math.degrees(balances[0].phi_0)) % width
             start[0] = 1.0 + offset / width
-        index, start_check = lck.from_initial(balances[0], start, sc.roots, unknown,
+        index, start_check = hb.from_initial(balances[0], start, sc.roots, unknown,
                                               [x_box, box["amplitude"]])
         checks.append(start_check)
         if index is not None:
@@ -233,7 +233,7 @@ def _cross_check(A, b, c, dt, spec, found):
     stepped through the samples until its output repeats."""
     import control
 
-    from .nonlinear_loop import make_element
+    from ..design.nonlinear_loop import make_element
     from ..design.nonlinear_loop import stepped_sequence_describing_function
 
     plant = control.ss(A, b[:, None], c[None, :], 0.0, *([dt] if dt is not None else []))

@@ -14,10 +14,11 @@ import numpy as np
 
 from ..errors import ProblemFileError
 from ..problems import fields
+from ..analysis.response import oscillation
 from ..problems.result import Result, table
-from ..design import limit_cycle as lc
+from ..models.lst import limit_cycle as lc
 from .common import KindBase, check, earned, gain_from_design, result_base, verdict
-from .limit_cycle import positive_interval, validate_gamma
+from .harmonic_balance import positive_interval, validate_gamma
 
 
 class SamplingPeriodKind(KindBase):
@@ -204,7 +205,7 @@ def _linear_thresholds(params, d, samplers):
 
 def _sampling_simulations(params, d, t_max):
     """Both sampler models just below and just above T_max, from theta_V(0)."""
-    from ..analysis import friction_sim
+    from ..models.lst import friction_sim
 
     s = d["simulate"]
     rows = []
@@ -217,8 +218,8 @@ def _sampling_simulations(params, d, t_max):
             T = t_max * factor
             sim = friction_sim.simulate(params, d["G"], d["gamma"], samplers=samplers, T=T,
                                         t_end=s["t_end"], theta_v0=s["theta_v0"])
-            osc_v = friction_sim.oscillation(sim.t, sim.signals["theta_v"])
-            osc_g = friction_sim.oscillation(sim.t, sim.signals["theta_g"])
+            osc_v = oscillation(sim.t, sim.signals["theta_v"])
+            osc_g = oscillation(sim.t, sim.signals["theta_g"])
             ending = friction_sim.outcome(sim, s["theta_v0"])
             outcome[(factor, samplers)] = ending != "decays"
             rows.append([T, samplers, ending, osc_v["amplitude"], osc_g["amplitude"],

@@ -534,8 +534,12 @@ class DataModel:
         """
         from ..analysis import delay
 
-        expm = {"numpy": delay.numpy_expm, "mpmath": delay.mpmath_expm}.get(backend) or \
-            delay.casadi_expm(self._expm_bound())
+        if backend == "numpy":
+            expm = delay.numpy_expm
+        elif backend == "mpmath":  # at mpmath's working precision, by Arb
+            from ..analysis.extended import expm
+        else:
+            expm = delay.casadi_expm(self._expm_bound())
         key = None
         if backend == "numpy" and all(np.size(x) == 1 for row in A + B for x in row):
             key = tuple((np.shape(x), np.asarray(x, float).tobytes()) for row in A + B

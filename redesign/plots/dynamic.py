@@ -7,9 +7,9 @@ from .common import axes_z
 
 def plot_dynamic(problem, result, plt):
     """Step responses of state and output feedback (Fig. 6-3) and the three pole sets."""
-    from ..kinds.dynamic import comparison
+    from ..problems.registry import figure_data
 
-    times, y_sf, y_of, dt = comparison(problem, result)
+    times, y_sf, y_of, dt = figure_data(problem, result)
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     draw = axes[0].step if dt is not None else axes[0].plot
     kwargs = {"where": "post"} if dt is not None else {}

@@ -8,7 +8,7 @@ from .common import table_dicts
 def plot_limit_cycle(problem, result, plt):
     """Fig. 7-3 (Newton's domains of attraction), G and -1/N, and the simulated theta_G."""
     from ..analysis import describing, harmonic
-    from ..design import limit_cycle as lc
+    from ..models.lst import limit_cycle as lc
 
     d, params = problem.design, problem.model_params
     balance = lc.continuous_balance(params, d["G"], d["gamma"])
@@ -60,9 +60,9 @@ def plot_limit_cycle(problem, result, plt):
 
     ax = axes[2]
     if d["simulate"]:
-        from ..analysis import friction_sim
+        from ..models.lst import friction_sim
 
-        from ..kinds.limit_cycle import simulation_length
+        from ..models.lst.limit_cycle import simulation_length
 
         t_end = simulation_length(params, d["G"], d["gamma"], d["simulate"]["t_end"])
         for theta_v0 in d["simulate"]["theta_v0"]:
@@ -120,7 +120,7 @@ def plot_limit_cycle_discrete(problem, result, plt):
 
 def plot_sampling_period(problem, result, plt):
     """Small-amplitude radius versus T with T_max, and the simulations either side."""
-    from ..analysis import friction_sim
+    from ..models.lst import friction_sim
 
     d, params = problem.design, problem.model_params
     fig, axes = plt.subplots(1, 2, figsize=(14, 5))
@@ -160,19 +160,15 @@ def plot_sampling_period(problem, result, plt):
 
 def plot_friction_simulation(problem, result, plt):
     """theta_V, omega_V, theta_G, omega_G, T_GF and the CMG error of the listed cases."""
-    from ..analysis.friction_sim import SIGNALS
-    from ..kinds.friction_simulation import run_case
+    from ..models.lst.friction_sim import SIGNALS
+    from ..problems.registry import figure_data
 
-    d, params = problem.design, problem.model_params
     units = {"theta_v": "rad", "omega_v": "rad/s", "theta_g": "rad", "omega_g": "rad/s",
              "t_gf": "ft lb", "error": "rad/s"}
     fig, axes = plt.subplots(3, 2, figsize=(14, 11), sharex=True)
-    for case in d["cases"]:
-        if case["label"] not in d["plot"]:
-            continue
-        sim, _, _ = run_case(case, params, points=2001)
+    for label, sim in figure_data(problem, result):
         for ax, name in zip(axes.T.ravel(), SIGNALS):
-            ax.plot(sim.t, sim.signals[name], lw=0.8, label=case["label"])
+            ax.plot(sim.t, sim.signals[name], lw=0.8, label=label)
     for ax, name in zip(axes.T.ravel(), SIGNALS):
         ax.set_ylabel(f"{name}, {units[name]}")
         ax.grid(alpha=0.3)

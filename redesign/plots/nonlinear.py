@@ -6,10 +6,10 @@ import numpy as np
 def plot_nonlinear_loop(problem, result, plt):
     """L(j omega) against -1/N(a) with the solutions, and the simulated output."""
     from ..design.nonlinear_loop import frequency_response, simulate
-    from ..kinds.nonlinear_loop import cycle_state, loop_matrices, make_element
+    from ..design.nonlinear_loop import cycle_state, loop_matrices, make_element
 
     d = problem.design
-    A, b, c, dd = loop_matrices(problem)
+    A, b, c, dd = loop_matrices(problem.model, problem.model_params, d["input"], d["output"])
     element = make_element(d["nonlinearity"])
     tab = result.tables.get("solutions", {"columns": [], "rows": []})
     sols = [dict(zip(tab["columns"], r)) for r in tab["rows"]]

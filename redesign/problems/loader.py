@@ -140,9 +140,9 @@ class Problem:
             if validated:
                 raise TypeError(f"Problem(plant=...) takes kind, design, name and title; got "
                                 f"{sorted(validated)}")
-            from ..api import problem
+            from .plant import problem_table
 
-            built = problem(kind, plant, design, name, title)
+            built = problem_from_dict(problem_table(kind, plant, design, name, title), [])
             validated = {f: getattr(built, f) for f in self.__dataclass_fields__}
         else:
             validated = {"overrides": (), "source": {}, **validated,

@@ -89,6 +89,13 @@ def kind_module(kind):
     return getattr(importlib.import_module(module), name)
 
 
+def figure_data(problem, result):
+    """What the figure of ``result`` draws beyond the result itself, computed by its kind
+    (the kind's ``figure_data(problem, result)``: a simulation, a step response). Figures
+    reach a kind only through here (docs/develop.md)."""
+    return kind_module(problem.kind).figure_data(problem, result)
+
+
 def earned_status(result):
     """The result, its verified status withdrawn (``failed``) unless its checks earn it.
 

@@ -45,9 +45,9 @@ import sys
 
 import numpy as np
 
-from ..errors import ParameterError
-from ..limits import LIMITS
-from .parameters import Parameter, validate_parameters
+from ...errors import ParameterError
+from ...limits import LIMITS
+from ..parameters import Parameter, validate_parameters
 
 TIME, GAIN = LIMITS["time"], LIMITS["gain"]
 
@@ -248,3 +248,15 @@ def characteristic_polynomial(params):
     coeffs = characteristic_coefficients(
         {k: np.asarray(v, dtype=float) for k, v in params.items()})
     return np.stack(np.broadcast_arrays(*coeffs), axis=-1)
+
+
+def compiled_radius_search(params, variables, lo, hi, xatol, fatol, maxiter):
+    """``x0 -> (x, value)``: Nelder-Mead on the loop's penalised spectral radius over the
+    box [lo, hi] in ``variables``, compiled (:func:`redesign.models.p66.kernel.radius_search`;
+    the operations of :func:`redesign.design.spectral.penalised_radius`, about 20 times
+    cheaper), or None where the variables are not loop inputs. Importing numba and
+    compiling cost about 0.7 s on first use."""
+    from . import kernel
+
+    return kernel.radius_search(params, variables, lo, hi, xatol, fatol, maxiter)
+

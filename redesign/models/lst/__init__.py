@@ -27,8 +27,8 @@ Large Space Telescope*, NASA CR-2457, 1974, chapters 2-4.
 
 import numpy as np
 
-from ..limits import LIMITS
-from .parameters import Parameter, validate_parameters
+from ...limits import LIMITS
+from ..parameters import Parameter, validate_parameters
 
 PARAMETER = LIMITS["parameter"]
 
@@ -219,7 +219,7 @@ def sampled_friction_loop(params, G, periods):
     c : ndarray, shape (5,)
         theta_G = c s.
     """
-    from ..analysis.sampling import zoh_stack
+    from ...analysis.sampling import zoh_stack
 
     A, B = friction_plant(params)
     L, k_f = friction_feedback(params, G)
@@ -246,7 +246,7 @@ def spring_loop(params, G, stiffness, samplers, periods=None):
     -------
     ndarray, shape (5, 5) for samplers = 0, else (k, 5, 5) with s(k+1) = F s(k).
     """
-    from ..analysis.sampling import zoh_stack
+    from ...analysis.sampling import zoh_stack
 
     k = float(stiffness)
     A, B = friction_plant(params)

@@ -25,9 +25,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ParameterError
-from ..limits import BUDGETS
-from ..models import lst
+from ...errors import ParameterError
+from ...analysis.response import oscillation
+from ...limits import BUDGETS
+from .. import lst
 
 SIGNALS = ("theta_v", "omega_v", "theta_g", "omega_g", "t_gf", "error")
 
@@ -124,7 +125,7 @@ def run(params, G, gamma, *, samplers=0, T=None, t_end=20.0, theta_v0=0.0,
     -------
     Simulation
     """
-    from . import friction_kernel as kernel
+    from ...analysis import friction_kernel as kernel
 
     if not (np.isfinite(gamma) and gamma > 0):
         raise ParameterError(f"gamma must be > 0; got {gamma}")
@@ -250,47 +251,6 @@ def _tolerances(theta_v0, chi, G, rtol):
     """
     scale = max(abs(theta_v0), abs(chi) / max(abs(float(np.ravel(G)[0])), 1e-300)) or 1e-12
     return scale, rtol * scale * np.array([1.0, 10.0, 1e3, 1e4, 1e5, 1e5])
-
-
-def oscillation(t, y, window=0.25):
-    """Amplitude and frequency of what remains of y over the last ``window`` of the run.
-
-    Returns
-    -------
-    dict
-        ``amplitude`` (half the peak-to-peak of y minus its mean over the window),
-        ``omega`` (rad/s, from the mean spacing of upward mean crossings; nan if fewer
-        than two), ``ratio`` (amplitude over the previous window of equal length:
-        about 1 for a self-sustained oscillation, < 1 while it decays),
-        ``fundamental`` (amplitude of the first harmonic at omega, least squares: what a
-        describing function predicts) and ``third_harmonic`` (its ratio to the first).
-    """
-    t, y = np.asarray(t), np.asarray(y)
-    span = t[-1] - t[0]
-    last = t >= t[-1] - window * span
-    before = (t >= t[-1] - 2 * window * span) & ~last
-    seg = y[last] - y[last].mean()
-    amplitude = float((seg.max() - seg.min()) / 2)
-    prev = y[before] - y[before].mean()
-    previous = float((prev.max() - prev.min()) / 2) if before.any() else float("nan")
-    up = np.flatnonzero((seg[:-1] < 0) & (seg[1:] >= 0))
-    tl = t[last]
-    if len(up) >= 2:
-        # Linear interpolation of the crossing instants.
-        tc = tl[up] - seg[up] * (tl[up + 1] - tl[up]) / (seg[up + 1] - seg[up])
-        omega = float(2 * np.pi / np.mean(np.diff(tc)))
-    else:
-        omega = float("nan")
-    fundamental = third = float("nan")
-    if np.isfinite(omega):
-        # Least-squares fit of a mean and harmonics 1 ... 3 at omega over the window.
-        cols = [np.ones_like(tl)] + [f(k * omega * tl) for k in (1, 2, 3) for f in (np.cos, np.sin)]
-        coef = np.linalg.lstsq(np.stack(cols, -1), y[last], rcond=None)[0]
-        fundamental = float(np.hypot(coef[1], coef[2]))
-        third = float(np.hypot(coef[5], coef[6]) / fundamental) if fundamental else float("nan")
-    return {"amplitude": amplitude, "omega": omega,
-            "ratio": amplitude / previous if previous else float("nan"),
-            "fundamental": fundamental, "third_harmonic": third}
 
 
 def linear_response(params, G, gamma, samplers, T, t_end, theta_v0):

@@ -6,12 +6,15 @@ linear part is G = theta_G/(-T_GF) of the LST loop under a control law
 both samplers (eq. 7-15, z = e^{j 2 pi/n}).
 """
 
+import math
+
 import numpy as np
 
-from ..analysis import describing
-from ..analysis.harmonic import Balance
-from ..analysis.sampling import SampledResponse, response_at
-from ..models import lst
+from ...analysis import describing
+from ...analysis.harmonic import Balance
+from ...analysis.sampling import SampledResponse, response_at
+from .. import lst
+from ...limits import LIMITS
 
 
 def continuous_response(params, G):
@@ -109,3 +112,14 @@ def linearised_poles(params, G, gamma):
     F = lst.spring_loop(params, G, small_amplitude_stiffness(params, gamma), 0)
     Q = momentum_free_basis(params)
     return np.linalg.eigvals(Q.T @ F @ Q)
+
+
+def simulation_length(params, G, gamma, t_end):
+    """``t_end`` or longer: 5 time constants and 8 periods of the slowest small-amplitude mode
+    (s), so that the last quarter of the run can tell decay from a sustained cycle."""
+    poles = linearised_poles(params, G, gamma)
+    slow = poles[np.argmin(-poles.real)]
+    need = 5.0 / max(-slow.real, 1e-3)
+    if abs(slow.imag) > 0:
+        need = max(need, 8 * 2 * math.pi / abs(slow.imag))
+    return float(min(max(t_end, need), LIMITS["time"]))
