@@ -81,8 +81,12 @@ def _to_continuous(A, B, C, D):
     return F @ (A - np.eye(n)), np.sqrt(2.0) * F @ B, np.sqrt(2.0) * C @ F, D - C @ F @ B
 
 
-def hinf_norm(A, B, C, D=None, dt=None, tol=HINF_TOL, max_iter=100):
+def hinf_norm(A, B, C, D=None, dt=None, tol=HINF_TOL, max_iter=100, omega_hint=None):
     """H-infinity norm of ``C (sI - A)^-1 B + D`` (or of the discrete system, period dt).
+
+    ``omega_hint`` (rad/s), a frequency near the peak (the last one of a search that
+    moves little between calls), joins the starting candidates: the iteration then
+    usually needs one Hamiltonian eigenvalue problem to confirm the level.
 
     Returns
     -------
@@ -99,7 +103,9 @@ def hinf_norm(A, B, C, D=None, dt=None, tol=HINF_TOL, max_iter=100):
         return np.inf, float("nan")
     if dt is not None:
         Ac, Bc, Cc, Dc = _to_continuous(A, B, C, D)
-        value, w = hinf_norm(Ac, Bc, Cc, Dc, None, tol, max_iter)
+        hint = None if omega_hint is None or not np.isfinite(omega_hint) else \
+            float(np.tan(omega_hint * dt / 2.0))
+        value, w = hinf_norm(Ac, Bc, Cc, Dc, None, tol, max_iter, hint)
         return value, float(2.0 * np.arctan(w) / dt)
     if A.shape[0] == 0:
         return float(np.linalg.norm(D, 2)), 0.0
@@ -107,6 +113,8 @@ def hinf_norm(A, B, C, D=None, dt=None, tol=HINF_TOL, max_iter=100):
     candidates = [0.0]
     resonant = poles[np.argmax(np.abs(poles.imag) / np.maximum(np.abs(poles), 1e-300))]
     candidates.append(abs(resonant) if resonant.imag != 0 else abs(resonant.real))
+    if omega_hint is not None and np.isfinite(omega_hint) and omega_hint >= 0:
+        candidates.append(float(omega_hint))
     sig = np.linalg.svd(frequency_response(A, B, C, D, candidates), compute_uv=False)[:, 0]
     lower, w_best = float(sig.max()), float(candidates[int(np.argmax(sig))])
     d_norm = float(np.linalg.norm(D, 2))

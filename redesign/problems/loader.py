@@ -16,7 +16,7 @@ from ..errors import ParameterError, ProblemFileError, UnknownProblemError
 from . import fields
 from .registry import check_applies, kind_module, kind_names
 
-TOP_KEYS = {"name", "title", "kind", "description", "model", "design", "reference"}
+TOP_KEYS = {"name", "title", "kind", "description", "model", "design", "reference", "models"}
 REFERENCE_KEYS = {"source", "label", "quantity", "value", "tol", "at", "row", "corrected",
                   "erratum", "note"}
 REFERENCE_LABELS = ("seed", "cross-check", "snapshot")
@@ -283,7 +283,7 @@ def _validated(data, path, shown, sha256, overrides):
     source = copy.deepcopy(data)
 
     fields.no_unknown(data, TOP_KEYS, "", shown)
-    for section in ("model", "design"):
+    for section in ("model", "design", "models"):
         fields.bounded_lists(data.get(section), section, shown)
     for key in ("name", "title", "kind"):
         if key not in data:
@@ -306,7 +306,15 @@ def _validated(data, path, shown, sha256, overrides):
         raise ProblemFileError(f"unknown model (known: {', '.join(model_names())})",
                                shown, "model.name")
     model = get_model(model_name)
-    values = {k: v for k, v in model_table.items() if k != "name"}
+    module = kind_module(kind)
+    # a generalised plant's signals ([model.signals]) and further operating points
+    # ([[models]]) are the tuning kind's: it validates them itself
+    extras = getattr(module, "EXTRA_INPUTS", ())
+    values = {k: v for k, v in model_table.items() if k != "name" and
+              not (k == "signals" and "signals" in extras)}
+    if "models" in data and "models" not in extras:
+        raise ProblemFileError(f"kind {kind} takes one model; [[models]] is for kind tune",
+                               shown, "models")
     try:
         params = model.validate(values)
     except ParameterError as exc:
@@ -315,9 +323,13 @@ def _validated(data, path, shown, sha256, overrides):
     model = get_model(model_name, params)
 
     check_applies(kind, model_name, model, shown)
-    module = kind_module(kind)
-    design = module.validate_design(fields.table(data.get("design", {}), "design", shown),
-                                    model, params, shown)
+    design_table = fields.table(data.get("design", {}), "design", shown)
+    if extras:
+        given = {"signals": model_table.get("signals"), "models": data.get("models")}
+        design = module.validate_design(design_table, model, params, shown,
+                                        {k: given[k] for k in extras})
+    else:
+        design = module.validate_design(design_table, model, params, shown)
     refs = data.get("reference", [])
     if not isinstance(refs, list):
         raise ProblemFileError("must be an array of tables [[reference]]", shown, "reference")

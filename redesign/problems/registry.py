@@ -28,6 +28,7 @@ _KINDS = {
     "limit-cycle-discrete": "redesign.kinds.limit_cycle:LimitCycleDiscreteKind",
     "sampling-period": "redesign.kinds.sampling_period:SamplingPeriodKind",
     "friction-simulation": "redesign.kinds.friction_simulation:FrictionSimulationKind",
+    "tune": "redesign.kinds.tune:TuneKind",
 }
 
 

@@ -1,0 +1,261 @@
+"""Tuning goals: their measures, normalised values and gradients.
+
+Every goal has a measure m (its natural quantity and unit) and a normalised value n,
+1 where the target is just met and smaller where it is bettered:
+
+====================  ===================================  ===============================
+goal                  measure m                            normalised n (target t)
+====================  ===================================  ===============================
+hinf                  ||T_zw||_inf from ``from`` to ``to``  m / t
+h2                    ||T_zw||_2                           m / t
+spectral-abscissa     max Re s of the closed loop, 1/s     1 + (m - t)/|t|  (t = 0: 1 + m)
+spectral-radius       max |z| (discrete loops)             m / t
+damping               min zeta of the closed-loop poles    1 + (t - m)/t
+margins               gain margin (dB), phase margin (deg)  the larger of 1 + (t_g - g)/t_g
+                      at the loop broken at input u_i      and 1 + (t_p - p)/t_p
+====================  ===================================  ===============================
+
+A soft goal is minimised (the objective is the largest soft n over goals and models); a
+hard goal is a constraint n <= 1. Every closed loop must also be stable: the norms and
+margins of an unstable loop are infinite.
+
+Gradients: the closed-loop matrices' derivatives in each tunable are taken by central
+differences of their map (smooth: products and one inverse); from them, the derivative
+of a simple eigenvalue is l^H dA r / (l^H r), of the H-infinity norm Re(u^H dG v) at the
+peak frequency (u, v its singular vectors), of the H2 norm by the two Gramians; the
+margins' by moving each crossing frequency with the tunables (:func:`.margins.crossing_gradient`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+GOAL_TYPES = ("hinf", "h2", "spectral-abscissa", "spectral-radius", "damping", "margins")
+#: Central-difference step of the closed-loop map, relative to max(1, |x_k|) (scaled).
+MATRIX_STEP = 1e-6
+
+
+@dataclass
+class Goal:
+    """One goal (see the module notes). ``inputs``/``outputs`` index w and z (hinf, h2);
+    ``loop`` indexes u (margins); ``models`` the plants it applies to (None: all)."""
+
+    type: str
+    target: float
+    hard: bool = False
+    inputs: list = field(default_factory=list)
+    outputs: list = field(default_factory=list)
+    loop: int = 0
+    gain_db: float = 6.0
+    phase_deg: float = 45.0
+    models: list | None = None
+    label: str = ""
+    #: The last peak frequency of an H-infinity goal in a search, the next evaluation's
+    #: first candidate (``omega_hint`` of :func:`redesign.analysis.norms.hinf_norm`): it
+    #: only speeds the iteration, whose result does not depend on it beyond its 1e-10.
+    peak: float | None = field(default=None, compare=False, repr=False)
+
+    def normalised(self, m):
+        """n of a measure m (for margins, m = (gain margin dB, phase margin deg))."""
+        t = self.target
+        if self.type in ("hinf", "h2", "spectral-radius"):
+            return m / t
+        if self.type == "spectral-abscissa":
+            return 1.0 + (m - t) / abs(t) if t != 0 else 1.0 + m
+        if self.type == "damping":
+            return 1.0 + (t - m) / t
+        gm, pm = m
+        return max(1.0 + (self.gain_db - min(abs(gm), 1e3)) / self.gain_db,
+                   1.0 + (self.phase_deg - min(pm, 1e3)) / self.phase_deg)
+
+
+def poles_damping(poles, dt):
+    """Damping ratio of each pole (continuous s, or z mapped by s = ln z / dt)."""
+    s = np.asarray(poles, complex)
+    if dt is not None:
+        s = np.log(np.where(s == 0, 1e-300, s)) / dt
+    mod = np.abs(s)
+    return np.where(mod > 0, -s.real / np.where(mod > 0, mod, 1.0), 1.0)
+
+
+class LoopPoint:
+    """The closed loops of one plant at one point x, with derivatives on demand.
+
+    ``closed(x) -> (A, B, C, D)`` is the closed-loop map; ``dt`` the loop's period.
+    """
+
+    def __init__(self, closed, x, dt, scale):
+        self.closed, self.x, self.dt, self.scale = closed, np.asarray(x, float), dt, scale
+        self.A, self.B, self.C, self.D = closed(self.x)
+        self._derivatives = None
+        self._eig = None
+
+    def derivatives(self):
+        """[(dA, dB, dC, dD) per tunable] by central differences."""
+        if self._derivatives is None:
+            out = []
+            for k in range(self.x.size):
+                h = MATRIX_STEP * max(1.0, abs(self.x[k]) / self.scale[k]) * self.scale[k]
+                up, down = self.x.copy(), self.x.copy()
+                up[k] += h
+                down[k] -= h
+                plus, minus = self.closed(up), self.closed(down)
+                out.append([(p - m) / (2 * h) for p, m in zip(plus, minus)])
+            self._derivatives = out
+        return self._derivatives
+
+    def eig(self):
+        """(eigenvalues, left, right) of the closed-loop A."""
+        if self._eig is None:
+            from scipy.linalg import eig
+
+            w, vl, vr = eig(self.A, left=True, right=True)
+            self._eig = (w, vl, vr)
+        return self._eig
+
+    def eigenvalue_gradient(self, i):
+        """d lambda_i / dx (complex), for a simple eigenvalue."""
+        w, vl, vr = self.eig()
+        l, r = vl[:, i], vr[:, i]
+        den = np.vdot(l, r)
+        if abs(den) < 1e-300:
+            den = 1e-300
+        return np.array([np.vdot(l, dA @ r) / den for dA, _, _, _ in self.derivatives()])
+
+
+def channels(point, goal):
+    """(A, B, C, D) of the goal's channel from its w to its z."""
+    B = point.B[:, goal.inputs] if goal.inputs else point.B
+    C = point.C[goal.outputs] if goal.outputs else point.C
+    D = point.D[np.ix_(goal.outputs or range(point.D.shape[0]),
+                       goal.inputs or range(point.D.shape[1]))]
+    return point.A, B, C, D
+
+
+def measure(goal, point, margins_of=None):
+    """The goal's measure at the point (inf where the loop is unstable, for norms and
+    margins)."""
+    from ...analysis import norms
+
+    if goal.type in ("spectral-abscissa", "spectral-radius", "damping"):
+        w = point.eig()[0]
+        if goal.type == "spectral-abscissa":
+            return float(w.real.max())
+        if goal.type == "spectral-radius":
+            return float(np.abs(w).max())
+        return float(poles_damping(w, point.dt).min())
+    if goal.type == "hinf":
+        return norms.hinf_norm(*channels(point, goal), dt=point.dt)[0]
+    if goal.type == "h2":
+        return norms.h2_norm(*channels(point, goal), dt=point.dt)
+    return margins_of(point.x, goal)
+
+
+def value_and_gradient(goal, point, margins_of=None):
+    """(n, dn/dx) of the goal at the point; n = inf (gradient None) where unstable."""
+    from ...analysis import norms
+
+    x = point.x
+    if goal.type in ("spectral-abscissa", "spectral-radius", "damping"):
+        w = point.eig()[0]
+        if goal.type == "spectral-abscissa":
+            i = int(np.argmax(w.real))
+            return goal.normalised(w[i].real), _chain(goal, point.eigenvalue_gradient(i).real)
+        if goal.type == "spectral-radius":
+            i = int(np.argmax(np.abs(w)))
+            dl = point.eigenvalue_gradient(i)
+            return goal.normalised(abs(w[i])), _chain(goal, (np.conj(w[i]) * dl).real
+                                                      / max(abs(w[i]), 1e-300))
+        zeta = poles_damping(w, point.dt)
+        i = int(np.argmin(zeta))
+        dl = point.eigenvalue_gradient(i)
+        s = w[i]
+        if point.dt is not None:
+            dl = dl / (s * point.dt)
+            s = np.log(s) / point.dt
+        mod = max(abs(s), 1e-300)
+        dmod = (np.conj(s) * dl).real / mod
+        dzeta = -(dl.real * mod - s.real * dmod) / mod ** 2
+        return goal.normalised(zeta[i]), _chain(goal, dzeta)
+    if goal.type == "hinf":
+        A, B, C, D = channels(point, goal)
+        value, omega = norms.hinf_norm(A, B, C, D, dt=point.dt, omega_hint=goal.peak)
+        if np.isfinite(omega):
+            goal.peak = omega
+        if not np.isfinite(value):
+            return np.inf, None
+        return goal.normalised(value), _chain(goal, _hinf_gradient(point, goal, omega))
+    if goal.type == "h2":
+        value, grad = _h2_and_gradient(point, goal)
+        if not np.isfinite(value):
+            return np.inf, None
+        return goal.normalised(value), _chain(goal, grad)
+    return margins_of(x, goal, gradient=True)
+
+
+def _chain(goal, dm):
+    """dn/dx from dm/dx (n is affine in m for every goal but margins)."""
+    t = goal.target
+    if goal.type in ("hinf", "h2", "spectral-radius"):
+        return dm / t
+    if goal.type == "spectral-abscissa":
+        return dm / abs(t) if t != 0 else dm
+    return -dm / t
+
+
+def _hinf_gradient(point, goal, omega):
+    """d||T||_inf / dx at the peak frequency omega (a simple largest singular value)."""
+    A, B, C, D = channels(point, goal)
+    if not np.isfinite(omega):  # the peak is D's (at infinite frequency)
+        G, R = D.astype(complex), None
+    else:
+        p = np.exp(1j * omega * point.dt) if point.dt is not None else 1j * omega
+        R = np.linalg.inv(p * np.eye(A.shape[0]) - A)
+        G = C @ R @ B + D
+    U, S, Vh = np.linalg.svd(G)
+    u, v = U[:, 0], Vh[0].conj()
+    grad = []
+    for dA, dB, dC, dD in point.derivatives():
+        dB = dB[:, goal.inputs] if goal.inputs else dB
+        dC = dC[goal.outputs] if goal.outputs else dC
+        dD = dD[np.ix_(goal.outputs or range(dD.shape[0]), goal.inputs or range(dD.shape[1]))]
+        dG = dD if R is None else dC @ R @ B + C @ R @ dA @ R @ B + C @ R @ dB + dD
+        grad.append(float(np.real(np.vdot(u, dG @ v))))
+    return np.array(grad)
+
+
+def _h2_and_gradient(point, goal):
+    """||T||_2 and its gradient by the controllability and observability Gramians."""
+    from scipy.linalg import solve_continuous_lyapunov, solve_discrete_lyapunov
+
+    A, B, C, D = channels(point, goal)
+    w = point.eig()[0]
+    discrete = point.dt is not None
+    if (np.abs(w).max() >= 1.0) if discrete else (w.real.max() >= 0.0):
+        return np.inf, None
+    if not discrete and np.any(D != 0):
+        return np.inf, None
+    if discrete:
+        P = solve_discrete_lyapunov(A, B @ B.T)
+        Q = solve_discrete_lyapunov(A.T, C.T @ C)
+        J2 = float(np.trace(C @ P @ C.T) + np.trace(D @ D.T))
+    else:
+        P = solve_continuous_lyapunov(A, -B @ B.T)
+        Q = solve_continuous_lyapunov(A.T, -C.T @ C)
+        J2 = float(np.trace(C @ P @ C.T))
+    J = np.sqrt(max(J2, 0.0))
+    grad = []
+    for dA, dB, dC, dD in point.derivatives():
+        dB = dB[:, goal.inputs] if goal.inputs else dB
+        dC = dC[goal.outputs] if goal.outputs else dC
+        dD = dD[np.ix_(goal.outputs or range(dD.shape[0]), goal.inputs or range(dD.shape[1]))]
+        if discrete:
+            forcing = dA @ P @ A.T + A @ P @ dA.T + dB @ B.T + B @ dB.T
+            dJ2 = 2 * np.trace(dC @ P @ C.T) + np.trace(Q @ forcing) + 2 * np.trace(dD @ D.T)
+        else:
+            forcing = dA @ P + P @ dA.T + dB @ B.T + B @ dB.T
+            dJ2 = 2 * np.trace(dC @ P @ C.T) + np.trace(Q @ forcing)
+        grad.append(float(dJ2) / (2 * J) if J > 0 else 0.0)
+    return J, np.array(grad)

@@ -1,0 +1,287 @@
+"""Structured tuning: the parameters of a fixed controller structure that minimise the
+largest soft goal subject to the hard goals, over one or several plants.
+
+The objective in the scaled tunables xi = (x - x0) / scale is
+
+    F(x) = max_soft n_i(x) + mu * max(0, max_hard n_j(x) - 1)
+
+(without soft goals: max_hard n_j, which is <= 1 exactly where every hard goal holds),
+each n over every plant it applies to, with x clipped to the tunables' box and
+PENALTY times the distance outside it added. The exact penalty mu starts at
+10 max(|soft at the start|, 1e-3) (a penalty far above the hard goals' multipliers
+makes the function needlessly ill-conditioned) and is multiplied by 10 while a run
+ends with a hard goal violated. Every plant's closed loop must be stable
+(an implicit hard goal, spectral abscissa <= 0 or radius <= 1). F is nonsmooth; it is
+minimised by :func:`redesign.design.tuning.nonsmooth.minimise` from the user's start
+and from random points of the box (each first made stable where it is not).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .goals import Goal, LoopPoint, value_and_gradient
+from .loop import closed_loop, loop_at_input
+from .margins import crossing_gradient, crossings
+from .nonsmooth import minimise
+
+#: Weight of the distance outside the box.
+PENALTY = 100.0
+#: A run ends feasible where every hard goal's normalised value is at most 1 + this.
+FEASIBLE = 1e-7
+
+
+@dataclass
+class Candidate:
+    """A run's end: x, F, the start it came from, iterations, evaluations, stationarity."""
+
+    x: np.ndarray
+    f: float
+    start: str
+    iterations: int
+    evaluations: int
+    stationarity: float
+    reason: str
+
+
+@dataclass
+class TuningProblem:
+    """Plants (a list of :class:`~.loop.GeneralisedPlant`, or of closed-loop maps for a
+    parametric model), a structure, goals.
+
+    ``closed_maps``, where given, replaces the plants: a list of functions
+    ``values -> (A, B, C, D)`` of the tunables' values (a parametric closed loop), with
+    ``periods`` their dt.
+    """
+
+    structure: object
+    goals: list
+    plants: list = field(default_factory=list)
+    closed_maps: list | None = None
+    periods: list | None = None
+    #: The exact penalty mu of the hard goals (set by :meth:`run`).
+    mu: float = 1.0
+
+    def __post_init__(self):
+        s = self.structure
+        lo, hi = s.lower, s.upper
+        width = np.where(np.isfinite(hi - lo), (hi - lo) / 2.0, np.maximum(1.0, np.abs(s.start)))
+        self.scale = np.where(width > 0, width, 1.0)
+        self.models = len(self.closed_maps) if self.closed_maps is not None else len(self.plants)
+
+    # ---- the closed loops -----------------------------------------------------------
+
+    def dt(self, m):
+        return self.periods[m] if self.closed_maps is not None else self.plants[m].dt
+
+    def closed(self, m):
+        """x -> (A, B, C, D) of plant m's closed loop."""
+        if self.closed_maps is not None:
+            return lambda x: self.closed_maps[m](self.structure.values(x))
+        plant = self.plants[m]
+        return lambda x: closed_loop(plant, *self.structure.matrices(x))
+
+    def margins_of(self, m):
+        """``(x, goal) -> (gain margin dB, phase margin deg)`` of plant m's loop broken at
+        the goal's input; with ``gradient=True`` ``(n, dn/dx)`` instead (None without a
+        plant: a parametric closed loop has no loop to break)."""
+        if self.closed_maps is not None:
+            return None
+        plant = self.plants[m]
+
+        def loop(x, goal):
+            return loop_at_input(plant, *self.structure.matrices(x), goal.loop)
+
+        def margins(x, goal, gradient=False):
+            L = loop(x, goal)
+            found = crossings(*L, plant.dt)
+            gains = [c for c in found if c.type == "gain"]
+            phases = [c for c in found if c.type == "phase"]
+            g = min(gains, key=lambda c: abs(c.value)) if gains else None
+            p = min(phases, key=lambda c: abs(c.value)) if phases else None
+            gm = g.value if g else np.inf
+            pm = p.value if p else np.inf
+            if not gradient:
+                return gm, pm
+            n_gain = 1.0 + (goal.gain_db - min(abs(gm), 1e3)) / goal.gain_db
+            n_phase = 1.0 + (goal.phase_deg - min(pm, 1e3)) / goal.phase_deg
+            active, n = (g, n_gain) if n_gain >= n_phase else (p, n_phase)
+            if active is None or abs(active.value) >= 1e3:  # no crossing: flat
+                return n, np.zeros(np.size(x))
+            derivs = _loop_derivatives(lambda v: loop(v, goal), np.asarray(x, float),
+                                       self.scale)
+            d = crossing_gradient(active, L, derivs, plant.dt)
+            if active.type == "gain":
+                return n, -np.sign(active.value) * d / goal.gain_db
+            return n, -d / goal.phase_deg
+        return margins
+
+    def stability_goal(self, m):
+        if self.dt(m) is not None:
+            return Goal("spectral-radius", 1.0, hard=True, label="stable")
+        return Goal("spectral-abscissa", 0.0, hard=True, label="stable")
+
+    def goals_of(self, m):
+        own = [g for g in self.goals if g.models is None or m in g.models]
+        return [self.stability_goal(m), *own]
+
+    # ---- values -----------------------------------------------------------------------
+
+    def clip(self, x):
+        return np.clip(x, self.structure.lower, self.structure.upper)
+
+    def table(self, x):
+        """[(goal, model, n)] at x (clipped to the box), the implicit stability first."""
+        x = self.clip(np.asarray(x, float))
+        out = []
+        for m in range(self.models):
+            point = LoopPoint(self.closed(m), x, self.dt(m), self.scale)
+            for goal in self.goals_of(m):
+                try:
+                    n = _value(goal, point, self.margins_of(m))
+                except (np.linalg.LinAlgError, ValueError, FloatingPointError):
+                    n = np.inf
+                out.append((goal, m, float(n)))
+        return out
+
+    def objective(self, x, with_gradient=True):
+        """(F, dF/dx) at x (gradient None where F is not finite)."""
+        x = np.asarray(x, float)
+        inside = self.clip(x)
+        outside = x - inside
+        soft, hard = [], []
+        for m in range(self.models):
+            try:
+                point = LoopPoint(self.closed(m), inside, self.dt(m), self.scale)
+            except (np.linalg.LinAlgError, ValueError, ArithmeticError):
+                return np.inf, None
+            for goal in self.goals_of(m):
+                try:
+                    if with_gradient:
+                        n, g = value_and_gradient(goal, point, self.margins_of(m))
+                    else:
+                        n, g = _value(goal, point, self.margins_of(m)), None
+                except (np.linalg.LinAlgError, ValueError, ArithmeticError):
+                    return np.inf, None
+                if not np.isfinite(n):
+                    return np.inf, None
+                (hard if goal.hard else soft).append((n, g))
+        if soft:
+            n, g = max(soft, key=lambda p: p[0])
+            worst_hard, gh = max(hard, key=lambda p: p[0])
+            f = n + self.mu * max(0.0, worst_hard - 1.0)
+            grad = None if not with_gradient else \
+                (g + (self.mu * gh if worst_hard > 1.0 else 0.0))
+        else:
+            f, grad = max(hard, key=lambda p: p[0])
+        box = np.abs(outside) / self.scale
+        f = f + PENALTY * float(box.sum())
+        if with_gradient:
+            grad = np.where(outside != 0, PENALTY * np.sign(outside) / self.scale, grad)
+        return f, grad
+
+    # ---- the search ---------------------------------------------------------------------
+
+    def scaled(self, x0):
+        """fg(xi) of the objective in the scaled variables around x0."""
+        def fg(xi):
+            f, g = self.objective(x0 + xi * self.scale)
+            return f, (None if g is None else g * self.scale)
+        return fg
+
+    def stability(self, x):
+        """The largest stability measure over the plants (< 1 where all are stable)."""
+        worst = -np.inf
+        for m in range(self.models):
+            point = LoopPoint(self.closed(m), self.clip(x), self.dt(m), self.scale)
+            worst = max(worst, _value(self.stability_goal(m), point))
+        return worst
+
+    def stabilise(self, x0):
+        """A point near x0 where every loop is stable (x0 itself if it is), or None."""
+        if self.stability(x0) < 1.0 - 1e-9:
+            return np.asarray(x0, float)
+        stab = TuningProblem(self.structure, [], self.plants, self.closed_maps, self.periods)
+
+        def fg(xi):
+            x = x0 + xi * self.scale
+            inside = stab.clip(x)
+            worst, grad = -np.inf, None
+            for m in range(stab.models):
+                point = LoopPoint(stab.closed(m), inside, stab.dt(m), stab.scale)
+                n, g = value_and_gradient(stab.stability_goal(m), point)
+                if n > worst:
+                    worst, grad = n, g
+            outside = x - inside
+            return worst + PENALTY * float((np.abs(outside) / self.scale).sum()), \
+                np.where(outside != 0, PENALTY * np.sign(outside), grad * self.scale)
+
+        from .nonsmooth import bfgs
+
+        xi, f, _, _, _ = bfgs(fg, np.zeros(x0.size), max_iter=200)
+        x = self.clip(x0 + xi * self.scale)
+        return x if self.stability(x) < 1.0 - 1e-9 else None
+
+    def run(self, x0, label, seed=0, max_iter=100):
+        """One search from x0 (made stable first): a :class:`Candidate` or None."""
+        start = self.stabilise(np.asarray(x0, float))
+        if start is None:
+            return None
+        soft = [n for g, _, n in self.table(start) if not g.hard]
+        self.mu = 10.0 * max(max((abs(n) for n in soft if np.isfinite(n)), default=1.0), 1e-3)
+        iterations = evaluations = 0
+        for _ in range(6):
+            found = minimise(self.scaled(start), np.zeros(start.size), max_iter, seed)
+            iterations += found.iterations
+            evaluations += found.evaluations
+            x = self.clip(start + found.x * self.scale)
+            hard = [n for g, _, n in self.table(x) if g.hard]
+            if not soft or max(hard, default=0.0) <= 1.0 + FEASIBLE:
+                break
+            self.mu *= 10.0
+            start = x
+        return Candidate(x, self.objective(x, False)[0], label, iterations, evaluations,
+                         found.stationarity, found.reason)
+
+    def random_starts(self, count, rng):
+        """``count`` points uniform in the box (where a range is infinite: start +- scale)."""
+        s = self.structure
+        lo = np.where(np.isfinite(s.lower), s.lower, s.start - self.scale)
+        hi = np.where(np.isfinite(s.upper), s.upper, s.start + self.scale)
+        return [lo + rng.random(lo.size) * (hi - lo) for _ in range(count)]
+
+    def search(self, starts=4, seed=0, progress=None, max_iter=100):
+        """From the user's start and ``starts`` random ones; the candidates, best first."""
+        rng = np.random.default_rng(seed)
+        points = [(self.structure.start, "start")] + \
+            [(p, f"random {i + 1}") for i, p in enumerate(self.random_starts(starts, rng))]
+        found = []
+        for k, (x0, label) in enumerate(points):
+            c = self.run(x0, label, seed + k, max_iter)
+            if c is not None and np.isfinite(c.f):
+                found.append(c)
+            if progress:
+                progress(k + 1, len(points))
+        return sorted(found, key=lambda c: c.f)
+
+
+def _value(goal, point, margins_of=None):
+    from .goals import measure
+
+    return goal.normalised(measure(goal, point, margins_of))
+
+
+def _loop_derivatives(loop, x, scale):
+    """[(dA, dB, dC, dD)] of the map x -> loop matrices, by central differences."""
+    from .goals import MATRIX_STEP
+
+    out = []
+    for k in range(x.size):
+        h = MATRIX_STEP * max(1.0, abs(x[k]) / scale[k]) * scale[k]
+        up, down = x.copy(), x.copy()
+        up[k] += h
+        down[k] -= h
+        out.append([(a - b) / (2 * h) for a, b in zip(loop(up), loop(down))])
+    return out

@@ -1,0 +1,765 @@
+"""Kind ``tune``: the tunables of a fixed controller structure against several goals over
+several plants, with the optimum verified independently (docs/tuning.md).
+
+``[model]`` is the plant with ``[model.signals]`` = {w, u, z, y} naming its inputs and
+outputs; ``[[models]]`` adds operating points with the same signals. ``[design]``:
+
+``controller``
+    ``structure`` (``static``, ``pid``, ``lead-lag``, ``state-space``, ``expressions``,
+    or ``parameters`` for a parametric model whose own closed loop holds the gains, as
+    the P66 loop), ``tunables`` = {name = {start, range = [low, high]}} (a number: fixed
+    at it), ``T`` (s, a discrete controller on the ZOH-sampled plant), ``K`` and
+    ``mask`` (static), ``order`` (state-space), ``K`` or ``A``, ``B``, ``C``, ``D``
+    (expressions).
+``goals``
+    [[design.goals]] of :data:`~redesign.design.tuning.goals.GOAL_TYPES`: ``hard``
+    (default false), ``hinf``/``h2`` with ``from``, ``to`` and ``target`` (default 1),
+    ``spectral-abscissa``/``spectral-radius`` with ``max`` (default 0 and 1),
+    ``damping`` with ``min``, ``margins`` with ``input``, ``gain_margin`` (dB, default
+    6) and ``phase_margin`` (deg, default 45); ``models`` (indices from 0, [model]
+    first) to restrict a goal.
+``uncertain``
+    {parameter = [low, high]} of a parametric plant: every goal holds over the box
+    (scenario exchange, then a dense grid of ``grid`` points per axis, default 21).
+``starts`` (random starts besides the user's, default 3), ``seed`` (default 0), ``max_iterations`` (BFGS,
+default 100).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..errors import ParameterError, ProblemFileError
+from ..problems import fields
+from ..problems.result import Result, table
+from .common import KindBase, check, pole_text, result_base
+
+KIND = "tune"
+KEYS = {"controller", "goals", "uncertain", "grid", "starts", "seed", "max_iterations"}
+CONTROLLER_KEYS = {"structure", "tunables", "T", "K", "mask", "order", "A", "B", "C", "D"}
+GOAL_KEYS = {"type", "hard", "from", "to", "target", "max", "min", "input", "gain_margin",
+             "phase_margin", "models", "label"}
+#: Default range of a static or state-space entry not listed among the tunables.
+ENTRY_RANGE = (-1e3, 1e3)
+#: A better point found by the verification must beat the optimum by more than this,
+#: relative to |F|: BFGS and gradient sampling end within about 1e-7 of a nonsmooth
+#: local minimum on these problems; the margin keeps rounding out.
+BETTER_TOL = 1e-5
+#: Agreement of two routes to one goal value, relative to max(1e-12, value).
+ROUTE_TOL = 1e-6
+#: A hard goal holds where its normalised value is at most 1 + this.
+HARD_TOL = 1e-6
+
+
+# ---- validation ------------------------------------------------------------------------
+
+def _names(model, key, path):
+    names = list(getattr(model, key, ()) or ())
+    if not names:
+        raise ProblemFileError("kind tune needs named inputs and outputs", path, "model")
+    return names
+
+
+def _signals(value, model, path):
+    table_ = fields.table(value, "model.signals", path)
+    fields.no_unknown(table_, {"w", "u", "z", "y"}, "model.signals", path)
+    inputs, outputs = _names(model, "INPUT_NAMES", path), _names(model, "OUTPUTS", path)
+    out = {}
+    for key, known in (("w", inputs), ("u", inputs), ("z", outputs), ("y", outputs)):
+        items = table_.get(key, [])
+        if not isinstance(items, list) or (key in "uy" and not items):
+            raise ProblemFileError(f"must list {'inputs' if key in 'wu' else 'outputs'} of "
+                                   "the model", path, f"model.signals.{key}")
+        out[key] = [fields.string(s, f"model.signals.{key}[{i}]", path, known)
+                    for i, s in enumerate(items)]
+    if set(out["w"]) & set(out["u"]):
+        raise ProblemFileError("an input cannot be both w and u", path, "model.signals")
+    return out
+
+
+def _tunables(value, key, path, defaults=None):
+    """{name: (start, low, high)} of the free ones and {name: value} of the fixed ones."""
+    table_ = fields.table(value if value is not None else {}, key, path)
+    free, fixed = {}, {}
+    for name, spec in table_.items():
+        k = f"{key}.{name}"
+        if isinstance(spec, (int, float)) and not isinstance(spec, bool):
+            fixed[name] = fields.number(spec, k, path)
+            continue
+        spec = fields.table(spec, k, path)
+        fields.no_unknown(spec, {"start", "range"}, k, path)
+        if "range" not in spec:
+            raise ProblemFileError("missing: range = [low, high]", path, f"{k}.range")
+        low, high = fields.interval(spec["range"], f"{k}.range", path)
+        start = spec.get("start", (defaults or {}).get(name, 0.5 * (low + high)))
+        start = fields.number(start, f"{k}.start", path)
+        if not low <= start <= high:
+            raise ProblemFileError(f"start {start:g} is outside the range [{low:g}, {high:g}]",
+                                   path, f"{k}.start")
+        free[name] = (start, low, high)
+    return free, fixed
+
+
+def _matrix(value, rows, cols, key, path, entries=False, names=()):
+    from ..models import expressions as ex
+
+    if not isinstance(value, list) or len(value) != rows or \
+            any(not isinstance(r, list) or len(r) != cols for r in value):
+        raise ProblemFileError(f"must be a {rows} x {cols} matrix (a list of rows)", path, key)
+    out = []
+    for i, row in enumerate(value):
+        cells = []
+        for j, x in enumerate(row):
+            if entries and isinstance(x, str):
+                try:
+                    cells.append(ex.parse(x, names, f"{key}[{i}][{j}]"))
+                except ParameterError as exc:
+                    raise ProblemFileError(exc.args[0], path, f"{key}[{i}][{j}]") from None
+            else:
+                cells.append(fields.number(x, f"{key}[{i}][{j}]", path))
+        out.append(cells)
+    return out
+
+
+def _controller(value, model, params, signals, path):
+    from ..design.tuning.structures import STRUCTURES, structure_names
+
+    c = fields.table(value, "design.controller", path)
+    fields.no_unknown(c, CONTROLLER_KEYS, "design.controller", path)
+    structure = fields.string(c.get("structure"), "design.controller.structure", path,
+                              [*STRUCTURES, "parameters"])
+    T = None
+    if "T" in c:
+        T = fields.number(c["T"], "design.controller.T", path, 0.0, True, fields.LIMITS["time"])
+    key = "design.controller.tunables"
+    if structure == "parameters":
+        if not hasattr(model, "closed_loop_matrices"):
+            raise ProblemFileError("structure parameters tunes a parametric model whose closed "
+                                   "loop holds the gains (closed_loop_matrices)", path,
+                                   "design.controller.structure")
+        free, fixed = _tunables(c.get("tunables"), key, path, params)
+        for name in [*free, *fixed]:
+            fields.string(name, f"{key}.{name}", path, list(model.PARAMETERS))
+        for name, (start, lo, hi) in free.items():
+            for end in (lo, hi):
+                try:
+                    model.validate({**params, name: end})
+                except ParameterError as exc:
+                    raise ProblemFileError(f"range end {end:g} is invalid: {exc.args[0]}", path,
+                                           f"{key}.{name}.range") from None
+        if not free:
+            raise ProblemFileError("needs at least one tunable", path, key)
+        return {"structure": structure, "free": free, "fixed": fixed, "T": None, "order": 0,
+                "entries": None, "nu": 0, "ny": 0}
+    if signals is None:
+        raise ProblemFileError("kind tune needs [model.signals] (w, u, z, y) naming the "
+                               "model's inputs and outputs", path, "model.signals")
+    nu, ny = len(signals["u"]), len(signals["y"])
+    order = 1
+    entries = None
+    defaults = {}
+    if structure == "static":
+        K = _matrix(c.get("K", [[0.0] * ny for _ in range(nu)]), nu, ny, "design.controller.K",
+                    path)
+        defaults = {structure_names("static", nu, ny)[i * ny + j]: K[i][j]
+                    for i in range(nu) for j in range(ny)}
+    if structure == "state-space":
+        order = fields.integer(c.get("order", 1), "design.controller.order", path, 1, 20)
+    if structure in ("pid", "lead-lag") and nu != ny:
+        raise ProblemFileError(f"a {structure} controller has one loop per input: u and y "
+                               f"need as many signals (got {nu} and {ny})", path, "model.signals")
+    free, fixed = _tunables(c.get("tunables"), key, path, defaults)
+    known = structure_names(structure, nu, ny, order)
+    if structure == "expressions":
+        names = [*free, *fixed]
+        if "K" in c:
+            entries = {"K": _matrix(c["K"], nu, ny, "design.controller.K", path, True, names)}
+        else:
+            if "A" not in c:
+                raise ProblemFileError("give K (static) or A, B, C, D (dynamic)", path,
+                                       "design.controller")
+            k = len(c["A"]) if isinstance(c["A"], list) else 0
+            entries = {"A": _matrix(c["A"], k, k, "design.controller.A", path, True, names),
+                       "B": _matrix(c.get("B"), k, ny, "design.controller.B", path, True, names),
+                       "C": _matrix(c.get("C"), nu, k, "design.controller.C", path, True, names),
+                       "D": _matrix(c.get("D", [[0.0] * ny for _ in range(nu)]), nu, ny,
+                                    "design.controller.D", path, True, names)}
+    else:
+        for name in [*free, *fixed]:
+            fields.string(name, f"{key}.{name}", path, known)
+    if structure in ("static", "state-space"):
+        mask = c.get("mask")
+        listed = set(free) | set(fixed)
+        for name in known:
+            if name in listed:
+                continue
+            if structure == "static" and mask is not None:
+                continue
+            free[name] = (defaults.get(name, 0.0), *ENTRY_RANGE)
+        if mask is not None:
+            if structure != "static":
+                raise ProblemFileError("mask is for a static K", path, "design.controller.mask")
+            m = _matrix(mask, nu, ny, "design.controller.mask", path)
+            for i in range(nu):
+                for j in range(ny):
+                    name = known[i * ny + j]
+                    if m[i][j] == 0:
+                        free.pop(name, None)
+                        fixed[name] = defaults.get(name, 0.0)
+                    elif name not in free and name not in fixed:
+                        free[name] = (defaults.get(name, 0.0), *ENTRY_RANGE)
+    if not free:
+        raise ProblemFileError("needs at least one tunable", path, key)
+    if structure == "lead-lag":
+        missing = [n for n in known if n not in free and n not in fixed]
+        if missing:
+            raise ProblemFileError(f"missing: {', '.join(missing)} (tunable or fixed)", path, key)
+    out = {"structure": structure, "free": free, "fixed": fixed, "T": T, "order": order,
+           "entries": None if entries is None else
+           {k: c[k] if k in c else [[0.0] * ny for _ in range(nu)] for k in entries},
+           "nu": nu, "ny": ny}
+    try:
+        build_structure(out).matrices(build_structure(out).start)
+    except (ParameterError, ZeroDivisionError, OverflowError) as exc:
+        raise ProblemFileError(exc.args[0], path, key) from None
+    return out
+
+
+def build_structure(controller):
+    """The :class:`~redesign.design.tuning.structures.Structure` of a validated controller
+    (expressions parsed again: parsed entries are functions, kept out of the problem)."""
+    from ..design.tuning.structures import Tunable, make_structure
+    from ..models import expressions as ex
+
+    c = controller
+    entries = None
+    if c["entries"] is not None:
+        names = [*c["free"], *c["fixed"]]
+        entries = {k: [[ex.parse(x, names, f"{k}[{i}][{j}]") if isinstance(x, str) else float(x)
+                        for j, x in enumerate(row)] for i, row in enumerate(rows)]
+                   for k, rows in c["entries"].items()}
+    return make_structure(c["structure"], [Tunable(n, *v) for n, v in c["free"].items()],
+                          c["fixed"], c["nu"], c["ny"], c["T"], c["order"], entries)
+
+
+def _goal(item, i, signals, parametric, dt, models, path):
+    from ..design.tuning.goals import GOAL_TYPES
+
+    key = f"design.goals[{i}]"
+    g = fields.table(item, key, path)
+    fields.no_unknown(g, GOAL_KEYS, key, path)
+    kind = fields.string(g.get("type"), f"{key}.type", path, GOAL_TYPES)
+    hard = g.get("hard", False)
+    if not isinstance(hard, bool):
+        raise ProblemFileError("must be true or false", path, f"{key}.hard")
+    allowed = {"type", "hard", "models", "label"} | {
+        "hinf": {"from", "to", "target"}, "h2": {"from", "to", "target"},
+        "spectral-abscissa": {"max"}, "spectral-radius": {"max"}, "damping": {"min"},
+        "margins": {"input", "gain_margin", "phase_margin"}}[kind]
+    extra = set(g) - allowed
+    if extra:
+        raise ProblemFileError(f"{', '.join(sorted(extra))} is not a key of a {kind} goal "
+                               f"(keys: {', '.join(sorted(allowed))})", path, f"{key}.{min(extra)}")
+    out = {"type": kind, "hard": hard, "label": fields.string(g.get("label", kind),
+                                                              f"{key}.label", path)}
+    if parametric and kind in ("hinf", "h2", "margins"):
+        raise ProblemFileError(f"a {kind} goal needs a plant with signals (w, u, z, y); "
+                               "structure parameters has the closed loop only", path,
+                               f"{key}.type")
+    if kind == "spectral-radius" and dt is None:
+        raise ProblemFileError("spectral-radius is for discrete loops (a plant with dt, or a "
+                               "controller period T); use spectral-abscissa", path, f"{key}.type")
+    if kind == "spectral-abscissa" and dt is not None:
+        raise ProblemFileError("spectral-abscissa is for continuous loops; use spectral-radius",
+                               path, f"{key}.type")
+    if kind in ("hinf", "h2"):
+        for side, names in (("from", "w"), ("to", "z")):
+            items = g.get(side, signals[names])
+            if not isinstance(items, list) or not items:
+                raise ProblemFileError(f"must list signals of {names}", path, f"{key}.{side}")
+            out[side] = [signals[names].index(fields.string(s, f"{key}.{side}[{j}]", path,
+                                                            signals[names]))
+                         for j, s in enumerate(items)]
+        out["target"] = fields.number(g.get("target", 1.0), f"{key}.target", path, 0.0, True)
+    elif kind == "spectral-abscissa":
+        out["target"] = fields.number(g.get("max", 0.0), f"{key}.max", path)
+    elif kind == "spectral-radius":
+        out["target"] = fields.number(g.get("max", 1.0), f"{key}.max", path, 0.0, True)
+    elif kind == "damping":
+        if "min" not in g:
+            raise ProblemFileError("missing: min (the smallest damping ratio)", path, f"{key}.min")
+        out["target"] = fields.number(g["min"], f"{key}.min", path, 0.0, True, 1.0)
+    else:
+        out["target"] = 1.0
+        out["input"] = signals["u"].index(fields.string(g.get("input", signals["u"][0]),
+                                                        f"{key}.input", path, signals["u"]))
+        out["gain_margin"] = fields.number(g.get("gain_margin", 6.0), f"{key}.gain_margin",
+                                           path, 0.0, True, 100.0)
+        out["phase_margin"] = fields.number(g.get("phase_margin", 45.0), f"{key}.phase_margin",
+                                            path, 0.0, True, 180.0)
+    if "models" in g:
+        items = g["models"]
+        if not isinstance(items, list) or not items:
+            raise ProblemFileError("must list model indices", path, f"{key}.models")
+        out["models"] = [fields.integer(m, f"{key}.models[{j}]", path, 0, models - 1)
+                         for j, m in enumerate(items)]
+    return out
+
+
+def validate_design(design, model, params, path, extras=None):
+    """Check the ``[design]`` table (and [model.signals], [[models]]); return it
+    validated, with the structure built."""
+    from ..models import get_model
+
+    extras = extras or {}
+    fields.no_unknown(design, KEYS, "design", path)
+    parametric = fields.table(design.get("controller"), "design.controller",
+                              path).get("structure") == "parameters"
+    signals = None if parametric and extras.get("signals") is None else \
+        _signals(extras.get("signals"), model, path) if extras.get("signals") is not None else None
+    controller = _controller(design.get("controller"), model, params, signals, path)
+    points = [params]
+    for i, item in enumerate(extras.get("models") or []):
+        key = f"models[{i}]"
+        t = fields.table(item, key, path)
+        name = t.get("name", getattr(model, "NAME", None))
+        other = get_model(name) if name else model
+        try:
+            p = other.validate({k: v for k, v in t.items() if k not in ("name", "signals")})
+        except ParameterError as exc:
+            sub = f".{exc.args[1]}" if len(exc.args) > 1 else ""
+            raise ProblemFileError(exc.args[0], path, f"{key}{sub}") from None
+        if parametric:
+            raise ProblemFileError("[[models]] needs plants with signals, not structure "
+                                   "parameters", path, key)
+        candidate = get_model(name, p)
+        for attr in ("INPUT_NAMES", "OUTPUTS"):
+            if tuple(getattr(candidate, attr, ())) != tuple(getattr(model, attr, ())):
+                raise ProblemFileError(f"must name the inputs and outputs of [model] "
+                                       f"({attr.lower()} differ)", path, key)
+        points.append(p)
+    dt = model.sampling_period(params) if hasattr(model, "sampling_period") else \
+        params.get("dt")
+    T = controller.get("T")
+    if T is not None and dt is not None and abs(T - dt) > 1e-12 * dt:
+        raise ProblemFileError(f"the plant is discrete with dt = {dt:g} s; T must equal it or "
+                               "be left out", path, "design.controller.T")
+    loop_dt = T if T is not None else dt
+    if parametric and loop_dt is None:
+        loop_dt = params.get("dt")  # the P66 loop's period
+    items = fields.table_list(design.get("goals", []), "design.goals", path)
+    if not items:
+        raise ProblemFileError("needs at least one goal", path, "design.goals")
+    goals = [_goal(item, i, signals or {}, parametric, loop_dt, len(points), path)
+             for i, item in enumerate(items)]
+    uncertain = {}
+    if "uncertain" in design:
+        from .robust import uncertainty_box
+
+        uncertain = uncertainty_box(fields.table(design["uncertain"], "design.uncertain", path),
+                                    model, params, path, list(controller["free"]))
+        uncertain = {k: v for k, v in uncertain.items()}
+        if not uncertain:
+            raise ProblemFileError("lists no parameter", path, "design.uncertain")
+        if len(points) > 1:
+            raise ProblemFileError("give [[models]] or uncertain, not both", path,
+                                   "design.uncertain")
+    return {"controller": controller, "goals": goals, "signals": signals, "points": points,
+            "uncertain": uncertain, "dt": loop_dt,
+            "grid": fields.integer(design.get("grid", 21), "design.grid", path, 3, 201),
+            "starts": fields.integer(design.get("starts", 3), "design.starts", path, 1, 50),
+            "seed": fields.integer(design.get("seed", 0), "design.seed", path, 0, 2 ** 31),
+            "max_iterations": fields.integer(design.get("max_iterations", 100),
+                                             "design.max_iterations", path, 1, 10000)}
+
+
+# ---- solving ---------------------------------------------------------------------------
+
+def goal_objects(design):
+    """The :class:`~redesign.design.tuning.goals.Goal` of each validated goal."""
+    from ..design.tuning.goals import Goal
+
+    out = []
+    for g in design["goals"]:
+        out.append(Goal(g["type"], g["target"], g["hard"], g.get("from", []), g.get("to", []),
+                        g.get("input", 0), g.get("gain_margin", 6.0), g.get("phase_margin", 45.0),
+                        g.get("models"), g["label"]))
+    return out
+
+
+def plant_at(problem, params):
+    """The generalised plant of the problem's model at ``params`` (ZOH-sampled with T)."""
+    from ..design.tuning.loop import GeneralisedPlant
+    from ..models import get_model
+
+    d = problem.design
+    model = get_model(problem.model_name, params)
+    A, B = model.state_space(params)
+    C, D = model.output_matrix(params)
+    dt = model.sampling_period(params) if hasattr(model, "sampling_period") else None
+    plant = GeneralisedPlant.from_matrices(A, B, C, D, model.INPUT_NAMES, model.OUTPUTS,
+                                           d["signals"], dt)
+    T = d["controller"]["T"]
+    return plant.sampled(T) if T is not None and dt is None else plant
+
+
+def tuning_problem(problem, scenarios=None):
+    """The :class:`~redesign.design.tuning.tuner.TuningProblem` of a validated problem, over
+    its models (or over ``scenarios``: parameter dicts of the uncertain box)."""
+    from ..design.tuning.tuner import TuningProblem
+
+    d = problem.design
+    structure = build_structure(d["controller"])
+    goals = goal_objects(d)
+    points = scenarios if scenarios is not None else d["points"]
+    if d["controller"]["structure"] == "parameters":
+        model = problem.model
+
+        def closed(p):
+            def f(values):
+                F, _ = model.closed_loop_matrices(model.validate({**p, **values}))
+                n = F.shape[0]
+                return np.asarray(F, float), np.zeros((n, 0)), np.zeros((0, n)), np.zeros((0, 0))
+            return f
+        return TuningProblem(structure, goals, closed_maps=[closed(p) for p in points],
+                             periods=[d["dt"]] * len(points))
+    return TuningProblem(structure, goals, [plant_at(problem, p) for p in points])
+
+
+def solve(problem):
+    """Tune, verify and report (status ``optimal`` only with every check passed)."""
+    d = problem.design
+    goals = d["goals"]
+    if d["controller"]["structure"] == "parameters" and len(goals) == 1 and \
+            goals[0]["type"] == "spectral-radius" and not goals[0]["hard"] and \
+            goals[0]["target"] == 1.0:
+        return _solve_by_schur_cohn(problem)
+    return _solve_nonsmooth(problem)
+
+
+def _solve_by_schur_cohn(problem):
+    """The spectral radius alone over model parameters: its exact smooth form (Schur-Cohn
+    conditions on p(r z), IPOPT), nominal or over the uncertain box by scenario exchange,
+    as ``min-spectral-radius`` and ``robust-spectral-radius`` solve it."""
+    import dataclasses
+
+    from . import robust, spectral
+
+    d, model, params = problem.design, problem.model, problem.model_params
+    c = d["controller"]
+    variables = list(c["free"])
+    bounds = {v: [c["free"][v][1], c["free"][v][2]] for v in variables}
+    fixed = {**params, **c["fixed"]}
+    path = str(problem.path)
+    if d["uncertain"]:
+        design = robust.RobustSpectralKind.validate_design(
+            {"variables": variables, "bounds": bounds,
+             "uncertainty": {k: list(v) for k, v in d["uncertain"].items()},
+             "grid": d["grid"]}, model, fixed, path)
+        inner = dataclasses.replace(problem, kind=robust.KIND, design=design,
+                                    model_params=fixed)
+        result = robust.RobustSpectralKind.solve(inner)
+        route = "Schur-Cohn conditions at scenarios, exchanged over the box (IPOPT)"
+    else:
+        design = spectral.validate_design({"variables": variables, "bounds": bounds}, model,
+                                          fixed, path)
+        inner = dataclasses.replace(problem, kind=spectral.KIND, design=design,
+                                    model_params=fixed)
+        result = spectral.solve(inner)
+        route = "Schur-Cohn conditions on p(r z) (IPOPT), polished at the coalescence"
+    tp = tuning_problem(problem, _scenarios(problem, 11) if d["uncertain"] else None)
+    x = np.array([result.gains[v] for v in variables], float)
+    tables = {**result.tables, "goals": _goal_table(tp, tp.structure.start, x,
+                                                    result.objective["value"],
+                                                    bool(d["uncertain"]))}
+    return dataclasses.replace(result, kind=KIND, tables=tables,
+                               solver={**(result.solver or {}), "route": route})
+
+
+def _scenarios(problem, per_axis):
+    """Parameter dicts of a grid over the uncertain box (``per_axis`` points per axis)."""
+    d, params = problem.design, problem.model_params
+    names = list(d["uncertain"])
+    axes = [np.linspace(lo, hi, per_axis) for lo, hi in d["uncertain"].values()]
+    mesh = np.meshgrid(*axes, indexing="ij")
+    points = np.stack([m.ravel() for m in mesh], -1)
+    return [{**params, **dict(zip(names, map(float, row)))} for row in points]
+
+
+def _corners(problem):
+    d, params = problem.design, problem.model_params
+    names = list(d["uncertain"])
+    out = [dict(params)]
+    for bits in range(2 ** len(names)):
+        out.append({**params, **{n: d["uncertain"][n][(bits >> i) & 1]
+                                 for i, n in enumerate(names)}})
+    return out
+
+
+def _worst_scenario(problem, x, per_axis):
+    """(F, scenario) of the worst plant over a grid of the uncertain box at x."""
+    worst, where = -np.inf, None
+    for scenario in _scenarios(problem, per_axis):
+        f = tuning_problem(problem, [scenario]).objective(x, False)[0]
+        if f > worst:
+            worst, where = f, scenario
+    return worst, where
+
+
+def _solve_nonsmooth(problem):
+    from ..design.tuning.nonsmooth import min_norm_in_hull, sampled_gradients
+
+    d = problem.design
+    base = result_base(problem, KIND)
+    t0 = time.perf_counter()
+    scenarios = _corners(problem) if d["uncertain"] else None
+    tp = tuning_problem(problem, scenarios)
+    try:
+        candidates = tp.search(d["starts"], d["seed"], max_iter=d["max_iterations"])
+    except (ParameterError, np.linalg.LinAlgError) as exc:
+        return Result(status="failed", message=f"the search stopped: {exc}", **base)
+    if not candidates:
+        return Result(status="failed", message="no start could be made stable: every loop of "
+                      "the search stayed unstable", **base)
+    best = candidates[0]
+    rounds = []
+    if d["uncertain"]:  # exchange: add the worst plant of the box until none is worse
+        for _ in range(8):
+            worst, where = _worst_scenario(problem, best.x, max(5, d["grid"] // 2))
+            rounds.append([len(scenarios), best.f, worst])
+            if worst <= best.f * (1 + 1e-6) + 1e-9:
+                break
+            scenarios.append(where)
+            tp = tuning_problem(problem, scenarios)
+            found = tp.run(best.x, "exchange", d["seed"], d["max_iterations"])
+            if found is not None:
+                best = found
+    x = best.x
+    checks, values, better = _verify(problem, tp, x, candidates, scenarios)
+    rng = np.random.default_rng(d["seed"] + 1)
+    G = sampled_gradients(tp.scaled(x), np.zeros(x.size), 1e-6, 2 * x.size, rng)
+    stationarity = float(np.linalg.norm(min_norm_in_hull(G)[0])) if len(G) else float("nan")
+    hard_ok = all(c["passed"] for c in checks if c["name"].startswith("hard goal"))
+    if hard_ok and all(c["passed"] for c in checks):
+        status, message = "optimal", ""
+    elif hard_ok:
+        failed = [c["name"] + (f" ({c['detail']})" if c["detail"] else "")
+                  for c in checks if not c["passed"]]
+        status = "feasible"
+        message = "every hard goal holds, but optimality is not shown: " + "; ".join(failed)
+    else:
+        failed = [c["detail"] for c in checks if c["name"].startswith("hard goal")
+                  and not c["passed"]]
+        status = "infeasible"
+        message = ("no point found meets every hard goal (the search is local: this is not a "
+                   "proof): " + "; ".join(failed))
+    structure = tp.structure
+    gains = structure.values(x)
+    Ak, Bk, Ck, Dk = structure.matrices(x)
+    if Ak.shape[0] == 0:
+        gains["K"] = Dk.tolist()
+    else:
+        gains.update({"Ak": Ak.tolist(), "Bk": Bk.tolist(), "Ck": Ck.tolist(),
+                      "Dk": Dk.tolist()})
+    objective_value = _objective_of(values)
+    tables = {"goals": _goal_table(tp, structure.start, x, objective_value,
+                                   bool(d["uncertain"])),
+              "starts": table(["start", "objective", "iterations", "evaluations",
+                               "stationarity", "stop"],
+                              [[c.start, c.f, c.iterations, c.evaluations, c.stationarity,
+                                c.reason] for c in candidates])}
+    if rounds:
+        tables["exchange"] = table(["scenarios", "objective", "worst_on_grid"], rounds)
+    loops = []
+    for m in range(tp.models):
+        A = tp.closed(m)(x)[0]
+        loops.append(sorted((complex(p) for p in np.linalg.eigvals(A)),
+                            key=lambda p: (p.real, p.imag)))
+    controller = _controller_tf(Ak, Bk, Ck, Dk, d["dt"] if d["controller"]["T"] else None)
+    return Result(
+        status=status, message=message, gains=gains,
+        objective={"name": "largest soft goal (normalised)" if any(not g["hard"] for g in
+                   d["goals"]) else "largest hard goal (normalised)",
+                   "value": objective_value, "search_value": best.f},
+        closed_loop={"domain": "z" if d["dt"] is not None else "s",
+                     "poles": [[pole_text(p, ".10g") for p in ps] for ps in loops]},
+        certificate={"stationarity": stationarity, "sampling_radius": 1e-6,
+                     "better_point": better, "active_goals": [r[0] for r in
+                                                              tables["goals"]["rows"] if r[-1]]},
+        tables=tables, controller=controller,
+        solver={"name": "BFGS (weak Wolfe) + gradient sampling", "time_s":
+                time.perf_counter() - t0, "starts": len(candidates),
+                "iterations": best.iterations, "evaluations": best.evaluations},
+        verification=checks, **base)
+
+
+def _objective_of(values):
+    soft = [v for (g, _, v) in values if not g.hard and g.label != "stable"]
+    hard = [v for (g, _, v) in values if g.hard and g.label != "stable"]
+    return float(max(soft)) if soft else float(max(hard)) if hard else float("nan")
+
+
+def _goal_table(tp, start, x, objective, worst_of=False):
+    """Every goal on every model: its normalised value at the start and at x, and whether
+    it is active (within 1e-4 of the objective, soft; of 1, hard). With ``worst_of`` (a
+    grid of an uncertain box) one row per goal, its worst over the plants."""
+    pairs = list(zip(tp.table(start), tp.table(x)))
+    if worst_of:
+        grouped = {}
+        for (_, _, n0), (g, m, n) in pairs:
+            key = (g.label, g.type, g.hard)
+            w0, w = grouped.get(key, ((None, -np.inf), -np.inf))
+            grouped[key] = ((g, max(w0[1], n0)), max(w, n))
+        pairs = [((None, None, w0), (g, f"worst of {tp.models}", w))
+                 for (g, w0), w in ((v[0], v[1]) for v in grouped.values())]
+    rows = []
+    for (_, _, n0), (g, m, n) in pairs:
+        level = 1.0 if g.hard else objective
+        active = bool(np.isfinite(n) and abs(n - level) <= 1e-4 * max(1.0, abs(level)))
+        rows.append([g.label or g.type, m, g.type, g.hard, g.target, _finite(n0), _finite(n),
+                     active])
+    return table(["goal", "model", "type", "hard", "target", "normalised_start",
+                  "normalised_optimum", "active"], rows)
+
+
+def _finite(v):
+    return float(v) if np.isfinite(v) else None
+
+
+def _controller_tf(Ak, Bk, Ck, Dk, dt):
+    """``{"num", "den", "dt"}`` of a SISO dynamic controller (None otherwise)."""
+    if Ak.shape[0] == 0 or Dk.shape != (1, 1):
+        return None
+    from scipy.signal import ss2tf
+
+    num, den = ss2tf(Ak, Bk, Ck, Dk)
+    return {"num": [float(v) for v in np.ravel(num)], "den": [float(v) for v in den],
+            "dt": dt}
+
+
+def _verify(problem, tp, x, candidates, scenarios):
+    """The checks of the tuned x: every goal by a second route, every hard goal, fresh
+    starts, a sampled neighbourhood and Nelder-Mead; returns (checks, [(goal, model,
+    n)] by the second routes, a better point or None)."""
+    from scipy.optimize import minimize
+
+    from ..design.tuning import verify as second
+    from ..design.tuning.goals import channels, poles_damping
+    from ..design.tuning.loop import loop_at_input
+
+    d = problem.design
+    checks, values = [], []
+    worst_route = 0.0
+    detail_route = ""
+    for m in range(tp.models):
+        A, B, C, D = tp.closed(m)(x)
+        dt = tp.dt(m)
+        poles = np.array(second.poles_extended(A))
+        for goal in tp.goals_of(m):
+            if goal.type in ("spectral-abscissa", "spectral-radius", "damping"):
+                ours = float(np.linalg.eigvals(A).real.max() if goal.type == "spectral-abscissa"
+                             else np.abs(np.linalg.eigvals(A)).max()
+                             if goal.type == "spectral-radius"
+                             else poles_damping(np.linalg.eigvals(A), dt).min())
+                theirs = float(poles.real.max() if goal.type == "spectral-abscissa" else
+                               np.abs(poles).max() if goal.type == "spectral-radius" else
+                               poles_damping(poles, dt).min())
+            elif goal.type in ("hinf", "h2"):
+                from ..analysis.norms import hinf_norm
+
+                class _P:
+                    pass
+                pt = _P()
+                pt.A, pt.B, pt.C, pt.D = A, B, C, D
+                channel = channels(pt, goal)
+                if goal.type == "hinf":
+                    ours = hinf_norm(*channel, dt=dt)[0]
+                    theirs = second.hinf_by_grid(*channel, dt)[0]
+                else:
+                    ours, theirs = second.h2_routes(*channel, dt)
+            else:
+                L = loop_at_input(tp.plants[m], *tp.structure.matrices(x), goal.loop)
+                ours = tp.margins_of(m)(x, goal)
+                theirs = second.margins_by_control(*L, dt)
+                gap = max(abs(_capped(a) - _capped(b)) / max(1.0, abs(_capped(b)))
+                          for a, b in zip(ours, theirs))
+                if gap > worst_route:
+                    worst_route, detail_route = gap, f"{goal.label} on model {m}: margins " \
+                        f"{ours[0]:.6g} dB, {ours[1]:.6g} deg vs control {theirs[0]:.6g} dB, " \
+                        f"{theirs[1]:.6g} deg"
+                values.append((goal, m, goal.normalised(theirs)))
+                continue
+            gap = abs(ours - theirs) / max(1e-12, abs(theirs)) if np.isfinite(theirs) else \
+                (0.0 if ours == theirs else np.inf)
+            if goal.type in ("spectral-abscissa", "damping"):
+                gap = abs(ours - theirs) / max(1.0, abs(theirs))
+            if gap > worst_route:
+                worst_route, detail_route = gap, f"{goal.label} on model {m}: {ours:.10g} vs " \
+                    f"{theirs:.10g}"
+            values.append((goal, m, goal.normalised(theirs)))
+    checks.append(check("every goal by a second route agrees (H-infinity: Hamiltonian vs a "
+                        "20000-point grid polished; H2: Gramian vs impulse response; poles: "
+                        "LAPACK vs 40-digit mpmath; margins: ours vs control.stability_margins)",
+                        worst_route <= ROUTE_TOL, worst_route,
+                        detail_route or f"largest relative gap {worst_route:.1e}"))
+    for goal in {id(g): g for g, _, _ in values if g.hard}.values():
+        worst = max(v for g, _, v in values if g is goal)
+        checks.append(check(f"hard goal {goal.label or goal.type} holds on every model",
+                            worst <= 1.0 + HARD_TOL, worst,
+                            f"{goal.label or goal.type}: normalised {worst:.8g} (<= 1)"))
+    f_star = tp.objective(x, False)[0]
+    tol = BETTER_TOL * abs(f_star) + 1e-12
+    better = None
+    rng = np.random.default_rng(d["seed"] + 7)
+    agree = [c for c in candidates if c.f <= f_star + tol]
+    lower = [c for c in candidates if c.f < f_star - tol]
+    checks.append(check(f"of the {len(candidates)} starts of the search at least two reach the "
+                        f"optimum (within {BETTER_TOL:g} relative) and none ends lower",
+                        len(agree) >= 2 and not lower, len(agree),
+                        f"{len(agree)} reach {f_star:.8g}: " +
+                        ", ".join(c.start for c in agree)))
+    samples = []
+    for radius in (1e-4, 1e-3, 1e-2):
+        for _ in range(30):
+            v = rng.standard_normal(x.size)
+            v *= radius * rng.random() ** (1.0 / x.size) / np.linalg.norm(v)
+            samples.append(x + v * tp.scale)
+    sampled = np.array([tp.objective(p, False)[0] for p in samples])
+    k = int(np.argmin(sampled))
+    checks.append(check("90 points sampled around the optimum (radii 1e-4, 1e-3, 1e-2 of "
+                        "each tunable's scale) are none better", sampled[k] >= f_star - tol,
+                        float(sampled[k]), f"best sampled {sampled[k]:.8g} vs {f_star:.8g}"))
+    if sampled[k] < f_star - tol and better is None:
+        better = samples[k].tolist()
+    res = minimize(lambda v: tp.objective(v, False)[0], x, method="Nelder-Mead",
+                   options={"xatol": 1e-10, "fatol": 1e-14, "maxiter": 100 * x.size})
+    checks.append(check("Nelder-Mead from the optimum (derivative-free) finds nothing better",
+                        res.fun >= f_star - tol, float(res.fun),
+                        f"Nelder-Mead {res.fun:.8g} vs {f_star:.8g}"))
+    if res.fun < f_star - tol and better is None:
+        better = res.x.tolist()
+    if scenarios is not None and d["uncertain"]:
+        worst, where = _worst_scenario(problem, x, d["grid"])
+        checks.append(check(f"the worst plant on a {d['grid']}-point-per-axis grid of the "
+                            "uncertain box is no worse than the scenarios", worst <= f_star *
+                            (1 + 1e-6) + 1e-9, worst, f"worst on the grid {worst:.8g} at "
+                            + ", ".join(f"{k} = {where[k]:g}" for k in d["uncertain"])))
+    return checks, values, better
+
+
+def _capped(v):
+    """A margin as a finite number: beyond 200 (dB or deg) it is effectively infinite."""
+    return min(abs(v), 200.0) if np.isfinite(v) else 200.0
+
+
+class TuneKind(KindBase):
+    """``tune``: structured tuning (see the module notes)."""
+
+    KIND = KIND
+    #: [model.signals] and [[models]] are given to :func:`validate_design`.
+    EXTRA_INPUTS = ("signals", "models")
+    VERIFIED_STATUSES = ("optimal",)
+    validate_design = staticmethod(validate_design)
+    solve = staticmethod(solve)
