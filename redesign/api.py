@@ -166,6 +166,82 @@ def problem(kind: str, plant: control.StateSpace | control.TransferFunction | tu
     return load(problem_table(kind, plant, design, name, title))
 
 
+def tune(plant: control.StateSpace | control.TransferFunction | tuple[Any, ...],
+         signals: Mapping[str, Sequence[str]], controller: Mapping[str, Any],
+         goals: Sequence[Mapping[str, Any]], models: Sequence[Any] = (),
+         name: str = "user-tuning", title: str | None = None,
+         **design: Any) -> tuple[Problem, Result]:
+    """Tune a fixed-structure controller on a plant given as python-control objects.
+
+    Parameters
+    ----------
+    plant : control.StateSpace, control.TransferFunction or tuple
+        The generalised plant with named inputs and outputs (``control.interconnect``
+        builds one from blocks); see :func:`model_table`.
+    signals : dict
+        ``{"w": [...], "u": [...], "z": [...], "y": [...]}``: names of the plant's
+        inputs (w exogenous, u controls) and outputs (z performance, y measured).
+    controller : dict
+        The ``[design.controller]`` table: ``structure`` and ``tunables``, e.g.
+        ``{"structure": "pid", "tunables": {"kp": {"start": 1, "range": [0, 10]}}}``.
+    goals : list of dict
+        The ``[[design.goals]]`` tables, e.g. ``{"type": "hinf", "from": ["d"], "to":
+        ["y"], "target": 1.4, "hard": True}``.
+    models : list
+        Further operating points (plants with the same signals).
+    name, title : str
+        Shown in results and used for output file names.
+    **design
+        Further ``[design]`` keys: ``uncertain``, ``starts``, ``seed``,
+        ``max_iterations``.
+
+    Returns
+    -------
+    (Problem, Result)
+        ``Result.gains`` holds every tunable by name and the controller's matrices;
+        :func:`tuned_controller` and :func:`tuned_loop` rebuild them as systems.
+    """
+    from .problems.loader import problem_from_dict
+    from .problems.plant import plain
+
+    table = model_table(plant)
+    table["signals"] = {k: list(v) for k, v in signals.items()}
+    data = {"name": name, "title": title or "tuning of a user's plant", "kind": "tune",
+            "model": table, "design": plain({"controller": dict(controller),
+                                             "goals": [dict(g) for g in goals], **design})}
+    if models:
+        data["models"] = [model_table(m) for m in models]
+    problem = problem_from_dict(data)
+    return problem, solve(problem)
+
+
+def tuned_controller(result: Result) -> control.StateSpace:
+    """The tuned controller y -> u of a ``tune`` result as a ``control.StateSpace``
+    (discrete with the controller's period, if it has one)."""
+    import control
+
+    g = result.gains
+    if "K" in g:
+        K = np.atleast_2d(np.asarray(g["K"], float))
+        return control.ss([], [], [], K)
+    dt = (result.controller or {}).get("dt")
+    return control.ss(g["Ak"], g["Bk"], g["Ck"], g["Dk"], dt if dt is not None else 0)
+
+
+def tuned_loop(problem: Problem, result: Result, model: int = 0) -> control.StateSpace:
+    """The closed loop from w to z of a ``tune`` result on its plant ``model`` (0: the
+    ``[model]``, then the ``[[models]]`` in order), as a ``control.StateSpace``."""
+    import control
+
+    from .kinds.tune import tuning_problem
+
+    tp = tuning_problem(problem)
+    x = np.array([result.gains[n] for n in tp.structure.names], float)
+    A, B, C, D = tp.closed(model)(x)
+    dt = tp.dt(model)
+    return control.ss(A, B, C, D, dt if dt is not None else 0)
+
+
 def gain(result: Result, name: str = "G") -> np.ndarray:
     """A gain of a result as a 2-D array of shape (inputs, states).
 

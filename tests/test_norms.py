@@ -93,3 +93,23 @@ def test_square_systems_agree_with_python_control():
         theirs_2 = control.norm(control.ss(A, B, C, D), 2)
     assert hinf_norm(A, B, C, D)[0] == pytest.approx(theirs_inf, rel=1e-5)
     assert h2_norm(A, B, C, D) == pytest.approx(theirs_2, rel=1e-10)
+
+
+def test_a_peak_just_above_the_feedthrough_is_found():
+    """A closed loop whose gain at infinity (||D|| = 7.039) is 0.15 % below its peak at
+    1.287 rad/s (the HE1 loop of he1-static-hinf-tune at K = [-3.459, 6.130]): the level
+    iteration starts next to ||D||, where gamma^2 I - D'D is nearly singular; built from
+    its inverse the Hamiltonian lost the crossings and returned ||D||. The pencil finds
+    the peak, as a 400000-point grid does (to its 1e-9 resolution)."""
+    from redesign.analysis import norms
+    from redesign.api import load
+    from redesign.kinds.tune import tuning_problem
+
+    tp = tuning_problem(load("he1-static-hinf-tune"))
+    A, B, C, D = tp.closed(0)(np.array([-3.45904, 6.13043]))
+    value, omega = norms.hinf_norm(A, B, C, D)
+    w = np.logspace(-2, 2, 400000)
+    grid = np.linalg.svd(norms.frequency_response(A, B, C, D, w), compute_uv=False)[:, 0]
+    assert np.linalg.norm(D, 2) < 0.999 * value
+    assert value == pytest.approx(grid.max(), rel=1e-9)
+    assert omega == pytest.approx(w[np.argmax(grid)], rel=1e-4)

@@ -1,8 +1,9 @@
 """H-infinity and H2 norms of linear systems, each by two independent routes.
 
 * H-infinity: the level-set iteration of Boyd & Balakrishnan (1990) and Bruinsma &
-  Steinbuch (1990): at a level gamma the Hamiltonian matrix below has an eigenvalue on
-  the imaginary axis at j w exactly where gamma is a singular value of G(j w); the
+  Steinbuch (1990): at a level gamma the Hamiltonian (here its even pencil, which is
+  better conditioned where gamma is near ||D||) has an eigenvalue on the imaginary
+  axis at j w exactly where gamma is a singular value of G(j w); the
   midpoints between those frequencies raise the lower bound, which converges
   quadratically. A discrete system is taken through the bilinear map
   z = (1 + s) / (1 - s), which keeps the norm and sends z = e^{j theta} to
@@ -81,12 +82,32 @@ def _to_continuous(A, B, C, D):
     return F @ (A - np.eye(n)), np.sqrt(2.0) * F @ B, np.sqrt(2.0) * C @ F, D - C @ F @ B
 
 
+def _level_crossings(A, B, C, D, gamma):
+    """Finite eigenvalues of the even pencil whose imaginary ones are the j w at which
+    gamma is a singular value of G(j w): with x' = A x + B v, y' = -A' y - C' u,
+    0 = C x + D v - gamma u, 0 = B' y + D' u - gamma v (QZ on the pencil, which never
+    inverts gamma^2 I - D'D: near ||D|| that matrix is nearly singular, and the
+    Hamiltonian built from its inverse loses the crossings)."""
+    from scipy.linalg import eigvals
+
+    n, m, p = A.shape[0], B.shape[1], C.shape[0]
+    M = np.block([[A, np.zeros((n, n)), B, np.zeros((n, p))],
+                  [np.zeros((n, n)), -A.T, np.zeros((n, m)), -C.T],
+                  [C, np.zeros((p, n)), D, -gamma * np.eye(p)],
+                  [np.zeros((m, n)), B.T, -gamma * np.eye(m), D.T]])
+    N = np.zeros_like(M)
+    N[:2 * n, :2 * n] = np.eye(2 * n)
+    alpha, beta = eigvals(M, N, homogeneous_eigvals=True)
+    finite = np.abs(beta) > 1e-12 * np.maximum(np.abs(alpha), 1.0)
+    return alpha[finite] / beta[finite]
+
+
 def hinf_norm(A, B, C, D=None, dt=None, tol=HINF_TOL, max_iter=100, omega_hint=None):
     """H-infinity norm of ``C (sI - A)^-1 B + D`` (or of the discrete system, period dt).
 
     ``omega_hint`` (rad/s), a frequency near the peak (the last one of a search that
     moves little between calls), joins the starting candidates: the iteration then
-    usually needs one Hamiltonian eigenvalue problem to confirm the level.
+    usually needs one eigenvalue problem of the pencil to confirm the level.
 
     Returns
     -------
@@ -109,10 +130,12 @@ def hinf_norm(A, B, C, D=None, dt=None, tol=HINF_TOL, max_iter=100, omega_hint=N
         return value, float(2.0 * np.arctan(w) / dt)
     if A.shape[0] == 0:
         return float(np.linalg.norm(D, 2)), 0.0
-    # lower bound: the gains at 0, infinity and near the most resonant pole
-    candidates = [0.0]
-    resonant = poles[np.argmax(np.abs(poles.imag) / np.maximum(np.abs(poles), 1e-300))]
-    candidates.append(abs(resonant) if resonant.imag != 0 else abs(resonant.real))
+    # lower bound: the gains at 0, infinity, at every pole's modulus and on a coarse log
+    # grid across them
+    mods = np.abs(poles[np.abs(poles) > 0])
+    candidates = [0.0, *mods.tolist()]
+    if mods.size:
+        candidates += np.geomspace(mods.min() / 10.0, mods.max() * 10.0, 16).tolist()
     if omega_hint is not None and np.isfinite(omega_hint) and omega_hint >= 0:
         candidates.append(float(omega_hint))
     sig = np.linalg.svd(frequency_response(A, B, C, D, candidates), compute_uv=False)[:, 0]
@@ -124,12 +147,7 @@ def hinf_norm(A, B, C, D=None, dt=None, tol=HINF_TOL, max_iter=100, omega_hint=N
         return 0.0, 0.0
     for _ in range(max_iter):
         gamma = (1.0 + 2.0 * tol) * lower
-        R = gamma ** 2 * np.eye(D.shape[1]) - D.T @ D
-        S = gamma ** 2 * np.eye(D.shape[0]) - D @ D.T
-        Ri = np.linalg.inv(R)
-        Ah = A + B @ Ri @ D.T @ C
-        H = np.block([[Ah, B @ Ri @ B.T], [-gamma ** 2 * C.T @ np.linalg.inv(S) @ C, -Ah.T]])
-        eig = np.linalg.eigvals(H)
+        eig = _level_crossings(A, B, C, D, gamma)
         on_axis = np.sort(np.abs(eig[(np.abs(eig.real) <= AXIS_TOL * np.maximum(
             np.abs(eig), 1.0)) & (eig.imag >= 0)].imag))
         if on_axis.size == 0:

@@ -763,3 +763,49 @@ class TuneKind(KindBase):
     VERIFIED_STATUSES = ("optimal",)
     validate_design = staticmethod(validate_design)
     solve = staticmethod(solve)
+
+
+def figure_data(problem, result):
+    """What the figure draws: the goal table as dicts, and per H-infinity goal the largest
+    singular value over frequency at the start and at the optimum (else the poles)."""
+    from ..analysis.norms import frequency_response
+    from ..design.tuning.margins import grid
+
+    d = problem.design
+    rows = [dict(zip(result.tables["goals"]["columns"], r))
+            for r in result.tables["goals"]["rows"]]
+    goals = [{"label": r["goal"], "model": r["model"], "hard": r["hard"],
+              "start": r["normalised_start"], "optimum": r["normalised_optimum"]}
+             for r in rows if r["goal"] != "stable"]
+    uncertain = bool(d["uncertain"])
+    tp = tuning_problem(problem, [problem.model_params] if uncertain else None)
+    x = np.array([result.gains[n] for n in tp.structure.names], float)
+    x0 = tp.structure.start
+    out = {"goals": goals, "models": tp.models, "sigma": [], "domain":
+           "z" if d["dt"] is not None else "s", "poles_start": [], "poles_optimum": []}
+    for m in range(tp.models):
+        closed = tp.closed(m)
+        at_start, at_best = closed(x0), closed(x)
+        out["poles_start"].append(np.linalg.eigvals(at_start[0]))
+        out["poles_optimum"].append(np.linalg.eigvals(at_best[0]))
+        for goal in tp.goals_of(m):
+            if goal.type != "hinf":
+                continue
+            omega = grid(at_best[0], d["dt"])
+            curves = []
+            for A, B, C, D in (at_start, at_best):
+                ch_B = B[:, goal.inputs] if goal.inputs else B
+                ch_C = C[goal.outputs] if goal.outputs else C
+                ch_D = D[np.ix_(goal.outputs or range(D.shape[0]), goal.inputs or
+                                range(D.shape[1]))]
+                G = frequency_response(A, ch_B, ch_C, ch_D, omega, d["dt"])
+                curves.append(np.linalg.svd(G, compute_uv=False)[:, 0])
+            out["sigma"].append({"label": goal.label, "model": m, "omega": omega,
+                                 "start": curves[0], "optimum": curves[1],
+                                 "target": goal.target})
+    radius = [g["target"] for g in d["goals"] if g["type"] == "spectral-radius"]
+    out["radius"] = result.objective["value"] if radius else None
+    return out
+
+
+TuneKind.figure_data = staticmethod(figure_data)

@@ -1,7 +1,8 @@
 """Figures of results, one module per family of kinds; :func:`plot_problem` picks the figure.
 
 Modules: :mod:`.common` (the unit circle, loci, units, writing the file), :mod:`.p66`,
-:mod:`.lst`, :mod:`.digital`, :mod:`.dynamic`, :mod:`.friction` (the CMG friction kinds)
+:mod:`.lst`, :mod:`.digital`, :mod:`.dynamic`, :mod:`.friction` (the CMG friction kinds),
+:mod:`.tuning` (kind ``tune``)
 and :mod:`.nonlinear` (a user's loop with a library element). PNG, SVG or PDF by the
 file's suffix. matplotlib is imported only here, when a figure is drawn.
 """
@@ -63,6 +64,10 @@ def plot_problem(problem, result, path):
         from .nonlinear import plot_sampled_loop
 
         fig = plot_sampled_loop(problem, result, plt)
+    elif problem.kind == "tune":
+        from .tuning import plot_tune
+
+        fig = plot_tune(problem, result, plt)
     elif problem.kind in FRICTION_KINDS:
         from .friction import FRICTION_PLOTS
 

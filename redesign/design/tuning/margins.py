@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 #: Grid points of the crossing search (log-spaced); each crossing is then refined.
-POINTS = 800
+POINTS = 400
 
 
 def grid(A, dt):

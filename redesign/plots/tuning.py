@@ -1,0 +1,67 @@
+"""Figure of a tuning result: every goal before and after, and the loops they judge.
+
+Left: each goal's normalised value (1 = its target just met) at the start and at the
+optimum, on every model. Right: the largest singular value over frequency of each
+H-infinity goal's channel (start dashed, optimum solid), or, without one, the closed-loop
+poles in the s- or z-plane with the region the spectral goals ask for.
+"""
+
+import numpy as np
+
+from .common import axes_z
+
+
+def plot_tune(problem, result, plt):
+    from ..problems.registry import figure_data
+
+    data = figure_data(problem, result)
+    fig, (ax, right) = plt.subplots(1, 2, figsize=(12, 4.8))
+    rows = data["goals"]
+    labels = [f"{r['label']} (model {r['model']})" if data["models"] > 1 else r["label"]
+              for r in rows]
+    y = np.arange(len(rows))
+    start = [r["start"] if r["start"] is not None else np.nan for r in rows]
+    best = [r["optimum"] if r["optimum"] is not None else np.nan for r in rows]
+    ax.barh(y + 0.2, start, height=0.4, color="0.7", label="start")
+    ax.barh(y - 0.2, best, height=0.4, color="C0", label="optimum")
+    ax.axvline(1.0, color="k", lw=0.8, ls="--", label="target met (1)")
+    ax.set_yticks(y, [f"{t}{' (hard)' if r['hard'] else ''}" for t, r in zip(labels, rows)],
+                  fontsize=7)
+    ax.invert_yaxis()
+    ax.set_xlabel("normalised goal value (smaller is better)")
+    ax.set_title(f"goals; objective {result.objective['value']:.6g}", fontsize=9)
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3, axis="x")
+    if data["sigma"]:
+        for k, curve in enumerate(data["sigma"]):
+            colour = f"C{k % 10}"
+            right.loglog(curve["omega"], curve["start"], "--", color=colour, lw=0.8)
+            right.loglog(curve["omega"], curve["optimum"], "-", color=colour, lw=1.4,
+                         label=f"{curve['label']} (model {curve['model']})")
+            if curve["target"] is not None:
+                right.axhline(curve["target"], color=colour, lw=0.6, ls=":")
+        right.set_xlabel("ω, rad/s")
+        right.set_ylabel("largest singular value")
+        right.set_title("H∞ channels: start dashed, optimum solid, target dotted",
+                        fontsize=9)
+        right.legend(fontsize=7)
+        right.grid(alpha=0.3, which="both")
+    else:
+        for m, (p0, p1) in enumerate(zip(data["poles_start"], data["poles_optimum"])):
+            right.plot(np.real(p0), np.imag(p0), "o", mfc="none", color="0.6",
+                       label="start" if m == 0 else None)
+            right.plot(np.real(p1), np.imag(p1), "x", color=f"C{m % 10}",
+                       label=f"optimum (model {m})")
+        if data["domain"] == "z":
+            radius = data.get("radius")
+            axes_z(right, radius)
+        else:
+            right.axvline(0.0, color="k", lw=0.6)
+            right.set_xlabel("Re s")
+            right.set_ylabel("Im s")
+        right.set_title("closed-loop poles", fontsize=9)
+        right.legend(fontsize=7)
+        right.grid(alpha=0.3)
+    fig.suptitle(problem.title, fontsize=10)
+    fig.tight_layout()
+    return fig

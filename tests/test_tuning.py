@@ -1,0 +1,314 @@
+"""Structured tuning (kind ``tune``): structures, loops, goals and their gradients, the
+nonsmooth method, the named tuning problems rebuilt from their exports, bad input."""
+
+import json
+import warnings
+
+import control
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from redesign.design.tuning import goals as gl
+from redesign.design.tuning.loop import GeneralisedPlant, closed_loop, loop_at_input
+from redesign.design.tuning.margins import loop_margins
+from redesign.design.tuning.nonsmooth import min_norm_in_hull, minimise
+from redesign.design.tuning.structures import Tunable, make_structure, tustin
+
+from conftest import solved
+
+
+def _tf_at(Ak, Bk, Ck, Dk, s):
+    k = Ak.shape[0]
+    return Ck @ np.linalg.solve(s * np.eye(k) - Ak, Bk) + Dk if k else Dk
+
+
+@settings(max_examples=25, deadline=None)
+@given(kp=st.floats(-10, 10), ki=st.floats(-10, 10), kd=st.floats(-10, 10),
+       tf=st.floats(0.01, 2), w=st.floats(0.01, 100))
+def test_pid_realisation_is_its_transfer_function(kp, ki, kd, tf, w):
+    """kp + ki/s + kd s/(tf s + 1) at s = j w, from the realisation (1e-9 relative: one
+    2 x 2 solve)."""
+    s = make_structure("pid", [Tunable("kp", kp, -10, 10), Tunable("ki", ki, -10, 10),
+                               Tunable("kd", kd, -10, 10)], {"tf": tf}, 1, 1)
+    got = _tf_at(*s.matrices(s.start), 1j * w)[0, 0]
+    want = kp + ki / (1j * w) + kd * 1j * w / (tf * 1j * w + 1)
+    assert got == pytest.approx(want, rel=1e-9, abs=1e-9)
+
+
+def test_lead_lag_and_tustin():
+    """k (s + z)/(s + p), and its Tustin image at z = e^{j w T} equals C at s = (2/T)(z-1)/(z+1)."""
+    s = make_structure("lead-lag", [Tunable("k", 2.0, 0, 5), Tunable("z", 1.0, 0, 5),
+                                    Tunable("p", 10.0, 0, 50)], {}, 1, 1)
+    M = s.matrices(s.start)
+    for w in (0.1, 1.0, 30.0):
+        assert _tf_at(*M, 1j * w)[0, 0] == pytest.approx(2 * (1j * w + 1) / (1j * w + 10),
+                                                         rel=1e-12)
+    T = 0.05
+    D = tustin(*M, T)
+    for w in (0.1, 3.0, 40.0):
+        z = np.exp(1j * w * T)
+        s_ = 2 / T * (z - 1) / (z + 1)
+        assert _tf_at(*D, z)[0, 0] == pytest.approx(_tf_at(*M, s_)[0, 0], rel=1e-10)
+
+
+def _random_plant(rng, n=3, nw=2, nu=2, nz=2, ny=2, dyu=False):
+    A = rng.standard_normal((n, n)) - 3 * np.eye(n)
+    B = rng.standard_normal((n, nw + nu))
+    C = rng.standard_normal((nz + ny, n))
+    D = rng.standard_normal((nz + ny, nw + nu)) * 0.3
+    if not dyu:
+        D[nz:, nw:] = 0.0
+    names_in = [f"w{i}" for i in range(nw)] + [f"u{i}" for i in range(nu)]
+    names_out = [f"z{i}" for i in range(nz)] + [f"y{i}" for i in range(ny)]
+    signals = {"w": names_in[:nw], "u": names_in[nw:], "z": names_out[:nz], "y": names_out[nz:]}
+    return (A, B, C, D), GeneralisedPlant.from_matrices(A, B, C, D, names_in, names_out, signals)
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 10_000), dyu=st.booleans())
+def test_closed_loop_is_python_controls_lft(seed, dyu):
+    """The closed loop from w to z equals control.StateSpace.lft of the plant and the controller at
+    three frequencies (1e-8 relative), with and without a feedthrough Dyu."""
+    rng = np.random.default_rng(seed)
+    (A, B, C, D), plant = _random_plant(rng, dyu=dyu)
+    Ak, Bk = -2 * np.eye(1) + 0.1 * rng.standard_normal((1, 1)), rng.standard_normal((1, 2))
+    Ck, Dk = rng.standard_normal((2, 1)), 0.2 * rng.standard_normal((2, 2))
+    ours = closed_loop(plant, Ak, Bk, Ck, Dk)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        theirs = control.ss(A, B, C, D).lft(control.ss(Ak, Bk, Ck, Dk), nu=2, ny=2)
+    for w in (0.1, 1.0, 10.0):
+        G = ours[2] @ np.linalg.solve(1j * w * np.eye(ours[0].shape[0]) - ours[0], ours[1]) + \
+            ours[3]
+        np.testing.assert_allclose(G, theirs(1j * w), rtol=1e-8, atol=1e-10)
+
+
+def test_loop_margins_are_python_controls():
+    """Margins of L = P C for three loops, ours against control.stability_margins (1e-7)."""
+    s = control.tf("s")
+    for P, C in ((1 / (s + 1) ** 3, 2.0 + 0.5 / s), (1 / (s * (s + 2)), 3.0 * (s + 1) / (s + 5)),
+                 (4 / ((s + 1) * (s ** 2 + 0.4 * s + 4)), 0.8 + 0.3 / s)):
+        L = control.ss(P * C)
+        gm, pm, _, _ = loop_margins(L.A, L.B, L.C, L.D)
+        cgm, cpm = control.stability_margins(P * C)[:2]
+        assert pm == pytest.approx(cpm, rel=1e-7)
+        if np.isfinite(cgm):
+            assert gm == pytest.approx(20 * np.log10(cgm), rel=1e-7)
+
+
+def test_loop_at_input_is_the_loop_transfer():
+    """Broken at u, the loop of u = K y on y = -P u is L = K P (negative feedback)."""
+    P = control.ss(control.tf([1.0], [1.0, 3.0, 2.0]))
+    A, B, C = P.A, P.B, P.C
+    plant = GeneralisedPlant.from_matrices(A, B, np.vstack([C, -C]), np.zeros((2, 1)), ["u"],
+                                           ["z", "y"], {"w": [], "u": ["u"], "z": ["z"],
+                                                        "y": ["y"]})
+    L = loop_at_input(plant, np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)),
+                      np.array([[5.0]]), 0)
+    for w in (0.3, 2.0):
+        got = (L[2] @ np.linalg.solve(1j * w * np.eye(2) - L[0], L[1]) + L[3])[0, 0]
+        assert got == pytest.approx(5.0 / ((1j * w) ** 2 + 3j * w + 2), rel=1e-12)
+
+
+def _point(seed, dt=None):
+    rng = np.random.default_rng(seed)
+    (A, B, C, D), plant = _random_plant(rng)
+    D[:2, :2] = 0.0  # strictly proper w -> z, for H2
+    plant.Dzw[:] = 0.0
+    plant.Dzu[:] = 0.0
+    s = make_structure("static", [Tunable(n, 0.1 * rng.standard_normal(), -5, 5)
+                                  for n in ("K11", "K12", "K21", "K22")], {}, 2, 2)
+    return gl.LoopPoint(lambda x: closed_loop(plant, *s.matrices(x)), s.start, dt,
+                        np.ones(4)), s
+
+
+@pytest.mark.parametrize("kind,target", [("hinf", 2.0), ("h2", 1.5),
+                                         ("spectral-abscissa", -0.5), ("damping", 0.4)])
+def test_goal_gradients_are_their_difference_quotients(kind, target):
+    """Each goal's gradient (eigenvalue, singular-vector, Gramian formulas) against central
+    differences of its value, at random stable points where the goal is smooth
+    (relative 1e-5: differences of step 1e-6)."""
+    checked = 0
+    for seed in range(40):
+        point, s = _point(seed)
+        if np.linalg.eigvals(point.A).real.max() >= 0:
+            continue
+        goal = gl.Goal(kind, target)
+        n, g = gl.value_and_gradient(goal, point)
+        h = 1e-6
+        fd = []
+        for k in range(4):
+            up, down = point.x.copy(), point.x.copy()
+            up[k] += h
+            down[k] -= h
+            fd.append((gl.value_and_gradient(goal, gl.LoopPoint(point.closed, up, None,
+                                                                np.ones(4)))[0] -
+                       gl.value_and_gradient(goal, gl.LoopPoint(point.closed, down, None,
+                                                                np.ones(4)))[0]) / (2 * h))
+        np.testing.assert_allclose(g, fd, rtol=1e-5, atol=1e-7 * max(1.0, abs(n)))
+        checked += 1
+        if checked == 3:
+            break
+    assert checked == 3
+
+
+def test_min_norm_point_of_a_hull():
+    """The smallest element of conv{(1, 0), (0, 1)} is (1/2, 1/2); of {(1, 0), (-1, 0), (0, 1)}
+    the origin lies on the edge: norm 0."""
+    d, lam = min_norm_in_hull(np.array([[1.0, 0.0], [0.0, 1.0]]))
+    np.testing.assert_allclose(d, [0.5, 0.5], atol=1e-9)
+    np.testing.assert_allclose(lam, [0.5, 0.5], atol=1e-9)
+    d, _ = min_norm_in_hull(np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0]]))
+    assert np.linalg.norm(d) <= 1e-9
+
+
+def test_bfgs_with_gradient_sampling_on_a_nonsmooth_rosenbrock():
+    """f = 8 |x1^2 - x2| + (1 - x1)^2 (nonsmooth along the parabola; Lewis & Overton's
+    example): the minimum is (1, 1), f = 0. f is reached to 1e-8; along the valley f grows
+    as (1 - x1)^2, so x only to its square root, 1e-4; the stationarity is small."""
+    def fg(x):
+        r = x[0] ** 2 - x[1]
+        sign = np.sign(r) if r != 0 else 1.0
+        return (8 * abs(r) + (1 - x[0]) ** 2,
+                np.array([16 * x[0] * sign - 2 * (1 - x[0]), -8 * sign]))
+    found = minimise(fg, np.array([-1.2, 1.0]), max_iter=400)
+    assert found.f <= 1e-8
+    np.testing.assert_allclose(found.x, [1.0, 1.0], atol=1e-4)
+    assert found.stationarity <= 1e-3
+
+
+# ---- the named tuning problems, rebuilt as a user would from their exports ---------------
+
+def test_p66_as_a_tuning_problem_is_the_min_spectral_radius_answer():
+    """p66-tune reaches the triple-root limit of p66-min-spectral-radius (the same Schur-Cohn
+    route), and says how far it improved on the start (Table 1's 0.838 at 0.4, 0.2)."""
+    _, tuned = solved("p66-tune")
+    _, seed = solved("p66-min-spectral-radius")
+    assert tuned.status == "optimal" and tuned.kind == "tune"
+    assert tuned.objective["limit"] == pytest.approx(seed.objective["limit"], rel=1e-12)
+    assert tuned.gains["lag_over_taurod"] == pytest.approx(seed.gains["lag_over_taurod"],
+                                                           rel=1e-12)
+    row = tuned.tables["goals"]["rows"][1]
+    assert row[-1] is True and row[5] > 0.8 > 0.2 > row[6]
+
+
+def test_p66_robust_tuning_is_the_robust_redesign():
+    _, tuned = solved("p66-robust-tune")
+    _, seed = solved("p66-robust-redesign")
+    assert tuned.status == "optimal"
+    assert tuned.objective["value"] == pytest.approx(seed.objective["value"], rel=1e-12)
+
+
+def test_pid_export_rebuilt_with_python_control_gives_the_reported_goals():
+    """From pid-four-lags-tune's JSON export alone: C(s) from kp, ki, kd, tf, closed with
+    python-control around 1/(s+1)^4; the H2 norm of the filtered load response
+    (control.norm) is the reported objective and Ms (a 200000-point grid) <= 1.4 (both to
+    1e-6: the grid's resolution of a smooth peak)."""
+    from redesign.export import render
+
+    _, result = solved("pid-four-lags-tune")
+    assert result.status == "optimal"
+    g = json.loads(render(result.to_dict(), "json"))["gains"]
+    s = control.tf("s")
+    P = 1 / (s + 1) ** 4
+    C = g["kp"] + g["ki"] / s + g["kd"] * s / (g["tf"] * s + 1)
+    S = control.feedback(1, P * C)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        h2 = control.norm(control.minreal(P * S * 0.01 / (s + 0.01), verbose=False), p=2)
+    w = np.logspace(-3, 2, 200000)
+    ms = np.abs(S(1j * w)).max()
+    assert h2 == pytest.approx(result.objective["value"], rel=1e-6)
+    assert ms <= 1.4 * (1 + 1e-6)
+    assert ms == pytest.approx(1.4, rel=1e-5)  # active
+
+
+def test_multi_model_pi_is_the_closed_form_vertex():
+    """dc-motor-multi-model-tune: on the J = 0.5 plant a real pole at -1 and a pair of
+    damping 0.5 fix kp = 9.6, ki = 10 (the characteristic polynomial (s + 1)(s^2 + 20 s +
+    400), solved by hand); the optimum is that vertex, every hard goal holding on all
+    three plants (poles by numpy from the exported gains)."""
+    _, result = solved("dc-motor-multi-model-tune")
+    assert result.status == "optimal"
+    assert result.gains["kp"] == pytest.approx(9.6, rel=1e-7)
+    assert result.gains["ki"] == pytest.approx(10.0, rel=1e-7)
+    for J in (1.0, 0.5, 2.0):
+        A = np.array([[-0.5 / J, 2 / J, 0], [-4 - 10 * result.gains["kp"], -20,
+                                             10 * result.gains["ki"]], [-1, 0, 0]])
+        poles = np.linalg.eigvals(A)
+        assert poles.real.max() <= -1 + 1e-7
+        assert (-poles.real / np.abs(poles)).min() >= 0.5 - 1e-7
+
+
+def test_helicopter_static_feedback_export_gives_the_norm():
+    """he1-static-hinf-tune: K from the export, closed with StateSpace.lft on the HE1 model;
+    the H-infinity norm on a 200000-point grid is the reported objective (1e-7)."""
+    problem, result = solved("he1-static-hinf-tune")
+    assert result.status == "optimal"
+    K = np.array(result.gains["K"])
+    m = problem.model_params
+    P = control.ss(m["A"], m["B"], m["C"], m["D"])
+    # the tuned channels: w = (d1, d2, n), u = (u1, u2); z = (x2, x3, x4, u1, u2), y
+    order_in = [0, 1, 4, 2, 3]
+    order_out = [1, 2, 3, 4, 5, 6]
+    P = control.ss(P.A, P.B[:, order_in], P.C[order_out], P.D[np.ix_(order_out, order_in)])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        T = P.lft(control.ss([], [], [], K), nu=2, ny=1)
+    w = np.logspace(-3, 3, 200000)
+    peak = np.linalg.svd(np.moveaxis(T(1j * w), -1, 0), compute_uv=False)[:, 0].max()
+    assert peak == pytest.approx(result.objective["value"], rel=1e-7)
+
+
+def test_a_search_cut_short_is_not_called_optimal():
+    """With one BFGS iteration per start the search stops short: the starts disagree, or the
+    verification's neighbourhood or Nelder-Mead finds better, and the status is feasible."""
+    from redesign.api import load, solve
+
+    result = solve(load("he1-static-hinf-tune", {"design.max_iterations": 1,
+                                                 "design.starts": 1}))
+    assert result.status == "feasible"
+    failed = [c["name"] for c in result.verification if not c["passed"]]
+    assert failed and all("hard goal" not in name for name in failed)
+
+
+BAD = [
+    ({"design.goals": [{"type": "spectral-radius"}]}, "design.goals[0].type",
+     "spectral-radius is for discrete loops"),
+    ({"design.controller.tunables.kp": {"start": 99.0, "range": [0, 10]}},
+     "design.controller.tunables.kp.start", "outside the range"),
+    ({"design.controller.tunables.kx": 1.0}, "design.controller.tunables.kx", "must be one of"),
+    ({"design.goals": [{"type": "hinf", "from": ["yp"]}]}, "design.goals[0].from[0]",
+     "must be one of"),
+    ({"design.goals": [{"type": "damping"}]}, "design.goals[0].min", "missing"),
+    ({"design.goals": [{"type": "hinf", "max": 1.0}]}, "design.goals[0].max",
+     "not a key of a hinf goal"),
+    ({"design.controller.structure": "pdi"}, "design.controller.structure", "must be one of"),
+]
+
+
+@pytest.mark.parametrize("overrides,key,cause", BAD)
+def test_bad_tuning_input_names_the_field(overrides, key, cause):
+    from redesign.api import load
+    from redesign.errors import ProblemFileError
+
+    with pytest.raises(ProblemFileError) as info:
+        load("pid-four-lags-tune", overrides)
+    assert key in str(info.value) and cause in str(info.value)
+
+
+def test_tune_without_signals_is_refused(tmp_path):
+    from redesign.api import load
+    from redesign.errors import ProblemFileError
+
+    text = (tmp_path / "x.toml")
+    from redesign.problems import problems_dir
+
+    source = (problems_dir() / "pid-four-lags-tune.toml").read_text()
+    start = source.index("[model.signals]")
+    end = source.index("[design.controller]")
+    text = tmp_path / "pid-four-lags-tune.toml"
+    text.write_text(source[:start] + source[end:])
+    with pytest.raises(ProblemFileError, match="model.signals"):
+        load(str(text))
