@@ -251,8 +251,7 @@ def test_helicopter_static_feedback_export_gives_the_norm():
     P = control.ss(m["A"], m["B"], m["C"], m["D"])
     # the tuned channels: w = (d1, d2, n), u = (u1, u2); z = (x2, x3, x4, u1, u2), y
     order_in = [0, 1, 4, 2, 3]
-    order_out = [1, 2, 3, 4, 5, 6]
-    P = control.ss(P.A, P.B[:, order_in], P.C[order_out], P.D[np.ix_(order_out, order_in)])
+    P = control.ss(P.A, P.B[:, order_in], P.C, P.D[:, order_in])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         T = P.lft(control.ss([], [], [], K), nu=2, ny=1)
@@ -312,3 +311,30 @@ def test_tune_without_signals_is_refused(tmp_path):
     text.write_text(source[:start] + source[end:])
     with pytest.raises(ProblemFileError, match="model.signals"):
         load(str(text))
+
+
+def test_signals_must_partition_the_plant():
+    from redesign.api import load
+    from redesign.errors import ProblemFileError
+
+    with pytest.raises(ProblemFileError, match="in neither w nor u"):
+        load("pid-four-lags-tune", {"model.signals.w": ["d"]})
+    with pytest.raises(ProblemFileError, match="listed twice"):
+        load("pid-four-lags-tune", {"model.signals.z": ["yp", "ym", "y"]})
+
+
+def test_no_stabilising_point_is_infeasible_not_a_crash():
+    """An unstable plant whose only tunable (a gain of the wrong sign range) cannot
+    stabilise it: status infeasible, with the reason."""
+    from redesign.api import load, solve
+
+    problem = load({"name": "x", "title": "x", "kind": "tune",
+                    "model": {"name": "state-space", "A": [[1.0]], "B": [[1.0]],
+                              "C": [[-1.0]], "D": [[0.0]], "inputs": ["u"], "outputs": ["y"],
+                              "signals": {"u": ["u"], "y": ["y"]}},
+                    "design": {"controller": {"structure": "static", "tunables": {
+                        "K11": {"start": -1.0, "range": [-5.0, 0.0]}}},
+                        "goals": [{"type": "spectral-abscissa", "max": -1.0}]}})
+    result = solve(problem)
+    assert result.status == "infeasible"
+    assert "no stabilising point" in result.message

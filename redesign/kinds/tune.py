@@ -74,8 +74,17 @@ def _signals(value, model, path):
                                    "the model", path, f"model.signals.{key}")
         out[key] = [fields.string(s, f"model.signals.{key}[{i}]", path, known)
                     for i, s in enumerate(items)]
-    if set(out["w"]) & set(out["u"]):
-        raise ProblemFileError("an input cannot be both w and u", path, "model.signals")
+    for a, b, names, what in (("w", "u", inputs, "input"), ("z", "y", outputs, "output")):
+        given = out[a] + out[b]
+        twice = sorted({s for s in given if given.count(s) > 1})
+        if twice:
+            raise ProblemFileError(f"{', '.join(twice)} listed twice: w and u (z and y) "
+                                   f"partition the model's {what}s", path, "model.signals")
+        missing = [s for s in names if s not in given]
+        if missing:
+            raise ProblemFileError(f"the {what}s {', '.join(missing)} are in neither {a} nor "
+                                   f"{b}: the signals must partition the model's {what}s",
+                                   path, f"model.signals.{a}")
     return out
 
 
@@ -521,8 +530,11 @@ def _solve_nonsmooth(problem):
     except (ParameterError, np.linalg.LinAlgError) as exc:
         return Result(status="failed", message=f"the search stopped: {exc}", **base)
     if not candidates:
-        return Result(status="failed", message="no start could be made stable: every loop of "
-                      "the search stayed unstable", **base)
+        return Result(status="infeasible", message="no stabilising point found: from every "
+                      "start the search for a stable loop in the tunables' box failed (the "
+                      "search is local: this is not a proof)",
+                      verification=[check("a stabilising point was found", False, None,
+                                          "none from any start")], **base)
     best = candidates[0]
     rounds = []
     if d["uncertain"]:  # exchange: add the worst plant of the box until none is worse
