@@ -101,6 +101,7 @@ SOLVE_BASES = {
     "lst-limit-cycle-discrete": ["design.continuation=[]",
                                  "design.curves={n_phi=[3, 4], phi_points=2, n_zero=[10, 11]}"],
     "lst-sampling-period": ["design.simulate=false", "design.n_max=4", "design.phi_points=1"],
+    "he1-static-hinf-tune": ["design.starts=1", "design.max_iterations=30"],
     "lst-simulate": ["design.cases=[{label = 'a', G = [5758.35, 1371.02, 0, 0], t_end = 1.0}]",
                      "design.plot=['a']"],
 }

@@ -338,3 +338,28 @@ def test_no_stabilising_point_is_infeasible_not_a_crash():
     result = solve(problem)
     assert result.status == "infeasible"
     assert "no stabilising point" in result.message
+
+
+def test_uncertain_parameter_box_by_scenario_exchange():
+    """The inertia of dc-motor-multi-model-tune as an uncertain parameter J in [0.5, 2]
+    of one parametric plant: the exchange ends at the same vertex (kp 9.6, ki 10, the
+    J = 0.5 corner the worst), confirmed on the grid of the box."""
+    from redesign.api import load, solve
+
+    problem = load({"name": "x", "title": "x", "kind": "tune", "model": {
+        "name": "state-space", "A": [["-0.5/J", "2/J"], [-4.0, -20.0]],
+        "B": [["-1/J", 0.0], [0.0, 10.0]], "C": [[1.0, 0.0], [-1.0, 0.0]],
+        "D": [[0.0, 0.0], [0.0, 0.0]], "inputs": ["TL", "V"], "outputs": ["speed", "e"],
+        "parameters": {"J": {"default": 1.0, "range": [0.1, 10]}},
+        "signals": {"w": ["TL"], "u": ["V"], "z": ["speed"], "y": ["e"]}},
+        "design": {"controller": {"structure": "pid", "tunables": {
+            "kp": {"start": 1.0, "range": [0, 50]}, "ki": {"start": 1.0, "range": [0, 200]}}},
+            "goals": [{"type": "hinf", "from": ["TL"], "to": ["speed"]},
+                      {"type": "spectral-abscissa", "max": -1.0, "hard": True},
+                      {"type": "damping", "min": 0.5, "hard": True}],
+            "uncertain": {"J": [0.5, 2.0]}, "starts": 1, "grid": 5}})
+    result = solve(problem)
+    assert result.status == "optimal"
+    assert result.gains["kp"] == pytest.approx(9.6, rel=1e-7)
+    assert result.gains["ki"] == pytest.approx(10.0, rel=1e-7)
+    assert any("uncertain box" in c["name"] and c["passed"] for c in result.verification)

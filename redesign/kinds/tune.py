@@ -716,8 +716,8 @@ def _verify(problem, tp, x, candidates, scenarios):
                         "LAPACK vs 40-digit mpmath; margins: ours vs control.stability_margins)",
                         worst_route <= ROUTE_TOL, worst_route,
                         detail_route or f"largest relative gap {worst_route:.1e}"))
-    for goal in {id(g): g for g, _, _ in values if g.hard}.values():
-        worst = max(v for g, _, v in values if g is goal)
+    for goal in {(g.label, g.type): g for g, _, _ in values if g.hard}.values():
+        worst = max(v for g, _, v in values if (g.label, g.type) == (goal.label, goal.type))
         checks.append(check(f"hard goal {goal.label or goal.type} holds on every model",
                             worst <= 1.0 + HARD_TOL, worst,
                             f"{goal.label or goal.type}: normalised {worst:.8g} (<= 1)"))
