@@ -363,3 +363,29 @@ def test_uncertain_parameter_box_by_scenario_exchange():
     assert result.gains["kp"] == pytest.approx(9.6, rel=1e-7)
     assert result.gains["ki"] == pytest.approx(10.0, rel=1e-7)
     assert any("uncertain box" in c["name"] and c["passed"] for c in result.verification)
+
+
+def test_a_discrete_pi_on_the_sampled_plant_is_python_controls_loop():
+    """With T = 0.02 s the PI of dc-motor-multi-model-tune is discretised by Tustin and the
+    plants sampled by a ZOH; the tuned loop's spectral radius on the J = 0.5 plant equals
+    that of python-control's c2d (zoh) plant closed by c2d (tustin) of the exported PI
+    (1e-9), and the hard radius goal 0.98 holds."""
+    from redesign.api import load, solve, tuned_controller
+
+    problem = load("dc-motor-multi-model-tune", {
+        "design.controller.T": 0.02, "design.starts": 1, "design.goals": [
+            {"type": "hinf", "from": ["TL"], "to": ["speed"]},
+            {"type": "spectral-radius", "max": 0.98, "hard": True}]})
+    result = solve(problem)
+    assert result.status == "optimal"
+    assert tuned_controller(result).dt == 0.02
+    A, B, C = np.array([[-1.0, 4], [-4, -20]]), np.array([[-2.0, 0], [0, 10]]), \
+        np.array([[1.0, 0], [-1, 0]])
+    plant = control.c2d(control.ss(A, B, C, np.zeros((2, 2))), 0.02, "zoh")
+    pi = control.c2d(control.tf([result.gains["kp"], result.gains["ki"]], [1, 0]), 0.02,
+                     "tustin")
+    loop = plant.lft(control.ss(pi), nu=1, ny=1)
+    rho = np.abs(loop.poles()).max()
+    rows = {(r[0], r[1]): r for r in result.tables["goals"]["rows"]}
+    assert rho == pytest.approx(rows[("spectral-radius", 1)][6] * 0.98, rel=1e-9)
+    assert rho <= 0.98 * (1 + 1e-6)

@@ -815,6 +815,21 @@ def figure_data(problem, result):
             out["sigma"].append({"label": goal.label, "model": m, "omega": omega,
                                  "start": curves[0], "optimum": curves[1],
                                  "target": goal.target})
+    out["loops"] = []
+    for m in range(tp.models):
+        for goal in tp.goals_of(m):
+            if goal.type != "margins" or m:
+                continue
+            from ..design.tuning.loop import loop_at_input
+
+            omega = None
+            for label, point in (("start", x0), ("optimum", x)):
+                L = loop_at_input(tp.plants[m], *tp.structure.matrices(point), goal.loop)
+                omega = grid(L[0], d["dt"]) if omega is None else omega
+                response = frequency_response(*L, omega, d["dt"])[:, 0, 0]
+                out["loops"].append({"label": f"{goal.label}: {label}", "omega": omega,
+                                     "L": response, "optimum": label == "optimum",
+                                     "margins": tp.margins_of(m)(point, goal)})
     radius = [g["target"] for g in d["goals"] if g["type"] == "spectral-radius"]
     out["radius"] = result.objective["value"] if radius else None
     return out

@@ -1,9 +1,10 @@
 """Figure of a tuning result: every goal before and after, and the loops they judge.
 
 Left: each goal's normalised value (1 = its target just met) at the start and at the
-optimum, on every model. Right: the largest singular value over frequency of each
+optimum, on every model. Middle: the largest singular value over frequency of each
 H-infinity goal's channel (start dashed, optimum solid), or, without one, the closed-loop
-poles in the s- or z-plane with the region the spectral goals ask for.
+poles in the s- or z-plane. Right, with a margins goal: the loop broken at its input on
+the first plant, |L| and its phase, with the margins of start and optimum.
 """
 
 import numpy as np
@@ -15,7 +16,11 @@ def plot_tune(problem, result, plt):
     from ..problems.registry import figure_data
 
     data = figure_data(problem, result)
-    fig, (ax, right) = plt.subplots(1, 2, figsize=(12, 4.8))
+    if data["loops"]:
+        fig, (ax, right, bode) = plt.subplots(1, 3, figsize=(17, 4.8))
+        _margins_panel(bode, data["loops"])
+    else:
+        fig, (ax, right) = plt.subplots(1, 2, figsize=(12, 4.8))
     rows = data["goals"]
     labels = [f"{r['label']} (model {r['model']})" if data["models"] > 1 else r["label"]
               for r in rows]
@@ -65,3 +70,24 @@ def plot_tune(problem, result, plt):
     fig.suptitle(problem.title, fontsize=10)
     fig.tight_layout()
     return fig
+
+
+def _margins_panel(ax, loops):
+    """|L(j w)| (solid) and its phase (dotted, right axis) at the start and the optimum."""
+    phase_ax = ax.twinx()
+    for k, loop in enumerate(loops):
+        colour = "C0" if loop["optimum"] else "0.6"
+        gm, pm = loop["margins"]
+        text = f"{loop['label']} (GM {gm:.3g} dB, PM {pm:.3g} deg)"
+        ax.loglog(loop["omega"], np.abs(loop["L"]), color=colour, lw=1.4, label=text)
+        phase_ax.semilogx(loop["omega"], np.degrees(np.unwrap(np.angle(loop["L"]))),
+                          ":", color=colour, lw=1.0)
+    ax.axhline(1.0, color="k", lw=0.6)
+    phase_ax.axhline(-180.0, color="k", lw=0.6, ls="--")
+    ax.set_xlabel("ω, rad/s")
+    ax.set_ylabel("|L| (solid)")
+    phase_ax.set_ylabel("phase of L, deg (dotted)")
+    ax.set_title("loop broken at the margins goal's input", fontsize=9)
+    ax.legend(fontsize=7, loc="lower left")
+    ax.grid(alpha=0.3, which="both")
+
