@@ -389,3 +389,32 @@ def test_a_discrete_pi_on_the_sampled_plant_is_python_controls_loop():
     rows = {(r[0], r[1]): r for r in result.tables["goals"]["rows"]}
     assert rho == pytest.approx(rows[("spectral-radius", 1)][6] * 0.98, rel=1e-9)
     assert rho <= 0.98 * (1 + 1e-6)
+
+
+def test_a_plant_built_by_control_interconnect():
+    """A generalised plant assembled from blocks by control.interconnect (a servo, a
+    summing junction adding the load d to the command u, a sign block for y = -position),
+    its external signals named: redesign.tune reads the names and tunes a PI; the tuned
+    loop's peak from d to position (python-control on a grid) is the objective (1e-6)."""
+    import redesign
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        P = control.ss([[0, 1], [-4, -4]], [[0], [4]], [[1, 0]], [[0]], inputs=["v"],
+                       outputs=["position"], name="P")
+        junction = control.summing_junction(inputs=["u", "d"], output="v", name="junction")
+        sign = control.ss([], [], [], [[-1.0]], inputs=["position"], outputs=["y"],
+                          name="sign")
+        plant = control.interconnect([P, junction, sign], inplist=["d", "u"],
+                                     outlist=["position", "y"], inputs=["d", "u"],
+                                     outputs=["position", "y"])
+    problem, result = redesign.tune(
+        plant, {"w": ["d"], "u": ["u"], "z": ["position"], "y": ["y"]},
+        {"structure": "pid", "tunables": {"kp": {"start": 0.5, "range": [0, 20]},
+                                          "ki": {"start": 0.5, "range": [0, 20]}}},
+        [{"type": "hinf", "from": ["d"], "to": ["position"]},
+         {"type": "spectral-abscissa", "max": -0.5, "hard": True}], starts=1)
+    assert result.status == "optimal"
+    loop = redesign.tuned_loop(problem, result)
+    peak = np.abs(loop(1j * np.logspace(-2, 2, 40000))).max()
+    assert peak == pytest.approx(result.objective["value"], rel=1e-6)
