@@ -91,13 +91,16 @@ def _level_crossings(A, B, C, D, gamma):
     from scipy.linalg import eigvals
 
     n, m, p = A.shape[0], B.shape[1], C.shape[0]
-    M = np.block([[A, np.zeros((n, n)), B, np.zeros((n, p))],
-                  [np.zeros((n, n)), -A.T, np.zeros((n, m)), -C.T],
-                  [C, np.zeros((p, n)), D, -gamma * np.eye(p)],
-                  [np.zeros((m, n)), B.T, -gamma * np.eye(m), D.T]])
+    M = np.zeros((2 * n + p + m, 2 * n + p + m))
+    M[:n, :n], M[:n, 2 * n:2 * n + m] = A, B
+    M[n:2 * n, n:2 * n], M[n:2 * n, 2 * n + m:] = -A.T, -C.T
+    M[2 * n:2 * n + p, :n], M[2 * n:2 * n + p, 2 * n:2 * n + m] = C, D
+    M[2 * n:2 * n + p, 2 * n + m:] = -gamma * np.eye(p)
+    M[2 * n + p:, n:2 * n], M[2 * n + p:, 2 * n:2 * n + m] = B.T, -gamma * np.eye(m)
+    M[2 * n + p:, 2 * n + m:] = D.T
     N = np.zeros_like(M)
     N[:2 * n, :2 * n] = np.eye(2 * n)
-    alpha, beta = eigvals(M, N, homogeneous_eigvals=True)
+    alpha, beta = eigvals(M, N, homogeneous_eigvals=True, check_finite=False)
     finite = np.abs(beta) > 1e-12 * np.maximum(np.abs(alpha), 1.0)
     return alpha[finite] / beta[finite]
 
@@ -130,12 +133,10 @@ def hinf_norm(A, B, C, D=None, dt=None, tol=HINF_TOL, max_iter=100, omega_hint=N
         return value, float(2.0 * np.arctan(w) / dt)
     if A.shape[0] == 0:
         return float(np.linalg.norm(D, 2)), 0.0
-    # lower bound: the gains at 0, infinity, at every pole's modulus and on a coarse log
-    # grid across them
+    # lower bound: the gains at 0, infinity and at every pole's modulus (any lower bound
+    # serves: the level iteration finds every crossing above it)
     mods = np.abs(poles[np.abs(poles) > 0])
     candidates = [0.0, *mods.tolist()]
-    if mods.size:
-        candidates += np.geomspace(mods.min() / 10.0, mods.max() * 10.0, 16).tolist()
     if omega_hint is not None and np.isfinite(omega_hint) and omega_hint >= 0:
         candidates.append(float(omega_hint))
     sig = np.linalg.svd(frequency_response(A, B, C, D, candidates), compute_uv=False)[:, 0]

@@ -111,7 +111,7 @@ class LoopPoint:
         if self._eig is None:
             from scipy.linalg import eig
 
-            w, vl, vr = eig(self.A, left=True, right=True)
+            w, vl, vr = eig(self.A, left=True, right=True, check_finite=False)
             self._eig = (w, vl, vr)
         return self._eig
 
