@@ -658,7 +658,7 @@ def _verify(problem, tp, x, candidates, scenarios):
     from scipy.optimize import minimize
 
     from ..design.tuning import verify as second
-    from ..design.tuning.goals import channels, poles_damping
+    from ..design.tuning.goals import channel, poles_damping
     from ..design.tuning.loop import loop_at_input
 
     d = problem.design
@@ -681,16 +681,12 @@ def _verify(problem, tp, x, candidates, scenarios):
             elif goal.type in ("hinf", "h2"):
                 from ..analysis.norms import hinf_norm
 
-                class _P:
-                    pass
-                pt = _P()
-                pt.A, pt.B, pt.C, pt.D = A, B, C, D
-                channel = channels(pt, goal)
+                matrices = channel(A, B, C, D, goal)
                 if goal.type == "hinf":
-                    ours = hinf_norm(*channel, dt=dt)[0]
-                    theirs = second.hinf_by_grid(*channel, dt)[0]
+                    ours = hinf_norm(*matrices, dt=dt)[0]
+                    theirs = second.hinf_by_grid(*matrices, dt)[0]
                 else:
-                    ours, theirs = second.h2_routes(*channel, dt)
+                    ours, theirs = second.h2_routes(*matrices, dt)
             else:
                 L = loop_at_input(tp.plants[m], *tp.structure.matrices(x), goal.loop)
                 ours = tp.margins_of(m)(x, goal)
@@ -781,6 +777,7 @@ def figure_data(problem, result):
     """What the figure draws: the goal table as dicts, and per H-infinity goal the largest
     singular value over frequency at the start and at the optimum (else the poles)."""
     from ..analysis.norms import frequency_response
+    from ..design.tuning.goals import channel
     from ..design.tuning.margins import grid
 
     d = problem.design
@@ -805,12 +802,8 @@ def figure_data(problem, result):
                 continue
             omega = grid(at_best[0], d["dt"])
             curves = []
-            for A, B, C, D in (at_start, at_best):
-                ch_B = B[:, goal.inputs] if goal.inputs else B
-                ch_C = C[goal.outputs] if goal.outputs else C
-                ch_D = D[np.ix_(goal.outputs or range(D.shape[0]), goal.inputs or
-                                range(D.shape[1]))]
-                G = frequency_response(A, ch_B, ch_C, ch_D, omega, d["dt"])
+            for matrices in (at_start, at_best):
+                G = frequency_response(*channel(*matrices, goal), omega, d["dt"])
                 curves.append(np.linalg.svd(G, compute_uv=False)[:, 0])
             out["sigma"].append({"label": goal.label, "model": m, "omega": omega,
                                  "start": curves[0], "optimum": curves[1],

@@ -125,13 +125,18 @@ class LoopPoint:
         return np.array([np.vdot(l, dA @ r) / den for dA, _, _, _ in self.derivatives()])
 
 
+def channel(A, B, C, D, goal):
+    """(A, B, C, D) of the goal's channel from its w to its z, of a closed loop from all w
+    to all z."""
+    B_ = B[:, goal.inputs] if goal.inputs else B
+    C_ = C[goal.outputs] if goal.outputs else C
+    D_ = D[np.ix_(goal.outputs or range(D.shape[0]), goal.inputs or range(D.shape[1]))]
+    return A, B_, C_, D_
+
+
 def channels(point, goal):
-    """(A, B, C, D) of the goal's channel from its w to its z."""
-    B = point.B[:, goal.inputs] if goal.inputs else point.B
-    C = point.C[goal.outputs] if goal.outputs else point.C
-    D = point.D[np.ix_(goal.outputs or range(point.D.shape[0]),
-                       goal.inputs or range(point.D.shape[1]))]
-    return point.A, B, C, D
+    """(A, B, C, D) of the goal's channel at a :class:`LoopPoint`."""
+    return channel(point.A, point.B, point.C, point.D, goal)
 
 
 def measure(goal, point, margins_of=None):
@@ -218,9 +223,7 @@ def _hinf_gradient(point, goal, omega):
     u, v = U[:, 0], Vh[0].conj()
     grad = []
     for dA, dB, dC, dD in point.derivatives():
-        dB = dB[:, goal.inputs] if goal.inputs else dB
-        dC = dC[goal.outputs] if goal.outputs else dC
-        dD = dD[np.ix_(goal.outputs or range(dD.shape[0]), goal.inputs or range(dD.shape[1]))]
+        dA, dB, dC, dD = channel(dA, dB, dC, dD, goal)
         dG = dD if R is None else dC @ R @ B + C @ R @ dA @ R @ B + C @ R @ dB + dD
         grad.append(float(np.real(np.vdot(u, dG @ v))))
     return np.array(grad)
@@ -248,9 +251,7 @@ def _h2_and_gradient(point, goal):
     J = np.sqrt(max(J2, 0.0))
     grad = []
     for dA, dB, dC, dD in point.derivatives():
-        dB = dB[:, goal.inputs] if goal.inputs else dB
-        dC = dC[goal.outputs] if goal.outputs else dC
-        dD = dD[np.ix_(goal.outputs or range(dD.shape[0]), goal.inputs or range(dD.shape[1]))]
+        dA, dB, dC, dD = channel(dA, dB, dC, dD, goal)
         if discrete:
             forcing = dA @ P @ A.T + A @ P @ dA.T + dB @ B.T + B @ dB.T
             dJ2 = 2 * np.trace(dC @ P @ C.T) + np.trace(Q @ forcing) + 2 * np.trace(dD @ D.T)
