@@ -202,13 +202,12 @@ def tune(plant: control.StateSpace | control.TransferFunction | tuple[Any, ...],
         :func:`tuned_controller` and :func:`tuned_loop` rebuild them as systems.
     """
     from .problems.loader import problem_from_dict
-    from .problems.plant import plain
+    from .problems.plant import problem_table
 
-    table = model_table(plant)
-    table["signals"] = {k: list(v) for k, v in signals.items()}
-    data = {"name": name, "title": title or "tuning of a user's plant", "kind": "tune",
-            "model": table, "design": plain({"controller": dict(controller),
-                                             "goals": [dict(g) for g in goals], **design})}
+    data = problem_table("tune", plant, {"controller": dict(controller),
+                                         "goals": [dict(g) for g in goals], **design},
+                         name, title or "tuning of a user's plant")
+    data["model"]["signals"] = {k: list(v) for k, v in signals.items()}
     if models:
         data["models"] = [model_table(m) for m in models]
     problem = problem_from_dict(data)

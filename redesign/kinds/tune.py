@@ -319,15 +319,15 @@ def _goal(item, i, signals, parametric, dt, models, path):
 
 def validate_design(design, model, params, path, extras=None):
     """Check the ``[design]`` table (and [model.signals], [[models]]); return it
-    validated, with the structure built."""
+    validated (:func:`build_structure` makes the controller of its ``controller``)."""
     from ..models import get_model
 
     extras = extras or {}
     fields.no_unknown(design, KEYS, "design", path)
     parametric = fields.table(design.get("controller"), "design.controller",
                               path).get("structure") == "parameters"
-    signals = None if parametric and extras.get("signals") is None else \
-        _signals(extras.get("signals"), model, path) if extras.get("signals") is not None else None
+    signals = None if extras.get("signals") is None else \
+        _signals(extras["signals"], model, path)
     controller = _controller(design.get("controller"), model, params, signals, path)
     points = [params]
     for i, item in enumerate(extras.get("models") or []):
@@ -369,7 +369,6 @@ def validate_design(design, model, params, path, extras=None):
 
         uncertain = uncertainty_box(fields.table(design["uncertain"], "design.uncertain", path),
                                     model, params, path, list(controller["free"]))
-        uncertain = {k: v for k, v in uncertain.items()}
         if not uncertain:
             raise ProblemFileError("lists no parameter", path, "design.uncertain")
         if len(points) > 1:
@@ -518,7 +517,7 @@ def _worst_scenario(problem, x, per_axis):
 
 
 def _solve_nonsmooth(problem):
-    from ..design.tuning.nonsmooth import min_norm_in_hull, sampled_gradients
+    from ..design.tuning.nonsmooth import stationarity as measured_stationarity
 
     d = problem.design
     base = result_base(problem, KIND)
@@ -551,8 +550,8 @@ def _solve_nonsmooth(problem):
     x = best.x
     checks, values, better = _verify(problem, tp, x, candidates, scenarios)
     rng = np.random.default_rng(d["seed"] + 1)
-    G = sampled_gradients(tp.scaled(x), np.zeros(x.size), 1e-6, 2 * x.size, rng)
-    stationarity = float(np.linalg.norm(min_norm_in_hull(G)[0])) if len(G) else float("nan")
+    stationarity, _, count = measured_stationarity(tp.scaled(x), np.zeros(x.size), 1e-6, rng)
+    stationarity = stationarity if count else float("nan")
     hard_ok = all(c["passed"] for c in checks if c["name"].startswith("hard goal"))
     if hard_ok and all(c["passed"] for c in checks):
         status, message = "optimal", ""
@@ -608,8 +607,10 @@ def _solve_nonsmooth(problem):
 
 
 def _objective_of(values):
-    soft = [v for (g, _, v) in values if not g.hard and g.label != "stable"]
-    hard = [v for (g, _, v) in values if g.hard and g.label != "stable"]
+    """The largest soft goal (else hard goal) of [(goal, model, n)], the implicit
+    stability aside."""
+    soft = [v for (g, _, v) in values if not g.hard and not g.implicit]
+    hard = [v for (g, _, v) in values if g.hard and not g.implicit]
     return float(max(soft)) if soft else float(max(hard)) if hard else float("nan")
 
 
@@ -652,14 +653,15 @@ def _controller_tf(Ak, Bk, Ck, Dk, dt):
 
 
 def _verify(problem, tp, x, candidates, scenarios):
-    """The checks of the tuned x: every goal by a second route, every hard goal, fresh
-    starts, a sampled neighbourhood and Nelder-Mead; returns (checks, [(goal, model,
-    n)] by the second routes, a better point or None)."""
+    """The checks of the tuned x: every goal by a second route, every hard goal, the
+    search's starts agreeing, a sampled neighbourhood and Nelder-Mead; returns (checks,
+    [(goal, model, n)] by the second routes, a better point or None)."""
     from scipy.optimize import minimize
 
     from ..design.tuning import verify as second
-    from ..design.tuning.goals import channel, poles_damping
+    from ..design.tuning.goals import SPECTRAL, channel, spectral_measure
     from ..design.tuning.loop import loop_at_input
+    from ..design.tuning.nonsmooth import ball_points
 
     d = problem.design
     checks, values = [], []
@@ -669,15 +671,11 @@ def _verify(problem, tp, x, candidates, scenarios):
         A, B, C, D = tp.closed(m)(x)
         dt = tp.dt(m)
         poles = np.array(second.poles_extended(A))
+        lapack = np.linalg.eigvals(A)
         for goal in tp.goals_of(m):
-            if goal.type in ("spectral-abscissa", "spectral-radius", "damping"):
-                ours = float(np.linalg.eigvals(A).real.max() if goal.type == "spectral-abscissa"
-                             else np.abs(np.linalg.eigvals(A)).max()
-                             if goal.type == "spectral-radius"
-                             else poles_damping(np.linalg.eigvals(A), dt).min())
-                theirs = float(poles.real.max() if goal.type == "spectral-abscissa" else
-                               np.abs(poles).max() if goal.type == "spectral-radius" else
-                               poles_damping(poles, dt).min())
+            if goal.type in SPECTRAL:
+                ours = spectral_measure(goal.type, lapack, dt)
+                theirs = spectral_measure(goal.type, poles, dt)
             elif goal.type in ("hinf", "h2"):
                 from ..analysis.norms import hinf_norm
 
@@ -728,18 +726,14 @@ def _verify(problem, tp, x, candidates, scenarios):
                         len(agree) >= 2 and not lower, len(agree),
                         f"{len(agree)} reach {f_star:.8g}: " +
                         ", ".join(c.start for c in agree)))
-    samples = []
-    for radius in (1e-4, 1e-3, 1e-2):
-        for _ in range(30):
-            v = rng.standard_normal(x.size)
-            v *= radius * rng.random() ** (1.0 / x.size) / np.linalg.norm(v)
-            samples.append(x + v * tp.scale)
+    samples = [p for radius in (1e-4, 1e-3, 1e-2)
+               for p in ball_points(x, radius, 30, rng, tp.scale)]
     sampled = np.array([tp.objective(p, False)[0] for p in samples])
     k = int(np.argmin(sampled))
     checks.append(check("90 points sampled around the optimum (radii 1e-4, 1e-3, 1e-2 of "
                         "each tunable's scale) are none better", sampled[k] >= f_star - tol,
                         float(sampled[k]), f"best sampled {sampled[k]:.8g} vs {f_star:.8g}"))
-    if sampled[k] < f_star - tol and better is None:
+    if sampled[k] < f_star - tol:
         better = samples[k].tolist()
     res = minimize(lambda v: tp.objective(v, False)[0], x, method="Nelder-Mead",
                    options={"xatol": 1e-10, "fatol": 1e-14, "maxiter": 100 * x.size})
@@ -760,17 +754,6 @@ def _verify(problem, tp, x, candidates, scenarios):
 def _capped(v):
     """A margin as a finite number: beyond 200 (dB or deg) it is effectively infinite."""
     return min(abs(v), 200.0) if np.isfinite(v) else 200.0
-
-
-class TuneKind(KindBase):
-    """``tune``: structured tuning (see the module notes)."""
-
-    KIND = KIND
-    #: [model.signals] and [[models]] are given to :func:`validate_design`.
-    EXTRA_INPUTS = ("signals", "models")
-    VERIFIED_STATUSES = ("optimal",)
-    validate_design = staticmethod(validate_design)
-    solve = staticmethod(solve)
 
 
 def figure_data(problem, result):
@@ -828,4 +811,13 @@ def figure_data(problem, result):
     return out
 
 
-TuneKind.figure_data = staticmethod(figure_data)
+class TuneKind(KindBase):
+    """``tune``: structured tuning (see the module notes)."""
+
+    KIND = KIND
+    #: [model.signals] and [[models]] are given to :func:`validate_design`.
+    EXTRA_INPUTS = ("signals", "models")
+    VERIFIED_STATUSES = ("optimal",)
+    validate_design = staticmethod(validate_design)
+    solve = staticmethod(solve)
+    figure_data = staticmethod(figure_data)

@@ -15,6 +15,20 @@ def axes_z(ax, radius=None):
     ax.set_ylabel("Im z")
 
 
+def pole_axes(ax, discrete, radius=None, legend_size=8):
+    """Finish a pole plot: the unit circle (and |z| = radius) of the z-plane, or the
+    imaginary axis of the s-plane; title, legend and grid."""
+    if discrete:
+        axes_z(ax, radius)
+    else:
+        ax.axvline(0.0, color="k", lw=0.5)
+        ax.set_xlabel("Re s")
+        ax.set_ylabel("Im s")
+    ax.set_title("closed-loop poles", fontsize=9)
+    ax.legend(fontsize=legend_size)
+    ax.grid(alpha=0.3)
+
+
 def locus_roots(model, params, variable, values):
     from ..analysis.stability import polynomial_roots
 

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from .common import axes_z
+from .common import pole_axes
 
 
 def plot_dynamic(problem, result, plt):
@@ -28,16 +28,9 @@ def plot_dynamic(problem, result, plt):
         p = np.asarray(result.closed_loop[key], complex)
         ax.plot(p.real, p.imag, marker, ms=9 if marker != "o" else 10,
                 mfc="none", label=label)
-    if dt is not None:
-        axes_z(ax)
-    else:
-        ax.axvline(0, color="k", lw=0.5)
+    if dt is None:
         ax.set_xscale("symlog", linthresh=10)
-    ax.set_xlabel("Re")
-    ax.set_ylabel("Im")
-    ax.set_title("closed-loop poles", fontsize=9)
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
+    pole_axes(ax, dt is not None)
     fig.suptitle(problem.title, fontsize=10)
     fig.tight_layout()
     return fig

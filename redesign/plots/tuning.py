@@ -9,7 +9,7 @@ the first plant, |L| and its phase, with the margins of start and optimum.
 
 import numpy as np
 
-from .common import axes_z
+from .common import pole_axes
 
 
 def plot_tune(problem, result, plt):
@@ -57,16 +57,7 @@ def plot_tune(problem, result, plt):
                        label="start" if m == 0 else None)
             right.plot(np.real(p1), np.imag(p1), "x", color=f"C{m % 10}",
                        label=f"optimum (model {m})")
-        if data["domain"] == "z":
-            radius = data.get("radius")
-            axes_z(right, radius)
-        else:
-            right.axvline(0.0, color="k", lw=0.6)
-            right.set_xlabel("Re s")
-            right.set_ylabel("Im s")
-        right.set_title("closed-loop poles", fontsize=9)
-        right.legend(fontsize=7)
-        right.grid(alpha=0.3)
+        pole_axes(right, data["domain"] == "z", data.get("radius"), legend_size=7)
     fig.suptitle(problem.title, fontsize=10)
     fig.tight_layout()
     return fig

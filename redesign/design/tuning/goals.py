@@ -33,6 +33,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 GOAL_TYPES = ("hinf", "h2", "spectral-abscissa", "spectral-radius", "damping", "margins")
+#: The goals measured on the closed-loop poles.
+SPECTRAL = ("spectral-abscissa", "spectral-radius", "damping")
 #: Central-difference step of the closed-loop map, relative to max(1, |x_k|) (scaled).
 MATRIX_STEP = 1e-6
 
@@ -56,6 +58,8 @@ class Goal:
     #: first candidate (``omega_hint`` of :func:`redesign.analysis.norms.hinf_norm`): it
     #: only speeds the iteration, whose result does not depend on it beyond its 1e-10.
     peak: float | None = field(default=None, compare=False, repr=False)
+    #: True for the stability every loop must have, which the tuner adds itself.
+    implicit: bool = False
 
     def normalised(self, m):
         """n of a measure m (for margins, m = (gain margin dB, phase margin deg))."""
@@ -66,9 +70,13 @@ class Goal:
             return 1.0 + (m - t) / abs(t) if t != 0 else 1.0 + m
         if self.type == "damping":
             return 1.0 + (t - m) / t
-        gm, pm = m
-        return max(1.0 + (self.gain_db - min(abs(gm), 1e3)) / self.gain_db,
-                   1.0 + (self.phase_deg - min(pm, 1e3)) / self.phase_deg)
+        return max(self.margin_pieces(*m))
+
+    def margin_pieces(self, gm, pm):
+        """(n of the gain margin, n of the phase margin) of a margins goal, gm in dB and pm
+        in deg; beyond 1000 a margin counts as 1000 (no crossing: an infinite margin)."""
+        return (1.0 + (self.gain_db - min(abs(gm), 1e3)) / self.gain_db,
+                1.0 + (self.phase_deg - min(pm, 1e3)) / self.phase_deg)
 
 
 def poles_damping(poles, dt):
@@ -78,6 +86,29 @@ def poles_damping(poles, dt):
         s = np.log(np.where(s == 0, 1e-300, s)) / dt
     mod = np.abs(s)
     return np.where(mod > 0, -s.real / np.where(mod > 0, mod, 1.0), 1.0)
+
+
+def central_differences(matrices, x, scale):
+    """[(dM1, dM2, ...) per tunable] of the map x -> (M1, M2, ...) by central differences
+    of step :data:`MATRIX_STEP` relative to max(1, |x_k| / scale_k) * scale_k."""
+    out = []
+    for k in range(x.size):
+        h = MATRIX_STEP * max(1.0, abs(x[k]) / scale[k]) * scale[k]
+        up, down = x.copy(), x.copy()
+        up[k] += h
+        down[k] -= h
+        out.append([(p - m) / (2 * h) for p, m in zip(matrices(up), matrices(down))])
+    return out
+
+
+def spectral_measure(kind, poles, dt):
+    """The measure of a spectral goal from the poles: max Re s, max |z| or min damping."""
+    poles = np.asarray(poles, complex)
+    if kind == "spectral-abscissa":
+        return float(poles.real.max())
+    if kind == "spectral-radius":
+        return float(np.abs(poles).max())
+    return float(poles_damping(poles, dt).min())
 
 
 class LoopPoint:
@@ -95,15 +126,7 @@ class LoopPoint:
     def derivatives(self):
         """[(dA, dB, dC, dD) per tunable] by central differences."""
         if self._derivatives is None:
-            out = []
-            for k in range(self.x.size):
-                h = MATRIX_STEP * max(1.0, abs(self.x[k]) / self.scale[k]) * self.scale[k]
-                up, down = self.x.copy(), self.x.copy()
-                up[k] += h
-                down[k] -= h
-                plus, minus = self.closed(up), self.closed(down)
-                out.append([(p - m) / (2 * h) for p, m in zip(plus, minus)])
-            self._derivatives = out
+            self._derivatives = central_differences(self.closed, self.x, self.scale)
         return self._derivatives
 
     def eig(self):
@@ -144,13 +167,8 @@ def measure(goal, point, margins_of=None):
     margins)."""
     from ...analysis import norms
 
-    if goal.type in ("spectral-abscissa", "spectral-radius", "damping"):
-        w = point.eig()[0]
-        if goal.type == "spectral-abscissa":
-            return float(w.real.max())
-        if goal.type == "spectral-radius":
-            return float(np.abs(w).max())
-        return float(poles_damping(w, point.dt).min())
+    if goal.type in SPECTRAL:
+        return spectral_measure(goal.type, point.eig()[0], point.dt)
     if goal.type == "hinf":
         return norms.hinf_norm(*channels(point, goal), dt=point.dt)[0]
     if goal.type == "h2":
@@ -158,12 +176,17 @@ def measure(goal, point, margins_of=None):
     return margins_of(point.x, goal)
 
 
+def value(goal, point, margins_of=None):
+    """n of the goal at the point (:func:`measure`, normalised)."""
+    return goal.normalised(measure(goal, point, margins_of))
+
+
 def value_and_gradient(goal, point, margins_of=None):
     """(n, dn/dx) of the goal at the point; n = inf (gradient None) where unstable."""
     from ...analysis import norms
 
     x = point.x
-    if goal.type in ("spectral-abscissa", "spectral-radius", "damping"):
+    if goal.type in SPECTRAL:
         w = point.eig()[0]
         if goal.type == "spectral-abscissa":
             i = int(np.argmax(w.real))

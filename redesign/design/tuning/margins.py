@@ -90,15 +90,21 @@ def crossings(A, B, C, D, dt=None):
     return out
 
 
+def closest(found):
+    """(gain crossing, phase crossing) of ``found`` closest to critical (smallest |value|),
+    each None where there is none: the margins ``control.stability_margins`` reports."""
+    def pick(kind):
+        of_kind = [c for c in found if c.type == kind]
+        return min(of_kind, key=lambda c: abs(c.value)) if of_kind else None
+    return pick("gain"), pick("phase")
+
+
 def loop_margins(A, B, C, D, dt=None):
     """``(gain margin dB, phase margin deg, omega of the phase margin, omega of the gain
-    margin)`` of L: of each kind the crossing closest to critical (smallest |value|),
-    inf where there is none."""
-    found = crossings(A, B, C, D, dt)
-    gains = [c for c in found if c.type == "gain"]
-    phases = [c for c in found if c.type == "phase"]
-    g = min(gains, key=lambda c: abs(c.value)) if gains else Crossing(np.inf, np.nan, "gain")
-    p = min(phases, key=lambda c: abs(c.value)) if phases else Crossing(np.inf, np.nan, "phase")
+    margin)`` of L (:func:`closest`), inf where there is none."""
+    g, p = closest(crossings(A, B, C, D, dt))
+    g = g or Crossing(np.inf, np.nan, "gain")
+    p = p or Crossing(np.inf, np.nan, "phase")
     return g.value, p.value, p.omega, g.omega
 
 

@@ -126,21 +126,38 @@ def min_norm_in_hull(G):
     return G.T @ lam, lam
 
 
+def ball_points(x, radius, count, rng, scale=1.0):
+    """``count`` points uniform in the ball of ``radius`` around x (coordinates multiplied
+    by ``scale``)."""
+    points = []
+    for _ in range(count):
+        v = rng.standard_normal(x.size)
+        v *= radius * rng.random() ** (1.0 / x.size) / np.linalg.norm(v)
+        points.append(x + v * scale)
+    return points
+
+
 def sampled_gradients(fg, x, radius, count, rng):
     """Gradients at x and at ``count`` points uniform in the ball of ``radius`` (finite
     ones only)."""
-    n = x.size
-    points = [x]
-    for _ in range(count):
-        v = rng.standard_normal(n)
-        v *= radius * rng.random() ** (1.0 / n) / np.linalg.norm(v)
-        points.append(x + v)
+    points = [x, *ball_points(x, radius, count, rng)]
     grads = []
     for p in points:
         fp, gp = fg(p)
         if gp is not None and np.isfinite(fp):
             grads.append(gp)
     return np.array(grads)
+
+
+def stationarity(fg, x, radius, rng):
+    """Gradient sampling's measure at x: ``(||d||, d, gradients)``, d the smallest element
+    of the hull of the gradients at x and at 2 n points within ``radius`` (||d|| inf and
+    d None where none is finite)."""
+    G = sampled_gradients(fg, x, radius, 2 * x.size, rng)
+    if len(G) == 0:
+        return np.inf, None, 0
+    d, _ = min_norm_in_hull(G)
+    return float(np.linalg.norm(d)), d, len(G)
 
 
 def gradient_sampling(fg, x, f, radii=(1e-4, 1e-6), max_iter=5, seed=0,
@@ -155,12 +172,11 @@ def gradient_sampling(fg, x, f, radii=(1e-4, 1e-6), max_iter=5, seed=0,
     norm_d = np.inf
     for radius in radii:
         for _ in range(max_iter):
-            G = sampled_gradients(fg, x, radius, 2 * n, rng)
+            measured, d, count = stationarity(fg, x, radius, rng)
             evaluations += 2 * n + 1
-            if len(G) == 0:
+            if not count:
                 break
-            d, _ = min_norm_in_hull(G)
-            norm_d = float(np.linalg.norm(d))
+            norm_d = measured
             if norm_d <= tol:
                 break
             t, moved = 1.0, False

@@ -99,10 +99,6 @@ class Structure:
     #: Whether the structure is continuous and discretised by Tustin for a given T.
     DISCRETISED = True
 
-    @property
-    def order(self):
-        return self.matrices(self.start)[0].shape[0]
-
 
 def tustin(Ak, Bk, Ck, Dk, T):
     """The bilinear (Tustin) discretisation s = (2/T)(z - 1)/(z + 1) of a realisation."""
@@ -216,8 +212,9 @@ class Expressions(Structure):
 
     kind = "expressions"
     DISCRETISED = False
-    #: {"K": rows} or {"A": rows, "B": ..., "C": ..., "D": ...}, entries float or parsed.
-    entries: dict = {}
+    #: {"K": rows} or {"A": rows, "B": ..., "C": ..., "D": ...}, entries float or parsed
+    #: (set by :func:`make_structure`).
+    entries: dict | None = None
 
     def continuous_matrices(self, v):
         from ...models.expressions import numpy_functions

@@ -22,10 +22,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .goals import Goal, LoopPoint, value_and_gradient
+from .goals import Goal, LoopPoint, central_differences, value, value_and_gradient
 from .loop import closed_loop, loop_at_input
-from .margins import crossing_gradient, crossings
-from .nonsmooth import minimise
+from .margins import closest, crossing_gradient, crossings
+from .nonsmooth import bfgs, minimise
 
 #: Weight of the distance outside the box.
 PENALTY = 100.0
@@ -96,22 +96,17 @@ class TuningProblem:
 
         def margins(x, goal, gradient=False):
             L = loop(x, goal)
-            found = crossings(*L, plant.dt)
-            gains = [c for c in found if c.type == "gain"]
-            phases = [c for c in found if c.type == "phase"]
-            g = min(gains, key=lambda c: abs(c.value)) if gains else None
-            p = min(phases, key=lambda c: abs(c.value)) if phases else None
+            g, p = closest(crossings(*L, plant.dt))
             gm = g.value if g else np.inf
             pm = p.value if p else np.inf
             if not gradient:
                 return gm, pm
-            n_gain = 1.0 + (goal.gain_db - min(abs(gm), 1e3)) / goal.gain_db
-            n_phase = 1.0 + (goal.phase_deg - min(pm, 1e3)) / goal.phase_deg
+            n_gain, n_phase = goal.margin_pieces(gm, pm)
             active, n = (g, n_gain) if n_gain >= n_phase else (p, n_phase)
             if active is None or abs(active.value) >= 1e3:  # no crossing: flat
                 return n, np.zeros(np.size(x))
-            derivs = _loop_derivatives(lambda v: loop(v, goal), np.asarray(x, float),
-                                       self.scale)
+            derivs = central_differences(lambda v: loop(v, goal), np.asarray(x, float),
+                                         self.scale)
             d = crossing_gradient(active, L, derivs, plant.dt)
             if active.type == "gain":
                 return n, -np.sign(active.value) * d / goal.gain_db
@@ -120,8 +115,8 @@ class TuningProblem:
 
     def stability_goal(self, m):
         if self.dt(m) is not None:
-            return Goal("spectral-radius", 1.0, hard=True, label="stable")
-        return Goal("spectral-abscissa", 0.0, hard=True, label="stable")
+            return Goal("spectral-radius", 1.0, hard=True, label="stable", implicit=True)
+        return Goal("spectral-abscissa", 0.0, hard=True, label="stable", implicit=True)
 
     def goals_of(self, m):
         own = [g for g in self.goals if g.models is None or m in g.models]
@@ -140,7 +135,7 @@ class TuningProblem:
             point = LoopPoint(self.closed(m), x, self.dt(m), self.scale)
             for goal in self.goals_of(m):
                 try:
-                    n = _value(goal, point, self.margins_of(m))
+                    n = value(goal, point, self.margins_of(m))
                 except (np.linalg.LinAlgError, ValueError, FloatingPointError):
                     n = np.inf
                 out.append((goal, m, float(n)))
@@ -162,7 +157,7 @@ class TuningProblem:
                     if with_gradient:
                         n, g = value_and_gradient(goal, point, self.margins_of(m))
                     else:
-                        n, g = _value(goal, point, self.margins_of(m)), None
+                        n, g = value(goal, point, self.margins_of(m)), None
                 except (np.linalg.LinAlgError, ValueError, ArithmeticError):
                     return np.inf, None
                 if not np.isfinite(n):
@@ -196,31 +191,16 @@ class TuningProblem:
         worst = -np.inf
         for m in range(self.models):
             point = LoopPoint(self.closed(m), self.clip(x), self.dt(m), self.scale)
-            worst = max(worst, _value(self.stability_goal(m), point))
+            worst = max(worst, value(self.stability_goal(m), point))
         return worst
 
     def stabilise(self, x0):
         """A point near x0 where every loop is stable (x0 itself if it is), or None."""
         if self.stability(x0) < 1.0 - 1e-9:
             return np.asarray(x0, float)
+        # without goals of its own the objective is the worst loop's stability measure
         stab = TuningProblem(self.structure, [], self.plants, self.closed_maps, self.periods)
-
-        def fg(xi):
-            x = x0 + xi * self.scale
-            inside = stab.clip(x)
-            worst, grad = -np.inf, None
-            for m in range(stab.models):
-                point = LoopPoint(stab.closed(m), inside, stab.dt(m), stab.scale)
-                n, g = value_and_gradient(stab.stability_goal(m), point)
-                if n > worst:
-                    worst, grad = n, g
-            outside = x - inside
-            return worst + PENALTY * float((np.abs(outside) / self.scale).sum()), \
-                np.where(outside != 0, PENALTY * np.sign(outside), grad * self.scale)
-
-        from .nonsmooth import bfgs
-
-        xi, f, _, _, _ = bfgs(fg, np.zeros(x0.size), max_iter=200)
+        xi, f, _, _, _ = bfgs(stab.scaled(x0), np.zeros(x0.size), max_iter=200)
         x = self.clip(x0 + xi * self.scale)
         return x if self.stability(x) < 1.0 - 1e-9 else None
 
@@ -252,7 +232,7 @@ class TuningProblem:
         hi = np.where(np.isfinite(s.upper), s.upper, s.start + self.scale)
         return [lo + rng.random(lo.size) * (hi - lo) for _ in range(count)]
 
-    def search(self, starts=4, seed=0, progress=None, max_iter=100):
+    def search(self, starts=4, seed=0, max_iter=100):
         """From the user's start and ``starts`` random ones; the candidates, best first."""
         rng = np.random.default_rng(seed)
         points = [(self.structure.start, "start")] + \
@@ -262,26 +242,5 @@ class TuningProblem:
             c = self.run(x0, label, seed + k, max_iter)
             if c is not None and np.isfinite(c.f):
                 found.append(c)
-            if progress:
-                progress(k + 1, len(points))
         return sorted(found, key=lambda c: c.f)
 
-
-def _value(goal, point, margins_of=None):
-    from .goals import measure
-
-    return goal.normalised(measure(goal, point, margins_of))
-
-
-def _loop_derivatives(loop, x, scale):
-    """[(dA, dB, dC, dD)] of the map x -> loop matrices, by central differences."""
-    from .goals import MATRIX_STEP
-
-    out = []
-    for k in range(x.size):
-        h = MATRIX_STEP * max(1.0, abs(x[k]) / scale[k]) * scale[k]
-        up, down = x.copy(), x.copy()
-        up[k] += h
-        down[k] -= h
-        out.append([(a - b) / (2 * h) for a, b in zip(loop(up), loop(down))])
-    return out
