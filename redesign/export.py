@@ -51,12 +51,25 @@ def _names(result):
     return model.get("states") or [], model.get("inputs") or [], model.get("units") or {}
 
 
-def _entries(value, states, inputs):
-    """(row, column, number) of a gain: scalars, vectors over the states, matrices inputs x states."""
+def _axes(result):
+    """{gain: [row names, column names]} of the matrices whose axes are not (inputs, states),
+    such as a tuned controller's (``model.axes``: K is u x y)."""
+    return result["model"].get("axes") or {}
+
+
+def _entries(value, states, inputs, axes=None):
+    """(row, column, number) of a gain: scalars, vectors over the states, matrices inputs x
+    states, or a matrix whose row and column names ``axes`` gives (``model.axes``)."""
     if isinstance(value, bool) or isinstance(value, (int, float)):
         yield "", "", value
         return
     if not isinstance(value, list):
+        return
+    if axes and len(value) == len(axes[0]) and all(
+            isinstance(row, list) and len(row) == len(axes[1]) for row in value):
+        for label, row in zip(axes[0], value):
+            for column, v in zip(axes[1], row):
+                yield label, column, v
         return
     if value and all(isinstance(v, list) for v in value):  # a matrix
         for i, row in enumerate(value):
@@ -87,6 +100,7 @@ def _unit(units, inputs, row, column):
 def csv_rows(result):
     """The tidy rows of :data:`CSV_COLUMNS`: one per gain entry, of the answer and of every case."""
     states, inputs, units = _names(result)
+    axes = _axes(result)
     objective = (result.get("objective") or {}).get("value")
     sets = [("", None, result["gains"])] + [(c["case"], c.get("T"), c["gains"])
                                           for c in result.get("cases", [])]
@@ -95,7 +109,7 @@ def csv_rows(result):
                                           if k in ("num", "den")}))
     for case, T, gains in sets:
         for name, value in gains.items():
-            for row, column, number in _entries(value, states, inputs):
+            for row, column, number in _entries(value, states, inputs, axes.get(name)):
                 yield [result["problem"], result["status"], case, "" if T is None else repr(T),
                        name, row, column, repr(number) if isinstance(number, float) else number,
                        _unit(units, inputs, row, column) if name.startswith(("G", "K", "F"))
@@ -134,6 +148,8 @@ def render(result, fmt):
             doc["controller"] = _without_none(result["controller"])
         if states or inputs:
             doc["names"] = {"states": list(states), "inputs": list(inputs)}
+        if _axes(result):
+            doc.setdefault("names", {})["axes"] = _axes(result)
         if units:
             doc["units"] = dict(units)
         doc["model"] = _without_none({"name": result["model"]["name"],

@@ -20,6 +20,29 @@ if XDIST:
     # the pool set $REDESIGN_JOBS themselves)
     os.environ.setdefault("REDESIGN_JOBS", "1")
 
+#: Named problems on users' plants whose solve takes 5 s or more on the reference machine
+#: (docs/performance.md, "The test suite"): their whole-problem checks (references, figure,
+#: exports) are marked slow and run in the slow stage, ``pytest -m slow``, which .ci/run
+#: runs after the suite. Every seed problem and every other named problem is solved and
+#: checked by the suite itself (tests/test_references.py keeps it so).
+LONG_PROBLEMS = frozenset({"dc-motor-multi-model-tune", "he1-order1-hinf-tune",
+                           "aircraft-lateral-region", "pid-four-lags-tune",
+                           "dc-motor-optimal-h", "aircraft-lateral-optimal-h"})
+
+
+def named_problem_group(name):
+    """The named problems solved together with ``name``: :data:`LONG_PROBLEMS` if it is
+    one of them, else all the others (a run of the suite never solves the long ones)."""
+    names = set(problem_names())
+    return sorted(LONG_PROBLEMS & names if name in LONG_PROBLEMS else names - LONG_PROBLEMS)
+
+
+def named_param(name, *values, id=None):
+    """A pytest parameter of a named problem: marked slow if it is a long one."""
+    marks = [pytest.mark.slow] if name in LONG_PROBLEMS else []
+    return pytest.param(name, *values, marks=marks, id=id or name)
+
+
 #: Directory in which the xdist workers of one run share their solved problems.
 _SHARED = []
 #: Longest wait for a problem another worker is solving (s); the longest takes ~15 s.
@@ -75,12 +98,13 @@ def _fetch(name):
     return value
 
 
-def _solve_shared():
-    """Every named problem solved once among the xdist workers: each worker claims the
-    next unclaimed problem (longest first), solves and publishes it, until none is left."""
+def _solve_shared(group):
+    """The named problems of ``group`` solved once among the xdist workers: each worker
+    claims the next unclaimed problem (longest first), solves and publishes it, until
+    none is left."""
     from redesign.problems.registry import longest_first
 
-    for name in longest_first(sorted(problem_names())):
+    for name in longest_first(group):
         if name in _SOLVED or not _claim(name):
             continue
         try:
@@ -94,25 +118,27 @@ def _solve_shared():
 def solved(name):
     """(problem, result) of a named problem, solved once per test session.
 
-    Alone, the first call solves every named problem at once on all cores
-    (the same ``solve_problem`` the CLI calls). Under pytest-xdist the workers
-    share the solving: the first call in each worker takes unclaimed problems
-    one by one until all are claimed, and a problem another worker solved is
-    read from the file it published.
+    Alone, the first call solves every named problem of its group
+    (:func:`named_problem_group`) at once on all cores (the same ``solve_problem``
+    the CLI calls). Under pytest-xdist the workers share the solving: the first
+    call in each worker takes unclaimed problems of the group one by one until all
+    are claimed, and a problem another worker solved is read from the file it
+    published.
     """
     if name in _SOLVED:
         return _SOLVED[name]
     if XDIST:
-        _solve_shared()
+        _solve_shared(named_problem_group(name))
         if name not in _SOLVED:
             _SOLVED[name] = _fetch(name)
         return _SOLVED[name]
-    if not _SOLVED:
+    group = named_problem_group(name)
+    if not _SOLVED.keys() & set(group):
         from redesign.parallel import pool_map
 
         from redesign.problems.registry import longest_first
 
-        names = longest_first(sorted(problem_names()))
+        names = longest_first(group)
         _SOLVED.update(pool_map(_solve_named, [(n,) for n in names], os.cpu_count() or 1,
                                 ordered=False))
     if name not in _SOLVED:

@@ -21,7 +21,7 @@ def test_list_names_every_problem(run_cli):
     assert names == {p.stem for p in problems_dir().glob("*.toml")}
 
 
-def test_solve_json_has_the_design_layout(run_cli):
+def test_solve_json_has_the_design_layout(cached_cli, run_cli):
     code, out, _ = run_cli("solve", "p66-min-spectral-radius", "--json")
     assert code == 0
     r = json.loads(out)
@@ -78,13 +78,30 @@ def test_plot_writes_a_png(run_cli, tmp_path):
     assert target.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_solve_all_writes_gains_and_summary(cached_cli, run_cli, tmp_path):
+def _named_selection(which):
+    """(CLI arguments, names): ``--all``, or every named problem but the long ones (by name)."""
+    from conftest import LONG_PROBLEMS
+
+    names = sorted(p.stem for p in problems_dir().glob("*.toml"))
+    if which == "all":
+        return ["--all"], names
+    names = [n for n in names if n not in LONG_PROBLEMS]
+    return names, names
+
+
+#: ``--all`` in the slow stage (it includes the long named problems), the others by name here.
+SELECTIONS = [pytest.param("all", marks=pytest.mark.slow), "suite"]
+
+
+@pytest.mark.parametrize("which", SELECTIONS)
+def test_solve_all_writes_gains_and_summary(which, cached_cli, run_cli, tmp_path):
+    arguments, names = _named_selection(which)
     # --jobs 1: the cached solves live in this process (workers would solve again)
-    code, out, _ = run_cli("solve", "--all", "--jobs", "1", "--out", str(tmp_path))
+    code, out, _ = run_cli("solve", *arguments, "--jobs", "1", "--out", str(tmp_path))
     assert code == 0
     from redesign.problems.registry import verified_statuses
 
-    for name in (p.stem for p in problems_dir().glob("*.toml")):
+    for name in names:
         result = json.loads((tmp_path / f"{name}.json").read_text())
         assert result["status"] in verified_statuses(result["kind"])
         assert name in out
@@ -94,8 +111,11 @@ def test_solve_all_writes_gains_and_summary(cached_cli, run_cli, tmp_path):
     assert 'lst-digital-redesign,optimal,"main, law A",0.01,G_W,,theta_v,5756.23' in table
 
 
-def test_verify_all_passes(cached_cli, run_cli):
-    code, out, _ = run_cli("verify", "--all", "--jobs", "1")
+@pytest.mark.parametrize("which", SELECTIONS)
+def test_verify_all_passes(which, cached_cli, run_cli):
+    arguments, names = _named_selection(which)
+    code, out, _ = run_cli("verify", *arguments, "--jobs", "1")
+    assert all(name in out for name in names)
     assert code == 0, out
     assert "MISMATCH" not in out
 

@@ -414,6 +414,7 @@ def test_parameter_override_and_bound_checks(run_cli):
     assert code == 2 and "design.bounds.k2: bound -3 is invalid: must be >= -2" in err
 
 
+@pytest.mark.slow  # a user-plant solve of several seconds
 def test_region_placement_on_a_two_input_plant(tmp_path):
     """Every pole of A - BG in the region, checked by eigenvalues here (not by the kind)."""
     from redesign.design.region import in_region
@@ -466,6 +467,7 @@ def test_region_placement_of_a_python_control_plant_rebuilt_from_its_export():
     assert exported["objective"]["value"] == pytest.approx(np.linalg.norm(G), rel=1e-15)
 
 
+@pytest.mark.slow  # a user-plant solve of several seconds
 def test_parametric_p66_robust_design_is_the_builtin_one():
     """robust-spectral-radius over (tau_e, delta_d) on the parametric file: p66-robust-redesign.
 
@@ -674,6 +676,7 @@ ROBUST_SERVO = SERVO.replace('kind = "lqr"', 'kind = "robust-weighting"').replac
                        "samples = 1000")
 
 
+@pytest.mark.slow  # a user-plant solve of several seconds
 def test_robust_weighting_on_a_users_parametric_plant(tmp_path):
     """One H for T in [0.05, 0.1] s and a +-20 % motor constant on the servo: verified, and
     an 81 x 161 grid of the box evaluated here by numpy eigenvalues of phi - theta G_W (not
@@ -784,11 +787,12 @@ def test_extended_precision_loop_rounds_nothing_to_float64():
     import mpmath
 
     import redesign
+    from conftest import solved
     from redesign.models.expressions import mpmath_functions as mp_functions
     from redesign.kinds.spectral import extended_radius_at
     from redesign.models import expressions as ex
 
-    result = redesign.solve("dc-motor-delay-radius")
+    _, result = solved("dc-motor-delay-radius")
     k1, k2 = result.gains["k1"], result.gains["k2"]
     problem = redesign.load("dc-motor-delay-radius")
     params = {**problem.model_params, "k1": k1, "k2": k2}

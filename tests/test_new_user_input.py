@@ -76,6 +76,7 @@ def test_pole_placement_with_a_zero_input_column(run_cli, tmp_path):
     np.testing.assert_allclose(poles, [-3, -2, -1], rtol=1e-12)
 
 
+@pytest.mark.slow  # a user-plant solve of several seconds
 def test_region_placement_with_a_zero_input_column(run_cli, tmp_path):
     import json
 

@@ -100,7 +100,8 @@ def test_a_peak_just_above_the_feedthrough_is_found():
     1.287 rad/s (the HE1 loop of he1-static-hinf-tune at K = [-3.459, 6.130]): the level
     iteration starts next to ||D||, where gamma^2 I - D'D is nearly singular; built from
     its inverse the Hamiltonian lost the crossings and returned ||D||. The pencil finds
-    the peak, as a 400000-point grid does (to its 1e-9 resolution)."""
+    the peak, as a 40000-point grid refined on 4001 points around its largest sample does
+    (spacing 1.2e-7 of the frequency: the sampled peak is within 1e-12 of the true one)."""
     from redesign.analysis import norms
     from redesign.api import load
     from redesign.kinds.tune import tuning_problem
@@ -108,8 +109,13 @@ def test_a_peak_just_above_the_feedthrough_is_found():
     tp = tuning_problem(load("he1-static-hinf-tune"))
     A, B, C, D = tp.closed(0)(np.array([-3.45904, 6.13043]))
     value, omega = norms.hinf_norm(A, B, C, D)
-    w = np.logspace(-2, 2, 400000)
-    grid = np.linalg.svd(norms.frequency_response(A, B, C, D, w), compute_uv=False)[:, 0]
+    def sigma(w):
+        return np.linalg.svd(norms.frequency_response(A, B, C, D, w), compute_uv=False)[:, 0]
+
+    w = np.logspace(-2, 2, 40000)
+    step = np.log10(w[1] / w[0])
+    w = w[np.argmax(sigma(w))] * np.logspace(-step, step, 4001)
+    grid = sigma(w)
     assert np.linalg.norm(D, 2) < 0.999 * value
     assert value == pytest.approx(grid.max(), rel=1e-9)
     assert omega == pytest.approx(w[np.argmax(grid)], rel=1e-4)

@@ -111,6 +111,7 @@ def test_several_inputs_find_a_small_gain_on_the_pvtol(run_cli, tmp_path):
     assert norm < 0.5 * min(placed, 2.40)
 
 
+@pytest.mark.slow  # a long named problem (conftest.LONG_PROBLEMS)
 def test_aircraft_region_gain_beats_the_former_optimum(run_cli, tmp_path):
     """aircraft-lateral-region once reported 'optimal' at ||G|| = 0.455636; the gain it
     exports now is smaller, and every 40-digit pole of it (read back from the TOML) is in

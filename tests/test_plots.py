@@ -4,10 +4,25 @@ import pytest
 
 from redesign.problems import problem_names
 
-from conftest import solved
+from conftest import named_param, solved
 
 
-@pytest.mark.parametrize("name", problem_names())
+def _figure_params():
+    """Every named problem; the first of each kind (alphabetically) in the suite, the others
+    and the long ones (conftest.LONG_PROBLEMS) in the slow stage."""
+    from redesign.problems import load_problem
+
+    seen, params = set(), []
+    for name in problem_names():
+        kind = load_problem(name).kind
+        first = kind not in seen and not named_param(name).marks
+        seen |= {kind} if first else set()
+        params.append(named_param(name) if first else
+                      pytest.param(name, marks=pytest.mark.slow, id=name))
+    return params
+
+
+@pytest.mark.parametrize("name", _figure_params())
 def test_figure_renders(name, tmp_path):
     from redesign.plots import plot_problem
 

@@ -5,12 +5,13 @@ import pytest
 from redesign.problems import load_problem, problem_names
 from redesign.verify import check_references
 
-from conftest import solved
+from conftest import LONG_PROBLEMS, named_param, solved
 
-CASES = [(name, i) for name in problem_names() for i in range(len(load_problem(name).references))]
+CASES = [named_param(name, i, id=f"{name}[{i}]") for name in problem_names()
+         for i in range(len(load_problem(name).references))]
 
 
-@pytest.mark.parametrize("name, index", CASES, ids=[f"{n}[{i}]" for n, i in CASES])
+@pytest.mark.parametrize("name, index", CASES)
 def test_reference(name, index):
     problem, result = solved(name)
     ref = check_references(problem, result)[index]
@@ -18,7 +19,17 @@ def test_reference(name, index):
                            f"+/- {ref['tol']}, got {ref['ours']}")
 
 
-@pytest.mark.parametrize("name", problem_names())
+def test_every_seed_problem_is_checked_by_the_suite_itself():
+    """Only named problems on users' plants may be left to the slow stage: the seeds'
+    (P66 and LST) stay the suite's regression, and every long one is still a problem."""
+    seeds = [n for n in problem_names() if n.startswith(("p66-", "lst-"))]
+    assert {"p66-min-spectral-radius", "p66-robust-redesign", "lst-robust-h-weighting",
+            "lst-digital-redesign"} <= set(seeds)
+    assert not LONG_PROBLEMS & set(seeds)
+    assert LONG_PROBLEMS <= set(problem_names())
+
+
+@pytest.mark.parametrize("name", [named_param(n) for n in problem_names()])
 def test_every_named_problem_solves_to_a_verified_answer(name):
     from redesign.problems.registry import verified_statuses
 

@@ -78,6 +78,7 @@ def test_every_digital_redesign_row_is_verified(run_cli, monkeypatch):
     assert code == 1 and "every table row verified" in out and "[FAIL] every table row" in out
 
 
+@pytest.mark.slow  # two solves of several seconds
 def test_robust_spectral_radius_objective_is_checked_in_40_digits(run_cli, monkeypatch):
     """A 40-digit worst case that disagrees with the float64 one fails the result (exit 1)."""
     argv = ["p66-robust-redesign", "--set", "design.design_grid=9", "--set", "design.grid=21"]

@@ -2,6 +2,7 @@
 nonsmooth method, the named tuning problems rebuilt from their exports, bad input."""
 
 import json
+import tomllib
 import warnings
 
 import control
@@ -167,7 +168,7 @@ def test_bfgs_with_gradient_sampling_on_a_nonsmooth_rosenbrock():
     """f = 8 |x1^2 - x2| + (1 - x1)^2 (nonsmooth along the parabola; Lewis & Overton's
     example): the minimum is (1, 1), f = 0. f is reached to 1e-8; along the valley f grows
     as (1 - x1)^2, so x only to its square root, 1e-4; the stationarity is small."""
-    def fg(x):
+    def fg(x, gradient=True):
         r = x[0] ** 2 - x[1]
         sign = np.sign(r) if r != 0 else 1.0
         return (8 * abs(r) + (1 - x[0]) ** 2,
@@ -200,6 +201,7 @@ def test_p66_robust_tuning_is_the_robust_redesign():
     assert tuned.objective["value"] == pytest.approx(seed.objective["value"], rel=1e-12)
 
 
+@pytest.mark.slow  # a long named problem (conftest.LONG_PROBLEMS)
 def test_pid_export_rebuilt_with_python_control_gives_the_reported_goals():
     """From pid-four-lags-tune's JSON export alone: C(s) from kp, ki, kd, tf, closed with
     python-control around 1/(s+1)^4; the H2 norm of the filtered load response
@@ -224,6 +226,7 @@ def test_pid_export_rebuilt_with_python_control_gives_the_reported_goals():
     assert ms == pytest.approx(1.4, rel=1e-5)  # active
 
 
+@pytest.mark.slow  # a long named problem (conftest.LONG_PROBLEMS)
 def test_multi_model_pi_is_the_closed_form_vertex():
     """dc-motor-multi-model-tune: on the J = 0.5 plant a real pole at -1 and a pair of
     damping 0.5 fix kp = 9.6, ki = 10 (the characteristic polynomial (s + 1)(s^2 + 20 s +
@@ -243,7 +246,10 @@ def test_multi_model_pi_is_the_closed_form_vertex():
 
 def test_helicopter_static_feedback_export_gives_the_norm():
     """he1-static-hinf-tune: K from the export, closed with StateSpace.lft on the HE1 model;
-    the H-infinity norm on a 200000-point grid is the reported objective (1e-7)."""
+    the H-infinity norm on a 20000-point grid, refined on 2001 points around its largest
+    sample, is the reported objective (1e-7: the refined grid's spacing, 6.9e-7 of the
+    frequency, puts the sampled peak within about 1e-11 of the true one; the rest is
+    the search's)."""
     problem, result = solved("he1-static-hinf-tune")
     assert result.status == "optimal"
     K = np.array(result.gains["K"])
@@ -255,8 +261,13 @@ def test_helicopter_static_feedback_export_gives_the_norm():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         T = P.lft(control.ss([], [], [], K), nu=2, ny=1)
-    w = np.logspace(-3, 3, 200000)
-    peak = np.linalg.svd(np.moveaxis(T(1j * w), -1, 0), compute_uv=False)[:, 0].max()
+    def sigma(w):
+        return np.linalg.svd(np.moveaxis(T(1j * w), -1, 0), compute_uv=False)[:, 0]
+
+    w = np.logspace(-3, 3, 20000)
+    top = w[np.argmax(sigma(w))]
+    fine = top * np.logspace(-np.log10(w[1] / w[0]), np.log10(w[1] / w[0]), 2001)
+    peak = sigma(fine).max()
     assert peak == pytest.approx(result.objective["value"], rel=1e-7)
 
 
@@ -284,7 +295,28 @@ BAD = [
     ({"design.goals": [{"type": "hinf", "max": 1.0}]}, "design.goals[0].max",
      "not a key of a hinf goal"),
     ({"design.controller.structure": "pdi"}, "design.controller.structure", "must be one of"),
+    ({"design.goals": [{"type": "step", "from": ["d"], "to": ["yp"]}]},
+     "design.goals[0].overshoot", "missing"),
+    ({"design.goals": [{"type": "step", "from": ["d", "do"], "to": ["yp"], "overshoot": 5,
+                        "horizon": 10}]}, "design.goals[0].from", "one signal"),
+    ({"design.goals": [{"type": "step", "from": ["d"], "to": ["yp"], "settling_time": 5,
+                        "horizon": 2}]}, "design.goals[0].horizon", "at least settling_time"),
+    ({"design.goals": [{"type": "step", "from": ["d"], "to": ["yp"], "overshoot": 5}]},
+     "design.goals[0].horizon", "missing"),
 ]
+
+
+def test_a_step_goal_on_a_channel_that_settles_at_zero_is_refused():
+    """The load d to the output yp of pid-four-lags-tune settles at 0 (integral action): a
+    step goal there is bad input naming the goal, before any search."""
+    from redesign.api import load, solve
+    from redesign.errors import ProblemFileError
+
+    problem = load("pid-four-lags-tune", {"design.goals": [
+        {"type": "step", "from": ["d"], "to": ["yp"], "overshoot": 5, "horizon": 10}]})
+    with pytest.raises(ProblemFileError) as info:
+        solve(problem)
+    assert "design.goals[0]" in str(info.value) and "settles at 0" in str(info.value)
 
 
 @pytest.mark.parametrize("overrides,key,cause", BAD)
@@ -340,6 +372,7 @@ def test_no_stabilising_point_is_infeasible_not_a_crash():
     assert "no stabilising point" in result.message
 
 
+@pytest.mark.slow  # a user-plant solve of several seconds
 def test_uncertain_parameter_box_by_scenario_exchange():
     """The inertia of dc-motor-multi-model-tune as an uncertain parameter J in [0.5, 2]
     of one parametric plant: the exchange ends at the same vertex (kp 9.6, ki 10, the
@@ -365,6 +398,7 @@ def test_uncertain_parameter_box_by_scenario_exchange():
     assert any("uncertain box" in c["name"] and c["passed"] for c in result.verification)
 
 
+@pytest.mark.slow  # a user-plant solve of several seconds
 def test_a_discrete_pi_on_the_sampled_plant_is_python_controls_loop():
     """With T = 0.02 s the PI of dc-motor-multi-model-tune is discretised by Tustin and the
     plants sampled by a ZOH; the tuned loop's spectral radius on the J = 0.5 plant equals
@@ -391,6 +425,7 @@ def test_a_discrete_pi_on_the_sampled_plant_is_python_controls_loop():
     assert rho <= 0.98 * (1 + 1e-6)
 
 
+@pytest.mark.slow  # a user-plant solve of several seconds
 def test_a_plant_built_by_control_interconnect():
     """A generalised plant assembled from blocks by control.interconnect (a servo, a
     summing junction adding the load d to the command u, a sign block for y = -position),
@@ -418,3 +453,115 @@ def test_a_plant_built_by_control_interconnect():
     loop = redesign.tuned_loop(problem, result)
     peak = np.abs(loop(1j * np.logspace(-2, 2, 40000))).max()
     assert peak == pytest.approx(result.objective["value"], rel=1e-6)
+
+
+def test_csv_export_labels_the_tuned_gain_by_its_signals():
+    """he1-static-hinf-tune's K (u x y) in the CSV: one row per entry, labelled by its control
+    and its measurement; the matrix rebuilt from those rows alone is the exported K, and a
+    first-order controller's Bk is labelled (xk1, y)."""
+    import csv
+
+    from redesign.export import render
+
+    _, result = solved("he1-static-hinf-tune")
+    data = result.to_dict()
+    rows = [r for r in csv.DictReader(render(data, "csv").splitlines()) if r["gain"] == "K"]
+    assert [(r["row"], r["column"]) for r in rows] == [("u1", "y"), ("u2", "y")]
+    rebuilt = [[float(r["value"])] for r in rows]
+    assert rebuilt == data["gains"]["K"]
+    doc = tomllib.loads(render(data, "toml"))
+    assert doc["names"]["axes"]["K"] == [["u1", "u2"], ["y"]]
+    from redesign.kinds.tune import _gain_axes
+
+    axes = _gain_axes({"u": ["u1", "u2"], "y": ["y"]}, 1)
+    assert axes["Bk"] == [["xk1"], ["y"]] and axes["Ck"] == [["u1", "u2"], ["xk1"]]
+
+
+# ---- the step goal -------------------------------------------------------------------------
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.booleans())
+def test_step_response_by_doubling_is_python_controls(seed, discrete):
+    """Random stable SISO systems of order 1 to 5: the sampled step response and its final
+    value are python-control's step_response and dcgain on the same grid (1e-10 of the
+    response's size: both are exact samplings, they differ in rounding only)."""
+    from redesign.design.tuning import step
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 6))
+    A = rng.standard_normal((n, n))
+    if discrete:
+        A *= 0.9 / max(np.abs(np.linalg.eigvals(A)).max(), 1e-9)
+    else:
+        A -= (np.linalg.eigvals(A).real.max() + 0.2 + rng.random()) * np.eye(n)
+    b, c, d = rng.standard_normal(n), rng.standard_normal(n), float(rng.standard_normal())
+    h, N = (1.0, 60) if discrete else (0.01, 500)
+    y, final = step.response(A, b, c, d, h, N, discrete)
+    sys = control.ss(A, b.reshape(n, 1), c.reshape(1, n), [[d]], 1.0 if discrete else 0)
+    theirs = np.asarray(control.step_response(sys, np.arange(N + 1) * h).outputs).reshape(-1)
+    size = max(1.0, np.abs(theirs).max())
+    np.testing.assert_allclose(y, theirs, rtol=0, atol=1e-10 * size)
+    assert final == pytest.approx(float(np.real(sys.dcgain())), rel=1e-10, abs=1e-12)
+
+
+def test_step_overshoot_of_a_second_order_loop_is_the_closed_form():
+    """zeta = 0.3, omega_n = 2: the peak ratio is 1 + exp(-zeta pi / sqrt(1 - zeta^2)). On
+    the 4000-sample grid of a 10 s horizon the sampled peak is 5.5e-7 low; refined by the
+    parabola through its neighbours it is within 1e-8."""
+    from redesign.design.tuning import step
+    from redesign.design.tuning.goals import Goal
+
+    z, wn = 0.3, 2.0
+    A = np.array([[0.0, 1.0], [-wn ** 2, -2 * z * wn]])
+    goal = Goal("step", 1.0, inputs=[0], outputs=[0], overshoot=10.0, horizon=10.0)
+    h, N, k = step.grid(goal, None)
+    y, final = step.response(A, [0.0, wn ** 2], [1.0, 0.0], 0.0, h, N, False)
+    (peak, _), _ = step.pieces(y, final, goal, k)
+    exact = 1.0 + np.exp(-z * np.pi / np.sqrt(1.0 - z * z))
+    assert abs(y.max() / final - exact) > 1e-7  # the refinement has work to do
+    assert peak == pytest.approx(exact, abs=1e-8)
+    assert goal.normalised((peak, 0.0)) == pytest.approx(exact / 1.1)
+
+
+@pytest.mark.slow  # a user-plant solve of several seconds
+def test_a_step_goal_tuned_pi_is_python_controls_step_info():
+    """A PI on 1/(s + 1)^3, e = r - y: the deviation from the final value after Ts = 8 s
+    (band 2 %) minimised with the overshoot held at most 5 %. From the exported gains alone,
+    the loop closed by control.feedback: step_info's overshoot is within the limit, its
+    settling time (2 %) within Ts, the step response on a 30001-point grid gives the
+    reported objective (1e-6), and on an 11 x 11 grid of (kp, ki) within 20 % of the optimum
+    no point that keeps the overshoot beats it (by 1e-5: on the grid the responses are
+    sampled at 6001 points, 5 ms apart, about 1e-6 coarser)."""
+    import redesign
+
+    G = control.tf([1], [1, 3, 3, 1])
+    Gs = control.ss(G)
+    n = Gs.A.shape[0]
+    plant = control.ss(Gs.A, np.hstack([np.zeros((n, 1)), Gs.B]), np.vstack([Gs.C, -Gs.C]),
+                       [[0, 0], [1, 0]], inputs=["r", "u"], outputs=["y", "e"])
+    channel = {"from": ["r"], "to": ["y"], "horizon": 30.0}
+    problem, result = redesign.tune(
+        plant, {"w": ["r"], "u": ["u"], "z": ["y"], "y": ["e"]},
+        {"structure": "pid", "tunables": {"kp": {"start": 0.5, "range": [0, 10]},
+                                          "ki": {"start": 0.2, "range": [0, 5]}}},
+        [{"type": "step", **channel, "settling_time": 8.0, "label": "settling"},
+         {"type": "step", **channel, "overshoot": 5.0, "hard": True, "label": "overshoot"}],
+        starts=1)
+    assert result.status == "optimal", result.message
+    T = np.linspace(0.0, 30.0, 30001)
+
+    def measured(kp, ki, T=T):
+        loop = control.feedback(control.tf([kp, ki], [1, 0]) * G, 1)
+        y = np.asarray(control.step_response(loop, T).outputs).reshape(-1)
+        ratio = y / float(np.real(loop.dcgain()))
+        return ratio.max() - 1.0, np.abs(ratio[T >= 8.0] - 1.0).max() / 0.02, loop
+
+    overshoot, objective, loop = measured(result.gains["kp"], result.gains["ki"])
+    assert objective == pytest.approx(result.objective["value"], rel=1e-6)
+    info = control.step_info(loop, T)
+    assert info["Overshoot"] <= 5.0 + 1e-6 and info["SettlingTime"] <= 8.0
+    coarse = np.linspace(0.0, 30.0, 6001)
+    for kp in result.gains["kp"] * np.linspace(0.8, 1.2, 11):
+        for ki in result.gains["ki"] * np.linspace(0.8, 1.2, 11):
+            over, value, _ = measured(kp, ki, coarse)
+            assert over > 0.05 or value >= result.objective["value"] * (1 - 1e-5)

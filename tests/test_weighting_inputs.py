@@ -100,6 +100,7 @@ def test_hit_and_run_samples_stay_inside_and_spread_over_a_triangle():
     assert wi.polytope_samples(A_ub, np.array([0.0, 0.0, -1.0]), 10).shape == (0, 2)
 
 
+@pytest.mark.slow  # a long named problem (conftest.LONG_PROBLEMS)
 def test_two_input_export_rebuilt_from_json_with_python_control():
     """aircraft-lateral-optimal-h: from the JSON export alone, with phi and theta from
     control.c2d and D from scipy's expm, the exported H and G_W satisfy the
@@ -146,6 +147,7 @@ def test_optimal_h_refuses_a_named_law_for_two_inputs(tmp_path):
         redesign.load(raw)
 
 
+@pytest.mark.slow  # a user-plant solve of several seconds
 def test_robust_two_input_weighting_holds_over_a_dense_grid_of_periods():
     """robust-weighting on the aircraft over T in [0.1, 0.15] s: the exported 2 x 4 H,
     rebuilt at 801 periods with python-control's c2d and scipy's expm, has the

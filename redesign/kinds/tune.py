@@ -16,7 +16,9 @@ outputs; ``[[models]]`` adds operating points with the same signals. ``[design]`
     (default false), ``hinf``/``h2`` with ``from``, ``to`` and ``target`` (default 1),
     ``spectral-abscissa``/``spectral-radius`` with ``max`` (default 0 and 1),
     ``damping`` with ``min``, ``margins`` with ``input``, ``gain_margin`` (dB, default
-    6) and ``phase_margin`` (deg, default 45); ``models`` (indices from 0, [model]
+    6) and ``phase_margin`` (deg, default 45), ``step`` with one ``from`` and one ``to``,
+    ``overshoot`` (%) and/or ``settling_time`` (s) within ``band`` (default 0.02) over
+    ``horizon`` (s, default 4 settling_time); ``models`` (indices from 0, [model]
     first) to restrict a goal.
 ``uncertain``
     {parameter = [low, high]} of a parametric plant: every goal holds over the box
@@ -40,7 +42,7 @@ KIND = "tune"
 KEYS = {"controller", "goals", "uncertain", "grid", "starts", "seed", "max_iterations"}
 CONTROLLER_KEYS = {"structure", "tunables", "T", "K", "mask", "order", "A", "B", "C", "D"}
 GOAL_KEYS = {"type", "hard", "from", "to", "target", "max", "min", "input", "gain_margin",
-             "phase_margin", "models", "label"}
+             "phase_margin", "models", "label", "overshoot", "settling_time", "band", "horizon"}
 #: Default range of a static or state-space entry not listed among the tunables.
 ENTRY_RANGE = (-1e3, 1e3)
 #: A better point found by the verification must beat the optimum by more than this,
@@ -266,14 +268,15 @@ def _goal(item, i, signals, parametric, dt, models, path):
     allowed = {"type", "hard", "models", "label"} | {
         "hinf": {"from", "to", "target"}, "h2": {"from", "to", "target"},
         "spectral-abscissa": {"max"}, "spectral-radius": {"max"}, "damping": {"min"},
-        "margins": {"input", "gain_margin", "phase_margin"}}[kind]
+        "margins": {"input", "gain_margin", "phase_margin"},
+        "step": {"from", "to", "overshoot", "settling_time", "band", "horizon"}}[kind]
     extra = set(g) - allowed
     if extra:
         raise ProblemFileError(f"{', '.join(sorted(extra))} is not a key of a {kind} goal "
                                f"(keys: {', '.join(sorted(allowed))})", path, f"{key}.{min(extra)}")
     out = {"type": kind, "hard": hard, "label": fields.string(g.get("label", kind),
                                                               f"{key}.label", path)}
-    if parametric and kind in ("hinf", "h2", "margins"):
+    if parametric and kind in ("hinf", "h2", "margins", "step"):
         raise ProblemFileError(f"a {kind} goal needs a plant with signals (w, u, z, y); "
                                "structure parameters has the closed loop only", path,
                                f"{key}.type")
@@ -292,6 +295,8 @@ def _goal(item, i, signals, parametric, dt, models, path):
                                                             signals[names]))
                          for j, s in enumerate(items)]
         out["target"] = fields.number(g.get("target", 1.0), f"{key}.target", path, 0.0, True)
+    elif kind == "step":
+        out.update(_step_goal(g, key, signals, path))
     elif kind == "spectral-abscissa":
         out["target"] = fields.number(g.get("max", 0.0), f"{key}.max", path)
     elif kind == "spectral-radius":
@@ -314,6 +319,37 @@ def _goal(item, i, signals, parametric, dt, models, path):
             raise ProblemFileError("must list model indices", path, f"{key}.models")
         out["models"] = [fields.integer(m, f"{key}.models[{j}]", path, 0, models - 1)
                          for j, m in enumerate(items)]
+    return out
+
+
+def _step_goal(g, key, signals, path):
+    """The fields of a step goal: one w (from) and one z (to), overshoot (%) and/or
+    settling_time (s) within band (default 0.02), horizon (s, default 4 settling_time)."""
+    out = {"target": 1.0}
+    for side, names in (("from", "w"), ("to", "z")):
+        items = g.get(side)
+        if not isinstance(items, list) or len(items) != 1:
+            raise ProblemFileError(f"must list one signal of {names} (a step goal is one "
+                                   "channel)", path, f"{key}.{side}")
+        out[side] = [signals[names].index(fields.string(items[0], f"{key}.{side}[0]", path,
+                                                        signals[names]))]
+    if "overshoot" not in g and "settling_time" not in g:
+        raise ProblemFileError("missing: overshoot (%) or settling_time (s)", path,
+                               f"{key}.overshoot")
+    out["overshoot"] = None if "overshoot" not in g else \
+        fields.number(g["overshoot"], f"{key}.overshoot", path, 0.0, False, 1000.0)
+    out["settling_time"] = None if "settling_time" not in g else \
+        fields.number(g["settling_time"], f"{key}.settling_time", path, 0.0, True)
+    out["band"] = fields.number(g.get("band", 0.02), f"{key}.band", path, 0.0, True, 1.0)
+    if "horizon" not in g and out["settling_time"] is None:
+        raise ProblemFileError("missing: horizon (s), the length of the step response "
+                               "(without settling_time it has no default)", path,
+                               f"{key}.horizon")
+    out["horizon"] = fields.number(g.get("horizon", 4.0 * (out["settling_time"] or 0.0)),
+                                   f"{key}.horizon", path, 0.0, True)
+    if out["settling_time"] is not None and out["horizon"] < out["settling_time"]:
+        raise ProblemFileError(f"must be at least settling_time ({out['settling_time']:g} s)",
+                               path, f"{key}.horizon")
     return out
 
 
@@ -393,7 +429,9 @@ def goal_objects(design):
     for g in design["goals"]:
         out.append(Goal(g["type"], g["target"], g["hard"], g.get("from", []), g.get("to", []),
                         g.get("input", 0), g.get("gain_margin", 6.0), g.get("phase_margin", 45.0),
-                        g.get("models"), g["label"]))
+                        g.get("models"), g["label"], overshoot=g.get("overshoot"),
+                        settling_time=g.get("settling_time"), band=g.get("band", 0.02),
+                        horizon=g.get("horizon", 0.0)))
     return out
 
 
@@ -524,6 +562,7 @@ def _solve_nonsmooth(problem):
     t0 = time.perf_counter()
     scenarios = _corners(problem) if d["uncertain"] else None
     tp = tuning_problem(problem, scenarios)
+    _check_step_final_values(problem, tp)
     try:
         candidates = tp.search(d["starts"], d["seed"], max_iter=d["max_iterations"])
     except (ParameterError, np.linalg.LinAlgError) as exc:
@@ -574,6 +613,8 @@ def _solve_nonsmooth(problem):
     else:
         gains.update({"Ak": Ak.tolist(), "Bk": Bk.tolist(), "Ck": Ck.tolist(),
                       "Dk": Dk.tolist()})
+    if d["signals"] is not None:
+        base["model"]["axes"] = _gain_axes(d["signals"], Ak.shape[0])
     objective_value = _objective_of(values)
     tables = {"goals": _goal_table(tp, structure.start, x, objective_value,
                                    bool(d["uncertain"])),
@@ -604,6 +645,43 @@ def _solve_nonsmooth(problem):
                 time.perf_counter() - t0, "starts": len(candidates),
                 "iterations": best.iterations, "evaluations": best.evaluations},
         verification=checks, **base)
+
+
+def _check_step_final_values(problem, tp):
+    """A step goal whose channel settles at 0 at the start (on any plant) has no overshoot
+    or settling time: bad input, named by its goal."""
+    for m in range(tp.models):
+        A, B, C, D = tp.closed(m)(tp.structure.start)
+        for i, goal in enumerate(tp.goals):
+            if goal.type != "step" or (goal.models is not None and m not in goal.models):
+                continue
+            k, j = goal.inputs[0], goal.outputs[0]
+            try:
+                if tp.dt(m) is not None:
+                    final = D[j, k] + C[j] @ np.linalg.solve(np.eye(A.shape[0]) - A, B[:, k])
+                else:
+                    final = D[j, k] - C[j] @ np.linalg.solve(A, B[:, k])
+            except np.linalg.LinAlgError:
+                continue  # a pole at s = 0 (z = 1) at the start: the search moves it
+            scale = np.abs(C[j]).sum() * np.abs(B[:, k]).sum() + abs(D[j, k])
+            if abs(final) <= 1e-9 * max(scale, 1e-300):
+                raise ProblemFileError(
+                    f"the step response from {problem.design['signals']['w'][k]} to "
+                    f"{problem.design['signals']['z'][j]} settles at 0 (on model {m}, at the "
+                    "start): overshoot and settling are relative to a nonzero final value; "
+                    "use an hinf or h2 goal for this channel", problem.path,
+                    f"design.goals[{i}]")
+
+
+def _gain_axes(signals, order):
+    """Row and column names of the controller's matrices, by which exports label their
+    entries: K (u x y) of a static law, else Ak, Bk, Ck, Dk with the controller's states
+    xk1, xk2, ..."""
+    u, y = list(signals["u"]), list(signals["y"])
+    if order == 0:
+        return {"K": [u, y]}
+    xk = [f"xk{i + 1}" for i in range(order)]
+    return {"Ak": [xk, xk], "Bk": [xk, y], "Ck": [u, xk], "Dk": [u, y]}
 
 
 def _objective_of(values):
@@ -685,6 +763,19 @@ def _verify(problem, tp, x, candidates, scenarios):
                     theirs = second.hinf_by_grid(*matrices, dt)[0]
                 else:
                     ours, theirs = second.h2_routes(*matrices, dt)
+            elif goal.type == "step":
+                from ..design.tuning.step import measure as step_measure
+
+                ours = step_measure(A, B, C, D, goal, dt)[0]
+                theirs, info = second.step_by_control(A, B, C, D, goal, dt)
+                gap = max(abs(a - b) / max(1.0, abs(b)) for a, b in zip(ours, theirs))
+                if gap > worst_route:
+                    worst_route, detail_route = gap, f"{goal.label} on model {m}: peak " \
+                        f"ratio {ours[0]:.10g}, deviation {ours[1]:.6g} vs control " \
+                        f"{theirs[0]:.10g}, {theirs[1]:.6g} (step_info: overshoot " \
+                        f"{info['overshoot']:.4g} %, settling {info['settling_time']:.4g} s)"
+                values.append((goal, m, goal.normalised(theirs)))
+                continue
             else:
                 L = loop_at_input(tp.plants[m], *tp.structure.matrices(x), goal.loop)
                 ours = tp.margins_of(m)(x, goal)
@@ -707,7 +798,8 @@ def _verify(problem, tp, x, candidates, scenarios):
             values.append((goal, m, goal.normalised(theirs)))
     checks.append(check("every goal by a second route agrees (H-infinity: Hamiltonian vs a "
                         "20000-point grid polished; H2: Gramian vs impulse response; poles: "
-                        "LAPACK vs 40-digit mpmath; margins: ours vs control.stability_margins)",
+                        "LAPACK vs 40-digit mpmath; margins: ours vs control.stability_margins; "
+                        "step: ours vs control.step_response on a 5x finer grid)",
                         worst_route <= ROUTE_TOL, worst_route,
                         detail_route or f"largest relative gap {worst_route:.1e}"))
     for goal in {(g.label, g.type): g for g, _, _ in values if g.hard}.values():
@@ -757,8 +849,9 @@ def _capped(v):
 
 
 def figure_data(problem, result):
-    """What the figure draws: the goal table as dicts, and per H-infinity goal the largest
-    singular value over frequency at the start and at the optimum (else the poles)."""
+    """What the figure draws: the goal table as dicts, per H-infinity goal the largest
+    singular value over frequency at the start and at the optimum, per step goal the two
+    step responses, the poles, and the loop of a margins goal."""
     from ..analysis.norms import frequency_response
     from ..design.tuning.goals import channel
     from ..design.tuning.margins import grid
@@ -791,6 +884,21 @@ def figure_data(problem, result):
             out["sigma"].append({"label": goal.label, "model": m, "omega": omega,
                                  "start": curves[0], "optimum": curves[1],
                                  "target": goal.target})
+    out["steps"] = []
+    for m in range(tp.models):
+        for goal in tp.goals_of(m):
+            if goal.type != "step":
+                continue
+            from ..design.tuning import step
+
+            h, N, _ = step.grid(goal, d["dt"])
+            i, j = goal.inputs[0], goal.outputs[0]
+            curves = [step.response(A, B[:, i], C[j], D[j, i], h, N, d["dt"] is not None)
+                      for A, B, C, D in (tp.closed(m)(x0), tp.closed(m)(x))]
+            out["steps"].append({"label": goal.label, "model": m, "t": np.arange(N + 1) * h,
+                                 "start": curves[0][0], "optimum": curves[1][0],
+                                 "final": curves[1][1], "overshoot": goal.overshoot,
+                                 "settling_time": goal.settling_time, "band": goal.band})
     out["loops"] = []
     for m in range(tp.models):
         for goal in tp.goals_of(m):

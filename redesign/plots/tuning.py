@@ -2,8 +2,9 @@
 
 Left: each goal's normalised value (1 = its target just met) at the start and at the
 optimum, on every model. Middle: the largest singular value over frequency of each
-H-infinity goal's channel (start dashed, optimum solid), or, without one, the closed-loop
-poles in the s- or z-plane. Right, with a margins goal: the loop broken at its input on
+H-infinity goal's channel (start dashed, optimum solid), the step responses of the step
+goals (a panel of their own beside an H-infinity one), or, without either, the
+closed-loop poles in the s- or z-plane. Right, with a margins goal: the loop broken at its input on
 the first plant, |L| and its phase, with the margins of start and optimum.
 """
 
@@ -16,11 +17,13 @@ def plot_tune(problem, result, plt):
     from ..problems.registry import figure_data
 
     data = figure_data(problem, result)
+    count = 2 + bool(data["loops"]) + bool(data["sigma"] and data["steps"])
+    fig, axes = plt.subplots(1, count, figsize=(5.6 * count + 0.8, 4.8))
+    ax, right = axes[0], axes[1]
     if data["loops"]:
-        fig, (ax, right, bode) = plt.subplots(1, 3, figsize=(17, 4.8))
-        _margins_panel(bode, data["loops"])
-    else:
-        fig, (ax, right) = plt.subplots(1, 2, figsize=(12, 4.8))
+        _margins_panel(axes[-1], data["loops"])
+    if data["steps"]:
+        _steps_panel(axes[2] if data["sigma"] else right, data["steps"])
     rows = data["goals"]
     labels = [f"{r['label']} (model {r['model']})" if data["models"] > 1 else r["label"]
               for r in rows]
@@ -51,7 +54,7 @@ def plot_tune(problem, result, plt):
                         fontsize=9)
         right.legend(fontsize=7)
         right.grid(alpha=0.3, which="both")
-    else:
+    elif not data["steps"]:
         for m, (p0, p1) in enumerate(zip(data["poles_start"], data["poles_optimum"])):
             right.plot(np.real(p0), np.imag(p0), "o", mfc="none", color="0.6",
                        label="start" if m == 0 else None)
@@ -61,6 +64,30 @@ def plot_tune(problem, result, plt):
     fig.suptitle(problem.title, fontsize=10)
     fig.tight_layout()
     return fig
+
+
+def _steps_panel(ax, steps):
+    """Step responses of the step goals' channels over their final values (start dashed,
+    optimum solid), with the overshoot limit and the settling band from Ts on."""
+    for k, curve in enumerate(steps):
+        colour = f"C{k % 10}"
+        final = curve["final"]
+        ax.plot(curve["t"], curve["start"] / final, "--", color=colour, lw=0.8)
+        ax.plot(curve["t"], curve["optimum"] / final, "-", color=colour, lw=1.4,
+                label=f"{curve['label']} (model {curve['model']})")
+        if curve["overshoot"] is not None:
+            ax.axhline(1.0 + curve["overshoot"] / 100.0, color=colour, lw=0.6, ls=":")
+        if curve["settling_time"]:
+            t_end = curve["t"][-1]
+            for level in (1.0 - curve["band"], 1.0 + curve["band"]):
+                ax.plot([curve["settling_time"], t_end], [level, level], color=colour,
+                        lw=0.6, ls="-.")
+    ax.set_xlabel("t, s")
+    ax.set_ylabel("y / y(∞)")
+    ax.set_title("step goals: start dashed, optimum solid; overshoot limit dotted, "
+                 "settling band dash-dot", fontsize=8)
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
 
 
 def _margins_panel(ax, loops):

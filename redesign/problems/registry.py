@@ -32,14 +32,16 @@ _KINDS = {
 }
 
 
-#: Named problems that take longest, in the order of their times in docs/performance.md,
-#: first in a pool's queue so that the workers finish together (longest processing time
-#: first: on those times, 16.2 s for two workers against 16.6 s in the earlier order).
-LONGEST_FIRST = ("lst-optimal-h-weighting", "lst-robust-h-weighting", "lst-sampling-period",
-                 "lst-simulate", "aircraft-lateral-region", "lst-limit-cycle-discrete",
-                 "p66-robust-redesign", "lst-output-feedback", "lst-limit-cycle",
-                 "dc-motor-delay-radius", "dc-motor-optimal-h", "aircraft-lateral-optimal-h",
-                 "lst-region-placement", "p66-min-spectral-radius", "lst-inverse-lqr")
+#: Named problems that take longest (1 s or more each, one process, in the order of their
+#: times in docs/performance.md), first in a pool's queue so that the workers finish
+#: together (longest processing time first).
+LONGEST_FIRST = ("dc-motor-multi-model-tune", "lst-robust-h-weighting", "he1-order1-hinf-tune",
+                 "aircraft-lateral-region", "lst-optimal-h-weighting", "pid-four-lags-tune",
+                 "dc-motor-optimal-h", "p66-robust-redesign", "he1-static-hinf-tune",
+                 "aircraft-lateral-optimal-h", "p66-min-spectral-radius",
+                 "lst-limit-cycle-discrete", "lst-sampling-period", "p66-robust-tune",
+                 "dc-motor-delay-radius", "lst-simulate", "lst-region-placement",
+                 "lst-output-feedback", "lst-inverse-lqr")
 
 
 def longest_first(names):
@@ -135,7 +137,7 @@ def solve_problem(problem):
     import numpy as np
 
     from ..design.nlp import VERBOSE_ENV
-    from ..errors import SolverError
+    from ..errors import RedesignError, SolverError
 
     try:
         with np.errstate(all="ignore"), warnings.catch_warnings():
@@ -146,6 +148,9 @@ def solve_problem(problem):
     except (np.linalg.LinAlgError, FloatingPointError, OverflowError) as exc:
         raise SolverError(f"{problem.name}: numerical failure ({type(exc).__name__}: {exc})") from None
     except ValueError as exc:
+        # a toolkit error says what it is; only a bare ValueError may be a numerical one
+        if isinstance(exc, RedesignError):
+            raise
         if "inf" in str(exc).lower() or "nan" in str(exc).lower() or "finite" in str(exc).lower():
             raise SolverError(f"{problem.name}: numerical failure ({exc})") from None
         raise

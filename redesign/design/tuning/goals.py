@@ -13,6 +13,8 @@ spectral-radius       max |z| (discrete loops)             m / t
 damping               min zeta of the closed-loop poles    1 + (t - m)/t
 margins               gain margin (dB), phase margin (deg)  the larger of 1 + (t_g - g)/t_g
                       at the loop broken at input u_i      and 1 + (t_p - p)/t_p
+step                  peak ratio p = max y/y_inf and       the larger of p/(1 + t_os/100)
+                      deviation e = max_{t>=Ts}|y/y_inf-1|  and e/band (:mod:`.step`)
 ====================  ===================================  ===============================
 
 A soft goal is minimised (the objective is the largest soft n over goals and models); a
@@ -32,7 +34,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-GOAL_TYPES = ("hinf", "h2", "spectral-abscissa", "spectral-radius", "damping", "margins")
+GOAL_TYPES = ("hinf", "h2", "spectral-abscissa", "spectral-radius", "damping", "margins",
+              "step")
 #: The goals measured on the closed-loop poles.
 SPECTRAL = ("spectral-abscissa", "spectral-radius", "damping")
 #: Central-difference step of the closed-loop map, relative to max(1, |x_k|) (scaled).
@@ -60,6 +63,12 @@ class Goal:
     peak: float | None = field(default=None, compare=False, repr=False)
     #: True for the stability every loop must have, which the tuner adds itself.
     implicit: bool = False
+    #: A step goal's targets: overshoot (%), settling time Ts (s) within ``band`` (a
+    #: fraction of the final value), on the response over ``horizon`` (s).
+    overshoot: float | None = None
+    settling_time: float | None = None
+    band: float = 0.02
+    horizon: float = 0.0
 
     def normalised(self, m):
         """n of a measure m (for margins, m = (gain margin dB, phase margin deg))."""
@@ -70,6 +79,10 @@ class Goal:
             return 1.0 + (m - t) / abs(t) if t != 0 else 1.0 + m
         if self.type == "damping":
             return 1.0 + (t - m) / t
+        if self.type == "step":
+            from .step import normalised
+
+            return normalised(self, m)
         return max(self.margin_pieces(*m))
 
     def margin_pieces(self, gm, pm):
@@ -170,10 +183,21 @@ def measure(goal, point, margins_of=None):
     if goal.type in SPECTRAL:
         return spectral_measure(goal.type, point.eig()[0], point.dt)
     if goal.type == "hinf":
-        return norms.hinf_norm(*channels(point, goal), dt=point.dt)[0]
+        return norms.hinf_norm(*channels(point, goal), dt=point.dt, omega_hint=goal.peak)[0]
     if goal.type == "h2":
         return norms.h2_norm(*channels(point, goal), dt=point.dt)
+    if goal.type == "step":
+        if not _stable(point):
+            return np.inf, np.inf
+        from .step import measure as step_measure
+
+        return step_measure(point.A, point.B, point.C, point.D, goal, point.dt)[0]
     return margins_of(point.x, goal)
+
+
+def _stable(point):
+    w = point.eig()[0]
+    return bool(np.abs(w).max() < 1.0) if point.dt is not None else bool(w.real.max() < 0.0)
 
 
 def value(goal, point, margins_of=None):
@@ -220,7 +244,25 @@ def value_and_gradient(goal, point, margins_of=None):
         if not np.isfinite(value):
             return np.inf, None
         return goal.normalised(value), _chain(goal, grad)
+    if goal.type == "step":
+        return _step_and_gradient(point, goal)
     return margins_of(x, goal, gradient=True)
+
+
+def _step_and_gradient(point, goal):
+    """n of a step goal and its gradient: central differences of the closed loop's step
+    pieces with the samples where they peak held fixed (the active smooth piece)."""
+    from .step import measure as step_measure, normalised
+
+    if not _stable(point):
+        return np.inf, None
+    m, at = step_measure(point.A, point.B, point.C, point.D, goal, point.dt)
+
+    def active(v):
+        return (np.array([normalised(goal, step_measure(*point.closed(v), goal, point.dt,
+                                                        at)[0])]),)
+    derivs = central_differences(active, point.x, point.scale)
+    return normalised(goal, m), np.array([d[0][0] for d in derivs])
 
 
 def _chain(goal, dm):

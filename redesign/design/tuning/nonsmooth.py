@@ -41,15 +41,21 @@ class Minimum:
 def weak_wolfe(fg, x, f, g, d, c1=1e-4, c2=0.9, max_steps=40):
     """A step t along d with f(x + t d) <= f + c1 t g'd and g(x + t d)'d >= c2 g'd,
     by doubling and bisection (Lewis & Overton's line search). Returns (t, f, g, count)
-    or None where no step decreases f."""
+    or None where no step decreases f.
+
+    ``fg(x, gradient)`` gives ``(f, g)``, with g None when ``gradient`` is False: a trial
+    step is first judged by f alone, and the gradient is computed only where the
+    sufficient decrease holds (the curvature test needs it there only)."""
     slope = float(g @ d)
     if not slope < 0:
         return None
     lo, hi, t = 0.0, np.inf, 1.0
     best = None
     for count in range(1, max_steps + 1):
-        ft, gt = fg(x + t * d)
-        if not np.isfinite(ft) or ft > f + c1 * t * slope:
+        ft, _ = fg(x + t * d, False)
+        if np.isfinite(ft) and ft <= f + c1 * t * slope:
+            ft, gt = fg(x + t * d, True)
+        if not np.isfinite(ft) or ft > f + c1 * t * slope or gt is None:
             hi = t
         else:
             best = (t, ft, gt, count)
@@ -63,11 +69,12 @@ def weak_wolfe(fg, x, f, g, d, c1=1e-4, c2=0.9, max_steps=40):
 
 
 def bfgs(fg, x0, max_iter=400, f_tol=1e-9, window=5):
-    """BFGS with the weak Wolfe line search from x0 (f(x0) finite); it stops when f fell
+    """BFGS with the weak Wolfe line search from x0 (f(x0) finite; ``fg(x, gradient)`` as
+    :func:`weak_wolfe` calls it); it stops when f fell
     by less than ``f_tol`` relative over the last ``window`` iterations. Returns
     ``(x, f, iterations, evaluations, reason)``."""
     x = np.asarray(x0, float).copy()
-    f, g = fg(x)
+    f, g = fg(x, True)
     evaluations = 1
     n = x.size
     H = np.eye(n)
@@ -143,7 +150,7 @@ def sampled_gradients(fg, x, radius, count, rng):
     points = [x, *ball_points(x, radius, count, rng)]
     grads = []
     for p in points:
-        fp, gp = fg(p)
+        fp, gp = fg(p, True)
         if gp is not None and np.isfinite(fp):
             grads.append(gp)
     return np.array(grads)
@@ -182,7 +189,7 @@ def gradient_sampling(fg, x, f, radii=(1e-4, 1e-6), max_iter=5, seed=0,
             t, moved = 1.0, False
             while t > 1e-10:
                 trial = x - t * d
-                ft, _ = fg(trial)
+                ft, _ = fg(trial, False)
                 evaluations += 1
                 if np.isfinite(ft) and ft < f - 1e-6 * t * norm_d ** 2:
                     x, f, moved = trial, ft, True

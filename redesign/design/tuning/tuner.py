@@ -180,9 +180,10 @@ class TuningProblem:
     # ---- the search ---------------------------------------------------------------------
 
     def scaled(self, x0):
-        """fg(xi) of the objective in the scaled variables around x0."""
-        def fg(xi):
-            f, g = self.objective(x0 + xi * self.scale)
+        """fg(xi, gradient=True) of the objective in the scaled variables around x0: (F,
+        dF/dxi), the gradient None without ``gradient``."""
+        def fg(xi, gradient=True):
+            f, g = self.objective(x0 + xi * self.scale, gradient)
             return f, (None if g is None else g * self.scale)
         return fg
 

@@ -76,3 +76,39 @@ def margins_by_control(A, B, C, D, dt=None):
         gm, pm, _, _, _, _ = control.stability_margins(sys)
     gm_db = 20.0 * np.log10(gm) if np.isfinite(gm) and gm > 0 else np.inf
     return float(gm_db), float(pm) if np.isfinite(pm) else np.inf
+
+
+#: Samples of python-control's step response per sample of the search's grid.
+STEP_REFINEMENT = 5
+
+
+def step_by_control(A, B, C, D, goal, dt=None):
+    """(peak ratio, deviation) of a step goal's channel by ``control.step_response`` on a
+    grid :data:`STEP_REFINEMENT` times finer than the search's (a discrete loop: its
+    samples), the final value by ``dcgain``; and ``control.step_info``'s overshoot (%) and
+    settling time (s) for the report ((inf, inf) and None where A is not stable)."""
+    import warnings
+
+    import control
+
+    from .step import grid
+
+    poles = np.linalg.eigvals(A)
+    if (np.abs(poles).max() >= 1.0) if dt is not None else (poles.real.max() >= 0.0):
+        return (np.inf, np.inf), None
+    i, j = goal.inputs[0], goal.outputs[0]
+    sys = control.ss(A, B[:, [i]], C[[j]], D[[j]][:, [i]], dt if dt is not None else 0)
+    h, N, k = grid(goal, dt)
+    if dt is None:
+        h, N, k = h / STEP_REFINEMENT, N * STEP_REFINEMENT, k * STEP_REFINEMENT
+    T = np.arange(N + 1) * h
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        y = np.asarray(control.step_response(sys, T).outputs, float).reshape(-1)
+        final = float(np.real(sys.dcgain()))
+        info = control.step_info(sys, T, SettlingTimeThreshold=goal.band)
+    ratio = y / final
+    peak = float(ratio.max()) if goal.overshoot is not None else 0.0
+    deviation = float(np.abs(ratio[k:] - 1.0).max()) if goal.settling_time else 0.0
+    return (peak, deviation), {"overshoot": float(info["Overshoot"]),
+                               "settling_time": float(info["SettlingTime"])}

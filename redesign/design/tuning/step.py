@@ -1,0 +1,125 @@
+"""The step goal: overshoot and settling time of a closed-loop step response.
+
+A unit step enters at one exogenous input w and the response y(t) is read at one
+performance output z. With y_inf the final value (the DC gain of the channel),
+
+    peak ratio  p = max_t y(t) / y_inf              (overshoot = 100 (p - 1) %)
+    deviation   e = max_{t >= Ts} |y(t) / y_inf - 1|
+
+the goal's normalised value is the larger of p / (1 + overshoot/100) and e / band
+(each where its target is given): 1 exactly where the overshoot target or the settling
+time Ts within the band is just met. The second piece is the envelope form of a
+settling time (the response stays in the band from Ts on), continuous in the tunables
+where the settling time itself jumps.
+
+The response is sampled exactly on t_k = k h, k = 0 ... N, over the goal's horizon:
+with Phi = e^{A h} and Gamma = int_0^h e^{A s} ds b (one matrix exponential of the
+augmented [[A, b], [0, 0]] h; for a discrete loop Phi = A, Gamma = b, h = dt),
+x_k = sum_{j < k} Phi^j Gamma, whose terms Phi^j Gamma are formed by doubling
+([V, Phi^m V] from V, about log2 N products, no loop per sample). Ts is a grid point.
+Every local maximum inside the grid is refined by the parabola through it and its
+neighbours (error O(h^3) for a smooth peak instead of O(h^2)), so that a peak between
+samples is not missed by more than that.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Samples of a continuous response over the horizon (with Ts on the grid).
+SAMPLES = 4000
+#: Most samples of a discrete response (horizon / dt).
+MAX_SAMPLES = 200_000
+
+
+def grid(goal, dt):
+    """(h, N, k_settle) of the goal's sampling: step h (s), N + 1 samples, Ts = k_settle h."""
+    if dt is not None:
+        N = int(np.ceil(goal.horizon / dt - 1e-9))
+        if N > MAX_SAMPLES:
+            raise ValueError(f"a step horizon of {goal.horizon:g} s is {N} samples of "
+                             f"{dt:g} s (at most {MAX_SAMPLES})")
+        k = int(np.ceil(goal.settling_time / dt - 1e-9)) if goal.settling_time else N
+        return dt, max(N, 1), min(k, N)
+    if goal.settling_time:
+        k = max(1, int(round(SAMPLES * goal.settling_time / goal.horizon)))
+        h = goal.settling_time / k
+        return h, int(np.ceil(goal.horizon / h - 1e-9)), k
+    return goal.horizon / SAMPLES, SAMPLES, SAMPLES
+
+
+def response(A, b, c, d, h, N, discrete):
+    """(y_k for k = 0 ... N, y_inf) of the unit step response of the SISO (A, b, c, d)."""
+    from scipy.linalg import expm, solve
+
+    n = A.shape[0]
+    b = np.asarray(b, float).reshape(n, 1)
+    c = np.asarray(c, float).reshape(1, n)
+    d = float(np.asarray(d).reshape(-1)[0]) if np.size(d) else 0.0
+    if discrete:
+        Phi, Gamma = A, b
+        final = d + float((c @ solve(np.eye(n) - A, b))[0, 0])
+    else:
+        M = np.zeros((n + 1, n + 1))
+        M[:n, :n], M[:n, n:] = A * h, b * h
+        E = expm(M)
+        Phi, Gamma = E[:n, :n], E[:n, n:]
+        final = d - float((c @ solve(A, b))[0, 0])
+    V, P = Gamma, Phi
+    while V.shape[1] < N:
+        V = np.hstack([V, P @ V])
+        P = P @ P
+    x = np.hstack([np.zeros((n, 1)), np.cumsum(V[:, :N], axis=1)])
+    return (c @ x)[0] + d, final
+
+
+def _refined_max(values, lo, at=None):
+    """(largest value of ``values[lo:]``, its index): every interior local maximum refined
+    by the parabola through it and its two neighbours, the ends as sampled. ``at`` fixes
+    the index (the value there, refined where it is interior)."""
+    v = values
+    inner = np.arange(max(lo, 1), v.size - 1)
+    a, m, b = v[inner - 1], v[inner], v[inner + 1]
+    curvature = 2.0 * m - a - b
+    local = (m >= a) & (m >= b) & (curvature > 0) & (inner - 1 >= lo)
+    refined = np.full(v.size, -np.inf)
+    refined[lo:] = v[lo:]
+    refined[inner[local]] = m[local] + (b[local] - a[local]) ** 2 / (8.0 * curvature[local])
+    k = int(np.argmax(refined)) if at is None else at
+    return float(refined[k]), k
+
+
+def pieces(y, final, goal, k_settle, at=None):
+    """((peak ratio, deviation), (k_peak, k_dev)) of a sampled response; ``at`` fixes the
+    indices (for the derivative of the active piece). A piece without its target is 0."""
+    if not np.isfinite(final) or abs(final) < 1e-12 * max(1.0, float(np.abs(y).max())):
+        raise ValueError("the step response settles at 0: overshoot and settling are "
+                         "relative to a nonzero final value")
+    ratio = y / final
+    peak, k_peak = 0.0, 0
+    if goal.overshoot is not None:
+        peak, k_peak = _refined_max(ratio, 0, None if at is None else at[0])
+    deviation, k_dev = 0.0, k_settle
+    if goal.settling_time:
+        deviation, k_dev = _refined_max(np.abs(ratio - 1.0), k_settle,
+                                        None if at is None else at[1])
+    return (peak, deviation), (k_peak, k_dev)
+
+
+def measure(A, B, C, D, goal, dt, at=None):
+    """(peak ratio, deviation) of the goal's channel of a closed loop (A, B, C, D), and the
+    indices where they are taken."""
+    h, N, k = grid(goal, dt)
+    i, j = goal.inputs[0], goal.outputs[0]
+    y, final = response(A, B[:, i], C[j], D[j, i], h, N, dt is not None)
+    return pieces(y, final, goal, k, at)
+
+
+def normalised(goal, m):
+    """n of (peak ratio, deviation): the larger of the pieces whose target is given."""
+    out = []
+    if goal.overshoot is not None:
+        out.append(m[0] / (1.0 + goal.overshoot / 100.0))
+    if goal.settling_time:
+        out.append(m[1] / goal.band)
+    return max(out)
