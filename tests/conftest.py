@@ -20,14 +20,15 @@ if XDIST:
     # the pool set $REDESIGN_JOBS themselves)
     os.environ.setdefault("REDESIGN_JOBS", "1")
 
-#: Named problems on users' plants whose solve takes 5 s or more on the reference machine
+#: Named problems on users' plants whose solve takes 3 s or more on the reference machine
 #: (docs/performance.md, "The test suite"): their whole-problem checks (references, figure,
 #: exports) are marked slow and run in the slow stage, ``pytest -m slow``, which .ci/run
 #: runs after the suite. Every seed problem and every other named problem is solved and
 #: checked by the suite itself (tests/test_references.py keeps it so).
 LONG_PROBLEMS = frozenset({"dc-motor-multi-model-tune", "he1-order1-hinf-tune",
                            "aircraft-lateral-region", "pid-four-lags-tune",
-                           "dc-motor-optimal-h", "aircraft-lateral-optimal-h"})
+                           "dc-motor-optimal-h", "aircraft-lateral-optimal-h",
+                           "he1-static-hinf-tune"})
 
 
 def named_problem_group(name):

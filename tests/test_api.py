@@ -17,7 +17,12 @@ def test_the_api_page_has_examples():
     assert len(BLOCKS) >= 5
 
 
-@pytest.mark.parametrize("index", range(len(BLOCKS)))
+#: Examples that say they solve for a few seconds run in the slow stage.
+EXAMPLES = [pytest.param(i, marks=[pytest.mark.slow] if "a solve of a few seconds" in block
+                         else []) for i, block in enumerate(BLOCKS)]
+
+
+@pytest.mark.parametrize("index", EXAMPLES)
 def test_api_examples_run(index, capsys):
     exec(compile(BLOCKS[index], f"{DOC.name} block {index + 1}", "exec"), {})
 

@@ -396,6 +396,7 @@ def test_progress_is_line_based_in_a_log_and_quiet_on_request(cached_cli, run_cl
     assert code == 0 and err == ""
 
 
+@pytest.mark.slow  # a solve of several seconds
 def test_one_long_solve_reports_its_stages(run_cli):
     """A single solve shows its table rows as they finish (a log: one line each here, as
     the first and last always print), and nothing with --quiet."""

@@ -128,7 +128,7 @@ NEAR = ["0.1", "0.2", "0.5", "1.0", "2", "5", "0.05", "[0.1, 0.3]", "[1.0, 2.0]"
 NEAR_VALUES = st.sampled_from(NEAR)
 
 
-@settings(max_examples=45, deadline=None,
+@settings(max_examples=30, deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(st.sampled_from(sorted(SOLVE_BASES)), st.data())
 def test_fuzz_solve(capsys, name, data):

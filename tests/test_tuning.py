@@ -244,6 +244,7 @@ def test_multi_model_pi_is_the_closed_form_vertex():
         assert (-poles.real / np.abs(poles)).min() >= 0.5 - 1e-7
 
 
+@pytest.mark.slow  # a long named problem (conftest.LONG_PROBLEMS)
 def test_helicopter_static_feedback_export_gives_the_norm():
     """he1-static-hinf-tune: K from the export, closed with StateSpace.lft on the HE1 model;
     the H-infinity norm on a 20000-point grid, refined on 2001 points around its largest
@@ -455,6 +456,7 @@ def test_a_plant_built_by_control_interconnect():
     assert peak == pytest.approx(result.objective["value"], rel=1e-6)
 
 
+@pytest.mark.slow  # a long named problem (conftest.LONG_PROBLEMS)
 def test_csv_export_labels_the_tuned_gain_by_its_signals():
     """he1-static-hinf-tune's K (u x y) in the CSV: one row per entry, labelled by its control
     and its measurement; the matrix rebuilt from those rows alone is the exported K, and a
