@@ -136,9 +136,12 @@ def test_library_warnings_only_with_verbose(run_cli, monkeypatch):
         assert run_cli("--verbose", "solve", "p66-best-lag")[0] == 0
 
 
-def test_a_named_pipe_with_no_reader_is_refused(run_cli, tmp_path):
+def test_a_named_pipe_with_no_reader_is_refused(run_cli, tmp_path, monkeypatch):
     import os
 
+    from redesign import outputs
+
+    monkeypatch.setattr(outputs, "PIPE_READER_WAIT", 0.2)  # the wait, shortened: no reader comes
     fifo = tmp_path / "pipe"
     os.mkfifo(fifo)
     code, _, err = run_cli("export", "p66-best-lag", "-o", str(fifo))
