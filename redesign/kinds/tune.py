@@ -650,27 +650,26 @@ def _solve_nonsmooth(problem):
 def _check_step_final_values(problem, tp):
     """A step goal whose channel settles at 0 at the start (on any plant) has no overshoot
     or settling time: bad input, named by its goal."""
+    from ..design.tuning import step
+
     for m in range(tp.models):
         A, B, C, D = tp.closed(m)(tp.structure.start)
         for i, goal in enumerate(tp.goals):
             if goal.type != "step" or (goal.models is not None and m not in goal.models):
                 continue
-            k, j = goal.inputs[0], goal.outputs[0]
+            _, b, c, d = step.channel(A, B, C, D, goal)
             try:
-                if tp.dt(m) is not None:
-                    final = D[j, k] + C[j] @ np.linalg.solve(np.eye(A.shape[0]) - A, B[:, k])
-                else:
-                    final = D[j, k] - C[j] @ np.linalg.solve(A, B[:, k])
+                final = step.final_value(A, b, c, d, tp.dt(m) is not None)
             except np.linalg.LinAlgError:
                 continue  # a pole at s = 0 (z = 1) at the start: the search moves it
-            scale = np.abs(C[j]).sum() * np.abs(B[:, k]).sum() + abs(D[j, k])
+            scale = np.abs(c).sum() * np.abs(b).sum() + abs(d)
             if abs(final) <= 1e-9 * max(scale, 1e-300):
                 raise ProblemFileError(
-                    f"the step response from {problem.design['signals']['w'][k]} to "
-                    f"{problem.design['signals']['z'][j]} settles at 0 (on model {m}, at the "
-                    "start): overshoot and settling are relative to a nonzero final value; "
-                    "use an hinf or h2 goal for this channel", problem.path,
-                    f"design.goals[{i}]")
+                    f"the step response from {problem.design['signals']['w'][goal.inputs[0]]}"
+                    f" to {problem.design['signals']['z'][goal.outputs[0]]} settles at 0 (on "
+                    f"model {m}, at the start): overshoot and settling are relative to a "
+                    "nonzero final value; use an hinf or h2 goal for this channel",
+                    problem.path, f"design.goals[{i}]")
 
 
 def _gain_axes(signals, order):
@@ -851,7 +850,8 @@ def _capped(v):
 def figure_data(problem, result):
     """What the figure draws: the goal table as dicts, per H-infinity goal the largest
     singular value over frequency at the start and at the optimum, per step goal the two
-    step responses, the poles, and the loop of a margins goal."""
+    step responses (each over its own final value), the poles, and the loop of a margins
+    goal."""
     from ..analysis.norms import frequency_response
     from ..design.tuning.goals import channel
     from ..design.tuning.margins import grid
@@ -889,15 +889,14 @@ def figure_data(problem, result):
         for goal in tp.goals_of(m):
             if goal.type != "step":
                 continue
-            from ..design.tuning import step
+            from ..design.tuning.step import channel_response
 
-            h, N, _ = step.grid(goal, d["dt"])
-            i, j = goal.inputs[0], goal.outputs[0]
-            curves = [step.response(A, B[:, i], C[j], D[j, i], h, N, d["dt"] is not None)
-                      for A, B, C, D in (tp.closed(m)(x0), tp.closed(m)(x))]
-            out["steps"].append({"label": goal.label, "model": m, "t": np.arange(N + 1) * h,
-                                 "start": curves[0][0], "optimum": curves[1][0],
-                                 "final": curves[1][1], "overshoot": goal.overshoot,
+            curves = [channel_response(*tp.closed(m)(point), goal, d["dt"])
+                      for point in (x0, x)]
+            out["steps"].append({"label": goal.label, "model": m, "t": curves[1][0],
+                                 "start": curves[0][1] / curves[0][2],
+                                 "optimum": curves[1][1] / curves[1][2],
+                                 "overshoot": goal.overshoot,
                                  "settling_time": goal.settling_time, "band": goal.band})
     out["loops"] = []
     for m in range(tp.models):

@@ -71,9 +71,8 @@ def _steps_panel(ax, steps):
     optimum solid), with the overshoot limit and the settling band from Ts on."""
     for k, curve in enumerate(steps):
         colour = f"C{k % 10}"
-        final = curve["final"]
-        ax.plot(curve["t"], curve["start"] / final, "--", color=colour, lw=0.8)
-        ax.plot(curve["t"], curve["optimum"] / final, "-", color=colour, lw=1.4,
+        ax.plot(curve["t"], curve["start"], "--", color=colour, lw=0.8)
+        ax.plot(curve["t"], curve["optimum"], "-", color=colour, lw=1.4,
                 label=f"{curve['label']} (model {curve['model']})")
         if curve["overshoot"] is not None:
             ax.axhline(1.0 + curve["overshoot"] / 100.0, color=colour, lw=0.6, ls=":")

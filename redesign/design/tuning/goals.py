@@ -114,6 +114,14 @@ def central_differences(matrices, x, scale):
     return out
 
 
+def poles_stable(poles, dt):
+    """True where every pole is strictly stable: Re s < 0, or |z| < 1 with a period dt."""
+    poles = np.asarray(poles, complex)
+    if not poles.size:
+        return True
+    return bool(np.abs(poles).max() < 1.0) if dt is not None else bool(poles.real.max() < 0.0)
+
+
 def spectral_measure(kind, poles, dt):
     """The measure of a spectral goal from the poles: max Re s, max |z| or min damping."""
     poles = np.asarray(poles, complex)
@@ -187,17 +195,12 @@ def measure(goal, point, margins_of=None):
     if goal.type == "h2":
         return norms.h2_norm(*channels(point, goal), dt=point.dt)
     if goal.type == "step":
-        if not _stable(point):
+        if not poles_stable(point.eig()[0], point.dt):
             return np.inf, np.inf
         from .step import measure as step_measure
 
         return step_measure(point.A, point.B, point.C, point.D, goal, point.dt)[0]
     return margins_of(point.x, goal)
-
-
-def _stable(point):
-    w = point.eig()[0]
-    return bool(np.abs(w).max() < 1.0) if point.dt is not None else bool(w.real.max() < 0.0)
 
 
 def value(goal, point, margins_of=None):
@@ -254,7 +257,7 @@ def _step_and_gradient(point, goal):
     pieces with the samples where they peak held fixed (the active smooth piece)."""
     from .step import measure as step_measure, normalised
 
-    if not _stable(point):
+    if not poles_stable(point.eig()[0], point.dt):
         return np.inf, None
     m, at = step_measure(point.A, point.B, point.C, point.D, goal, point.dt)
 
@@ -299,9 +302,8 @@ def _h2_and_gradient(point, goal):
     from scipy.linalg import solve_continuous_lyapunov, solve_discrete_lyapunov
 
     A, B, C, D = channels(point, goal)
-    w = point.eig()[0]
     discrete = point.dt is not None
-    if (np.abs(w).max() >= 1.0) if discrete else (w.real.max() >= 0.0):
+    if not poles_stable(point.eig()[0], point.dt):
         return np.inf, None
     if not discrete and np.any(D != 0):
         return np.inf, None

@@ -48,23 +48,34 @@ def grid(goal, dt):
     return goal.horizon / SAMPLES, SAMPLES, SAMPLES
 
 
+def final_value(A, b, c, d, discrete):
+    """y_inf of the unit step response of the SISO (A, b, c, d): its DC gain, d - c A^-1 b
+    (discrete: d + c (I - A)^-1 b). LinAlgError where A has a pole at s = 0 (z = 1)."""
+    n = A.shape[0]
+    b = np.asarray(b, float).reshape(n)
+    c = np.asarray(c, float).reshape(n)
+    d = float(np.asarray(d).reshape(-1)[0]) if np.size(d) else 0.0
+    if discrete:
+        return d + float(c @ np.linalg.solve(np.eye(n) - A, b))
+    return d - float(c @ np.linalg.solve(A, b))
+
+
 def response(A, b, c, d, h, N, discrete):
     """(y_k for k = 0 ... N, y_inf) of the unit step response of the SISO (A, b, c, d)."""
-    from scipy.linalg import expm, solve
+    from scipy.linalg import expm
 
     n = A.shape[0]
+    final = final_value(A, b, c, d, discrete)
     b = np.asarray(b, float).reshape(n, 1)
     c = np.asarray(c, float).reshape(1, n)
     d = float(np.asarray(d).reshape(-1)[0]) if np.size(d) else 0.0
     if discrete:
         Phi, Gamma = A, b
-        final = d + float((c @ solve(np.eye(n) - A, b))[0, 0])
     else:
         M = np.zeros((n + 1, n + 1))
         M[:n, :n], M[:n, n:] = A * h, b * h
         E = expm(M)
         Phi, Gamma = E[:n, :n], E[:n, n:]
-        final = d - float((c @ solve(A, b))[0, 0])
     V, P = Gamma, Phi
     while V.shape[1] < N:
         V = np.hstack([V, P @ V])
@@ -106,12 +117,23 @@ def pieces(y, final, goal, k_settle, at=None):
     return (peak, deviation), (k_peak, k_dev)
 
 
+def channel(A, B, C, D, goal):
+    """(A, b, c, d) of the goal's SISO channel, from its w to its z, of a closed loop."""
+    i, j = goal.inputs[0], goal.outputs[0]
+    return A, B[:, i], C[j], D[j, i]
+
+
+def channel_response(A, B, C, D, goal, dt):
+    """(t, y, y_inf, k_settle) of the goal's channel on its grid (:func:`grid`)."""
+    h, N, k = grid(goal, dt)
+    y, final = response(*channel(A, B, C, D, goal), h, N, dt is not None)
+    return np.arange(N + 1) * h, y, final, k
+
+
 def measure(A, B, C, D, goal, dt, at=None):
     """(peak ratio, deviation) of the goal's channel of a closed loop (A, B, C, D), and the
     indices where they are taken."""
-    h, N, k = grid(goal, dt)
-    i, j = goal.inputs[0], goal.outputs[0]
-    y, final = response(A, B[:, i], C[j], D[j, i], h, N, dt is not None)
+    _, y, final, k = channel_response(A, B, C, D, goal, dt)
     return pieces(y, final, goal, k, at)
 
 

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .goals import poles_stable
+
 #: Frequencies of the H-infinity grid before its polish.
 GRID_POINTS = 20000
 
@@ -24,9 +26,7 @@ def hinf_by_grid(A, B, C, D, dt=None):
 
     from ...analysis.norms import frequency_peak, frequency_response
 
-    poles = np.linalg.eigvals(A) if A.size else np.zeros(0)
-    if poles.size and ((np.abs(poles).max() >= 1.0) if dt is not None else
-                       (poles.real.max() >= 0.0)):
+    if not poles_stable(np.linalg.eigvals(A) if A.size else [], dt):
         return np.inf, float("nan")
     value, omega = frequency_peak(A, B, C, D, dt=dt, points=GRID_POINTS)
     if not np.isfinite(omega) or omega <= 0:
@@ -91,13 +91,12 @@ def step_by_control(A, B, C, D, goal, dt=None):
 
     import control
 
-    from .step import grid
+    from .step import channel, grid
 
-    poles = np.linalg.eigvals(A)
-    if (np.abs(poles).max() >= 1.0) if dt is not None else (poles.real.max() >= 0.0):
+    if not poles_stable(np.linalg.eigvals(A), dt):
         return (np.inf, np.inf), None
-    i, j = goal.inputs[0], goal.outputs[0]
-    sys = control.ss(A, B[:, [i]], C[[j]], D[[j]][:, [i]], dt if dt is not None else 0)
+    _, b, c, d = channel(A, B, C, D, goal)
+    sys = control.ss(A, b.reshape(-1, 1), c.reshape(1, -1), [[d]], dt if dt is not None else 0)
     h, N, k = grid(goal, dt)
     if dt is None:
         h, N, k = h / STEP_REFINEMENT, N * STEP_REFINEMENT, k * STEP_REFINEMENT
