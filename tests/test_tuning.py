@@ -550,6 +550,9 @@ def test_a_step_goal_tuned_pi_is_python_controls_step_info():
          {"type": "step", **channel, "overshoot": 5.0, "hard": True, "label": "overshoot"}],
         starts=1)
     assert result.status == "optimal", result.message
+    # three smooth pieces meet at the optimum (the deviation at Ts = 8 s, at the peak after
+    # it and at the next trough): the certificate's 20 samples find all three, 2 n = 4 did not
+    assert result.certificate["stationarity"] <= 1e-6
     T = np.linspace(0.0, 30.0, 30001)
 
     def measured(kp, ki, T=T):

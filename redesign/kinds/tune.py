@@ -53,6 +53,11 @@ BETTER_TOL = 1e-5
 ROUTE_TOL = 1e-6
 #: A hard goal holds where its normalised value is at most 1 + this.
 HARD_TOL = 1e-6
+#: Points sampled for the certificate's stationarity (at least 2 n): where three smooth
+#: pieces meet at a two-tunable optimum, one of them may occupy a thin cone that the
+#: iterations' 2 n samples miss, and the measure then reads as large as a gradient
+#: (15.9 instead of 3e-14 at the optimum of a PI step-goal tuning: docs/tuning.md).
+CERTIFICATE_SAMPLES = 20
 
 
 # ---- validation ------------------------------------------------------------------------
@@ -589,7 +594,8 @@ def _solve_nonsmooth(problem):
     x = best.x
     checks, values, better = _verify(problem, tp, x, candidates, scenarios)
     rng = np.random.default_rng(d["seed"] + 1)
-    stationarity, _, count = measured_stationarity(tp.scaled(x), np.zeros(x.size), 1e-6, rng)
+    stationarity, _, count = measured_stationarity(tp.scaled(x), np.zeros(x.size), 1e-6, rng,
+                                                   max(2 * x.size, CERTIFICATE_SAMPLES))
     stationarity = stationarity if count else float("nan")
     hard_ok = all(c["passed"] for c in checks if c["name"].startswith("hard goal"))
     if hard_ok and all(c["passed"] for c in checks):

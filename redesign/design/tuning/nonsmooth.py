@@ -156,11 +156,11 @@ def sampled_gradients(fg, x, radius, count, rng):
     return np.array(grads)
 
 
-def stationarity(fg, x, radius, rng):
+def stationarity(fg, x, radius, rng, count=None):
     """Gradient sampling's measure at x: ``(||d||, d, gradients)``, d the smallest element
-    of the hull of the gradients at x and at 2 n points within ``radius`` (||d|| inf and
-    d None where none is finite)."""
-    G = sampled_gradients(fg, x, radius, 2 * x.size, rng)
+    of the hull of the gradients at x and at ``count`` points within ``radius`` (default
+    2 n, as the iterations use; ||d|| inf and d None where none is finite)."""
+    G = sampled_gradients(fg, x, radius, 2 * x.size if count is None else count, rng)
     if len(G) == 0:
         return np.inf, None, 0
     d, _ = min_norm_in_hull(G)

@@ -87,7 +87,10 @@ def response(A, b, c, d, h, N, discrete):
 def _refined_max(values, lo, at=None):
     """(largest value of ``values[lo:]``, its index): every interior local maximum refined
     by the parabola through it and its two neighbours, the ends as sampled. ``at`` fixes
-    the index (the value there, refined where it is interior)."""
+    the index: the value there, refined by its parabola whether or not it is still a local
+    maximum (a smooth function of the samples, as its derivative needs)."""
+    if at is not None:
+        return _parabola_top(values, at, lo), at
     v = values
     inner = np.arange(max(lo, 1), v.size - 1)
     a, m, b = v[inner - 1], v[inner], v[inner + 1]
@@ -96,8 +99,18 @@ def _refined_max(values, lo, at=None):
     refined = np.full(v.size, -np.inf)
     refined[lo:] = v[lo:]
     refined[inner[local]] = m[local] + (b[local] - a[local]) ** 2 / (8.0 * curvature[local])
-    k = int(np.argmax(refined)) if at is None else at
+    k = int(np.argmax(refined))
     return float(refined[k]), k
+
+
+def _parabola_top(values, k, lo):
+    """The top of the parabola through samples k - 1, k, k + 1 (the sample itself at an end
+    of ``values[lo:]`` or where the three are not concave)."""
+    if k - 1 < lo or k + 1 >= values.size:
+        return float(values[k])
+    a, m, b = values[k - 1], values[k], values[k + 1]
+    curvature = 2.0 * m - a - b
+    return float(m + (b - a) ** 2 / (8.0 * curvature)) if curvature > 0 else float(m)
 
 
 def pieces(y, final, goal, k_settle, at=None):
