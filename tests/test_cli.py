@@ -311,7 +311,8 @@ T = [1.0, 0.5]
 
 EXTREMES = [
     ["lst-lqr", "--set", "model.k_i=1e15"],
-    ["lst-region-placement", "--set", "design.region.radius=1e9"],
+    pytest.param(["lst-region-placement", "--set", "design.region.radius=1e9"],
+                 marks=pytest.mark.slow),  # a region placement of two seconds
     ["lst-digital-redesign", "--set", "design.T=1e4", "--set", "design.cases=[]"],
     ["lst-inverse-lqr", "--set", "design.G=[1e12, 1, 0, 0]", "--set", "design.scan=[0, 0]",
      "--set", "design.table_rows=[]"],
@@ -321,7 +322,8 @@ EXTREMES = [
 ]
 
 
-@pytest.mark.parametrize("argv", EXTREMES, ids=[" ".join(a) for a in EXTREMES])
+@pytest.mark.parametrize("argv", EXTREMES, ids=[
+    " ".join(a.values[0] if hasattr(a, "values") else a) for a in EXTREMES])
 def test_extreme_but_valid_values_end_cleanly(run_cli, argv):
     # valid inputs at the edge of double precision: a verified answer or a failed solve
     # (exit 1 with one line), never a crash

@@ -122,6 +122,7 @@ def test_crossing_against_the_direction_from_the_start_is_at_the_start():
     assert theta == 0.0
 
 
+@pytest.mark.slow  # two Radau integrations at rtol 1e-10 of a second each
 @settings(max_examples=2, deadline=None)
 @given(log_gamma=st.floats(5.0, 7.0), k0=st.floats(2000.0, 8000.0), k1=st.floats(800.0, 3000.0),
        theta_v0=st.sampled_from([1e-8, 5e-8, 2e-7]))

@@ -145,9 +145,10 @@ FAILING_CHECKS = [
     ("lst-output-feedback", ["dynamic", "dynamic_search"], []),
     ("lst-limit-cycle", ["limit_cycle"], []),
     ("mass-spring-saturation", ["nonlinear_loop", "limit_cycle"], []),
-    ("lst-robust-h-weighting", ["robust"], ["--set", "design.T_range=[0.05, 0.06]",
-                                            "--set", "design.samples=200", "--set",
-                                            "design.uncertainty={j_v=[95000.0, 105000.0]}"]),
+    pytest.param("lst-robust-h-weighting", ["robust"],
+                 ["--set", "design.T_range=[0.05, 0.06]", "--set", "design.samples=200",
+                  "--set", "design.uncertainty={j_v=[95000.0, 105000.0]}"],
+                 marks=pytest.mark.slow),  # two solves of more than a second each
     ("lst-simulate", ["friction_simulation"],
      ["--set", 'design.cases=[{label = "c", law = "A", samplers = 1, T = 0.25, '
       'theta_v0 = 5e-8, t_end = 10.0}]', "--set", 'design.plot=["c"]']),
@@ -155,7 +156,8 @@ FAILING_CHECKS = [
 
 
 @pytest.mark.parametrize("name, modules, overrides", FAILING_CHECKS,
-                         ids=[case[0] for case in FAILING_CHECKS])
+                         ids=[(case.values if hasattr(case, "values") else case)[0]
+                              for case in FAILING_CHECKS])
 def test_a_failing_check_fails_the_result(run_cli, monkeypatch, name, modules, overrides):
     import importlib
 
