@@ -209,3 +209,43 @@ def test_p66_nelder_mead_is_scipys(seed, engine):
                    options={"xatol": 1e-9, "fatol": 1e-8, "maxiter": 4000})
     assert np.array_equal(x, res.x) and fun == res.fun
     assert (nit, nfev) == (res.nit, res.nfev)
+
+
+def test_each_search_is_a_plain_function_of_its_own_name():
+    """The searches of :func:`nelder_mead_of` are no closures (numba keys a closure's cache
+    entry by a pickle of its cells, different in every process, so every process compiled
+    it again) and each has its own name, so the weighting search and the P66 search have
+    their own cache entries; each calls its own objective."""
+    searches = (sk.nelder_mead, pk.nelder_mead)
+    assert all(s.py_func.__closure__ is None for s in searches)
+    assert sk.nelder_mead.py_func.__qualname__ != pk.nelder_mead.py_func.__qualname__
+    assert sk.nelder_mead.py_func.__globals__["objective"] is sk.objective
+    assert pk.nelder_mead.py_func.__globals__["objective"] is pk.objective
+
+
+_CACHE_PROBE = """
+import numpy as np
+from redesign.models.p66 import kernel as pk
+search = pk.radius_search({"tau_e": 0.3, "delta_d": 0.2, "dt": 0.25},
+                          ["tau_th", "taurod", "lag_over_taurod"], np.array([0.1, 0.1, 0.1]),
+                          np.array([10.0, 10.0, 1.0]), 1e-8, 1e-10, 100)
+x, value = search([1.0, 1.0, 0.5])
+stats = pk.nelder_mead.stats
+print(sum(stats.cache_hits.values()), sum(stats.cache_misses.values()), repr(value))
+"""
+
+
+@pytest.mark.slow  # two fresh processes, the first compiling the search (about 5 s)
+def test_a_second_process_loads_the_search_from_the_disk_cache(tmp_path):
+    """In an empty cache directory the first process compiles the P66 search (a miss) and
+    the second loads it (a hit, no miss) and finds the same value bit for bit."""
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    runs = [subprocess.run([sys.executable, "-c", _CACHE_PROBE], capture_output=True,
+                           text=True, env=env, check=True).stdout.split() for _ in range(2)]
+    (hits1, misses1, value1), (hits2, misses2, value2) = runs
+    assert (hits1, misses1) == ("0", "1") and (hits2, misses2) == ("1", "0")
+    assert value1 == value2

@@ -28,6 +28,7 @@ BLAS-backed ones in the last bit. Compiled on first use and cached on disk
 """
 
 import math
+import types
 
 import numpy as np
 from numba.extending import overload
@@ -246,88 +247,103 @@ def _combine(p, u, q, v, out):
         out[i] = p * u[i] + q * v[i]
 
 
+def _nelder_mead(mode, vectors, matrices, limit, x0, xatol, fatol, maxiter):
+    """Minimise ``objective`` from x0; returns (x, fun, iterations, evaluations).
+
+    ``fun`` is the smallest vertex value, NaN if any vertex value is NaN (as
+    scipy's ``np.min``); ``iterations`` counts from 1, as scipy's ``nit``. The
+    template of :func:`nelder_mead_of`, which binds the global ``objective``.
+    """
+    n = x0.shape[0]
+    sim = np.empty((n + 1, n))
+    for k in range(n + 1):
+        for i in range(n):
+            sim[k, i] = x0[i]
+        if k and x0[k - 1] != 0:
+            sim[k, k - 1] = (1 + NONZDELT) * x0[k - 1]
+        elif k:
+            sim[k, k - 1] = ZDELT
+    fsim = np.empty(n + 1)
+    for k in range(n + 1):
+        fsim[k] = objective(mode, sim[k], vectors, matrices, limit)
+    evaluations = n + 1
+    xbar, trial, other = np.empty(n), np.empty(n), np.empty(n)
+    _sort(sim, fsim, xbar)
+    iterations = 1
+    while iterations < maxiter:
+        if _converged(sim, fsim, xatol, fatol):
+            break
+        for i in range(n):
+            acc = sim[0, i]
+            for k in range(1, n):
+                acc += sim[k, i]
+            xbar[i] = acc / n
+        worst = sim[n]
+        _combine(1 + RHO, xbar, -RHO, worst, trial)  # reflection
+        f_trial = objective(mode, trial, vectors, matrices, limit)
+        evaluations += 1
+        shrink = False
+        if f_trial < fsim[0]:
+            _combine(1 + RHO * CHI, xbar, -(RHO * CHI), worst, other)  # expansion
+            f_other = objective(mode, other, vectors, matrices, limit)
+            evaluations += 1
+            if f_other < f_trial:
+                _replace_worst(sim, fsim, other, f_other)
+            else:
+                _replace_worst(sim, fsim, trial, f_trial)
+        elif f_trial < fsim[n - 1]:
+            _replace_worst(sim, fsim, trial, f_trial)
+        else:
+            if f_trial < fsim[n]:
+                _combine(1 + PSI * RHO, xbar, -(PSI * RHO), worst, other)  # outside
+                f_other = objective(mode, other, vectors, matrices, limit)
+                evaluations += 1
+                if f_other <= f_trial:
+                    _replace_worst(sim, fsim, other, f_other)
+                else:
+                    shrink = True
+            else:
+                _combine(1 - PSI, xbar, PSI, worst, other)  # inside contraction
+                f_other = objective(mode, other, vectors, matrices, limit)
+                evaluations += 1
+                if f_other < fsim[n]:
+                    _replace_worst(sim, fsim, other, f_other)
+                else:
+                    shrink = True
+            if shrink:
+                for j in range(1, n + 1):
+                    for i in range(n):
+                        sim[j, i] = sim[0, i] + SIGMA * (sim[j, i] - sim[0, i])
+                    fsim[j] = objective(mode, sim[j], vectors, matrices, limit)
+                evaluations += n
+        iterations += 1
+        _sort(sim, fsim, xbar)
+    fun = fsim[0]
+    for v in fsim:
+        if np.isnan(v):
+            fun = np.nan
+    return sim[0].copy(), fun, iterations, evaluations
+
+
 def nelder_mead_of(objective):
     """The compiled Nelder-Mead of the compiled ``objective(mode, x, vectors, matrices,
     limit)``: ``nelder_mead(mode, vectors, matrices, limit, x0, xatol, fatol, maxiter)``.
     A plant's own compiled objective (:mod:`redesign.models.p66.kernel`) gets its
-    search here, without this module knowing the plant."""
-    @compiled()
-    def nelder_mead(mode, vectors, matrices, limit, x0, xatol, fatol, maxiter):
-        """Minimise ``objective`` from x0; returns (x, fun, iterations, evaluations).
+    search here, without this module knowing the plant.
 
-        ``fun`` is the smallest vertex value, NaN if any vertex value is NaN (as
-        scipy's ``np.min``); ``iterations`` counts from 1, as scipy's ``nit``.
-        """
-        n = x0.shape[0]
-        sim = np.empty((n + 1, n))
-        for k in range(n + 1):
-            for i in range(n):
-                sim[k, i] = x0[i]
-            if k and x0[k - 1] != 0:
-                sim[k, k - 1] = (1 + NONZDELT) * x0[k - 1]
-            elif k:
-                sim[k, k - 1] = ZDELT
-        fsim = np.empty(n + 1)
-        for k in range(n + 1):
-            fsim[k] = objective(mode, sim[k], vectors, matrices, limit)
-        evaluations = n + 1
-        xbar, trial, other = np.empty(n), np.empty(n), np.empty(n)
-        _sort(sim, fsim, xbar)
-        iterations = 1
-        while iterations < maxiter:
-            if _converged(sim, fsim, xatol, fatol):
-                break
-            for i in range(n):
-                acc = sim[0, i]
-                for k in range(1, n):
-                    acc += sim[k, i]
-                xbar[i] = acc / n
-            worst = sim[n]
-            _combine(1 + RHO, xbar, -RHO, worst, trial)  # reflection
-            f_trial = objective(mode, trial, vectors, matrices, limit)
-            evaluations += 1
-            shrink = False
-            if f_trial < fsim[0]:
-                _combine(1 + RHO * CHI, xbar, -(RHO * CHI), worst, other)  # expansion
-                f_other = objective(mode, other, vectors, matrices, limit)
-                evaluations += 1
-                if f_other < f_trial:
-                    _replace_worst(sim, fsim, other, f_other)
-                else:
-                    _replace_worst(sim, fsim, trial, f_trial)
-            elif f_trial < fsim[n - 1]:
-                _replace_worst(sim, fsim, trial, f_trial)
-            else:
-                if f_trial < fsim[n]:
-                    _combine(1 + PSI * RHO, xbar, -(PSI * RHO), worst, other)  # outside
-                    f_other = objective(mode, other, vectors, matrices, limit)
-                    evaluations += 1
-                    if f_other <= f_trial:
-                        _replace_worst(sim, fsim, other, f_other)
-                    else:
-                        shrink = True
-                else:
-                    _combine(1 - PSI, xbar, PSI, worst, other)  # inside contraction
-                    f_other = objective(mode, other, vectors, matrices, limit)
-                    evaluations += 1
-                    if f_other < fsim[n]:
-                        _replace_worst(sim, fsim, other, f_other)
-                    else:
-                        shrink = True
-                if shrink:
-                    for j in range(1, n + 1):
-                        for i in range(n):
-                            sim[j, i] = sim[0, i] + SIGMA * (sim[j, i] - sim[0, i])
-                        fsim[j] = objective(mode, sim[j], vectors, matrices, limit)
-                    evaluations += n
-            iterations += 1
-            _sort(sim, fsim, xbar)
-        fun = fsim[0]
-        for v in fsim:
-            if np.isnan(v):
-                fun = np.nan
-        return sim[0].copy(), fun, iterations, evaluations
-    return nelder_mead
+    Each search is :func:`_nelder_mead`'s code with ``objective`` bound as a global,
+    named after the objective, so that numba's disk cache finds it again in the next
+    process. (A closure over ``objective`` would not be found: numba keys a closure's
+    cache entry by a pickle of its cells, and a compiled function pickles differently
+    in every process, so each process compiled the search again, about 2 s, and added
+    an entry to the cache.) Numba stamps the entry with this file: after editing the
+    objective's module, remove the ``__pycache__/*.nb[ic]`` files (docs/develop.md).
+    """
+    search = types.FunctionType(_nelder_mead.__code__, dict(globals(), objective=objective),
+                                "nelder_mead")
+    search.__qualname__ = f"nelder_mead_of.{objective.__module__}.{objective.__name__}"
+    search.__doc__ = _nelder_mead.__doc__
+    return compiled()(search)
 
 
 #: The Nelder-Mead of :func:`objective` (the weighting searches).
