@@ -570,3 +570,46 @@ def test_a_step_goal_tuned_pi_is_python_controls_step_info():
         for ki in result.gains["ki"] * np.linspace(0.8, 1.2, 11):
             over, value, _ = measured(kp, ki, coarse)
             assert over > 0.05 or value >= result.objective["value"] * (1 - 1e-5)
+
+
+def test_a_line_search_measures_each_goal_once_per_point(monkeypatch):
+    """F at a trial step and then F with its gradient there (the weak Wolfe search's two
+    calls where it accepts a step) measure each model's H-infinity norm and margins once;
+    a new point measures them again, each model from its own last peak frequency."""
+    from redesign.analysis import norms
+    from redesign.design.tuning import tuner
+
+    calls = {"hinf": [], "crossings": 0}
+    hinf, crossings = norms.hinf_norm, tuner.crossings
+
+    def counted_hinf(*args, **kw):
+        calls["hinf"].append(kw.get("omega_hint"))
+        return hinf(*args, **kw)
+
+    def counted_crossings(*args, **kw):
+        calls["crossings"] += 1
+        return crossings(*args, **kw)
+
+    monkeypatch.setattr(norms, "hinf_norm", counted_hinf)
+    monkeypatch.setattr(tuner, "crossings", counted_crossings)
+    rng = np.random.default_rng(3)
+    plants = [GeneralisedPlant.from_matrices(
+        [[-1.0 - a, 1.0], [0.0, -2.0]], [[1.0, 0.0], [0.0, 1.0]], [[1.0, 0.0], [-1.0, 0.0]],
+        np.zeros((2, 2)), ["d", "u"], ["z", "y"], {"w": ["d"], "u": ["u"], "z": ["z"],
+                                                   "y": ["y"]}) for a in (0.0, 0.5)]
+    structure = make_structure("pid", [Tunable("kp", 1.0, 0.0, 10.0),
+                                       Tunable("ki", 0.5, 0.0, 10.0)], {}, 1, 1)
+    goals = [gl.Goal("hinf", 1.0, inputs=[0], outputs=[0]),
+             gl.Goal("margins", 1.0, hard=True, loop=0)]
+    tp = tuner.TuningProblem(structure, goals, plants)
+    x = structure.start + 0.1 * rng.standard_normal(2)
+    f0, _ = tp.objective(x, False)
+    f1, g1 = tp.objective(x, True)
+    assert len(calls["hinf"]) == 2 and calls["crossings"] == 2
+    assert f1 == f0 and g1 is not None and np.all(np.isfinite(g1))
+    assert calls["hinf"] == [None, None]
+    peaks = dict(goals[0].peaks)
+    assert sorted(peaks) == [0, 1] and peaks[0] != peaks[1]
+    tp.objective(x + 0.01, False)
+    assert len(calls["hinf"]) == 4 and calls["crossings"] == 4
+    assert calls["hinf"][2:] == [peaks[0], peaks[1]]

@@ -57,10 +57,11 @@ class Goal:
     phase_deg: float = 45.0
     models: list | None = None
     label: str = ""
-    #: The last peak frequency of an H-infinity goal in a search, the next evaluation's
-    #: first candidate (``omega_hint`` of :func:`redesign.analysis.norms.hinf_norm`): it
-    #: only speeds the iteration, whose result does not depend on it beyond its 1e-10.
-    peak: float | None = field(default=None, compare=False, repr=False)
+    #: The last peak frequency of an H-infinity goal on each model in a search, the next
+    #: evaluation's first candidate there (``omega_hint`` of
+    #: :func:`redesign.analysis.norms.hinf_norm`): it only speeds the iteration, whose
+    #: result does not depend on it beyond its 1e-10.
+    peaks: dict = field(default_factory=dict, compare=False, repr=False)
     #: True for the stability every loop must have, which the tuner adds itself.
     implicit: bool = False
     #: A step goal's targets: overshoot (%), settling time Ts (s) within ``band`` (a
@@ -135,14 +136,20 @@ def spectral_measure(kind, poles, dt):
 class LoopPoint:
     """The closed loops of one plant at one point x, with derivatives on demand.
 
-    ``closed(x) -> (A, B, C, D)`` is the closed-loop map; ``dt`` the loop's period.
+    ``closed(x) -> (A, B, C, D)`` is the closed-loop map; ``dt`` the loop's period;
+    ``model`` the plant's index. ``memo`` keeps each goal's measure at this point (by the
+    goal's id), so that a line search that first asks for the value and then, where the
+    step is accepted, for the gradient measures each goal once.
     """
 
-    def __init__(self, closed, x, dt, scale):
+    def __init__(self, closed, x, dt, scale, model=0):
         self.closed, self.x, self.dt, self.scale = closed, np.asarray(x, float), dt, scale
+        self.model = model
         self.A, self.B, self.C, self.D = closed(self.x)
         self._derivatives = None
         self._eig = None
+        self._poles = None
+        self.memo = {}
 
     def derivatives(self):
         """[(dA, dB, dC, dD) per tunable] by central differences."""
@@ -158,6 +165,15 @@ class LoopPoint:
             w, vl, vr = eig(self.A, left=True, right=True, check_finite=False)
             self._eig = (w, vl, vr)
         return self._eig
+
+    def poles(self):
+        """The closed-loop poles: :meth:`eig`'s where it has run, else the eigenvalues
+        alone (no eigenvectors: the values suffice where no gradient is asked)."""
+        if self._eig is not None:
+            return self._eig[0]
+        if self._poles is None:
+            self._poles = np.linalg.eigvals(self.A)
+        return self._poles
 
     def eigenvalue_gradient(self, i):
         """d lambda_i / dx (complex), for a simple eigenvalue."""
@@ -186,21 +202,42 @@ def channels(point, goal):
 def measure(goal, point, margins_of=None):
     """The goal's measure at the point (inf where the loop is unstable, for norms and
     margins)."""
-    from ...analysis import norms
-
     if goal.type in SPECTRAL:
-        return spectral_measure(goal.type, point.eig()[0], point.dt)
+        return spectral_measure(goal.type, point.poles(), point.dt)
     if goal.type == "hinf":
-        return norms.hinf_norm(*channels(point, goal), dt=point.dt, omega_hint=goal.peak)[0]
+        return _hinf(point, goal)[0]
     if goal.type == "h2":
+        from ...analysis import norms
+
         return norms.h2_norm(*channels(point, goal), dt=point.dt)
     if goal.type == "step":
-        if not poles_stable(point.eig()[0], point.dt):
-            return np.inf, np.inf
-        from .step import measure as step_measure
+        return _step(point, goal)[0]
+    return margins_of(point.x, goal, memo=point.memo)
 
-        return step_measure(point.A, point.B, point.C, point.D, goal, point.dt)[0]
-    return margins_of(point.x, goal)
+
+def _hinf(point, goal):
+    """(||T_zw||_inf, peak frequency) of the goal at the point, measured once per point."""
+    key = ("hinf", id(goal))
+    if key not in point.memo:
+        from ...analysis import norms
+
+        point.memo[key] = norms.hinf_norm(*channels(point, goal), dt=point.dt,
+                                          omega_hint=goal.peaks.get(point.model))
+    return point.memo[key]
+
+
+def _step(point, goal):
+    """(step measure, the samples where its pieces peak) at the point, measured once per
+    point; ((inf, inf), None) where the loop is unstable."""
+    key = ("step", id(goal))
+    if key not in point.memo:
+        if not poles_stable(point.poles(), point.dt):
+            point.memo[key] = ((np.inf, np.inf), None)
+        else:
+            from .step import measure as step_measure
+
+            point.memo[key] = step_measure(point.A, point.B, point.C, point.D, goal, point.dt)
+    return point.memo[key]
 
 
 def value(goal, point, margins_of=None):
@@ -210,8 +247,6 @@ def value(goal, point, margins_of=None):
 
 def value_and_gradient(goal, point, margins_of=None):
     """(n, dn/dx) of the goal at the point; n = inf (gradient None) where unstable."""
-    from ...analysis import norms
-
     x = point.x
     if goal.type in SPECTRAL:
         w = point.eig()[0]
@@ -235,10 +270,9 @@ def value_and_gradient(goal, point, margins_of=None):
         dzeta = -(dl.real * mod - s.real * dmod) / mod ** 2
         return goal.normalised(zeta[i]), _chain(goal, dzeta)
     if goal.type == "hinf":
-        A, B, C, D = channels(point, goal)
-        value, omega = norms.hinf_norm(A, B, C, D, dt=point.dt, omega_hint=goal.peak)
+        value, omega = _hinf(point, goal)
         if np.isfinite(omega):
-            goal.peak = omega
+            goal.peaks[point.model] = omega
         if not np.isfinite(value):
             return np.inf, None
         return goal.normalised(value), _chain(goal, _hinf_gradient(point, goal, omega))
@@ -249,7 +283,7 @@ def value_and_gradient(goal, point, margins_of=None):
         return goal.normalised(value), _chain(goal, grad)
     if goal.type == "step":
         return _step_and_gradient(point, goal)
-    return margins_of(x, goal, gradient=True)
+    return margins_of(x, goal, gradient=True, memo=point.memo)
 
 
 def _step_and_gradient(point, goal):
@@ -257,9 +291,9 @@ def _step_and_gradient(point, goal):
     pieces with the samples where they peak held fixed (the active smooth piece)."""
     from .step import measure as step_measure, normalised
 
-    if not poles_stable(point.eig()[0], point.dt):
+    m, at = _step(point, goal)
+    if at is None:
         return np.inf, None
-    m, at = step_measure(point.A, point.B, point.C, point.D, goal, point.dt)
 
     def active(v):
         return (np.array([normalised(goal, step_measure(*point.closed(v), goal, point.dt,
@@ -303,7 +337,7 @@ def _h2_and_gradient(point, goal):
 
     A, B, C, D = channels(point, goal)
     discrete = point.dt is not None
-    if not poles_stable(point.eig()[0], point.dt):
+    if not poles_stable(point.poles(), point.dt):
         return np.inf, None
     if not discrete and np.any(D != 0):
         return np.inf, None

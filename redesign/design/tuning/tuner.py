@@ -70,6 +70,8 @@ class TuningProblem:
         width = np.where(np.isfinite(hi - lo), (hi - lo) / 2.0, np.maximum(1.0, np.abs(s.start)))
         self.scale = np.where(width > 0, width, 1.0)
         self.models = len(self.closed_maps) if self.closed_maps is not None else len(self.plants)
+        self._last = None
+        self._stability = {}
 
     # ---- the closed loops -----------------------------------------------------------
 
@@ -94,9 +96,14 @@ class TuningProblem:
         def loop(x, goal):
             return loop_at_input(plant, *self.structure.matrices(x), goal.loop)
 
-        def margins(x, goal, gradient=False):
-            L = loop(x, goal)
-            g, p = closest(crossings(*L, plant.dt))
+        def margins(x, goal, gradient=False, memo=None):
+            """``memo`` (a point's): the loop and its crossings, found once per point."""
+            memo = {} if memo is None else memo
+            key = ("margins", id(goal))
+            if key not in memo:
+                L = loop(x, goal)
+                memo[key] = L, closest(crossings(*L, plant.dt))
+            L, (g, p) = memo[key]
             gm = g.value if g else np.inf
             pm = p.value if p else np.inf
             if not gradient:
@@ -114,9 +121,13 @@ class TuningProblem:
         return margins
 
     def stability_goal(self, m):
-        if self.dt(m) is not None:
-            return Goal("spectral-radius", 1.0, hard=True, label="stable", implicit=True)
-        return Goal("spectral-abscissa", 0.0, hard=True, label="stable", implicit=True)
+        """The implicit hard goal that plant m's loop be stable (one object per plant for
+        the problem's life: a point's measures are kept by their goal's identity)."""
+        if m not in self._stability:
+            self._stability[m] = Goal("spectral-radius", 1.0, hard=True, label="stable",
+                                      implicit=True) if self.dt(m) is not None else \
+                Goal("spectral-abscissa", 0.0, hard=True, label="stable", implicit=True)
+        return self._stability[m]
 
     def goals_of(self, m):
         own = [g for g in self.goals if g.models is None or m in g.models]
@@ -127,12 +138,22 @@ class TuningProblem:
     def clip(self, x):
         return np.clip(x, self.structure.lower, self.structure.upper)
 
+    def points(self, x):
+        """The :class:`LoopPoint` of every plant at x (inside the box). The last point's
+        are kept: a line search asks for F at a trial step and then, where it accepts the
+        step, for F and its gradient there, and the goals are measured once."""
+        key = np.asarray(x, float).tobytes()
+        if self._last is None or self._last[0] != key:
+            self._last = (key, [LoopPoint(self.closed(m), x, self.dt(m), self.scale, m)
+                                for m in range(self.models)])
+        return self._last[1]
+
     def table(self, x):
         """[(goal, model, n)] at x (clipped to the box), the implicit stability first."""
         x = self.clip(np.asarray(x, float))
         out = []
         for m in range(self.models):
-            point = LoopPoint(self.closed(m), x, self.dt(m), self.scale)
+            point = LoopPoint(self.closed(m), x, self.dt(m), self.scale, m)
             for goal in self.goals_of(m):
                 try:
                     n = value(goal, point, self.margins_of(m))
@@ -147,11 +168,11 @@ class TuningProblem:
         inside = self.clip(x)
         outside = x - inside
         soft, hard = [], []
-        for m in range(self.models):
-            try:
-                point = LoopPoint(self.closed(m), inside, self.dt(m), self.scale)
-            except (np.linalg.LinAlgError, ValueError, ArithmeticError):
-                return np.inf, None
+        try:
+            points = self.points(inside)
+        except (np.linalg.LinAlgError, ValueError, ArithmeticError):
+            return np.inf, None
+        for m, point in enumerate(points):
             for goal in self.goals_of(m):
                 try:
                     if with_gradient:
@@ -191,7 +212,7 @@ class TuningProblem:
         """The largest stability measure over the plants (< 1 where all are stable)."""
         worst = -np.inf
         for m in range(self.models):
-            point = LoopPoint(self.closed(m), self.clip(x), self.dt(m), self.scale)
+            point = LoopPoint(self.closed(m), self.clip(x), self.dt(m), self.scale, m)
             worst = max(worst, value(self.stability_goal(m), point))
         return worst
 
