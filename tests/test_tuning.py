@@ -98,6 +98,45 @@ def test_loop_margins_are_python_controls():
             assert gm == pytest.approx(20 * np.log10(cgm), rel=1e-7)
 
 
+@settings(max_examples=40, deadline=None)
+@given(a=st.floats(0.3, 30.0), b=st.floats(-0.95, 0.95), lo=st.floats(0.0, 5.0))
+def test_refined_roots_are_brents(a, b, lo):
+    """Every root of sin(a w) - b bracketed on a grid, refined at once by safeguarded
+    Newton, is scipy's brentq root to within both tolerances, XTOL + RTOL |w| (each of
+    the two methods stops within it of the root)."""
+    from scipy.optimize import brentq
+
+    from redesign.design.tuning.margins import RTOL, XTOL, refine_roots
+
+    w = np.linspace(lo, lo + 20.0, 400)
+    f = np.sin(a * w) - b
+    k = np.flatnonzero(np.sign(f[:-1]) != np.sign(f[1:]))
+    got = refine_roots(lambda v: (np.sin(a * v) - b, a * np.cos(a * v)), w[k], w[k + 1])
+    expected = [brentq(lambda v: np.sin(a * v) - b, w[i], w[i + 1], xtol=XTOL, rtol=RTOL)
+                for i in k]
+    assert len(got) == len(k) and np.all((got >= w[k]) & (got <= w[k + 1]))
+    np.testing.assert_allclose(got, expected, rtol=0, atol=2 * (XTOL + RTOL * (lo + 20.0)))
+
+
+@pytest.mark.parametrize("modal", [True, False])
+@pytest.mark.parametrize("dt", [None, 0.1])
+def test_loop_response_slope_is_its_difference_quotient(modal, dt):
+    """dL/dw of the margins' response (modal form, and the stacked solves used where the
+    eigenvectors are ill conditioned: a Jordan block) against central differences
+    (relative 1e-7 at step 1e-6 rad/s)."""
+    from redesign.design.tuning.margins import _response
+
+    A = np.array([[-1.0, 2.0, 0.0], [0.0, -3.0, 1.0], [0.5, 0.0, -2.0]]) if modal else \
+        np.array([[-2.0, 1.0, 0.0], [0.0, -2.0, 1.0], [0.0, 0.0, -2.0]])
+    if dt is not None:
+        A = np.eye(3) + dt * A
+    B, C, D = np.array([[1.0], [0.5], [2.0]]), np.array([[1.0, -1.0, 0.5]]), np.array([[0.1]])
+    L = _response(A, B, C, D, dt)
+    w = np.array([0.3, 1.7, 9.0])
+    h = 1e-6
+    np.testing.assert_allclose(L(w)[1], (L(w + h)[0] - L(w - h)[0]) / (2 * h), rtol=1e-7)
+
+
 def test_loop_at_input_is_the_loop_transfer():
     """Broken at u, the loop of u = K y on y = -P u is L = K P (negative feedback)."""
     P = control.ss(control.tf([1.0], [1.0, 3.0, 2.0]))

@@ -1,5 +1,5 @@
 """Gain and phase margins of a SISO loop transfer L (negative feedback), on a dense
-frequency grid with every crossing refined by Brent's method.
+frequency grid with every crossing refined at once by safeguarded Newton steps.
 
 The definitions are ``control.stability_margins``'s (which the verification calls as
 the second route): at every phase crossover (L real and negative) the gain margin
@@ -35,11 +35,14 @@ def _point(w, dt):
 
 
 def _response(A, B, C, D, dt):
-    """w -> L at the frequencies w (modal form where the eigenvectors are well
-    conditioned, else one solve per frequency)."""
+    """w -> (L, dL/dw) at the frequencies w, an array (modal form where the eigenvectors
+    are well conditioned, else stacked solves over the frequencies)."""
     b, c, d = B[:, 0], C[0], complex(D[0, 0])
     if A.shape[0] == 0:
-        return lambda w: np.full(np.shape(w), d)
+        return lambda w: (np.full(np.shape(w), d), np.zeros(np.shape(w), complex))
+
+    def slope(p):  # dp/dw
+        return 1j * dt * p if dt is not None else np.full(np.shape(p), 1j)
     lam, V = np.linalg.eig(A)
     if np.linalg.cond(V) < 1e8:
         left = c @ V
@@ -48,11 +51,51 @@ def _response(A, B, C, D, dt):
 
         def L(w):
             p = _point(np.asarray(w, float), dt)
-            return (weights[None, :] / (p[..., None] - lam[None, :])).sum(-1) + d
+            r = 1.0 / (p[..., None] - lam[None, :])
+            return (weights * r).sum(-1) + d, -(weights * r * r).sum(-1) * slope(p)
         return L
-    from ...analysis.norms import frequency_response
+    n = A.shape[0]
 
-    return lambda w: frequency_response(A, B, C, D, np.atleast_1d(w), dt)[:, 0, 0]
+    def L(w):
+        p = _point(np.asarray(w, float), dt)
+        M = p[:, None, None] * np.eye(n)[None] - A[None]
+        Rb = np.linalg.solve(M, np.broadcast_to(b[:, None], (len(p), n, 1)))
+        RRb = np.linalg.solve(M, Rb)
+        return (c @ Rb)[:, 0] + d, -(c @ RRb)[:, 0] * slope(p)
+    return L
+
+
+#: Bracket width (rad/s) at which a crossing is refined: XTOL + RTOL |w|, as
+#: ``scipy.optimize.brentq(xtol=1e-14, rtol=1e-13)`` would stop.
+XTOL, RTOL = 1e-14, 1e-13
+
+
+def refine_roots(f, lo, hi, max_iter=100):
+    """Roots of ``f`` in each bracket [lo_i, hi_i] (f changes sign across each), all at
+    once: ``f(w) -> (values, slopes)`` takes the array of current points. A Newton step
+    where it stays strictly inside the bracket, else bisection, the bracket kept by the
+    sign of f; it stops where the step or the bracket is below XTOL + RTOL |w|.
+    (Quadratic near a simple root; never slower than bisection.)"""
+    lo, hi = np.array(lo, float), np.array(hi, float)
+    if lo.size == 0:
+        return lo
+    f_lo = f(lo)[0]
+    x = 0.5 * (lo + hi)
+    for _ in range(max_iter):
+        fx, dfx = f(x)
+        at_root = fx == 0
+        left = np.sign(fx) == np.sign(f_lo)  # the root is to the right of x
+        lo, hi = np.where(left & ~at_root, x, lo), np.where(~left & ~at_root, x, hi)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            newton = x - fx / dfx
+        inside = np.isfinite(newton) & (newton > lo) & (newton < hi)
+        step = np.where(inside, newton, 0.5 * (lo + hi))
+        tol = XTOL + RTOL * np.abs(step)
+        done = at_root | (np.abs(step - x) <= tol) | (hi - lo <= tol)
+        x = np.where(at_root, x, step)
+        if done.all():
+            break
+    return x
 
 
 @dataclass
@@ -66,27 +109,31 @@ class Crossing:
 
 def crossings(A, B, C, D, dt=None):
     """Every gain margin (dB, at L real negative) and phase margin (deg, at |L| = 1) of the
-    SISO loop L, each crossing refined by Brent's method to 1e-13 relative."""
-    from scipy.optimize import brentq
-
+    SISO loop L, every crossing of the grid refined at once (:func:`refine_roots`) to
+    XTOL + RTOL |w|."""
     L = _response(A, B, C, D, dt)
     w = grid(np.atleast_2d(A), dt)
-    values = L(w)
-    out = []
+    values = L(w)[0]
+
+    def log_gain(v):  # log |L| and its slope Re(L'/L)
+        Lv, dLv = L(v)
+        return np.log(np.maximum(np.abs(Lv), 1e-300)), (dLv / Lv).real
+
+    def imaginary(v):
+        Lv, dLv = L(v)
+        return Lv.imag, dLv.imag
     logmag = np.log(np.maximum(np.abs(values), 1e-300))
-    for k in np.flatnonzero(np.sign(logmag[:-1]) != np.sign(logmag[1:])):
-        wc = brentq(lambda v: np.log(max(abs(L(np.array([v]))[0]), 1e-300)), w[k], w[k + 1],
-                    xtol=1e-14, rtol=1e-13)
-        phase = float(np.remainder(np.angle(L(np.array([wc]))[0], deg=True), 360.0) - 180.0)
-        out.append(Crossing(phase, wc, "phase"))
+    k = np.flatnonzero(np.sign(logmag[:-1]) != np.sign(logmag[1:]))
+    wc = refine_roots(log_gain, w[k], w[k + 1])
+    phases = np.remainder(np.angle(L(wc)[0], deg=True), 360.0) - 180.0
+    out = [Crossing(float(ph), float(v), "phase") for ph, v in zip(phases, wc)]
     imag = values.imag
-    for k in np.flatnonzero(np.sign(imag[:-1]) != np.sign(imag[1:])):
-        if values[k].real >= 0 and values[k + 1].real >= 0:
-            continue
-        wp = brentq(lambda v: L(np.array([v]))[0].imag, w[k], w[k + 1], xtol=1e-14, rtol=1e-13)
-        Lp = L(np.array([wp]))[0]
-        if Lp.real < 0:
-            out.append(Crossing(float(-20.0 * np.log10(abs(Lp))), wp, "gain"))
+    k = np.flatnonzero(np.sign(imag[:-1]) != np.sign(imag[1:]))
+    k = k[(values[k].real < 0) | (values[k + 1].real < 0)]
+    wp = refine_roots(imaginary, w[k], w[k + 1])
+    Lp = L(wp)[0]
+    out += [Crossing(float(-20.0 * np.log10(abs(lp))), float(v), "gain")
+            for lp, v in zip(Lp, wp) if lp.real < 0]
     return out
 
 
