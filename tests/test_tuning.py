@@ -111,7 +111,7 @@ def test_refined_roots_are_brents(a, b, lo):
     w = np.linspace(lo, lo + 20.0, 400)
     f = np.sin(a * w) - b
     k = np.flatnonzero(np.sign(f[:-1]) != np.sign(f[1:]))
-    got = refine_roots(lambda v: (np.sin(a * v) - b, a * np.cos(a * v)), w[k], w[k + 1])
+    got = refine_roots(lambda v, i: (np.sin(a * v) - b, a * np.cos(a * v)), w[k], w[k + 1])
     expected = [brentq(lambda v: np.sin(a * v) - b, w[i], w[i + 1], xtol=XTOL, rtol=RTOL)
                 for i in k]
     assert len(got) == len(k) and np.all((got >= w[k]) & (got <= w[k + 1]))
@@ -131,10 +131,11 @@ def test_loop_response_slope_is_its_difference_quotient(modal, dt):
     if dt is not None:
         A = np.eye(3) + dt * A
     B, C, D = np.array([[1.0], [0.5], [2.0]]), np.array([[1.0, -1.0, 0.5]]), np.array([[0.1]])
-    L = _response(A, B, C, D, dt)
-    w = np.array([0.3, 1.7, 9.0])
+    L = _response(A[None], B[None], C[None], D[None], dt)
+    w, m = np.array([0.3, 1.7, 9.0]), np.zeros(3, int)
     h = 1e-6
-    np.testing.assert_allclose(L(w)[1], (L(w + h)[0] - L(w - h)[0]) / (2 * h), rtol=1e-7)
+    np.testing.assert_allclose(L(w, m)[1], (L(w + h, m)[0] - L(w - h, m)[0]) / (2 * h),
+                               rtol=1e-7)
 
 
 def test_loop_at_input_is_the_loop_transfer():
@@ -613,24 +614,26 @@ def test_a_step_goal_tuned_pi_is_python_controls_step_info():
 
 def test_a_line_search_measures_each_goal_once_per_point(monkeypatch):
     """F at a trial step and then F with its gradient there (the weak Wolfe search's two
-    calls where it accepts a step) measure each model's H-infinity norm and margins once;
-    a new point measures them again, each model from its own last peak frequency."""
+    calls where it accepts a step) measure each model's H-infinity norm and margins once
+    (the two plants' margins in one stack); a new point measures them again, each model's
+    H-infinity norm from its own last peak frequency."""
     from redesign.analysis import norms
     from redesign.design.tuning import tuner
 
-    calls = {"hinf": [], "crossings": 0}
-    hinf, crossings = norms.hinf_norm, tuner.crossings
+    calls = {"hinf": [], "crossings": 0, "stacks": 0}
+    hinf, stacked = norms.hinf_norm, tuner.stacked_crossings
 
     def counted_hinf(*args, **kw):
         calls["hinf"].append(kw.get("omega_hint"))
         return hinf(*args, **kw)
 
-    def counted_crossings(*args, **kw):
-        calls["crossings"] += 1
-        return crossings(*args, **kw)
+    def counted_crossings(A, *args, **kw):  # the loops measured, and the stacks
+        calls["crossings"] += len(A)
+        calls["stacks"] += 1
+        return stacked(A, *args, **kw)
 
     monkeypatch.setattr(norms, "hinf_norm", counted_hinf)
-    monkeypatch.setattr(tuner, "crossings", counted_crossings)
+    monkeypatch.setattr(tuner, "stacked_crossings", counted_crossings)
     rng = np.random.default_rng(3)
     plants = [GeneralisedPlant.from_matrices(
         [[-1.0 - a, 1.0], [0.0, -2.0]], [[1.0, 0.0], [0.0, 1.0]], [[1.0, 0.0], [-1.0, 0.0]],
@@ -644,11 +647,54 @@ def test_a_line_search_measures_each_goal_once_per_point(monkeypatch):
     x = structure.start + 0.1 * rng.standard_normal(2)
     f0, _ = tp.objective(x, False)
     f1, g1 = tp.objective(x, True)
-    assert len(calls["hinf"]) == 2 and calls["crossings"] == 2
+    assert len(calls["hinf"]) == 2 and calls["crossings"] == 2 and calls["stacks"] == 1
     assert f1 == f0 and g1 is not None and np.all(np.isfinite(g1))
     assert calls["hinf"] == [None, None]
     peaks = dict(goals[0].peaks)
     assert sorted(peaks) == [0, 1] and peaks[0] != peaks[1]
     tp.objective(x + 0.01, False)
-    assert len(calls["hinf"]) == 4 and calls["crossings"] == 4
+    assert len(calls["hinf"]) == 4 and calls["crossings"] == 4 and calls["stacks"] == 2
     assert calls["hinf"][2:] == [peaks[0], peaks[1]]
+
+
+def _lag_plants(lags, dyu=0.0):
+    """Plants d, u -> z, y of k / (s + a)^3 (y = -output plus dyu u), one per lag a."""
+    plants = []
+    for a in lags:
+        P = control.ss(control.tf([1.0], [1.0, a]) ** 3)
+        B = np.hstack([P.B, P.B])
+        C = np.vstack([P.C, -P.C])
+        D = np.array([[0.0, 0.0], [0.0, dyu]])
+        plants.append(GeneralisedPlant.from_matrices(
+            P.A, B, C, D, ["d", "u"], ["z", "y"],
+            {"w": ["d"], "u": ["u"], "z": ["z"], "y": ["y"]}))
+    return plants
+
+
+@settings(max_examples=15, deadline=None)
+@given(lags=st.lists(st.floats(0.3, 3.0), min_size=2, max_size=4),
+       kp=st.floats(0.5, 20.0), ki=st.floats(0.0, 5.0), dyu=st.sampled_from([0.0, 0.2]),
+       discrete=st.booleans())
+def test_stacked_loops_and_crossings_are_each_loops_own(lags, kp, ki, dyu, discrete):
+    """Closing the loops of stacked plants, breaking them at the input, and finding every
+    crossing of the stack together give each plant's own loop and crossings bit for bit
+    (every root refined as it would be alone); the loops of PI control of lags cross."""
+    from redesign.design.tuning.loop import stack_plants
+    from redesign.design.tuning.margins import crossings, stacked_crossings
+
+    plants = _lag_plants(lags, dyu)
+    if discrete:
+        plants = [p.sampled(0.2) for p in plants]
+    s = make_structure("pid", [Tunable("kp", kp, 0, 100), Tunable("ki", ki, 0, 100)], {}, 1, 1)
+    matrices = s.matrices(s.start)
+    stack = stack_plants(plants)
+    for own, each in zip(zip(*closed_loop(stack, *matrices)),
+                         (closed_loop(p, *matrices) for p in plants)):
+        assert all(np.array_equal(a, b) for a, b in zip(own, each))
+    L = loop_at_input(stack, *matrices, 0)
+    alone = [loop_at_input(p, *matrices, 0) for p in plants]
+    for own, each in zip(zip(*L), alone):
+        assert all(np.array_equal(a, b) for a, b in zip(own, each))
+    found = stacked_crossings(*L, plants[0].dt)
+    assert found == [crossings(*one, plants[0].dt) for one in alone]
+    assert all(found)

@@ -139,22 +139,30 @@ class LoopPoint:
     ``closed(x) -> (A, B, C, D)`` is the closed-loop map; ``dt`` the loop's period;
     ``model`` the plant's index. ``memo`` keeps each goal's measure at this point (by the
     goal's id), so that a line search that first asks for the value and then, where the
-    step is accepted, for the gradient measures each goal once.
+    step is accepted, for the gradient measures each goal once. Where the loops of all
+    plants are closed at once (:meth:`redesign.design.tuning.tuner.TuningProblem.points`)
+    the point is given its ``matrices``, ``poles`` and a ``derivatives()`` of its slice.
     """
 
-    def __init__(self, closed, x, dt, scale, model=0):
+    def __init__(self, closed, x, dt, scale, model=0, matrices=None, poles=None,
+                 derivatives=None):
         self.closed, self.x, self.dt, self.scale = closed, np.asarray(x, float), dt, scale
         self.model = model
-        self.A, self.B, self.C, self.D = closed(self.x)
+        self.A, self.B, self.C, self.D = closed(self.x) if matrices is None else matrices
         self._derivatives = None
+        self._derivatives_of = derivatives
         self._eig = None
-        self._poles = None
+        self._poles = poles
         self.memo = {}
+        #: The memos of every plant's point at this x where the plants' loops are closed
+        #: at once (so that a goal may be measured for all of them together), else None.
+        self.group = None
 
     def derivatives(self):
         """[(dA, dB, dC, dD) per tunable] by central differences."""
         if self._derivatives is None:
-            self._derivatives = central_differences(self.closed, self.x, self.scale)
+            self._derivatives = self._derivatives_of() if self._derivatives_of else \
+                central_differences(self.closed, self.x, self.scale)
         return self._derivatives
 
     def eig(self):
@@ -212,7 +220,7 @@ def measure(goal, point, margins_of=None):
         return norms.h2_norm(*channels(point, goal), dt=point.dt)
     if goal.type == "step":
         return _step(point, goal)[0]
-    return margins_of(point.x, goal, memo=point.memo)
+    return margins_of(point.x, goal, memo=point.memo, group=point.group)
 
 
 def _hinf(point, goal):
@@ -283,7 +291,7 @@ def value_and_gradient(goal, point, margins_of=None):
         return goal.normalised(value), _chain(goal, grad)
     if goal.type == "step":
         return _step_and_gradient(point, goal)
-    return margins_of(x, goal, gradient=True, memo=point.memo)
+    return margins_of(x, goal, gradient=True, memo=point.memo, group=point.group)
 
 
 def _step_and_gradient(point, goal):

@@ -73,10 +73,17 @@ class GeneralisedPlant:
                                 self.Dzu, self.Dyw, self.Dyu, T, self.w, self.u, self.z, self.y)
 
 
+def _block(rows):
+    """``np.block`` of matrices that may carry a leading axis of models (broadcast)."""
+    lead = np.broadcast_shapes(*(b.shape[:-2] for row in rows for b in row))
+    return np.concatenate([np.concatenate([np.broadcast_to(b, lead + b.shape[-2:])
+                                           for b in row], axis=-1) for row in rows], axis=-2)
+
+
 def _feedback(plant, Ak, Bk, Ck, Dk, keep):
     """``u = Ux x + Uk xk + Ue e`` where the controller's outputs ``keep`` (a 0/1 vector)
     reach the plant and e enters in place of the others; e = (w) if all are kept."""
-    nu = plant.Bu.shape[1]
+    nu = plant.Bu.shape[-1]
     P = np.diag(keep.astype(float))
     M = np.eye(nu) - P @ Dk @ plant.Dyu
     try:
@@ -87,47 +94,57 @@ def _feedback(plant, Ak, Bk, Ck, Dk, keep):
 
 
 def closed_loop(plant, Ak, Bk, Ck, Dk):
-    """(A, B, C, D) of the closed loop from w to z, state [x; xk]."""
+    """(A, B, C, D) of the closed loop from w to z, state [x; xk]; for plants stacked by
+    :func:`stack_plants`, every model's at once (a leading axis of models)."""
     if not plant.Dyu.any():  # no algebraic loop: u = Ck xk + Dk y
-        n, k = plant.A.shape[0], Ak.shape[0]
-        A = np.empty((n + k, n + k))
         BuDk = plant.Bu @ Dk
-        A[:n, :n] = plant.A + BuDk @ plant.Cy
-        A[:n, n:] = plant.Bu @ Ck
-        A[n:, :n] = Bk @ plant.Cy
-        A[n:, n:] = Ak
-        B = np.vstack([plant.Bw + BuDk @ plant.Dyw, Bk @ plant.Dyw])
+        A = _block([[plant.A + BuDk @ plant.Cy, plant.Bu @ Ck], [Bk @ plant.Cy, Ak]])
+        B = _block([[plant.Bw + BuDk @ plant.Dyw], [Bk @ plant.Dyw]])
         DzuDk = plant.Dzu @ Dk
-        C = np.hstack([plant.Cz + DzuDk @ plant.Cy, plant.Dzu @ Ck])
+        C = _block([[plant.Cz + DzuDk @ plant.Cy, plant.Dzu @ Ck]])
         return A, B, C, plant.Dzw + DzuDk @ plant.Dyw
-    keep = np.ones(plant.Bu.shape[1])
+    keep = np.ones(plant.Bu.shape[-1])
     Ux, Uk, N = _feedback(plant, Ak, Bk, Ck, Dk, keep)
     Uw = N @ Dk @ plant.Dyw
     Yx = plant.Cy + plant.Dyu @ Ux
     Yk = plant.Dyu @ Uk
     Yw = plant.Dyw + plant.Dyu @ Uw
-    A = np.block([[plant.A + plant.Bu @ Ux, plant.Bu @ Uk], [Bk @ Yx, Ak + Bk @ Yk]])
-    B = np.vstack([plant.Bw + plant.Bu @ Uw, Bk @ Yw])
-    C = np.hstack([plant.Cz + plant.Dzu @ Ux, plant.Dzu @ Uk])
+    A = _block([[plant.A + plant.Bu @ Ux, plant.Bu @ Uk], [Bk @ Yx, Ak + Bk @ Yk]])
+    B = _block([[plant.Bw + plant.Bu @ Uw], [Bk @ Yw]])
+    C = _block([[plant.Cz + plant.Dzu @ Ux, plant.Dzu @ Uk]])
     D = plant.Dzw + plant.Dzu @ Uw
     return A, B, C, D
 
 
+def stack_plants(plants):
+    """One :class:`GeneralisedPlant` whose matrices carry a leading axis of models, for
+    :func:`closed_loop` to close every loop at once; None unless the plants have one
+    shape and one period."""
+    first = plants[0]
+    keys = ("A", "Bw", "Bu", "Cz", "Cy", "Dzw", "Dzu", "Dyw", "Dyu")
+    if len(plants) < 2 or any(p.dt != first.dt or any(
+            getattr(p, k).shape != getattr(first, k).shape for k in keys) for p in plants):
+        return None
+    return GeneralisedPlant(*(np.stack([getattr(p, k) for p in plants]) for k in keys),
+                            first.dt, first.w, first.u, first.z, first.y)
+
+
 def loop_at_input(plant, Ak, Bk, Ck, Dk, i):
     """(A, B, C, D) of the loop transfer L_i broken at the plant input u_i, the other loops
-    closed, in the negative-feedback convention: the loop is stable with margins where
-    1 + L_i(s) keeps its distance from 0 (``control.stability_margins``'s convention)."""
-    nu = plant.Bu.shape[1]
+    closed (for stacked plants, every model's), in the negative-feedback convention: the
+    loop is stable with margins where 1 + L_i(s) keeps its distance from 0
+    (``control.stability_margins``'s convention)."""
+    nu = plant.Bu.shape[-1]
     keep = np.ones(nu)
     keep[i] = 0.0
     Ux, Uk, N = _feedback(plant, Ak, Bk, Ck, Dk, keep)
-    Uv = N[:, i:i + 1]
+    Uv = N[..., :, i:i + 1]
     Yx = plant.Cy + plant.Dyu @ Ux
     Yk = plant.Dyu @ Uk
     Yv = plant.Dyu @ Uv
-    A = np.block([[plant.A + plant.Bu @ Ux, plant.Bu @ Uk], [Bk @ Yx, Ak + Bk @ Yk]])
-    B = np.vstack([plant.Bu @ Uv, Bk @ Yv])
+    A = _block([[plant.A + plant.Bu @ Ux, plant.Bu @ Uk], [Bk @ Yx, Ak + Bk @ Yk]])
+    B = _block([[plant.Bu @ Uv], [Bk @ Yv]])
     # the controller's output i, the signal that would have entered u_i
-    C = np.hstack([Dk[i:i + 1] @ Yx, Ck[i:i + 1] + Dk[i:i + 1] @ Yk])
+    C = _block([[Dk[i:i + 1] @ Yx, Ck[i:i + 1] + Dk[i:i + 1] @ Yk]])
     D = Dk[i:i + 1] @ Yv
     return A, -B, C, -D

@@ -20,14 +20,18 @@ POINTS = 400
 
 def grid(A, dt):
     """The search frequencies (rad/s): three decades beyond the loop's poles, or up to
-    the Nyquist frequency pi/dt."""
+    the Nyquist frequency pi/dt; for loops stacked along a leading axis, one row each."""
+    A = np.asarray(A, float)
     if dt is not None:
-        return np.pi / dt * np.logspace(-5, 0, POINTS)[:-1]
-    w = np.abs(np.linalg.eigvals(A)) if A.size else np.array([1.0])
-    w = w[w > 1e-12]
-    lo = min(w.min(initial=1.0), 1.0) * 1e-3
-    hi = max(w.max(initial=1.0), 1.0) * 1e3
-    return np.logspace(np.log10(lo), np.log10(hi), POINTS)
+        w = np.pi / dt * np.logspace(-5, 0, POINTS)[:-1]
+        return np.broadcast_to(w, A.shape[:-2] + w.shape)
+    if not A.shape[-1]:
+        return np.broadcast_to(np.logspace(-3, 3, POINTS), A.shape[:-2] + (POINTS,))
+    w = np.abs(np.linalg.eigvals(A))
+    big = w > 1e-12
+    lo = np.minimum(np.where(big, w, np.inf).min(axis=-1), 1.0) * 1e-3
+    hi = np.maximum(np.where(big, w, -np.inf).max(axis=-1), 1.0) * 1e3
+    return np.logspace(np.log10(lo), np.log10(hi), POINTS, axis=-1)
 
 
 def _point(w, dt):
@@ -35,33 +39,41 @@ def _point(w, dt):
 
 
 def _response(A, B, C, D, dt):
-    """w -> (L, dL/dw) at the frequencies w, an array (modal form where the eigenvectors
-    are well conditioned, else stacked solves over the frequencies)."""
-    b, c, d = B[:, 0], C[0], complex(D[0, 0])
-    if A.shape[0] == 0:
-        return lambda w: (np.full(np.shape(w), d), np.zeros(np.shape(w), complex))
+    """``(w, m) -> (L, dL/dw)`` of loop m of a stack (A of shape (M, n, n), ...) at the
+    frequencies w (arrays alike): modal form where a loop's eigenvectors are well
+    conditioned, else solves stacked over the frequencies."""
+    A = np.asarray(A, float)
+    b, c, d = B[..., :, 0], C[..., 0, :], D[..., 0, 0].astype(complex)
+    n = A.shape[-1]
+    if n == 0:
+        return lambda w, m: (d[m] + 0 * np.asarray(w), np.zeros(np.shape(w), complex))
 
     def slope(p):  # dp/dw
         return 1j * dt * p if dt is not None else np.full(np.shape(p), 1j)
     lam, V = np.linalg.eig(A)
-    if np.linalg.cond(V) < 1e8:
-        left = c @ V
-        right = np.linalg.solve(V, b)
-        weights = left * right
+    modal = np.linalg.cond(V) < 1e8
+    weights = np.where(modal[:, None], (c[:, None, :] @ V)[:, 0] *
+                       np.linalg.solve(np.where(modal[:, None, None], V, np.eye(n)),
+                                       b[..., None])[..., 0], 0)
 
-        def L(w):
-            p = _point(np.asarray(w, float), dt)
-            r = 1.0 / (p[..., None] - lam[None, :])
-            return (weights * r).sum(-1) + d, -(weights * r * r).sum(-1) * slope(p)
-        return L
-    n = A.shape[0]
-
-    def L(w):
-        p = _point(np.asarray(w, float), dt)
-        M = p[:, None, None] * np.eye(n)[None] - A[None]
-        Rb = np.linalg.solve(M, np.broadcast_to(b[:, None], (len(p), n, 1)))
-        RRb = np.linalg.solve(M, Rb)
-        return (c @ Rb)[:, 0] + d, -(c @ RRb)[:, 0] * slope(p)
+    def L(w, m):
+        w, m = np.asarray(w, float), np.asarray(m)
+        p = _point(w, dt)
+        value, dvalue = np.empty(w.shape, complex), np.empty(w.shape, complex)
+        good = modal[m]
+        if good.any():
+            r = 1.0 / (p[good][..., None] - lam[m[good]])
+            wt = weights[m[good]]
+            value[good] = (wt * r).sum(-1) + d[m[good]]
+            dvalue[good] = -(wt * r * r).sum(-1) * slope(p[good])
+        if not good.all():
+            bad, mb = ~good, m[~good]
+            M = p[bad][:, None, None] * np.eye(n)[None] - A[mb]
+            Rb = np.linalg.solve(M, b[mb][..., None])
+            RRb = np.linalg.solve(M, Rb)
+            value[bad] = (c[mb][:, None, :] @ Rb)[:, 0, 0] + d[mb]
+            dvalue[bad] = -(c[mb][:, None, :] @ RRb)[:, 0, 0] * slope(p[bad])
+        return value, dvalue
     return L
 
 
@@ -72,28 +84,33 @@ XTOL, RTOL = 1e-14, 1e-13
 
 def refine_roots(f, lo, hi, max_iter=100):
     """Roots of ``f`` in each bracket [lo_i, hi_i] (f changes sign across each), all at
-    once: ``f(w) -> (values, slopes)`` takes the array of current points. A Newton step
-    where it stays strictly inside the bracket, else bisection, the bracket kept by the
-    sign of f; it stops where the step or the bracket is below XTOL + RTOL |w|.
-    (Quadratic near a simple root; never slower than bisection.)"""
+    once: ``f(w, i) -> (values, slopes)`` takes the current points of the brackets ``i``
+    (index arrays) still moving. A Newton step where it stays strictly inside the
+    bracket, else bisection, the bracket kept by the sign of f; a bracket stops where
+    its step or its width is below XTOL + RTOL |w|, and each root is the one it would
+    have alone. (Quadratic near a simple root; never slower than bisection.)"""
     lo, hi = np.array(lo, float), np.array(hi, float)
     if lo.size == 0:
         return lo
-    f_lo = f(lo)[0]
+    every = np.arange(lo.size)
+    f_lo = f(lo, every)[0]
     x = 0.5 * (lo + hi)
+    live = every
     for _ in range(max_iter):
-        fx, dfx = f(x)
+        xl, l_, h_ = x[live], lo[live], hi[live]
+        fx, dfx = f(xl, live)
         at_root = fx == 0
-        left = np.sign(fx) == np.sign(f_lo)  # the root is to the right of x
-        lo, hi = np.where(left & ~at_root, x, lo), np.where(~left & ~at_root, x, hi)
+        left = np.sign(fx) == np.sign(f_lo[live])  # the root is to the right of x
+        l_, h_ = np.where(left & ~at_root, xl, l_), np.where(~left & ~at_root, xl, h_)
         with np.errstate(divide="ignore", invalid="ignore"):
-            newton = x - fx / dfx
-        inside = np.isfinite(newton) & (newton > lo) & (newton < hi)
-        step = np.where(inside, newton, 0.5 * (lo + hi))
+            newton = xl - fx / dfx
+        inside = np.isfinite(newton) & (newton > l_) & (newton < h_)
+        step = np.where(inside, newton, 0.5 * (l_ + h_))
         tol = XTOL + RTOL * np.abs(step)
-        done = at_root | (np.abs(step - x) <= tol) | (hi - lo <= tol)
-        x = np.where(at_root, x, step)
-        if done.all():
+        done = at_root | (np.abs(step - xl) <= tol) | (h_ - l_ <= tol)
+        x[live], lo[live], hi[live] = np.where(at_root, xl, step), l_, h_
+        live = live[~done]
+        if not live.size:
             break
     return x
 
@@ -109,31 +126,44 @@ class Crossing:
 
 def crossings(A, B, C, D, dt=None):
     """Every gain margin (dB, at L real negative) and phase margin (deg, at |L| = 1) of the
-    SISO loop L, every crossing of the grid refined at once (:func:`refine_roots`) to
-    XTOL + RTOL |w|."""
-    L = _response(A, B, C, D, dt)
-    w = grid(np.atleast_2d(A), dt)
-    values = L(w)[0]
+    SISO loop L (:func:`stacked_crossings` of a stack of one)."""
+    return stacked_crossings(*(np.asarray(M, float)[None] for M in (A, B, C, D)), dt)[0]
 
-    def log_gain(v):  # log |L| and its slope Re(L'/L)
-        Lv, dLv = L(v)
+
+def stacked_crossings(A, B, C, D, dt=None):
+    """:func:`crossings` of every loop of a stack (matrices with a leading axis of loops),
+    all at once: one grid response, and every crossing of every loop refined together
+    (:func:`refine_roots`) to XTOL + RTOL |w|. A list of crossing lists, one per loop."""
+    L = _response(A, B, C, D, dt)
+    w = np.array(grid(A, dt))
+    loops = np.broadcast_to(np.arange(len(w))[:, None], w.shape)
+    values = L(w, loops)[0]
+
+    def refined(f, m, k):
+        return refine_roots(lambda v, i: f(v, m[i]), w[m, k], w[m, k + 1])
+
+    def log_gain(v, m):  # log |L| and its slope Re(L'/L)
+        Lv, dLv = L(v, m)
         return np.log(np.maximum(np.abs(Lv), 1e-300)), (dLv / Lv).real
 
-    def imaginary(v):
-        Lv, dLv = L(v)
+    def imaginary(v, m):
+        Lv, dLv = L(v, m)
         return Lv.imag, dLv.imag
+    out = [[] for _ in range(len(w))]
     logmag = np.log(np.maximum(np.abs(values), 1e-300))
-    k = np.flatnonzero(np.sign(logmag[:-1]) != np.sign(logmag[1:]))
-    wc = refine_roots(log_gain, w[k], w[k + 1])
-    phases = np.remainder(np.angle(L(wc)[0], deg=True), 360.0) - 180.0
-    out = [Crossing(float(ph), float(v), "phase") for ph, v in zip(phases, wc)]
+    m, k = np.nonzero(np.sign(logmag[:, :-1]) != np.sign(logmag[:, 1:]))
+    wc = refined(log_gain, m, k)
+    phases = np.remainder(np.angle(L(wc, m)[0], deg=True), 360.0) - 180.0
+    for j, ph, v in zip(m, phases, wc):
+        out[j].append(Crossing(float(ph), float(v), "phase"))
     imag = values.imag
-    k = np.flatnonzero(np.sign(imag[:-1]) != np.sign(imag[1:]))
-    k = k[(values[k].real < 0) | (values[k + 1].real < 0)]
-    wp = refine_roots(imaginary, w[k], w[k + 1])
-    Lp = L(wp)[0]
-    out += [Crossing(float(-20.0 * np.log10(abs(lp))), float(v), "gain")
-            for lp, v in zip(Lp, wp) if lp.real < 0]
+    m, k = np.nonzero(np.sign(imag[:, :-1]) != np.sign(imag[:, 1:]))
+    keep = (values[m, k].real < 0) | (values[m, k + 1].real < 0)
+    m, k = m[keep], k[keep]
+    wp = refined(imaginary, m, k)
+    for j, lp, v in zip(m, L(wp, m)[0], wp):
+        if lp.real < 0:
+            out[j].append(Crossing(float(-20.0 * np.log10(abs(lp))), float(v), "gain"))
     return out
 
 

@@ -23,8 +23,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .goals import Goal, LoopPoint, central_differences, value, value_and_gradient
-from .loop import closed_loop, loop_at_input
-from .margins import closest, crossing_gradient, crossings
+from .loop import closed_loop, loop_at_input, stack_plants
+from .margins import closest, crossing_gradient, crossings, stacked_crossings
 from .nonsmooth import bfgs, minimise
 
 #: Weight of the distance outside the box.
@@ -72,6 +72,9 @@ class TuningProblem:
         self.models = len(self.closed_maps) if self.closed_maps is not None else len(self.plants)
         self._last = None
         self._stability = {}
+        #: The plants stacked along a leading axis (one shape, one period), else None.
+        self.stacked = stack_plants(self.plants) if self.closed_maps is None and \
+            self.plants else None
 
     # ---- the closed loops -----------------------------------------------------------
 
@@ -88,21 +91,33 @@ class TuningProblem:
     def margins_of(self, m):
         """``(x, goal) -> (gain margin dB, phase margin deg)`` of plant m's loop broken at
         the goal's input; with ``gradient=True`` ``(n, dn/dx)`` instead (None without a
-        plant: a parametric closed loop has no loop to break)."""
+        plant: a parametric closed loop has no loop to break).
+
+        ``memo`` (a point's) keeps the loop, its crossings and its derivatives, found once
+        per point; ``group``, the memos of every plant's point at the same x where the
+        plants are stacked, has them found for all plants at once
+        (:func:`~.margins.stacked_crossings`, one central difference of the stacked loop).
+        """
         if self.closed_maps is not None:
             return None
         plant = self.plants[m]
 
-        def loop(x, goal):
-            return loop_at_input(plant, *self.structure.matrices(x), goal.loop)
+        def loops(x, goal, stacked):
+            return loop_at_input(self.stacked if stacked else plant,
+                                 *self.structure.matrices(x), goal.loop)
 
-        def margins(x, goal, gradient=False, memo=None):
-            """``memo`` (a point's): the loop and its crossings, found once per point."""
+        def margins(x, goal, gradient=False, memo=None, group=None):
             memo = {} if memo is None else memo
             key = ("margins", id(goal))
+            stacked = group is not None and self.stacked is not None
             if key not in memo:
-                L = loop(x, goal)
-                memo[key] = L, closest(crossings(*L, plant.dt))
+                L = loops(x, goal, stacked)
+                if stacked:
+                    for j, (one, found) in enumerate(zip(zip(*L), stacked_crossings(
+                            *L, plant.dt))):
+                        group[j][key] = one, closest(found)
+                else:
+                    memo[key] = L, closest(crossings(*L, plant.dt))
             L, (g, p) = memo[key]
             gm = g.value if g else np.inf
             pm = p.value if p else np.inf
@@ -112,9 +127,16 @@ class TuningProblem:
             active, n = (g, n_gain) if n_gain >= n_phase else (p, n_phase)
             if active is None or abs(active.value) >= 1e3:  # no crossing: flat
                 return n, np.zeros(np.size(x))
-            derivs = central_differences(lambda v: loop(v, goal), np.asarray(x, float),
-                                         self.scale)
-            d = crossing_gradient(active, L, derivs, plant.dt)
+            dkey = ("margins-derivatives", id(goal))
+            if dkey not in memo:
+                derivs = central_differences(lambda v: loops(v, goal, stacked),
+                                             np.asarray(x, float), self.scale)
+                if stacked:
+                    for j, one in enumerate(group):
+                        one[dkey] = [tuple(d[j] for d in per) for per in derivs]
+                else:
+                    memo[dkey] = derivs
+            d = crossing_gradient(active, L, memo[dkey], plant.dt)
             if active.type == "gain":
                 return n, -np.sign(active.value) * d / goal.gain_db
             return n, -d / goal.phase_deg
@@ -144,9 +166,36 @@ class TuningProblem:
         step, for F and its gradient there, and the goals are measured once."""
         key = np.asarray(x, float).tobytes()
         if self._last is None or self._last[0] != key:
-            self._last = (key, [LoopPoint(self.closed(m), x, self.dt(m), self.scale, m)
-                                for m in range(self.models)])
+            self._last = (key, self._stacked_points(x) if self.stacked is not None else
+                          [LoopPoint(self.closed(m), x, self.dt(m), self.scale, m)
+                           for m in range(self.models)])
         return self._last[1]
+
+    def _stacked_points(self, x):
+        """:meth:`points` with every plant's loop closed at once: one closed-loop map of
+        the stacked plants, one stacked eigenvalue problem for the poles, and one central
+        difference of the stacked map for all models' derivatives."""
+        x = np.asarray(x, float)
+
+        def closed(v):
+            return closed_loop(self.stacked, *self.structure.matrices(v))
+        matrices = closed(x)
+        poles = np.linalg.eigvals(matrices[0])
+        shared = []
+
+        def derivatives_of(m):
+            def derivatives():
+                if not shared:
+                    shared.append(central_differences(closed, x, self.scale))
+                return [tuple(d[m] for d in per) for per in shared[0]]
+            return derivatives
+        points = [LoopPoint(self.closed(m), x, self.dt(m), self.scale, m,
+                            tuple(M[m] for M in matrices), poles[m], derivatives_of(m))
+                  for m in range(self.models)]
+        group = [point.memo for point in points]
+        for point in points:
+            point.group = group
+        return points
 
     def table(self, x):
         """[(goal, model, n)] at x (clipped to the box), the implicit stability first."""
