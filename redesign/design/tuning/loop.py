@@ -74,10 +74,21 @@ class GeneralisedPlant:
 
 
 def _block(rows):
-    """``np.block`` of matrices that may carry a leading axis of models (broadcast)."""
+    """``np.block`` of matrices that may carry a leading axis of models (broadcast): each
+    block assigned into one allocation (the cheapest route for small matrices)."""
     lead = np.broadcast_shapes(*(b.shape[:-2] for row in rows for b in row))
-    return np.concatenate([np.concatenate([np.broadcast_to(b, lead + b.shape[-2:])
-                                           for b in row], axis=-1) for row in rows], axis=-2)
+    heights = [row[0].shape[-2] for row in rows]
+    widths = [b.shape[-1] for b in rows[0]]
+    out = np.empty(lead + (sum(heights), sum(widths)),
+                   np.result_type(*(b for row in rows for b in row)))
+    r = 0
+    for row, h in zip(rows, heights):
+        c = 0
+        for b, w in zip(row, widths):
+            out[..., r:r + h, c:c + w] = b
+            c += w
+        r += h
+    return out
 
 
 def _feedback(plant, Ak, Bk, Ck, Dk, keep):
