@@ -119,3 +119,30 @@ def test_a_peak_just_above_the_feedthrough_is_found():
     assert np.linalg.norm(D, 2) < 0.999 * value
     assert value == pytest.approx(grid.max(), rel=1e-9)
     assert omega == pytest.approx(w[np.argmax(grid)], rel=1e-4)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(1, 5), m=st.integers(1, 3),
+       p=st.integers(1, 3), discrete=st.booleans(), hinted=st.booleans())
+def test_stacked_norms_are_each_systems_own(seed, n, m, p, discrete, hinted):
+    """hinf_norms of a stack of four systems (one of them unstable, one with a feedthrough
+    above its dynamic peak, one strictly proper) is hinf_norm of each alone, norm and
+    frequency bit for bit, with and without starting frequencies."""
+    from redesign.analysis.norms import hinf_norm, hinf_norms
+
+    rng = np.random.default_rng(seed)
+    dt = 0.1 if discrete else None
+    systems = []
+    for k in range(4):
+        A = 0.3 * rng.standard_normal((n, n)) - (2.5 if k != 1 else -2.0) * np.eye(n)
+        if discrete:
+            A = np.eye(n) + dt * A
+        B, C = rng.standard_normal((n, m)), rng.standard_normal((p, n))
+        D = np.zeros((p, m)) if k == 3 else rng.standard_normal((p, m)) * (5.0 if k == 2 else 0.3)
+        systems.append((A, B, C, D))
+    hints = [float(rng.uniform(0.1, 10.0)) if hinted else None for _ in systems]
+    norms, omegas = hinf_norms(*(np.stack(M) for M in zip(*systems)), dt=dt, omega_hints=hints)
+    alone = [hinf_norm(*s, dt=dt, omega_hint=h) for s, h in zip(systems, hints)]
+    assert np.array_equal(norms, [a[0] for a in alone])
+    assert np.array_equal(omegas, [a[1] for a in alone], equal_nan=True)
+    assert np.isinf(norms[1]) and np.all(np.isfinite(np.delete(norms, 1)))

@@ -615,16 +615,16 @@ def test_a_step_goal_tuned_pi_is_python_controls_step_info():
 def test_a_line_search_measures_each_goal_once_per_point(monkeypatch):
     """F at a trial step and then F with its gradient there (the weak Wolfe search's two
     calls where it accepts a step) measure each model's H-infinity norm and margins once
-    (the two plants' margins in one stack); a new point measures them again, each model's
+    (the two plants' in one stack each); a new point measures them again, each model's
     H-infinity norm from its own last peak frequency."""
     from redesign.analysis import norms
     from redesign.design.tuning import tuner
 
     calls = {"hinf": [], "crossings": 0, "stacks": 0}
-    hinf, stacked = norms.hinf_norm, tuner.stacked_crossings
+    hinf, stacked = norms.hinf_norms, tuner.stacked_crossings
 
-    def counted_hinf(*args, **kw):
-        calls["hinf"].append(kw.get("omega_hint"))
+    def counted_hinf(*args, **kw):  # the starting frequency of each system
+        calls["hinf"] += kw.get("omega_hints")
         return hinf(*args, **kw)
 
     def counted_crossings(A, *args, **kw):  # the loops measured, and the stacks
@@ -632,7 +632,7 @@ def test_a_line_search_measures_each_goal_once_per_point(monkeypatch):
         calls["stacks"] += 1
         return stacked(A, *args, **kw)
 
-    monkeypatch.setattr(norms, "hinf_norm", counted_hinf)
+    monkeypatch.setattr(norms, "hinf_norms", counted_hinf)
     monkeypatch.setattr(tuner, "stacked_crossings", counted_crossings)
     rng = np.random.default_rng(3)
     plants = [GeneralisedPlant.from_matrices(

@@ -49,10 +49,18 @@ def frequency_response(A, B, C, D, omega, dt=None):
     all frequencies in one stacked solve."""
     A, B, C, D = _matrices(A, B, C, D)
     omega = np.atleast_1d(np.asarray(omega, float))
+    return stacked_response(A[None], B[None], C[None], D[None], omega[None], dt)[0]
+
+
+def stacked_response(A, B, C, D, omega, dt=None):
+    """:func:`frequency_response` of every system of a stack (A of shape (M, n, n), B
+    (M, n, m), C (M, p, n), D (M, p, m)) at its own row of ``omega`` (M, k): shape
+    (M, k, p, m), one stacked solve."""
     points = np.exp(1j * omega * dt) if dt is not None else 1j * omega
-    n = A.shape[0]
-    M = points[:, None, None] * np.eye(n)[None] - A[None]
-    return C[None] @ np.linalg.solve(M, np.broadcast_to(B, (len(omega), *B.shape))) + D[None]
+    n = A.shape[-1]
+    M = points[..., None, None] * np.eye(n) - A[:, None]
+    X = np.linalg.solve(M, np.broadcast_to(B[:, None], M.shape[:2] + B.shape[1:]))
+    return C[:, None] @ X + D[:, None]
 
 
 def frequency_peak(A, B, C, D, dt=None, omega=None, points=2000):
@@ -76,8 +84,9 @@ def frequency_peak(A, B, C, D, dt=None, omega=None, points=2000):
 
 
 def _to_continuous(A, B, C, D):
-    """The bilinear image of a discrete system (same H-infinity norm)."""
-    n = A.shape[0]
+    """The bilinear image of a discrete system (same H-infinity norm; systems stacked along
+    a leading axis alike)."""
+    n = A.shape[-1]
     F = np.linalg.inv(A + np.eye(n))
     return F @ (A - np.eye(n)), np.sqrt(2.0) * F @ B, np.sqrt(2.0) * C @ F, D - C @ F @ B
 
@@ -121,45 +130,86 @@ def hinf_norm(A, B, C, D=None, dt=None, tol=HINF_TOL, max_iter=100, omega_hint=N
         A frequency at which it is reached, rad/s (for dt: of the discrete system).
     """
     A, B, C, D = _matrices(A, B, C, D)
+    norms, omegas = hinf_norms(A[None], B[None], C[None], D[None], dt, tol, max_iter,
+                               [omega_hint])
+    return float(norms[0]), float(omegas[0])
+
+
+def hinf_norms(A, B, C, D, dt=None, tol=HINF_TOL, max_iter=100, omega_hints=None):
+    """:func:`hinf_norm` of every system of a stack (A of shape (M, n, n), B (M, n, m), C
+    (M, p, n), D (M, p, m); ``omega_hints`` one per system or None), the level
+    iterations in lockstep: the poles, the gains at the candidate frequencies and at the
+    midpoints of each level's crossings are found for all systems at once (stacked
+    eigenvalues, solves and singular values); the pencil of each level is one QZ per
+    system (LAPACK's QZ has no stacked form). Each norm is the one the system would have
+    alone. Returns ``(norms, omegas)``, arrays of M."""
+    A, B, C, D = (np.asarray(X, float) for X in (A, B, C, D))
+    count = A.shape[0]
+    hints = [None] * count if omega_hints is None else list(omega_hints)
+    norms, omegas = np.full(count, np.inf), np.full(count, np.nan)
+    if A.shape[-1] == 0:
+        return np.linalg.norm(D, 2, axis=(1, 2)), np.zeros(count)
     poles = np.linalg.eigvals(A)
-    if (np.abs(poles).max(initial=0.0) >= 1.0) if dt is not None else \
-            (poles.real.max(initial=-np.inf) >= 0.0):
-        return np.inf, float("nan")
+    live = np.flatnonzero(~((np.abs(poles).max(axis=1) >= 1.0) if dt is not None else
+                            (poles.real.max(axis=1) >= 0.0)))
+    if not live.size:
+        return norms, omegas
     if dt is not None:
-        Ac, Bc, Cc, Dc = _to_continuous(A, B, C, D)
-        hint = None if omega_hint is None or not np.isfinite(omega_hint) else \
-            float(np.tan(omega_hint * dt / 2.0))
-        value, w = hinf_norm(Ac, Bc, Cc, Dc, None, tol, max_iter, hint)
-        return value, float(2.0 * np.arctan(w) / dt)
-    if A.shape[0] == 0:
-        return float(np.linalg.norm(D, 2)), 0.0
+        Ac, Bc, Cc, Dc = _to_continuous(A[live], B[live], C[live], D[live])
+        cont = [None if hints[m] is None or not np.isfinite(hints[m]) else
+                float(np.tan(hints[m] * dt / 2.0)) for m in live]
+        values, w = hinf_norms(Ac, Bc, Cc, Dc, None, tol, max_iter, cont)
+        norms[live], omegas[live] = values, 2.0 * np.arctan(w) / dt
+        return norms, omegas
     # lower bound: the gains at 0, infinity and at every pole's modulus (any lower bound
     # serves: the level iteration finds every crossing above it)
-    mods = np.abs(poles[np.abs(poles) > 0])
-    candidates = [0.0, *mods.tolist()]
-    if omega_hint is not None and np.isfinite(omega_hint) and omega_hint >= 0:
-        candidates.append(float(omega_hint))
-    sig = np.linalg.svd(frequency_response(A, B, C, D, candidates), compute_uv=False)[:, 0]
-    lower, w_best = float(sig.max()), float(candidates[int(np.argmax(sig))])
-    d_norm = float(np.linalg.norm(D, 2))
-    if d_norm > lower:
-        lower, w_best = d_norm, np.inf
-    if lower == 0.0:
-        return 0.0, 0.0
+    candidates = []
+    for m in live:
+        mods = np.abs(poles[m][np.abs(poles[m]) > 0])
+        row = [0.0, *mods.tolist()]
+        if hints[m] is not None and np.isfinite(hints[m]) and hints[m] >= 0:
+            row.append(float(hints[m]))
+        candidates.append(row)
+    lower, w_best = _largest_gains(A[live], B[live], C[live], D[live], candidates)
+    d_norm = np.linalg.norm(D[live], 2, axis=(1, 2))
+    beyond = d_norm > lower
+    lower, w_best = np.where(beyond, d_norm, lower), np.where(beyond, np.inf, w_best)
+    norms[live], omegas[live] = lower, w_best
+    zero = lower == 0.0
+    norms[live[zero]], omegas[live[zero]] = 0.0, 0.0
+    live = live[~zero]
     for _ in range(max_iter):
-        gamma = (1.0 + 2.0 * tol) * lower
-        eig = _level_crossings(A, B, C, D, gamma)
-        on_axis = np.sort(np.abs(eig[(np.abs(eig.real) <= AXIS_TOL * np.maximum(
-            np.abs(eig), 1.0)) & (eig.imag >= 0)].imag))
-        if on_axis.size == 0:
-            return float(lower), float(w_best)
-        mids = (on_axis[:-1] + on_axis[1:]) / 2.0 if on_axis.size > 1 else on_axis
-        sig = np.linalg.svd(frequency_response(A, B, C, D, mids), compute_uv=False)[:, 0]
-        k = int(np.argmax(sig))
-        if sig[k] <= lower:  # no progress: the level is the norm to rounding
-            return float(lower), float(w_best)
-        lower, w_best = float(sig[k]), float(mids[k])
-    return float(lower), float(w_best)
+        if not live.size:
+            break
+        moving, mids = [], []
+        for m in live:
+            eig = _level_crossings(A[m], B[m], C[m], D[m], (1.0 + 2.0 * tol) * norms[m])
+            on_axis = np.sort(np.abs(eig[(np.abs(eig.real) <= AXIS_TOL * np.maximum(
+                np.abs(eig), 1.0)) & (eig.imag >= 0)].imag))
+            if on_axis.size:
+                moving.append(m)
+                mids.append(((on_axis[:-1] + on_axis[1:]) / 2.0 if on_axis.size > 1 else
+                             on_axis).tolist())
+        live = np.array(moving, int)
+        if not live.size:
+            break
+        sig, w = _largest_gains(A[live], B[live], C[live], D[live], mids)
+        rising = sig > norms[live]  # else no progress: the level is the norm to rounding
+        norms[live[rising]], omegas[live[rising]] = sig[rising], w[rising]
+        live = live[rising]
+    return norms, omegas
+
+
+def _largest_gains(A, B, C, D, frequencies):
+    """(largest singular value, its frequency) of each stacked system over its own list of
+    frequencies (rows of unequal length, padded by their first entry, which keeps each
+    row's first maximum)."""
+    width = max(len(row) for row in frequencies)
+    omega = np.array([row + [row[0]] * (width - len(row)) for row in frequencies])
+    sig = np.linalg.svd(stacked_response(A, B, C, D, omega), compute_uv=False)[..., 0]
+    k = np.argmax(sig, axis=1)
+    rows = np.arange(len(omega))
+    return sig[rows, k], omega[rows, k]
 
 
 def h2_norm(A, B, C, D=None, dt=None):

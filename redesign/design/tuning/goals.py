@@ -154,8 +154,8 @@ class LoopPoint:
         self._eig = None
         self._poles = poles
         self.memo = {}
-        #: The memos of every plant's point at this x where the plants' loops are closed
-        #: at once (so that a goal may be measured for all of them together), else None.
+        #: Every plant's point at this x where the plants' loops are closed at once (so
+        #: that a goal may be measured for all of them together), else None.
         self.group = None
 
     def derivatives(self):
@@ -224,13 +224,23 @@ def measure(goal, point, margins_of=None):
 
 
 def _hinf(point, goal):
-    """(||T_zw||_inf, peak frequency) of the goal at the point, measured once per point."""
+    """(||T_zw||_inf, peak frequency) of the goal at the point, measured once per point;
+    where the point has a group (every plant's point at the same x, their loops of one
+    shape), for every point of the group at once (:func:`~redesign.analysis.norms.hinf_norms`)."""
     key = ("hinf", id(goal))
     if key not in point.memo:
         from ...analysis import norms
 
-        point.memo[key] = norms.hinf_norm(*channels(point, goal), dt=point.dt,
-                                          omega_hint=goal.peaks.get(point.model))
+        group = [p for p in point.group if key not in p.memo] if point.group else [point]
+        if len(group) == 1:
+            point.memo[key] = norms.hinf_norm(*channels(point, goal), dt=point.dt,
+                                              omega_hint=goal.peaks.get(point.model))
+        else:
+            stack = [np.stack(M) for M in zip(*(channels(p, goal) for p in group))]
+            values, omegas = norms.hinf_norms(*stack, dt=point.dt, omega_hints=[
+                goal.peaks.get(p.model) for p in group])
+            for p, value, omega in zip(group, values, omegas):
+                p.memo[key] = float(value), float(omega)
     return point.memo[key]
 
 

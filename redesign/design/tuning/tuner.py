@@ -94,8 +94,8 @@ class TuningProblem:
         plant: a parametric closed loop has no loop to break).
 
         ``memo`` (a point's) keeps the loop, its crossings and its derivatives, found once
-        per point; ``group``, the memos of every plant's point at the same x where the
-        plants are stacked, has them found for all plants at once
+        per point; ``group``, every plant's point at the same x where the plants are
+        stacked, has them found for all plants at once
         (:func:`~.margins.stacked_crossings`, one central difference of the stacked loop).
         """
         if self.closed_maps is not None:
@@ -115,7 +115,7 @@ class TuningProblem:
                 if stacked:
                     for j, (one, found) in enumerate(zip(zip(*L), stacked_crossings(
                             *L, plant.dt))):
-                        group[j][key] = one, closest(found)
+                        group[j].memo[key] = one, closest(found)
                 else:
                     memo[key] = L, closest(crossings(*L, plant.dt))
             L, (g, p) = memo[key]
@@ -133,7 +133,7 @@ class TuningProblem:
                                              np.asarray(x, float), self.scale)
                 if stacked:
                     for j, one in enumerate(group):
-                        one[dkey] = [tuple(d[j] for d in per) for per in derivs]
+                        one.memo[dkey] = [tuple(d[j] for d in per) for per in derivs]
                 else:
                     memo[dkey] = derivs
             d = crossing_gradient(active, L, memo[dkey], plant.dt)
@@ -192,9 +192,8 @@ class TuningProblem:
         points = [LoopPoint(self.closed(m), x, self.dt(m), self.scale, m,
                             tuple(M[m] for M in matrices), poles[m], derivatives_of(m))
                   for m in range(self.models)]
-        group = [point.memo for point in points]
         for point in points:
-            point.group = group
+            point.group = points
         return points
 
     def table(self, x):
