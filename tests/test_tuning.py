@@ -699,3 +699,30 @@ def test_stacked_loops_and_crossings_are_each_loops_own(lags, kp, ki, dyu, discr
     found = stacked_crossings(*L, plants[0].dt)
     assert found == [crossings(*one, plants[0].dt) for one in alone]
     assert any(found)
+
+
+def test_goals_on_some_plants_of_a_stack_are_their_own():
+    """With the plants stacked, goals restricted to some plants (``models``) give the
+    objective, its gradient and the goal table of the same problem evaluated plant by
+    plant, bit for bit."""
+    from redesign.design.tuning import tuner
+
+    plants = _lag_plants([0.5, 1.0, 2.0])
+    structure = make_structure("pid", [Tunable("kp", 2.0, 0.0, 10.0),
+                                       Tunable("ki", 0.5, 0.0, 10.0)], {}, 1, 1)
+
+    def problem(stacked):
+        goals = [gl.Goal("hinf", 1.0, inputs=[0], outputs=[0], models=[1, 2]),
+                 gl.Goal("margins", 1.0, hard=True, loop=0, models=[0]),
+                 gl.Goal("hinf", 2.0, inputs=[0], outputs=[0])]
+        tp = tuner.TuningProblem(structure, goals, plants)
+        if not stacked:
+            tp.stacked = None
+        return tp
+    together, alone = problem(True), problem(False)
+    assert together.stacked is not None
+    for x in (np.array([2.0, 0.5]), np.array([1.2, 0.3])):
+        f1, g1 = together.objective(x, True)
+        f2, g2 = alone.objective(x, True)
+        assert f1 == f2 and np.array_equal(g1, g2)
+        assert [n for _, _, n in together.table(x)] == [n for _, _, n in alone.table(x)]

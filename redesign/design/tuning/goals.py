@@ -231,7 +231,8 @@ def _hinf(point, goal):
     if key not in point.memo:
         from ...analysis import norms
 
-        group = [p for p in point.group if key not in p.memo] if point.group else [point]
+        group = [p for p in point.group if key not in p.memo and (
+            goal.models is None or p.model in goal.models)] if point.group else [point]
         if len(group) == 1:
             point.memo[key] = norms.hinf_norm(*channels(point, goal), dt=point.dt,
                                               omega_hint=goal.peaks.get(point.model))

@@ -109,7 +109,8 @@ class TuningProblem:
         def margins(x, goal, gradient=False, memo=None, group=None):
             memo = {} if memo is None else memo
             key = ("margins", id(goal))
-            stacked = group is not None and self.stacked is not None
+            # a goal on some plants only is measured on its own (the stack holds all)
+            stacked = group is not None and self.stacked is not None and goal.models is None
             if key not in memo:
                 L = loops(x, goal, stacked)
                 if stacked:
