@@ -726,3 +726,29 @@ def test_goals_on_some_plants_of_a_stack_are_their_own():
         f2, g2 = alone.objective(x, True)
         assert f1 == f2 and np.array_equal(g1, g2)
         assert [n for _, _, n in together.table(x)] == [n for _, _, n in alone.table(x)]
+
+
+def test_plants_of_different_orders_are_evaluated_one_by_one():
+    """Plants of different orders are not stacked; the objective over them is the largest
+    of each plant's own (one soft H-infinity goal, hard margins that hold)."""
+    from redesign.design.tuning import tuner
+
+    plants = []
+    for order in (1, 2, 3):
+        P = control.ss(control.tf([1.0], [1.0, 1.0]) ** order)
+        plants.append(GeneralisedPlant.from_matrices(
+            P.A, np.hstack([P.B, P.B]), np.vstack([P.C, -P.C]), np.zeros((2, 2)),
+            ["d", "u"], ["z", "y"], {"w": ["d"], "u": ["u"], "z": ["z"], "y": ["y"]}))
+    structure = make_structure("pid", [Tunable("kp", 0.8, 0.0, 10.0),
+                                       Tunable("ki", 0.3, 0.0, 10.0)], {}, 1, 1)
+
+    def goals():
+        return [gl.Goal("hinf", 1.0, inputs=[0], outputs=[0]),
+                gl.Goal("margins", 1.0, hard=True, loop=0)]
+    together = tuner.TuningProblem(structure, goals(), plants)
+    assert together.stacked is None
+    x = structure.start
+    alone = [tuner.TuningProblem(structure, goals(), [p]).objective(x, False)[0]
+             for p in plants]
+    assert together.objective(x, False)[0] == max(alone)
+    assert max(n for g, _, n in together.table(x) if g.hard and not g.implicit) <= 1.0
