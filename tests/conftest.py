@@ -15,6 +15,18 @@ _SOLVED = {}
 
 #: Set in the workers of pytest-xdist: there the cores are the workers'.
 XDIST = bool(os.environ.get("PYTEST_XDIST_WORKER"))
+
+
+def pytest_configure(config):
+    """Before the workers start (in the controlling process): every compiled kernel
+    compiled into numba's disk cache once, in two processes (about 14 s on an empty
+    cache, 2 s to load a warm one), so that the workers and the command-line processes
+    the tests start load the kernels instead of each compiling them at once (which cost
+    a fresh clone about 29 s; redesign.models.kernels)."""
+    if not XDIST:
+        from redesign.models.kernels import compile_all
+
+        compile_all()
 if XDIST:
     # a solve in a test worker does not start a pool of its own (the tests that test
     # the pool set $REDESIGN_JOBS themselves)

@@ -249,3 +249,34 @@ def test_a_second_process_loads_the_search_from_the_disk_cache(tmp_path):
     (hits1, misses1, value1), (hits2, misses2, value2) = runs
     assert (hits1, misses1) == ("0", "1") and (hits2, misses2) == ("1", "0")
     assert value1 == value2
+
+
+_KERNEL_INDEXES = """
+import importlib, os
+from numba.core.registry import CPUDispatcher
+modules = ["redesign.analysis.schur_kernel", "redesign.analysis.search_kernel",
+           "redesign.analysis.friction_kernel", "redesign.models.p66.kernel"]
+for name in modules:
+    for obj in vars(importlib.import_module(name)).values():
+        if isinstance(obj, CPUDispatcher):
+            print(obj.py_func.__qualname__, os.path.exists(obj._cache._cache_file._index_path))
+"""
+
+
+@pytest.mark.slow  # compiles every kernel into an empty cache (about 14 s on 2 cores)
+def test_the_warm_up_reaches_every_compiled_kernel(tmp_path):
+    """``python -m redesign.models.kernels`` (which tests/conftest.py runs before the
+    workers start) writes a disk-cache entry for every compiled function of the kernel
+    modules into an empty cache: a kernel added without a call there fails here, and
+    would again be compiled by each process at once on a fresh installation."""
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    subprocess.run([sys.executable, "-m", "redesign.models.kernels"], env=env, check=True)
+    lines = subprocess.run([sys.executable, "-c", _KERNEL_INDEXES], env=env, check=True,
+                           capture_output=True, text=True).stdout.split("\n")
+    found = dict(line.split() for line in lines if line.strip())
+    assert len(found) >= 20
+    assert [name for name, cached in found.items() if cached != "True"] == []
