@@ -890,13 +890,13 @@ def figure_data(problem, result):
             out["sigma"].append({"label": goal.label, "model": m, "omega": omega,
                                  "start": curves[0], "optimum": curves[1],
                                  "target": goal.target})
+    from ..design.tuning.step import channel_response
+
     out["steps"] = []
     for m in range(tp.models):
         for goal in tp.goals_of(m):
             if goal.type != "step":
                 continue
-            from ..design.tuning.step import channel_response
-
             curves = [channel_response(*tp.closed(m)(point), goal, d["dt"])
                       for point in (x0, x)]
             out["steps"].append({"label": goal.label, "model": m, "t": curves[1][0],

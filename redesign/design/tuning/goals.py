@@ -233,15 +233,11 @@ def _hinf(point, goal):
 
         group = [p for p in point.group if key not in p.memo and (
             goal.models is None or p.model in goal.models)] if point.group else [point]
-        if len(group) == 1:
-            point.memo[key] = norms.hinf_norm(*channels(point, goal), dt=point.dt,
-                                              omega_hint=goal.peaks.get(point.model))
-        else:
-            stack = [np.stack(M) for M in zip(*(channels(p, goal) for p in group))]
-            values, omegas = norms.hinf_norms(*stack, dt=point.dt, omega_hints=[
-                goal.peaks.get(p.model) for p in group])
-            for p, value, omega in zip(group, values, omegas):
-                p.memo[key] = float(value), float(omega)
+        stack = [np.stack(M) for M in zip(*(channels(p, goal) for p in group))]
+        values, omegas = norms.hinf_norms(*stack, dt=point.dt, omega_hints=[
+            goal.peaks.get(p.model) for p in group])
+        for p, value, omega in zip(group, values, omegas):
+            p.memo[key] = float(value), float(omega)
     return point.memo[key]
 
 

@@ -52,12 +52,16 @@ def final_value(A, b, c, d, discrete):
     """y_inf of the unit step response of the SISO (A, b, c, d): its DC gain, d - c A^-1 b
     (discrete: d + c (I - A)^-1 b). LinAlgError where A has a pole at s = 0 (z = 1)."""
     n = A.shape[0]
-    b = np.asarray(b, float).reshape(n)
-    c = np.asarray(c, float).reshape(n)
-    d = float(np.asarray(d).reshape(-1)[0]) if np.size(d) else 0.0
+    b, c, d = _siso(b, c, d, n)
     if discrete:
         return d + float(c @ np.linalg.solve(np.eye(n) - A, b))
     return d - float(c @ np.linalg.solve(A, b))
+
+
+def _siso(b, c, d, n):
+    """b and c as vectors of n, d as a float (0 where empty)."""
+    return (np.asarray(b, float).reshape(n), np.asarray(c, float).reshape(n),
+            float(np.asarray(d).reshape(-1)[0]) if np.size(d) else 0.0)
 
 
 def response(A, b, c, d, h, N, discrete):
@@ -66,9 +70,8 @@ def response(A, b, c, d, h, N, discrete):
 
     n = A.shape[0]
     final = final_value(A, b, c, d, discrete)
-    b = np.asarray(b, float).reshape(n, 1)
-    c = np.asarray(c, float).reshape(1, n)
-    d = float(np.asarray(d).reshape(-1)[0]) if np.size(d) else 0.0
+    b, c, d = _siso(b, c, d, n)
+    b, c = b.reshape(n, 1), c.reshape(1, n)
     if discrete:
         Phi, Gamma = A, b
     else:

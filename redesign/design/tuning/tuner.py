@@ -199,10 +199,8 @@ class TuningProblem:
 
     def table(self, x):
         """[(goal, model, n)] at x (clipped to the box), the implicit stability first."""
-        x = self.clip(np.asarray(x, float))
         out = []
-        for m in range(self.models):
-            point = LoopPoint(self.closed(m), x, self.dt(m), self.scale, m)
+        for m, point in enumerate(self.points(self.clip(np.asarray(x, float)))):
             for goal in self.goals_of(m):
                 try:
                     n = value(goal, point, self.margins_of(m))
@@ -259,11 +257,8 @@ class TuningProblem:
 
     def stability(self, x):
         """The largest stability measure over the plants (< 1 where all are stable)."""
-        worst = -np.inf
-        for m in range(self.models):
-            point = LoopPoint(self.closed(m), self.clip(x), self.dt(m), self.scale, m)
-            worst = max(worst, value(self.stability_goal(m), point))
-        return worst
+        return max(value(self.stability_goal(m), point)
+                   for m, point in enumerate(self.points(self.clip(np.asarray(x, float)))))
 
     def stabilise(self, x0):
         """A point near x0 where every loop is stable (x0 itself if it is), or None."""
