@@ -752,3 +752,31 @@ def test_plants_of_different_orders_are_evaluated_one_by_one():
              for p in plants]
     assert together.objective(x, False)[0] == max(alone)
     assert max(n for g, _, n in together.table(x) if g.hard and not g.implicit) <= 1.0
+
+
+@pytest.mark.slow  # a three-plant PID tuning with a restart, about 20 s
+def test_a_search_stalled_beside_a_hard_goal_starts_again_from_the_better_point():
+    """One PID for a mass-spring-damper at three stiffnesses, H-infinity from the force
+    disturbance to the position, margins and damping hard: every start of the search stalls
+    at the exact penalty's kink 4e-6 outside the phase margin, while the checks sample a
+    point 1e-4 away that meets every goal. The search starts again from it; the answer meets
+    every hard goal, which python-control confirms on the exported gains of each plant
+    (margins to 1e-6 relative, the closed loop stable), and is not called infeasible."""
+    from pathlib import Path
+
+    from redesign.api import load, solve
+
+    result = solve(load(str(Path(__file__).resolve().parent / "data" /
+                            "msd-three-stiffness.toml")))
+    assert result.status in ("feasible", "optimal")
+    assert "better point of the checks" in [row[0] for row in result.tables["starts"]["rows"]]
+    g = result.gains
+    s = control.tf("s")
+    C = g["kp"] + g["ki"] / s + g["kd"] * s / (g["tf"] * s + 1)
+    for k in (1.0, 2.0, 4.0):
+        L = C / (s ** 2 + 0.4 * s + k)
+        gm, pm, _, _ = control.stability_margins(L)[:4]
+        assert pm >= 45.0 * (1 - 1e-6)
+        assert not np.isfinite(gm) or 20 * np.log10(gm) >= 6.0 * (1 - 1e-6)
+        closed = control.feedback(control.ss(L), 1)
+        assert np.linalg.eigvals(closed.A).real.max() <= 1e-9

@@ -53,6 +53,12 @@ BETTER_TOL = 1e-5
 ROUTE_TOL = 1e-6
 #: A hard goal holds where its normalised value is at most 1 + this.
 HARD_TOL = 1e-6
+#: Searches started again from a better point that the checks of an answer found (its
+#: sampled neighbourhood or Nelder-Mead), each followed by the checks again: a search can
+#: stall at a kink of the exact penalty beside an active hard goal (a PID held to its
+#: margins on three plants ended 4e-6 outside the phase margin while a point sampled
+#: 1e-4 away met every goal).
+RESTARTS = 2
 #: Points sampled for the certificate's stationarity (at least 2 n): where three smooth
 #: pieces meet at a two-tunable optimum, one of them may occupy a thin cone that the
 #: iterations' 2 n samples miss, and the measure then reads as large as a gradient
@@ -593,6 +599,14 @@ def _solve_nonsmooth(problem):
                 best = found
     x = best.x
     checks, values, better = _verify(problem, tp, x, candidates, scenarios)
+    for _ in range(RESTARTS):  # the search again from a better point the checks found
+        found = None if better is None else tp.run(np.array(better), "better point of the "
+                                                   "checks", d["seed"], d["max_iterations"])
+        if found is None or not found.f < best.f:
+            break
+        candidates = sorted([*candidates, found], key=lambda c: c.f)
+        best, x = found, found.x
+        checks, values, better = _verify(problem, tp, x, candidates, scenarios)
     rng = np.random.default_rng(d["seed"] + 1)
     stationarity, _, count = measured_stationarity(tp.scaled(x), np.zeros(x.size), 1e-6, rng,
                                                    max(2 * x.size, CERTIFICATE_SAMPLES))
