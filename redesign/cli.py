@@ -11,6 +11,7 @@ Exit codes
 """
 
 import argparse
+import functools
 import json
 import os
 import signal
@@ -342,7 +343,10 @@ def cmd_report(args):
     return EXIT_OK if ok else EXIT_MISMATCH
 
 
+@functools.lru_cache(maxsize=1)
 def build_parser():
+    """The command-line parser, built once per process (``main`` runs many times in one
+    process under the API and the tests; a parse does not change the parser)."""
     parser = argparse.ArgumentParser(
         prog="redesign", description="Optimisation-based controller redesign with verified optima.")
     parser.add_argument("--debug", action="store_true", help="show tracebacks")

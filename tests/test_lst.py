@@ -341,6 +341,7 @@ def test_lmi_falls_back_to_feasibility_when_the_gain_bound_stalls(monkeypatch):
         placement.region_placement(A, B, *LST_REGION)
 
 
+@pytest.mark.xdist_group("lst-minimum-norm")  # one worker computes the fixture
 def test_lst_minimum_norm_is_the_fourfold_corner(lst_min_norm):
     """The infimum puts all four poles at s = -alpha: control.acker there gives it (1e-9)."""
     import control
@@ -357,6 +358,7 @@ def test_lst_minimum_norm_is_the_fourfold_corner(lst_min_norm):
     assert best["structure"] == f"4 poles at {-alpha:.6g} on Re s = -alpha"
 
 
+@pytest.mark.xdist_group("lst-minimum-norm")  # one worker computes the fixture
 def test_lst_minimum_norm_gain_keeps_its_poles_in_the_region(lst_min_norm):
     """mpmath.eig of A - BG (not the kind's polyroots route), 40 digits: strictly inside."""
     import control

@@ -571,9 +571,9 @@ def test_two_input_inverse_lqr(tmp_path, G, verdict):
     B = np.array([[0, 0], [0, 1], [10.0, 0]])
     G = np.array(G)
     Rh = np.diag([1.0, 2.0])
-    low = min(np.linalg.svd(Rh @ (np.eye(2) + G @ np.linalg.solve(1j * w * np.eye(3) - A, B))
-                            @ np.linalg.inv(Rh), compute_uv=False).min()
-              for w in np.geomspace(1e-3, 1e5, 20000))
+    w = np.geomspace(1e-3, 1e5, 20000)[:, None, None]
+    L = G @ np.linalg.solve(1j * w * np.eye(3) - A, B)  # every frequency at once
+    low = np.linalg.svd(Rh @ (np.eye(2) + L) @ np.linalg.inv(Rh), compute_uv=False).min()
     # 1e-6: the grid's resolution where the minimum is approached at high frequency
     assert (low >= 1 - 1e-6) == (verdict == "feasible")
     if verdict == "feasible":

@@ -10,25 +10,32 @@ STATUSES = ("optimal", "feasible", "infeasible", "unbounded", "failed")
 
 
 def _plain(value):
-    """Convert numpy scalars/arrays and complex numbers to plain JSON types."""
+    """Convert numpy scalars/arrays and complex numbers to plain JSON types (a non-finite
+    float becomes None)."""
     import numpy as np
 
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _plain(value.tolist())
-    if isinstance(value, (complex, np.complexfloating)):
-        return [_plain(value.real), _plain(value.imag)]
-    if isinstance(value, (np.bool_, bool)):
-        return bool(value)
-    if isinstance(value, (np.integer, int)):
-        return int(value)
-    if isinstance(value, (np.floating, float)):
-        value = float(value)
-        return value if math.isfinite(value) else None
-    return value
+    def plain(value):
+        if isinstance(value, dict):
+            return {str(k): plain(v) for k, v in value.items()}
+        if isinstance(value, (list, tuple)):
+            return [plain(v) for v in value]
+        if isinstance(value, np.ndarray):
+            if value.dtype.kind in "biu" or (value.dtype.kind == "f" and value.itemsize <= 8
+                                              and np.isfinite(value).all()):
+                return value.tolist()  # plain already: Python numbers in nested lists
+            return plain(value.tolist())
+        if isinstance(value, (complex, np.complexfloating)):
+            return [plain(value.real), plain(value.imag)]
+        if isinstance(value, (np.bool_, bool)):
+            return bool(value)
+        if isinstance(value, (np.integer, int)):
+            return int(value)
+        if isinstance(value, (np.floating, float)):
+            value = float(value)
+            return value if math.isfinite(value) else None
+        return value
+
+    return plain(value)
 
 
 @dataclass(frozen=True)
@@ -106,8 +113,9 @@ def lookup(result, quantity, row=None):
         index = columns.index(parts[2]) if parts[2] in columns else None
         if index is None:
             raise KeyError(f"{quantity}: no column {parts[2]!r} (columns: {', '.join(columns)})")
-        matches = [r for r in tab["rows"]
-                   if all(k in columns and r[columns.index(k)] == v for k, v in row.items())]
+        wanted = [(columns.index(k), v) for k, v in row.items() if k in columns]
+        matches = [] if len(wanted) < len(row) else [
+            r for r in tab["rows"] if all(r[i] == v for i, v in wanted)]
         if len(matches) != 1:
             raise KeyError(f"{quantity}: row {row} matches {len(matches)} rows")
         return matches[0][index]
