@@ -75,7 +75,7 @@ def test_three_backends_give_one_characteristic_polynomial(k1, k2):
     assert np.abs(np.poly(integrated_loop(k1, k2)) - numeric).max() <= 1e-10 * scale
 
 
-def test_exported_gains_rebuilt_by_integration_give_the_reported_radius(run_cli):
+def test_exported_gains_rebuilt_by_integration_give_the_reported_radius(cached_cli, run_cli):
     """The JSON export's gains, the loop rebuilt by solve_ivp, its roots in 40 digits: the
     largest modulus is the reported radius within 2e-4. The optimum is a triple root,
     where coefficient errors of 1e-12 (the integration) move roots by their cube root."""
