@@ -18,26 +18,14 @@ XDIST = bool(os.environ.get("PYTEST_XDIST_WORKER"))
 
 
 def pytest_configure(config):
-    """Before the workers start (in the controlling process), two things every later
-    process would otherwise do again for itself (the suite's warm-up, docs/develop.md):
-
-    - the package's bytecode written once (``compileall``, about 0.5 s): Python reads
-      bytecode where it exists even under ``PYTHONDONTWRITEBYTECODE``, which keeps it
-      from writing any, and the workers, the command-line processes the tests start and
-      their pools then each compiled the package from source;
-    - every compiled kernel compiled into numba's disk cache once, in two processes
-      (about 14 s on an empty cache, 2 s to load a warm one), so that those processes
-      load the kernels instead of each compiling them at once (which cost a fresh clone
-      about 29 s; redesign.models.kernels).
-    """
+    """Before the workers start (in the controlling process): every compiled kernel
+    compiled into numba's disk cache once, in two processes (about 14 s on an empty
+    cache, 2 s to load a warm one), so that the workers and the command-line processes
+    the tests start load the kernels instead of each compiling them at once (which cost
+    a fresh clone about 29 s; redesign.models.kernels)."""
     if not XDIST:
-        import compileall
-        from pathlib import Path
-
-        import redesign
         from redesign.models.kernels import compile_all
 
-        compileall.compile_dir(Path(redesign.__file__).parent, quiet=2)
         compile_all()
 if XDIST:
     # a solve in a test worker does not start a pool of its own (the tests that test
