@@ -13,7 +13,7 @@ from redesign.design.region import in_region
 from redesign.errors import DimensionError, ParameterError
 from redesign.models import lst
 
-from conftest import LATERAL_A, LATERAL_B, feedback_poles_40
+from conftest import LATERAL_A, LATERAL_B, feedback_poles_40, solved
 
 A, B = lst.state_space(lst.validate({}))
 
@@ -227,11 +227,19 @@ LST_REGION = (1.0, 0.7, 600.0)
 
 @pytest.fixture(scope="module")
 def lst_min_norm():
-    from redesign.design.min_norm_placement import min_norm_region_gain
-    from redesign.design.placement import region_placement
+    """The LMI gain and the minimum-norm search's answer of the named problem
+    lst-region-placement (this plant in LST_REGION), from its solve in this session."""
+    from redesign.kinds.common import plant
 
-    G_lmi = region_placement(A, B, *LST_REGION)["G"]
-    return G_lmi, min_norm_region_gain(A, B, *LST_REGION, G_lmi)
+    problem, result = solved("lst-region-placement")
+    Ap, Bp = plant(problem)
+    assert np.array_equal(Ap, A) and np.array_equal(Bp, B)
+    assert problem.design["region"] == dict(zip(("alpha", "zeta", "radius"), LST_REGION))
+    objective = result.objective
+    best = {"G": np.atleast_2d(result.gains["G"]), "norm": objective["value"],
+            "infimum": objective["limit"], "margin": objective["margin"],
+            "structure": objective["structure"]}
+    return np.atleast_2d(result.certificate["lmi_G"]), best
 
 
 def test_lst_lmi_gain_has_its_40_digit_poles_inside_the_region():
@@ -341,7 +349,6 @@ def test_lmi_falls_back_to_feasibility_when_the_gain_bound_stalls(monkeypatch):
         placement.region_placement(A, B, *LST_REGION)
 
 
-@pytest.mark.xdist_group("lst-minimum-norm")  # one worker computes the fixture
 def test_lst_minimum_norm_is_the_fourfold_corner(lst_min_norm):
     """The infimum puts all four poles at s = -alpha: control.acker there gives it (1e-9)."""
     import control
@@ -358,7 +365,6 @@ def test_lst_minimum_norm_is_the_fourfold_corner(lst_min_norm):
     assert best["structure"] == f"4 poles at {-alpha:.6g} on Re s = -alpha"
 
 
-@pytest.mark.xdist_group("lst-minimum-norm")  # one worker computes the fixture
 def test_lst_minimum_norm_gain_keeps_its_poles_in_the_region(lst_min_norm):
     """mpmath.eig of A - BG (not the kind's polyroots route), 40 digits: strictly inside."""
     import control
