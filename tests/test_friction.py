@@ -127,16 +127,32 @@ def test_discrete_bad_input():
 AMPLITUDES = [0.3, 0.9, 1.2, 2.0, 5.0, 40.0]
 
 
-def _numeric(element, A):
-    return control.describing_function(element, A, num_points=40000, try_method=False)
+def _numeric(element, A, points=40000):
+    return control.describing_function(element, A, num_points=points, try_method=False)
+
+
+class _Memoryless(control.DescribingFunctionNonlinearity):
+    """A static element ``f`` for python-control (which evaluates one point at a time):
+    marked static, it is not first run through a warm-up cycle of every point."""
+
+    def __init__(self, f):
+        super().__init__()
+        self.f = f
+
+    def _isstatic(self):
+        return True
+
+    def __call__(self, x):
+        return self.f(x)
 
 
 def test_saturation_and_dead_zone_match_python_control():
-    # Continuous elements: the sampled integral converges fast (tolerance 1e-6).
+    # Continuous elements: the sampled integral converges fast; at 10000 points it is
+    # within 2e-8 of the closed forms over AMPLITUDES (5e-10 at 40000): tolerance 1e-6.
     for A in AMPLITUDES:
-        sat = _numeric(control.saturation_nonlinearity(1.0), A)
+        sat = _numeric(control.saturation_nonlinearity(1.0), A, 10000)
         assert abs(describing.saturation(A, 1.0) - sat) < 1e-6
-        dz = _numeric(lambda x: np.sign(x) * max(abs(x) - 0.5, 0.0), A)
+        dz = _numeric(_Memoryless(lambda x: np.sign(x) * max(abs(x) - 0.5, 0.0)), A, 10000)
         assert abs(describing.dead_zone(A, 0.5) - dz) < 1e-6
 
 
@@ -151,7 +167,7 @@ def test_relay_backlash_coulomb_match_python_control():
         back = _numeric(element, A)
         ours = describing.backlash(A, 0.5)
         assert abs(ours - back) <= 1e-4 * max(abs(ours), 1e-3)
-        coul = _numeric(lambda x: 0.7 * np.sign(x), A)
+        coul = _numeric(_Memoryless(lambda x: 0.7 * np.sign(x)), A)
         assert abs(describing.coulomb(A, 0.7) - coul) <= 1e-4 * abs(coul)
 
 
