@@ -754,6 +754,68 @@ def test_plants_of_different_orders_are_evaluated_one_by_one():
     assert max(n for g, _, n in together.table(x) if g.hard and not g.implicit) <= 1.0
 
 
+def _pi_on_lags(kp=2.0, ki=0.5):
+    """PI on two lags 1/(s + a)^3, H-infinity d -> z soft, margins hard."""
+    from redesign.design.tuning import tuner
+
+    structure = make_structure("pid", [Tunable("kp", kp, 0.0, 10.0),
+                                       Tunable("ki", ki, 0.0, 10.0)], {}, 1, 1)
+    goals = [gl.Goal("hinf", 1.0, inputs=[0], outputs=[0]),
+             gl.Goal("margins", 1.0, hard=True, loop=0, gain_db=6.0, phase_deg=45.0)]
+    return tuner.TuningProblem(structure, goals, _lag_plants([0.8, 1.2]))
+
+
+def test_points_are_compared_without_the_penalty_a_run_reached():
+    """The score by which the runs' ends and the checks' points are compared is the
+    largest soft goal where every hard goal holds (to FEASIBLE), that plus
+    VIOLATION_WEIGHT times the excess elsewhere, inf outside the box; the search's own
+    objective moves with the penalty mu, the score does not."""
+    from redesign.design.tuning import tuner
+
+    tp = _pi_on_lags()
+    seen = set()
+    for x in (np.array([0.3, 0.05]), np.array([1.0, 0.2]), np.array([2.0, 0.5])):
+        rows = tp.table(x)
+        soft = max(n for g, _, n in rows if not g.hard)
+        excess = max(0.0, max(n for g, _, n in rows if g.hard) - 1.0 - tuner.FEASIBLE)
+        seen.add(excess > 0)
+        scores, objectives = [], []
+        for mu in (1.0, 1e6):
+            tp.mu = mu
+            scores.append(tp.score(x))
+            objectives.append(tp.objective(x, False)[0])
+        assert scores[0] == scores[1] == soft + tuner.VIOLATION_WEIGHT * excess
+        assert (objectives[0] != objectives[1]) == (excess > 0)
+    assert seen == {True, False}  # points meeting the hard goal and points that do not
+    assert tp.score(np.array([11.0, 0.5])) == np.inf  # kp outside its box [0, 10]
+
+
+def test_a_run_never_ends_worse_than_its_start(monkeypatch):
+    """Where the search ends worse than the point it started from (as it can beside an
+    active hard goal), the run keeps its start and says so; from the same start the real
+    search ends no worse."""
+    from redesign.design.tuning import nonsmooth, tuner
+
+    tp = _pi_on_lags()
+    x0 = np.array([0.3, 0.05])
+    assert tp.stability(x0) < 1.0
+    real = tuner.minimise
+
+    def worse(fg, xi0, max_iter, seed):
+        found = real(fg, xi0, max_iter, seed)
+        return nonsmooth.Minimum(np.array([9.5, 9.5]) / tp.scale - x0 / tp.scale, found.f,
+                                 found.iterations, found.evaluations, found.stationarity,
+                                 found.radius, found.reason)
+
+    honest = tp.run(x0, "start")
+    assert honest.f <= tp.score(x0)
+    monkeypatch.setattr(tuner, "minimise", worse)
+    kept = tp.run(x0, "start")
+    assert tp.score(np.array([9.5, 9.5])) > tp.score(x0)
+    assert np.array_equal(kept.x, x0) and kept.f == tp.score(x0)
+    assert kept.reason.startswith("its start kept: the search ended worse")
+
+
 @pytest.mark.slow  # a three-plant PID tuning with a restart, about 20 s
 def test_a_search_stalled_beside_a_hard_goal_starts_again_from_the_better_point():
     """One PID for a mass-spring-damper at three stiffnesses, H-infinity from the force
@@ -761,7 +823,10 @@ def test_a_search_stalled_beside_a_hard_goal_starts_again_from_the_better_point(
     at the exact penalty's kink 4e-6 outside the phase margin, while the checks sample a
     point 1e-4 away that meets every goal. The search starts again from it; the answer meets
     every hard goal, which python-control confirms on the exported gains of each plant
-    (margins to 1e-6 relative, the closed loop stable), and is not called infeasible."""
+    (margins to 1e-6 relative, the closed loop stable), and is not called infeasible. A run
+    keeps a start better than its end, and points are compared by the score (not by the
+    penalty a run reached): the answer is within 1 % of what Nelder-Mead finds from it
+    (before, 0.02103 against Nelder-Mead's 0.02063, 1.9 %)."""
     from pathlib import Path
 
     from redesign.api import load, solve
@@ -770,6 +835,8 @@ def test_a_search_stalled_beside_a_hard_goal_starts_again_from_the_better_point(
                             "msd-three-stiffness.toml")))
     assert result.status in ("feasible", "optimal")
     assert "better point of the checks" in [row[0] for row in result.tables["starts"]["rows"]]
+    nelder_mead = [c for c in result.verification if c["name"].startswith("Nelder-Mead")][0]
+    assert nelder_mead["value"] >= result.objective["value"] * (1 - 1e-2)
     g = result.gains
     s = control.tf("s")
     C = g["kp"] + g["ki"] / s + g["kd"] * s / (g["tf"] * s + 1)

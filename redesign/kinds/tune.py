@@ -559,7 +559,7 @@ def _worst_scenario(problem, x, per_axis):
     """(F, scenario) of the worst plant over a grid of the uncertain box at x."""
     worst, where = -np.inf, None
     for scenario in _scenarios(problem, per_axis):
-        f = tuning_problem(problem, [scenario]).objective(x, False)[0]
+        f = tuning_problem(problem, [scenario]).score(x)
         if f > worst:
             worst, where = f, scenario
     return worst, where
@@ -826,7 +826,7 @@ def _verify(problem, tp, x, candidates, scenarios):
         checks.append(check(f"hard goal {goal.label or goal.type} holds on every model",
                             worst <= 1.0 + HARD_TOL, worst,
                             f"{goal.label or goal.type}: normalised {worst:.8g} (<= 1)"))
-    f_star = tp.objective(x, False)[0]
+    f_star = tp.score(x)
     tol = BETTER_TOL * abs(f_star) + 1e-12
     better = None
     rng = np.random.default_rng(d["seed"] + 7)
@@ -839,14 +839,14 @@ def _verify(problem, tp, x, candidates, scenarios):
                         ", ".join(c.start for c in agree)))
     samples = [p for radius in (1e-4, 1e-3, 1e-2)
                for p in ball_points(x, radius, 30, rng, tp.scale)]
-    sampled = np.array([tp.objective(p, False)[0] for p in samples])
+    sampled = np.array([tp.score(p) for p in samples])
     k = int(np.argmin(sampled))
     checks.append(check("90 points sampled around the optimum (radii 1e-4, 1e-3, 1e-2 of "
                         "each tunable's scale) are none better", sampled[k] >= f_star - tol,
                         float(sampled[k]), f"best sampled {sampled[k]:.8g} vs {f_star:.8g}"))
     if sampled[k] < f_star - tol:
         better = samples[k].tolist()
-    res = minimize(lambda v: tp.objective(v, False)[0], x, method="Nelder-Mead",
+    res = minimize(tp.score, x, method="Nelder-Mead",
                    options={"xatol": 1e-10, "fatol": 1e-14, "maxiter": 100 * x.size})
     checks.append(check("Nelder-Mead from the optimum (derivative-free) finds nothing better",
                         res.fun >= f_star - tol, float(res.fun),

@@ -31,6 +31,10 @@ from .nonsmooth import bfgs, minimise
 PENALTY = 100.0
 #: A run ends feasible where every hard goal's normalised value is at most 1 + this.
 FEASIBLE = 1e-7
+#: Weight of a hard goal's excess beyond 1 + FEASIBLE in :meth:`TuningProblem.score`: far
+#: above any soft goal's normalised value, so that a point meeting every hard goal ranks
+#: before every point that does not.
+VIOLATION_WEIGHT = 1e9
 
 
 @dataclass
@@ -245,6 +249,26 @@ class TuningProblem:
             grad = np.where(outside != 0, PENALTY * np.sign(outside) / self.scale, grad)
         return f, grad
 
+    def score(self, x):
+        """The value by which points are compared (the runs' ends, the checks' samples and
+        their Nelder-Mead, the restarts): the largest soft goal (without soft goals the
+        largest hard one) where every hard goal holds to :data:`FEASIBLE`, plus
+        :data:`VIOLATION_WEIGHT` times the excess beyond it elsewhere; inf outside the box.
+
+        Unlike :meth:`objective` it does not depend on the penalty mu a run has reached: a
+        run that raised mu to 2e5 to end 3e-7 outside a phase margin had F = soft + 0.06
+        there, and feasible neighbours with a lower soft goal were compared with that.
+        """
+        x = np.asarray(x, float)
+        if np.any(x != self.clip(x)):
+            return np.inf
+        rows = self.table(x)
+        soft = [n for g, _, n in rows if not g.hard]
+        hard = [n for g, _, n in rows if g.hard]
+        f = max(soft) if soft else max(hard)
+        excess = max(0.0, max(hard) - 1.0 - FEASIBLE)
+        return float(f + VIOLATION_WEIGHT * excess) if np.isfinite(f + excess) else np.inf
+
     # ---- the search ---------------------------------------------------------------------
 
     def scaled(self, x0):
@@ -271,8 +295,11 @@ class TuningProblem:
         return x if self.stability(x) < 1.0 - 1e-9 else None
 
     def run(self, x0, label, seed=0, max_iter=100):
-        """One search from x0 (made stable first): a :class:`Candidate` or None."""
-        start = self.stabilise(np.asarray(x0, float))
+        """One search from x0 (made stable first): a :class:`Candidate` or None. Its F is
+        the :meth:`score`; a run never ends worse than the point it started from (where
+        the search ends worse, as it can beside an active hard goal, the start is kept and
+        ``reason`` says so)."""
+        first = start = self.stabilise(np.asarray(x0, float))
         if start is None:
             return None
         soft = [n for g, _, n in self.table(start) if not g.hard]
@@ -288,8 +315,13 @@ class TuningProblem:
                 break
             self.mu *= 10.0
             start = x
-        return Candidate(x, self.objective(x, False)[0], label, iterations, evaluations,
-                         found.stationarity, found.reason)
+        f, f_first = self.score(x), self.score(first)
+        if f_first < f:
+            return Candidate(first, f_first, label, iterations, evaluations,
+                             found.stationarity, f"its start kept: the search ended worse "
+                             f"({f:.8g}; {found.reason})")
+        return Candidate(x, f, label, iterations, evaluations, found.stationarity,
+                         found.reason)
 
     def random_starts(self, count, rng):
         """``count`` points uniform in the box (where a range is infinite: start +- scale)."""
