@@ -790,6 +790,28 @@ def test_points_are_compared_without_the_penalty_a_run_reached():
     assert tp.score(np.array([11.0, 0.5])) == np.inf  # kp outside its box [0, 10]
 
 
+def test_the_constrained_polish_reaches_the_closed_form_optimum():
+    """P control u = -k x of x' = -x + d + u: |T_dx| = 1/(1 + k) soft, |T_du| = k/(1 + k)
+    <= 0.8 hard, so the optimum is k = 4 (closed form) with the hard goal active. SLSQP on
+    the epigraph form reaches it from k = 1 (1e-9), the soft goal there 1/5; without a soft
+    goal there is nothing to polish."""
+    from redesign.design.tuning import tuner
+
+    plant = GeneralisedPlant.from_matrices(
+        [[-1.0]], [[1.0, 1.0]], [[1.0], [0.0], [-1.0]], [[0.0, 0.0], [0.0, 1.0], [0.0, 0.0]],
+        ["d", "u"], ["x", "u_out", "y"], {"w": ["d"], "u": ["u"], "z": ["x", "u_out"],
+                                          "y": ["y"]})
+    structure = make_structure("pid", [Tunable("kp", 1.0, 0.0, 10.0)], {}, 1, 1)
+    effort = gl.Goal("hinf", 0.8, hard=True, inputs=[0], outputs=[1])
+    tp = tuner.TuningProblem(structure, [gl.Goal("hinf", 1.0, inputs=[0], outputs=[0]),
+                                         effort], [plant])
+    x = tp.polish(np.array([1.0]))
+    assert x[0] == pytest.approx(4.0, abs=1e-9)
+    assert tp.score(x) == pytest.approx(0.2, rel=1e-9)
+    assert max(n for g, _, n in tp.table(x) if g is effort) == pytest.approx(1.0, abs=1e-9)
+    assert tuner.TuningProblem(structure, [effort], [plant]).polish(np.array([1.0])) is None
+
+
 def test_a_run_never_ends_worse_than_its_start(monkeypatch):
     """Where the search ends worse than the point it started from (as it can beside an
     active hard goal), the run keeps its start and says so; from the same start the real
@@ -816,34 +838,45 @@ def test_a_run_never_ends_worse_than_its_start(monkeypatch):
     assert kept.reason.startswith("its start kept: the search ended worse")
 
 
-@pytest.mark.slow  # a three-plant PID tuning with a restart, about 20 s
-def test_a_search_stalled_beside_a_hard_goal_starts_again_from_the_better_point():
+@pytest.mark.slow  # a three-plant PID tuning, solved twice, about 30 s
+def test_a_search_stalled_beside_a_hard_goal_is_polished_or_started_again(monkeypatch):
     """One PID for a mass-spring-damper at three stiffnesses, H-infinity from the force
-    disturbance to the position, margins and damping hard: every start of the search stalls
-    at the exact penalty's kink 4e-6 outside the phase margin, while the checks sample a
-    point 1e-4 away that meets every goal. The search starts again from it; the answer meets
-    every hard goal, which python-control confirms on the exported gains of each plant
-    (margins to 1e-6 relative, the closed loop stable), and is not called infeasible. A run
-    keeps a start better than its end, and points are compared by the score (not by the
-    penalty a run reached): the answer is within 1 % of what Nelder-Mead finds from it
-    (before, 0.02103 against Nelder-Mead's 0.02063, 1.9 %)."""
+    disturbance to the position, margins and damping hard: every start of the penalty
+    search stalls at the exact penalty's kink beside the phase margin.
+
+    Without the constrained polish (its gain threshold made infinite), the checks sample
+    a better point that meets every goal, and the search starts again from it (the start
+    ``better point of the checks``; before the restarts the answer was called
+    infeasible). With it, every start reaches the same point, which the checks accept:
+    ``optimal``, within 1 % of what Nelder-Mead finds from it (before the score and the
+    polish, 0.02103 against Nelder-Mead's 0.02063). Both answers meet every hard goal,
+    which python-control confirms on the exported gains of each plant (margins to 1e-6
+    relative, the closed loop stable)."""
     from pathlib import Path
 
     from redesign.api import load, solve
+    from redesign.design.tuning import tuner
 
-    result = solve(load(str(Path(__file__).resolve().parent / "data" /
-                            "msd-three-stiffness.toml")))
-    assert result.status in ("feasible", "optimal")
-    assert "better point of the checks" in [row[0] for row in result.tables["starts"]["rows"]]
-    nelder_mead = [c for c in result.verification if c["name"].startswith("Nelder-Mead")][0]
-    assert nelder_mead["value"] >= result.objective["value"] * (1 - 1e-2)
-    g = result.gains
+    path = str(Path(__file__).resolve().parent / "data" / "msd-three-stiffness.toml")
+    with monkeypatch.context() as m:
+        m.setattr(tuner, "POLISH_GAIN", np.inf)
+        restarted = solve(load(path))
+    assert restarted.status in ("feasible", "optimal")
+    assert "better point of the checks" in [r[0] for r in restarted.tables["starts"]["rows"]]
+    polished = solve(load(path))
+    assert polished.status == "optimal", polished.message
+    assert all("then the constrained polish" in r[-1] for r in polished.tables["starts"]["rows"])
+    nelder_mead = [c for c in polished.verification if c["name"].startswith("Nelder-Mead")][0]
+    assert nelder_mead["value"] >= polished.objective["value"] * (1 - 1e-2)
+    assert polished.objective["value"] < restarted.objective["value"]
     s = control.tf("s")
-    C = g["kp"] + g["ki"] / s + g["kd"] * s / (g["tf"] * s + 1)
-    for k in (1.0, 2.0, 4.0):
-        L = C / (s ** 2 + 0.4 * s + k)
-        gm, pm, _, _ = control.stability_margins(L)[:4]
-        assert pm >= 45.0 * (1 - 1e-6)
-        assert not np.isfinite(gm) or 20 * np.log10(gm) >= 6.0 * (1 - 1e-6)
-        closed = control.feedback(control.ss(L), 1)
-        assert np.linalg.eigvals(closed.A).real.max() <= 1e-9
+    for result in (restarted, polished):
+        g = result.gains
+        C = g["kp"] + g["ki"] / s + g["kd"] * s / (g["tf"] * s + 1)
+        for k in (1.0, 2.0, 4.0):
+            L = C / (s ** 2 + 0.4 * s + k)
+            gm, pm, _, _ = control.stability_margins(L)[:4]
+            assert pm >= 45.0 * (1 - 1e-6)
+            assert not np.isfinite(gm) or 20 * np.log10(gm) >= 6.0 * (1 - 1e-6)
+            closed = control.feedback(control.ss(L), 1)
+            assert np.linalg.eigvals(closed.A).real.max() <= 1e-9

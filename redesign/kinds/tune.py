@@ -23,8 +23,8 @@ outputs; ``[[models]]`` adds operating points with the same signals. ``[design]`
 ``uncertain``
     {parameter = [low, high]} of a parametric plant: every goal holds over the box
     (scenario exchange, then a dense grid of ``grid`` points per axis, default 21).
-``starts`` (random starts besides the user's, default 3), ``seed`` (default 0), ``max_iterations`` (BFGS,
-default 100).
+``starts`` (random starts besides the user's, default 3), ``seed`` (default 0),
+``max_iterations`` (of BFGS and of its constrained polish, per start, default 100).
 """
 
 from __future__ import annotations

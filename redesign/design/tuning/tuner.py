@@ -26,11 +26,19 @@ from .goals import Goal, LoopPoint, central_differences, value, value_and_gradie
 from .loop import closed_loop, loop_at_input, stack_plants
 from .margins import closest, crossing_gradient, crossings, stacked_crossings
 from .nonsmooth import bfgs, minimise
+from .nonsmooth import stationarity as measured_stationarity
 
 #: Weight of the distance outside the box.
 PENALTY = 100.0
 #: A run ends feasible where every hard goal's normalised value is at most 1 + this.
 FEASIBLE = 1e-7
+#: Smallest relative gain in the score for which a run takes the constrained polish's
+#: point (:meth:`TuningProblem.polish`): the optimality checks' tolerance
+#: (``redesign.kinds.tune.BETTER_TOL``), so that an end the checks would accept stays as
+#: the search left it.
+POLISH_GAIN = 1e-5
+#: SLSQP iterations of the constrained polish (at most; no more than a run's BFGS).
+POLISH_ITERATIONS = 100
 #: Weight of a hard goal's excess beyond 1 + FEASIBLE in :meth:`TuningProblem.score`: far
 #: above any soft goal's normalised value, so that a point meeting every hard goal ranks
 #: before every point that does not.
@@ -269,6 +277,80 @@ class TuningProblem:
         excess = max(0.0, max(hard) - 1.0 - FEASIBLE)
         return float(f + VIOLATION_WEIGHT * excess) if np.isfinite(f + excess) else np.inf
 
+    def pieces(self, x):
+        """[(goal, n, dn/dx)] of every goal on every plant at x (in the box; the implicit
+        stability among them), each n with the gradient of its active piece; None where a
+        loop is unstable or a measure fails."""
+        out = []
+        try:
+            for m, point in enumerate(self.points(self.clip(np.asarray(x, float)))):
+                for goal in self.goals_of(m):
+                    n, g = value_and_gradient(goal, point, self.margins_of(m))
+                    if not np.isfinite(n) or g is None:
+                        return None
+                    out.append((goal, float(n), np.asarray(g, float)))
+        except (np.linalg.LinAlgError, ValueError, ArithmeticError):
+            return None
+        return out
+
+    def polish(self, x0, max_iter=POLISH_ITERATIONS):
+        """The point SLSQP reaches from x0 on the epigraph form of the problem (at most
+        ``max_iter`` iterations), or None.
+
+        Minimise t over (x, t) subject to n_i(x) <= t for every soft goal on every plant
+        and n_j(x) <= 1 for every hard one, x in the box, each n and its gradient those of
+        its active piece (the search's routes). The maximum over goals and plants, where
+        the exact penalty's kink stalls a line search beside an active hard goal, is then
+        a set of smooth constraints; what is left nonsmooth (a peak frequency or a
+        crossing that switches) is rare at an optimum, and the caller keeps the point only
+        where its :meth:`score` is lower. Without a soft goal there is nothing to polish.
+        """
+        from scipy.optimize import minimize
+
+        x0 = np.asarray(x0, float)
+        base = self.pieces(x0)
+        if base is None or all(goal.hard for goal, _, _ in base):
+            return None
+        kept = {}
+
+        def at(z):
+            key = z[:-1].tobytes()
+            if key not in kept:
+                kept.clear()
+                kept[key] = self.pieces(x0 + z[:-1] * self.scale)
+            return kept[key]
+
+        def margins(z):
+            found = at(z)
+            if found is None:  # an unstable loop: every constraint violated
+                return np.full(len(base), -1.0)
+            return np.array([1.0 - n if goal.hard else z[-1] - n for goal, n, _ in found])
+
+        def slopes(z):
+            found = at(z)
+            if found is None:
+                return np.zeros((len(base), z.size))
+            return np.array([np.append(-g * self.scale, 0.0 if goal.hard else 1.0)
+                             for goal, _, g in found])
+
+        s = self.structure
+        lower = [(lo - x) / w if np.isfinite(lo) else None
+                 for lo, x, w in zip(s.lower, x0, self.scale)]
+        upper = [(hi - x) / w if np.isfinite(hi) else None
+                 for hi, x, w in zip(s.upper, x0, self.scale)]
+        t0 = max(n for goal, n, _ in base if not goal.hard)
+        unit = np.append(np.zeros(x0.size), 1.0)
+        try:
+            res = minimize(lambda z: z[-1], np.append(np.zeros(x0.size), t0),
+                           jac=lambda z: unit, method="SLSQP",
+                           bounds=list(zip(lower, upper)) + [(None, None)],
+                           constraints=[{"type": "ineq", "fun": margins, "jac": slopes}],
+                           options={"maxiter": max_iter, "ftol": 1e-12})
+        except (ValueError, np.linalg.LinAlgError, ArithmeticError):
+            return None
+        x = self.clip(x0 + res.x[:-1] * self.scale)
+        return x if np.all(np.isfinite(x)) else None
+
     # ---- the search ---------------------------------------------------------------------
 
     def scaled(self, x0):
@@ -316,12 +398,24 @@ class TuningProblem:
             self.mu *= 10.0
             start = x
         f, f_first = self.score(x), self.score(first)
+        reason, stationarity = found.reason, found.stationarity
+        hints = [dict(goal.peaks) for goal in self.goals]
+        polished = self.polish(x, min(max_iter, POLISH_ITERATIONS)) if soft else None
+        f_polished = self.score(polished) if polished is not None else np.inf
+        if f_polished < f - POLISH_GAIN * abs(f):
+            reason = f"{reason}; then the constrained polish (SLSQP) from {f:.8g}"
+            x, f = polished, f_polished
+            stationarity = measured_stationarity(self.scaled(x), np.zeros(x.size), 1e-6,
+                                                 np.random.default_rng(seed), 2 * x.size)[0]
+        else:  # the H-infinity iterations' starting frequencies as the search left them
+            for goal, kept in zip(self.goals, hints):
+                goal.peaks.clear()
+                goal.peaks.update(kept)
         if f_first < f:
             return Candidate(first, f_first, label, iterations, evaluations,
-                             found.stationarity, f"its start kept: the search ended worse "
-                             f"({f:.8g}; {found.reason})")
-        return Candidate(x, f, label, iterations, evaluations, found.stationarity,
-                         found.reason)
+                             stationarity, f"its start kept: the search ended worse "
+                             f"({f:.8g}; {reason})")
+        return Candidate(x, f, label, iterations, evaluations, stationarity, reason)
 
     def random_starts(self, count, rng):
         """``count`` points uniform in the box (where a range is infinite: start +- scale)."""
