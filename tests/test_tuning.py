@@ -98,6 +98,53 @@ def test_loop_margins_are_python_controls():
             assert gm == pytest.approx(20 * np.log10(cgm), rel=1e-7)
 
 
+@pytest.mark.parametrize("dt", [None, 0.05])
+def test_margins_at_the_ends_of_the_frequency_axis_are_python_controls(dt):
+    """Loops around unstable plants without an integrator have L(0) < 0: a phase crossover
+    at w = 0 (the loop is lost when its gain is lowered by |L(0)|, a negative margin in
+    dB), and a sampled loop may cross at the Nyquist frequency; missed, the gain margin
+    read infinite. Ours against control.stability_margins (1e-7), continuous and
+    sampled by zero-order hold; the second loop's integrator has the gain 4e-14 a search
+    left at its bound 0 (python-control finds its crossover far below our grid)."""
+    s = control.tf("s")
+    for P, C in ((1 / (s ** 2 - 1), 40 + 9.7 * s / (0.02 * s + 1)),
+                 (1 / (s ** 2 - 1), 40 + 4e-14 / s + 9.7 * s / (0.02 * s + 1)),
+                 (2 / (s - 1), 1.5 + 0 * s),
+                 (1 / (s ** 2 - 1), 3 * (s + 1) / (0.1 * s + 1)), (1 / (s + 1) ** 3, 2.0 + 0.5 / s)):
+        L = control.ss(P * C)
+        if dt is not None:
+            L = control.c2d(L, dt)
+        gm, pm, _, _ = loop_margins(L.A, L.B, L.C, L.D, dt)
+        with warnings.catch_warnings():  # python-control's note on its method for sampled loops
+            warnings.simplefilter("ignore")
+            cgm, cpm = control.stability_margins(L)[:2]
+        assert pm == pytest.approx(cpm, rel=1e-7)
+        assert gm == pytest.approx(20 * np.log10(cgm), rel=1e-7)
+
+
+def test_a_gain_margin_at_zero_frequency_has_the_gradient_of_its_value():
+    """P control u = -k x of x' = x + 2 u: L(0) = -2k, a gain margin of -20 log10(2k) dB at
+    w = 0 (the crossover stays there as k moves); the margins goal's gradient is the
+    difference quotient of its value (relative 1e-6 at step 1e-6)."""
+    from redesign.design.tuning import tuner
+
+    plant = GeneralisedPlant.from_matrices([[1.0]], [[1.0, 2.0]], [[1.0], [-1.0]],
+                                           np.zeros((2, 2)), ["d", "u"], ["z", "y"],
+                                           {"w": ["d"], "u": ["u"], "z": ["z"], "y": ["y"]})
+    structure = make_structure("pid", [Tunable("kp", 1.3, 0.0, 10.0)], {}, 1, 1)
+    goal = gl.Goal("margins", 1.0, hard=True, loop=0, gain_db=6.0, phase_deg=10.0)
+    margins = tuner.TuningProblem(structure, [goal], [plant]).margins_of(0)
+    k = np.array([1.3])
+    gm, pm = margins(k, goal)
+    assert gm == pytest.approx(-20 * np.log10(2 * 1.3), rel=1e-12)
+    n, g = margins(k, goal, gradient=True)
+    assert n == goal.normalised((gm, pm)) and n > goal.margin_pieces(gm, pm)[1]
+    h = 1e-6
+    difference = (goal.normalised(margins(k + h, goal)) -
+                  goal.normalised(margins(k - h, goal))) / (2 * h)
+    assert g[0] == pytest.approx(difference, rel=1e-6)
+
+
 @settings(max_examples=40, deadline=None)
 @given(a=st.floats(0.3, 30.0), b=st.floats(-0.95, 0.95), lo=st.floats(0.0, 5.0))
 def test_refined_roots_are_brents(a, b, lo):

@@ -5,7 +5,11 @@ The definitions are ``control.stability_margins``'s (which the verification call
 the second route): at every phase crossover (L real and negative) the gain margin
 1/|L|, at every gain crossover (|L| = 1) the phase margin angle(L) + 180 deg in
 [-180, 180); of each, the one closest to its critical value (the smallest |dB|, the
-smallest |deg|). No crossover: an infinite margin.
+smallest |deg|). No crossover: an infinite margin. The ends of the frequency axis are
+phase crossovers too where L is finite and negative there: w = 0 (a loop without an
+integrator around an unstable plant, L(0) < 0, loses stability when its gain is
+lowered by |L(0)|: a negative margin in dB) and, for a sampled loop, the Nyquist
+frequency pi/dt (z = -1).
 """
 
 from __future__ import annotations
@@ -122,6 +126,9 @@ class Crossing:
     value: float
     omega: float
     type: str  # "gain" (a gain margin, at a phase crossover) or "phase"
+    #: At an end of the frequency axis (w = 0, or pi/dt for a sampled loop), where L is
+    #: real for every x: the crossover does not move with x.
+    pinned: bool = False
 
 
 def crossings(A, B, C, D, dt=None):
@@ -164,7 +171,46 @@ def stacked_crossings(A, B, C, D, dt=None):
     for j, lp, v in zip(m, L(wp, m)[0], wp):
         if lp.real < 0:
             out[j].append(Crossing(float(-20.0 * np.log10(abs(lp))), float(v), "gain"))
+    for end in [0.0] + ([np.pi / dt] if dt is not None else []):
+        for j in range(len(w)):
+            at_end = end_value(A[j], B[j], C[j], D[j], _point(end, dt), w[j, 0], dt)
+            if at_end < 0:
+                out[j].append(Crossing(float(-20.0 * np.log10(-at_end)), end, "gain", True))
     return out
+
+
+#: A pole at an end of the frequency axis is left out of L there where its term is below
+#: this fraction of the rest of L at the lowest grid frequency: an integrator whose gain
+#: the search drove to its bound 0 (ki = 4e-14 beside kp = 40: 1e-12 of L at 1e-3 rad/s)
+#: makes a phase crossover far below the grid, which python-control finds, with L equal
+#: to the rest to about that fraction (the verification's routes agree to 1e-6).
+NEGLIGIBLE = 1e-9
+
+
+def end_value(A, B, C, D, p, w_low, dt=None):
+    """L at p = 0 (s) or +-1 (z), an end of the frequency axis, where it is real: the
+    modal sum of its poles' terms, a pole at p itself left out where its term at the
+    lowest grid frequency ``w_low`` is negligible (:data:`NEGLIGIBLE`); NaN where L is
+    infinite there or the modes are ill conditioned and p - A singular."""
+    A, b, c = np.asarray(A, float), np.asarray(B, float)[:, 0], np.asarray(C, float)[0]
+    d = float(np.asarray(D, float)[0, 0])
+    if A.shape[0] == 0:
+        return d
+    lam, V = np.linalg.eig(A)
+    if np.linalg.cond(V) >= 1e8:
+        try:
+            return float((c @ np.linalg.solve(p * np.eye(A.shape[0]) - A, b)).real) + d
+        except np.linalg.LinAlgError:
+            return float("nan")
+    weights = (c @ V) * np.linalg.solve(V, b)
+    gap = p - lam
+    at_pole = np.abs(gap) <= 1e-12 * max(1.0, float(np.abs(lam).max()))
+    rest = complex(np.sum(weights[~at_pole] / gap[~at_pole])) + d
+    if at_pole.any():
+        distance = abs(_point(w_low, dt) - p)  # the grid's closest approach to the pole
+        if np.abs(weights[at_pole]).sum() / distance > NEGLIGIBLE * abs(rest):
+            return float("nan")  # an integrator that matters: L is infinite there
+    return rest.real
 
 
 def closest(found):
@@ -207,6 +253,6 @@ def crossing_gradient(crossing, loop, derivatives, dt):
             dw = -g_x.real / g_w.real
             grad.append(np.degrees(g_x.imag + g_w.imag * dw))
         else:
-            dw = -g_x.imag / g_w.imag
+            dw = 0.0 if crossing.pinned else -g_x.imag / g_w.imag
             grad.append(-20.0 / np.log(10.0) * (g_x.real + g_w.real * dw))
     return np.array(grad)
