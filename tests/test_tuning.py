@@ -927,3 +927,38 @@ def test_a_search_stalled_beside_a_hard_goal_is_polished_or_started_again(monkey
             assert not np.isfinite(gm) or 20 * np.log10(gm) >= 6.0 * (1 - 1e-6)
             closed = control.feedback(control.ss(L), 1)
             assert np.linalg.eigvals(closed.A).real.max() <= 1e-9
+
+
+@pytest.mark.slow  # a two-plant PID tuning, about 20 s
+def test_a_pid_around_an_unstable_plant_has_its_downward_gain_margin():
+    """One PID for x'' = x + b (u + d), b = 1 and 1.5, H-infinity d -> x soft, margins
+    (6 dB, 40 deg) and damping 0.4 hard. The optimum is kp at its bound 40 with ki at 0,
+    |T_dx| peaking at w = 0 at b/(b kp - 1) = 1/39 (closed form); the loop is lost when
+    its gain is lowered 32 dB (L(0) = -40), a crossover at w = 0 that had been missed,
+    the routes then disagreeing. Rebuilt from the exported gains by python-control: the
+    peak on a dense grid, the margins, damping and stability."""
+    from pathlib import Path
+
+    from redesign.api import load, solve
+
+    result = solve(load(str(Path(__file__).resolve().parent / "data" /
+                            "unstable-two-gains-pid.toml")))
+    assert result.status == "optimal", result.message
+    assert result.objective["value"] == pytest.approx(1 / 39, rel=1e-8)
+    g = result.gains
+    s = control.tf("s")
+    C = g["kp"] + g["ki"] / s + g["kd"] * s / (g["tf"] * s + 1)
+    w = np.geomspace(1e-4, 1e4, 100001)
+    for b in (1.0, 1.5):
+        P = b / (s ** 2 - 1)
+        T = control.feedback(control.ss(P), control.ss(C))
+        peak = np.abs(T(1j * w)).max()
+        assert peak <= result.objective["value"] * (1 + 1e-9)
+        assert peak == pytest.approx(b / (b * g["kp"] - 1), rel=1e-6)
+        gm, pm = control.stability_margins(C * P)[:2]
+        assert abs(20 * np.log10(gm)) >= 6.0 and pm >= 40.0 * (1 - 1e-6)
+        poles = np.linalg.eigvals(control.ss(T).A)
+        assert poles.real.max() <= 1e-9
+        big = np.abs(poles) > 1e-9  # the integrator of gain ~0 sits at the origin
+        assert (-poles[big].real / np.abs(poles[big])).min() >= 0.4 * (1 - 1e-6)
+
