@@ -98,6 +98,20 @@ def test_loop_margins_are_python_controls():
             assert gm == pytest.approx(20 * np.log10(cgm), rel=1e-7)
 
 
+def test_a_pole_at_the_origin_has_damping_one_on_either_side_of_it():
+    """An integrator left at gain ~0 puts a pole at s = 0 (z = 1) that a rounding places
+    on either side: its damping is 1 there, as at 0 exactly, in s and in z; a pole away
+    from the origin keeps its own (-1 for s = +0.1, 1/sqrt 2 for -1 +- 1j)."""
+    from redesign.design.tuning.goals import poles_damping
+
+    s = np.array([0.0, 1e-15, -1e-15, 0.1, -1 + 1j, -1 - 1j])
+    expected = [1.0, 1.0, 1.0, -1.0, 2 ** -0.5, 2 ** -0.5]
+    np.testing.assert_allclose(poles_damping(s, None), expected, rtol=1e-12)
+    z = np.exp(s * 0.05)
+    z[1], z[2] = 1 + 4e-16, 1 - 2e-16  # the roundings of an integrator's pole at z = 1
+    np.testing.assert_allclose(poles_damping(z, 0.05), expected, rtol=1e-9)
+
+
 @pytest.mark.parametrize("dt", [None, 0.05])
 def test_margins_at_the_ends_of_the_frequency_axis_are_python_controls(dt):
     """Loops around unstable plants without an integrator have L(0) < 0: a phase crossover

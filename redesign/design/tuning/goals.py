@@ -93,13 +93,28 @@ class Goal:
                 1.0 + (self.phase_deg - min(pm, 1e3)) / self.phase_deg)
 
 
+#: A pole within this fraction of the largest |s| of the origin (s = 0, z = 1) counts as
+#: at the origin, where its damping is taken as 1.
+ORIGIN = 1e-12
+
+
 def poles_damping(poles, dt):
-    """Damping ratio of each pole (continuous s, or z mapped by s = ln z / dt)."""
+    """Damping ratio of each pole (continuous s, or z mapped by s = ln z / dt).
+
+    A real pole at the origin is not oscillatory, and its damping is taken as 1 (its
+    stability is the implicit stability goal's): also a pole within :data:`ORIGIN` of it
+    relative to the largest |s|. An integrator that a search left at gain ~0 (ki = 4e-15)
+    puts a pole there that LAPACK and the 40-digit route place on either side by a
+    rounding, ζ = +1 or -1; counted as it fell, a hard damping goal held on one route and
+    failed on the other.
+    """
     s = np.asarray(poles, complex)
     if dt is not None:
         s = np.log(np.where(s == 0, 1e-300, s)) / dt
     mod = np.abs(s)
-    return np.where(mod > 0, -s.real / np.where(mod > 0, mod, 1.0), 1.0)
+    scale = float(mod[np.isfinite(mod)].max()) if np.isfinite(mod).any() else 1.0
+    away = mod > ORIGIN * max(scale, 1e-300)
+    return np.where(away, -s.real / np.where(away, mod, 1.0), 1.0)
 
 
 def central_differences(matrices, x, scale):
