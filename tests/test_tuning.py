@@ -890,10 +890,10 @@ def test_a_run_never_ends_worse_than_its_start(monkeypatch):
                                  found.iterations, found.evaluations, found.stationarity,
                                  found.radius, found.reason)
 
-    honest = tp.run(x0, "start")
+    honest = tp.run(x0, "start", max_iter=10)
     assert honest.f <= tp.score(x0)
     monkeypatch.setattr(tuner, "minimise", worse)
-    kept = tp.run(x0, "start")
+    kept = tp.run(x0, "start", max_iter=10)
     assert tp.score(np.array([9.5, 9.5])) > tp.score(x0)
     assert np.array_equal(kept.x, x0) and kept.f == tp.score(x0)
     assert kept.reason.startswith("its start kept: the search ended worse")
