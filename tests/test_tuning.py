@@ -98,6 +98,22 @@ def test_loop_margins_are_python_controls():
             assert gm == pytest.approx(20 * np.log10(cgm), rel=1e-7)
 
 
+def test_tunables_at_a_bound_of_their_range_are_named():
+    """The message names a tunable at a bound (the range, not the goals, limits the
+    answer); a PID's ki at 0 says that its integral action is off."""
+    from redesign.kinds.tune import tunables_at_bounds
+
+    structure = make_structure("pid", [Tunable("kp", 3.0, 0.0, 40.0),
+                                       Tunable("ki", 0.5, 0.0, 40.0),
+                                       Tunable("kd", 1.0, 0.0, 20.0)], {"tf": 0.02}, 1, 1)
+    assert tunables_at_bounds(structure, np.array([12.0, 0.5, 3.0])) == []
+    notes = tunables_at_bounds(structure, np.array([40.0, 4e-14, 3.0]))
+    assert notes[0] == "kp at its upper bound 40"
+    assert notes[1].startswith("ki at its lower bound 0: the integral action is off")
+    assert len(notes) == 2
+    assert tunables_at_bounds(structure, np.array([40.0 - 1e-6, 1e-6, 3.0])) == []
+
+
 def test_a_pole_at_the_origin_has_damping_one_on_either_side_of_it():
     """An integrator left at gain ~0 puts a pole at s = 0 (z = 1) that a rounding places
     on either side: its damping is 1 there, as at 0 exactly, in s and in z; a pole away
@@ -959,6 +975,7 @@ def test_a_pid_around_an_unstable_plant_has_its_downward_gain_margin():
                             "unstable-two-gains-pid.toml")))
     assert result.status == "optimal", result.message
     assert result.objective["value"] == pytest.approx(1 / 39, rel=1e-8)
+    assert result.message.startswith("kp at its upper bound 40; ki at its lower bound 0")
     g = result.gains
     s = control.tf("s")
     C = g["kp"] + g["ki"] / s + g["kd"] * s / (g["tf"] * s + 1)

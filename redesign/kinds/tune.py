@@ -626,6 +626,10 @@ def _solve_nonsmooth(problem):
         message = ("no point found meets every hard goal (the search is local: this is not a "
                    "proof): " + "; ".join(failed))
     structure = tp.structure
+    bounds = tunables_at_bounds(structure, x)
+    if bounds:
+        note = "; ".join(bounds)
+        message = f"{message}; {note}" if message else note
     gains = structure.values(x)
     Ak, Bk, Ck, Dk = structure.matrices(x)
     if Ak.shape[0] == 0:
@@ -665,6 +669,28 @@ def _solve_nonsmooth(problem):
                 time.perf_counter() - t0, "starts": len(candidates),
                 "iterations": best.iterations, "evaluations": best.evaluations},
         verification=checks, **base)
+
+
+#: A tunable within this fraction of max(1, |bound|) of a finite bound is at it.
+AT_BOUND = 1e-9
+
+
+def tunables_at_bounds(structure, x):
+    """Notes on the tunables at a bound of their range at x: the range, not the goals,
+    limits the answer there (widen it where the plant allows); a PID's ki at 0 leaves
+    its integrator with gain 0, a pole at the origin that the loop does not use."""
+    notes = []
+    for name, v, lo, hi in zip(structure.names, np.ravel(x), structure.lower,
+                               structure.upper):
+        for side, bound in (("lower", lo), ("upper", hi)):
+            if np.isfinite(bound) and abs(v - bound) <= AT_BOUND * max(1.0, abs(bound)):
+                note = f"{name} at its {side} bound {bound:g}"
+                if structure.kind == "pid" and name == "ki" and bound == 0:
+                    note += (": the integral action is off, its integrator a closed-loop "
+                             "pole at the origin that the loop does not use (a PD does the "
+                             "same)")
+                notes.append(note)
+    return notes
 
 
 def _check_step_final_values(problem, tp):
