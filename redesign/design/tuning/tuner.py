@@ -13,7 +13,10 @@ makes the function needlessly ill-conditioned) and is multiplied by 10 while a r
 ends with a hard goal violated. Every plant's closed loop must be stable
 (an implicit hard goal, spectral abscissa <= 0 or radius <= 1). F is nonsmooth; it is
 minimised by :func:`redesign.design.tuning.nonsmooth.minimise` from the user's start
-and from random points of the box (each first made stable where it is not).
+and from random points of the box (each first made stable where it is not), and each
+run's end is polished by SLSQP on the epigraph form of the goals
+(:meth:`TuningProblem.polish`). Points are compared by :meth:`TuningProblem.score`, which
+does not depend on mu.
 """
 
 from __future__ import annotations
@@ -377,10 +380,13 @@ class TuningProblem:
         return x if self.stability(x) < 1.0 - 1e-9 else None
 
     def run(self, x0, label, seed=0, max_iter=100):
-        """One search from x0 (made stable first): a :class:`Candidate` or None. Its F is
-        the :meth:`score`; a run never ends worse than the point it started from (where
-        the search ends worse, as it can beside an active hard goal, the start is kept and
-        ``reason`` says so)."""
+        """One search from x0 (made stable first): a :class:`Candidate` or None.
+
+        The penalty search (mu raised tenfold while it ends with a hard goal violated),
+        then the constrained polish (:meth:`polish`), kept where it lowers the score by
+        more than :data:`POLISH_GAIN`. Its F is the :meth:`score`; a run never ends worse
+        than the point it started from (where it would, as beside an active hard goal, the
+        start is kept and ``reason`` says so)."""
         first = start = self.stabilise(np.asarray(x0, float))
         if start is None:
             return None
