@@ -25,36 +25,26 @@ def characteristic_coefficients(A):
     """Coefficients of ``|zI - A|``, highest power first, by Faddeev-LeVerrier.
 
     Only sums and products: ``A`` is a list of rows of any numbers (floats,
-    mpmath numbers, CasADi symbols), and so are the coefficients.
+    mpmath numbers, CasADi symbols), and so are the coefficients. With mpmath numbers
+    each sum of products is one ``mpmath.fdot`` (rounded once, at the working
+    precision), several times faster than the products and sums one at a time.
     """
     n = len(A)
     mp = _mp()
     if any(isinstance(v, (mp.mpf, mp.mpc)) for row in A for v in row):
-        return _characteristic_coefficients_mp(A, mp)
+        dot, total = mp.fdot, mp.fsum
+    else:
+        def dot(row, column):
+            return sum(a * b for a, b in zip(row, column))
+        total = sum
     coeffs = [1.0]
-    M = [[0.0] * n for _ in range(n)]
+    columns = [[0.0] * n for _ in range(n)]  # M_{k-1}, column by column
     for k in range(1, n + 1):
         # M_k = A M_{k-1} + c_{k-1} I;  c_k = -trace(A M_k) / k
-        M = [[sum(A[i][l] * M[l][j] for l in range(n)) + (coeffs[-1] if i == j else 0.0)
-              for j in range(n)] for i in range(n)]
-        trace = sum(sum(A[i][l] * M[l][i] for l in range(n)) for i in range(n))
-        coeffs.append(-trace / k)
-    return coeffs
-
-
-def _characteristic_coefficients_mp(A, mp):
-    """:func:`characteristic_coefficients` of mpmath numbers: each sum of products one
-    ``mpmath.fdot`` (rounded once, at the working precision), several times faster than
-    the products and sums one at a time."""
-    n = len(A)
-    A = [[v if isinstance(v, (mp.mpf, mp.mpc)) else mp.mpf(v) for v in row] for row in A]
-    coeffs = [1.0]
-    columns = [[mp.mpf(0)] * n for _ in range(n)]  # M_{k-1} by columns
-    for k in range(1, n + 1):
-        M = [[mp.fdot(A[i], columns[j]) + (coeffs[-1] if i == j else 0) for j in range(n)]
+        M = [[dot(A[i], columns[j]) + (coeffs[-1] if i == j else 0.0) for j in range(n)]
              for i in range(n)]
-        columns = [list(col) for col in zip(*M)]
-        coeffs.append(-mp.fsum(mp.fdot(A[i], columns[i]) for i in range(n)) / k)
+        columns = [list(column) for column in zip(*M)]
+        coeffs.append(-total(dot(A[i], columns[i]) for i in range(n)) / k)
     return coeffs
 
 

@@ -42,10 +42,23 @@ def _point(w, dt):
     return np.exp(1j * w * dt) if dt is not None else 1j * w
 
 
-def _response(A, B, C, D, dt):
+def _modes(A, B, C):
+    """(poles, modal, weights) of each loop of a stack: L = sum_i weights_i / (p - poles_i)
+    + D where ``modal`` (the eigenvectors well conditioned), weights 0 elsewhere."""
+    A = np.asarray(A, float)
+    b, c = B[..., :, 0], C[..., 0, :]
+    lam, V = np.linalg.eig(A)
+    modal = np.linalg.cond(V) < 1e8
+    weights = np.where(modal[:, None], (c[:, None, :] @ V)[:, 0] *
+                       np.linalg.solve(np.where(modal[:, None, None], V, np.eye(A.shape[-1])),
+                                       b[..., None])[..., 0], 0)
+    return lam, modal, weights
+
+
+def _response(A, B, C, D, dt, modes=None):
     """``(w, m) -> (L, dL/dw)`` of loop m of a stack (A of shape (M, n, n), ...) at the
-    frequencies w (arrays alike): modal form where a loop's eigenvectors are well
-    conditioned, else solves stacked over the frequencies."""
+    frequencies w (arrays alike): modal form (``modes``, :func:`_modes`) where a loop's
+    eigenvectors are well conditioned, else solves stacked over the frequencies."""
     A = np.asarray(A, float)
     b, c, d = B[..., :, 0], C[..., 0, :], D[..., 0, 0].astype(complex)
     n = A.shape[-1]
@@ -54,11 +67,7 @@ def _response(A, B, C, D, dt):
 
     def slope(p):  # dp/dw
         return 1j * dt * p if dt is not None else np.full(np.shape(p), 1j)
-    lam, V = np.linalg.eig(A)
-    modal = np.linalg.cond(V) < 1e8
-    weights = np.where(modal[:, None], (c[:, None, :] @ V)[:, 0] *
-                       np.linalg.solve(np.where(modal[:, None, None], V, np.eye(n)),
-                                       b[..., None])[..., 0], 0)
+    lam, modal, weights = _modes(A, B, C) if modes is None else modes
 
     def L(w, m):
         w, m = np.asarray(w, float), np.asarray(m)
@@ -141,7 +150,8 @@ def stacked_crossings(A, B, C, D, dt=None):
     """:func:`crossings` of every loop of a stack (matrices with a leading axis of loops),
     all at once: one grid response, and every crossing of every loop refined together
     (:func:`refine_roots`) to XTOL + RTOL |w|. A list of crossing lists, one per loop."""
-    L = _response(A, B, C, D, dt)
+    modes = _modes(A, B, C) if np.shape(A)[-1] else None
+    L = _response(A, B, C, D, dt, modes)
     w = np.array(grid(A, dt))
     loops = np.broadcast_to(np.arange(len(w))[:, None], w.shape)
     values = L(w, loops)[0]
@@ -173,7 +183,8 @@ def stacked_crossings(A, B, C, D, dt=None):
             out[j].append(Crossing(float(-20.0 * np.log10(abs(lp))), float(v), "gain"))
     for end in [0.0] + ([np.pi / dt] if dt is not None else []):
         for j in range(len(w)):
-            at_end = end_value(A[j], B[j], C[j], D[j], _point(end, dt), w[j, 0], dt)
+            at_end = _end_value(modes, j, A[j], B[j], C[j], D[j], _point(end, dt), w[j, 0],
+                                dt)
             if at_end < 0:
                 out[j].append(Crossing(float(-20.0 * np.log10(-at_end)), end, "gain", True))
     return out
@@ -187,22 +198,21 @@ def stacked_crossings(A, B, C, D, dt=None):
 NEGLIGIBLE = 1e-9
 
 
-def end_value(A, B, C, D, p, w_low, dt=None):
-    """L at p = 0 (s) or +-1 (z), an end of the frequency axis, where it is real: the
-    modal sum of its poles' terms, a pole at p itself left out where its term at the
-    lowest grid frequency ``w_low`` is negligible (:data:`NEGLIGIBLE`); NaN where L is
-    infinite there or the modes are ill conditioned and p - A singular."""
-    A, b, c = np.asarray(A, float), np.asarray(B, float)[:, 0], np.asarray(C, float)[0]
+def _end_value(modes, j, A, B, C, D, p, w_low, dt=None):
+    """L of loop j (its ``modes``, :func:`_modes`; None without states) at p = 0 (s) or
+    +-1 (z), an end of the frequency axis, where it is real: the modal sum of its poles'
+    terms, a pole at p itself left out where its term at the lowest grid frequency
+    ``w_low`` is negligible (:data:`NEGLIGIBLE`); NaN where L is infinite there, or the
+    modes are ill conditioned and p - A singular."""
     d = float(np.asarray(D, float)[0, 0])
-    if A.shape[0] == 0:
+    if modes is None:
         return d
-    lam, V = np.linalg.eig(A)
-    if np.linalg.cond(V) >= 1e8:
+    lam, modal, weights = (part[j] for part in modes)
+    if not modal:
         try:
-            return float((c @ np.linalg.solve(p * np.eye(A.shape[0]) - A, b)).real) + d
+            return float((C[0] @ np.linalg.solve(p * np.eye(A.shape[0]) - A, B[:, 0])).real) + d
         except np.linalg.LinAlgError:
             return float("nan")
-    weights = (c @ V) * np.linalg.solve(V, b)
     gap = p - lam
     at_pole = np.abs(gap) <= 1e-12 * max(1.0, float(np.abs(lam).max()))
     rest = complex(np.sum(weights[~at_pole] / gap[~at_pole])) + d

@@ -28,8 +28,7 @@ import numpy as np
 from .goals import Goal, LoopPoint, central_differences, value, value_and_gradient
 from .loop import closed_loop, loop_at_input, stack_plants
 from .margins import closest, crossing_gradient, crossings, stacked_crossings
-from .nonsmooth import bfgs, minimise
-from .nonsmooth import stationarity as measured_stationarity
+from .nonsmooth import bfgs, minimise, stationarity as measured_stationarity
 
 #: Weight of the distance outside the box.
 PENALTY = 100.0
@@ -229,23 +228,11 @@ class TuningProblem:
         x = np.asarray(x, float)
         inside = self.clip(x)
         outside = x - inside
-        soft, hard = [], []
-        try:
-            points = self.points(inside)
-        except (np.linalg.LinAlgError, ValueError, ArithmeticError):
+        found = self.measures(inside, with_gradient)
+        if found is None:
             return np.inf, None
-        for m, point in enumerate(points):
-            for goal in self.goals_of(m):
-                try:
-                    if with_gradient:
-                        n, g = value_and_gradient(goal, point, self.margins_of(m))
-                    else:
-                        n, g = value(goal, point, self.margins_of(m)), None
-                except (np.linalg.LinAlgError, ValueError, ArithmeticError):
-                    return np.inf, None
-                if not np.isfinite(n):
-                    return np.inf, None
-                (hard if goal.hard else soft).append((n, g))
+        soft = [(n, g) for goal, n, g in found if not goal.hard]
+        hard = [(n, g) for goal, n, g in found if goal.hard]
         if soft:
             n, g = max(soft, key=lambda p: p[0])
             worst_hard, gh = max(hard, key=lambda p: p[0])
@@ -280,18 +267,22 @@ class TuningProblem:
         excess = max(0.0, max(hard) - 1.0 - FEASIBLE)
         return float(f + VIOLATION_WEIGHT * excess) if np.isfinite(f + excess) else np.inf
 
-    def pieces(self, x):
-        """[(goal, n, dn/dx)] of every goal on every plant at x (in the box; the implicit
-        stability among them), each n with the gradient of its active piece; None where a
-        loop is unstable or a measure fails."""
+    def measures(self, x, gradient=True):
+        """[(goal, n, dn/dx)] of every goal on every plant at x in the box (the implicit
+        stability among them), each gradient that of its active piece (None without
+        ``gradient``); None where a loop is unstable or a measure fails: what
+        :meth:`objective` and :meth:`polish` are made of."""
         out = []
         try:
-            for m, point in enumerate(self.points(self.clip(np.asarray(x, float)))):
+            for m, point in enumerate(self.points(x)):
                 for goal in self.goals_of(m):
-                    n, g = value_and_gradient(goal, point, self.margins_of(m))
-                    if not np.isfinite(n) or g is None:
+                    if gradient:
+                        n, g = value_and_gradient(goal, point, self.margins_of(m))
+                    else:
+                        n, g = value(goal, point, self.margins_of(m)), None
+                    if not np.isfinite(n):
                         return None
-                    out.append((goal, float(n), np.asarray(g, float)))
+                    out.append((goal, n, g))
         except (np.linalg.LinAlgError, ValueError, ArithmeticError):
             return None
         return out
@@ -311,7 +302,7 @@ class TuningProblem:
         from scipy.optimize import minimize
 
         x0 = np.asarray(x0, float)
-        base = self.pieces(x0)
+        base = self.measures(self.clip(x0))
         if base is None or all(goal.hard for goal, _, _ in base):
             return None
         kept = {}
@@ -320,7 +311,7 @@ class TuningProblem:
             key = z[:-1].tobytes()
             if key not in kept:
                 kept.clear()
-                kept[key] = self.pieces(x0 + z[:-1] * self.scale)
+                kept[key] = self.measures(self.clip(x0 + z[:-1] * self.scale))
             return kept[key]
 
         def margins(z):
